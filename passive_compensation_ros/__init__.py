@@ -1,0 +1,11 @@
+"""passive_compensation_ros: Duindam, Stramigioli & Scherpen's passive curve-tracking controller
+(IEEE T-RA 2004) for ROS 2. This package root is ROS-free: it imports numpy and Pinocchio only."""
+
+from .control import ControlTerms, Energies, PassiveController
+from .fields import ConstantField, CurveField, PotentialField
+from .integration import RK4Integrator, simulate
+from .model import RobotModel
+
+__all__ = ["RobotModel", "ConstantField", "CurveField", "PotentialField", "PassiveController",
+           "ControlTerms", "Energies", "RK4Integrator", "simulate"]
+__version__ = "0.1.0"

@@ -1,0 +1,287 @@
+"""Curve fields w on the configuration manifold (paper Section III) and their covariant derivatives.
+
+Each field gives, at a configuration q:
+  w(q)                      the desired direction of motion (only its direction matters)
+  dU(q), U(q)               the potential (zero for a pure curve field)
+  g nabla_w w               the lowered generalized acceleration of w, needed by tau_n, eq. (11)
+  d w / d q                 its coordinate Jacobian, so that nabla_v w = (dw/dq) v + Gamma(v, w)
+All of these are exact (closed form or Pinocchio), never finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .model import RobotModel
+
+
+def _finite_vector(name: str, value, n: int | None = None) -> np.ndarray:
+    try:
+        v = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a list of numbers, got {value!r}") from None
+    if n is not None and v.size != n:
+        raise ValueError(f"{name} must have {n} entries (one per joint), got {v.size}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+    return v
+
+
+class CurveField:
+    """Base class. Subclasses define w, its Jacobian, and (optionally) a potential."""
+
+    has_potential = False
+
+    def w(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def jacobian(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
+        """dw^i/dq^j."""
+        raise NotImplementedError
+
+    def evaluate(self, model: RobotModel, q: np.ndarray, M: np.ndarray):
+        """Everything the control law needs at q, given M = g(q): (w, g w, dU, g nabla_w w)."""
+        raise NotImplementedError
+
+    def U(self, model: RobotModel, q: np.ndarray) -> float:
+        return 0.0
+
+    def dU(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
+        return np.zeros(model.n)
+
+    def check(self, model: RobotModel) -> None:
+        """Raise ValueError if the field does not fit the model."""
+
+    # Generic geometry, used by beta_0 and the tests; the control path uses evaluate().
+    def covariant_derivative(self, model: RobotModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """nabla_v w = (dw/dq) v + Gamma(v, w) (Section II-A, coordinate form)."""
+        w = self.w(model, q)
+        M = model.mass_matrix(q)
+        return self.jacobian(model, q) @ v + np.linalg.solve(M, model.christoffel(q, v, w))
+
+    def killing_form(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
+        """S = sym(g nabla w), so that <nabla_v w, v> = v' S v for every v.
+
+        S = sym(M dw/dq) + 1/2 D_w M, since the symmetric part of Gamma_ijk w^k is 1/2 dg_ij/dq^k w^k.
+        """
+        w = self.w(model, q)
+        MJ = model.mass_matrix(q) @ self.jacobian(model, q)
+        return 0.5 * (MJ + MJ.T) + 0.5 * model.mass_matrix_derivative(q, w)
+
+
+class ConstantField(CurveField):
+    """w(q) = w for all q (paper Section VI, Fig. 6: w = [1, -2] gives straight tip lines)."""
+
+    def __init__(self, w):
+        self._w = _finite_vector("field.w", w)
+        if not np.any(self._w != 0.0):
+            raise ValueError("field.w must be nonzero (the curves are its integral curves)")
+
+    @property
+    def vector(self) -> np.ndarray:
+        return self._w.copy()
+
+    def check(self, model: RobotModel) -> None:
+        if self._w.size != model.n:
+            raise ValueError(f"field.w has {self._w.size} entries but the model has {model.n} joints")
+
+    def w(self, model, q):
+        return self._w
+
+    def jacobian(self, model, q):
+        return np.zeros((model.n, model.n))
+
+    def evaluate(self, model, q, M):
+        # dw/dq = 0, so g nabla_w w = g Gamma(w, w) = RNEA(q, w, 0) without gravity.
+        w = self._w
+        return w, M @ w, None, model.coriolis(q, w)
+
+    def __repr__(self):
+        return f"ConstantField({self._w.tolist()})"
+
+
+class TaskSpaceQuadratic:
+    """U(q) = 1/2 (x(q) - x*)' K (x(q) - x*) on the first len(x*) tip coordinates (x, y[, z])."""
+
+    def __init__(self, K: np.ndarray, target: np.ndarray):
+        self.K = np.array(K, dtype=float)
+        self.target = np.array(target, dtype=float)
+        self.m = self.target.size
+
+    def error(self, model, q):
+        return model.tip_position(q)[: self.m] - self.target
+
+    def value(self, model, q):
+        e = self.error(model, q)
+        return 0.5 * float(e @ self.K @ e)
+
+    def gradient(self, model, q):
+        e = self.error(model, q)
+        J = model.tip_jacobian(q)[: self.m]
+        return J.T @ (self.K @ e)
+
+    def gradient_and_hessian_vector(self, model, q, v):
+        """(dU, H v) with H v = J' K J v + (dJ/dt along v)' K e."""
+        e = self.error(model, q)
+        J = model.tip_jacobian(q)[: self.m]
+        Ke = self.K @ e
+        dJ = model.tip_jacobian_derivative(q, v)[: self.m]
+        return J.T @ Ke, J.T @ (self.K @ (J @ v)) + dJ.T @ Ke
+
+    def hessian(self, model, q):
+        """d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2; column k of the second term is
+        (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time variation along e_k."""
+        e = self.error(model, q)
+        J = model.tip_jacobian(q)[: self.m]
+        Ke = self.K @ e
+        H = J.T @ self.K @ J
+        eye = np.eye(model.n)
+        for k in range(model.n):
+            H[:, k] += model.tip_jacobian_derivative(q, eye[k])[: self.m].T @ Ke
+        return 0.5 * (H + H.T)
+
+
+class JointSpaceQuadratic:
+    """U(q) = 1/2 (q - q*)' K (q - q*): works for any number of joints."""
+
+    def __init__(self, K: np.ndarray, q_star: np.ndarray):
+        self.K = np.array(K, dtype=float)
+        self.q_star = np.array(q_star, dtype=float)
+
+    def value(self, model, q):
+        e = q - self.q_star
+        return 0.5 * float(e @ self.K @ e)
+
+    def gradient(self, model, q):
+        return self.K @ (q - self.q_star)
+
+    def gradient_and_hessian_vector(self, model, q, v):
+        return self.K @ (q - self.q_star), self.K @ v
+
+    def hessian(self, model, q):
+        return self.K.copy()
+
+
+class PotentialField(CurveField):
+    """w = g^{-1} dU, eq. (15); the controller then applies tau = tau_a - dU, eq. (14).
+
+    ``model`` is the controller's own model: it defines g, hence both w and the Section V
+    Hessian condition d^2U/dq^2 (q*) = mu g(q*).
+    """
+
+    has_potential = True
+
+    def __init__(self, potential, n: int, description: str = "potential", q_star=None, mu=None):
+        self.potential = potential
+        self.n = n
+        self.description = description
+        self.q_star = None if q_star is None else np.array(q_star, dtype=float)
+        self.mu = mu
+
+    # -- constructors
+    @classmethod
+    def task_space_quadratic(cls, model: RobotModel, target, mu: float = 1.0, q_guess=None) -> "PotentialField":
+        """Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]), scaled and rotated
+        so that its Hessian at the minimum q* equals mu g(q*): K = mu J^-T M(q*) J^-1 (Section VI).
+
+        q* solves x(q*) = target; for the two-link arm the default is the elbow with q2 > 0.
+        """
+        mu = _positive("potential.mu", mu)
+        target = _finite_vector("potential.target", target)
+        n = model.n
+        if target.size != n or target.size not in (2, 3):
+            raise ValueError(
+                f"potential.target has {target.size} coordinates but the model has {n} joints: a task-space "
+                "quadratic needs a square tip Jacobian (2 coordinates for a planar 2-DOF arm, 3 for 3 DOF); "
+                "use PotentialField.joint_space_quadratic for other robots")
+        q_star = _inverse_kinematics(model, target, q_guess)
+        J = model.tip_jacobian(q_star)[: target.size]
+        if abs(np.linalg.det(J)) < 1e-9:
+            raise ValueError(f"the tip Jacobian is singular at the minimum q* = {q_star.tolist()}: "
+                             "choose a target inside the workspace, away from a singularity")
+        Jinv = np.linalg.inv(J)
+        K = mu * Jinv.T @ model.mass_matrix(q_star) @ Jinv
+        K = 0.5 * (K + K.T)
+        return cls(TaskSpaceQuadratic(K, target), n,
+                   f"task_space_quadratic(target={target.tolist()}, mu={mu})", q_star, mu)
+
+    @classmethod
+    def joint_space_quadratic(cls, model: RobotModel, q_star, mu: float = 1.0) -> "PotentialField":
+        """U = 1/2 mu (q - q*)' M(q*) (q - q*): Hessian mu g(q*) at its minimum, for any n."""
+        mu = _positive("potential.mu", mu)
+        q_star = _finite_vector("potential.q_star", q_star, model.n)
+        return cls(JointSpaceQuadratic(mu * model.mass_matrix(q_star), q_star), model.n,
+                   f"joint_space_quadratic(q_star={q_star.tolist()}, mu={mu})", q_star, mu)
+
+    def check(self, model: RobotModel) -> None:
+        if model.n != self.n:
+            raise ValueError(f"the potential was built for {self.n} joints but the model has {model.n}")
+
+    # -- the field
+    def U(self, model, q):
+        return self.potential.value(model, q)
+
+    def dU(self, model, q):
+        return self.potential.gradient(model, q)
+
+    def w(self, model, q):
+        return np.linalg.solve(model.mass_matrix(q), self.potential.gradient(model, q))
+
+    def jacobian(self, model, q):
+        """dw/dq = M^-1 (H - B), B = d(M(q) w)/dq with w held fixed (RNEA derivative at v = 0, a = w)."""
+        M = model.mass_matrix(q)
+        dU = self.potential.gradient(model, q)
+        w = np.linalg.solve(M, dU)
+        zero = np.zeros(model.n)
+        dtau_dq, _, _ = pin.computeRNEADerivatives(model._model0, model._data0, q, zero, w)
+        return np.linalg.solve(M, self.potential.hessian(model, q) - dtau_dq)
+
+    def evaluate(self, model, q, M):
+        dU = self.potential.gradient(model, q)
+        w = np.linalg.solve(M, dU)
+        # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
+        # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w), C + C' = dM/dt.
+        _, Hw = self.potential.gradient_and_hessian_vector(model, q, w)
+        C = model.coriolis_matrix(q, w)
+        return w, dU, dU, Hw - C.T @ w
+
+    def __repr__(self):
+        return f"PotentialField.{self.description}"
+
+
+def _positive(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+def _inverse_kinematics(model: RobotModel, target: np.ndarray, q_guess=None) -> np.ndarray:
+    """Newton's method on x(q) = target (square case), from q_guess or a closed-form two-link start."""
+    m = target.size
+    if q_guess is not None:
+        q = _finite_vector("potential.q_guess", q_guess, model.n)
+    elif getattr(model, "two_link_parameters", None) is not None:
+        p = model.two_link_parameters
+        c2 = (target @ target - p.l1 ** 2 - p.l2 ** 2) / (2 * p.l1 * p.l2)
+        if abs(c2) > 1.0:
+            raise ValueError(f"potential.target {target.tolist()} is out of the arm's reach")
+        q2 = math.acos(c2)  # elbow q2 > 0
+        q1 = math.atan2(target[1], target[0]) - math.atan2(p.l2 * math.sin(q2), p.l1 + p.l2 * math.cos(q2))
+        q = np.array([q1, q2])
+    else:
+        q = 0.5 * (np.clip(model.lower_limits, -1.0, 0.0) + np.clip(model.upper_limits, 0.0, 1.0)) + 0.1
+    for _ in range(100):
+        e = model.tip_position(q)[:m] - target
+        if np.linalg.norm(e) < 1e-13:
+            return q
+        J = model.tip_jacobian(q)[:m]
+        q = q - np.linalg.lstsq(J, e, rcond=None)[0]
+    raise ValueError(f"could not find a configuration whose tip is at {target.tolist()} "
+                     "(out of reach? give potential.q_guess)")

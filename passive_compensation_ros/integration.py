@@ -1,0 +1,69 @@
+"""Fixed-step integration of the plant M(q) qddot + C(q, qdot) qdot (+ G) = tau, eqs. (8)-(9).
+
+The sim node and the offline runs share this code. The torque is held constant over a step
+(zero-order hold, as a drive applies a sampled command).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import RobotModel
+
+
+class RK4Integrator:
+    """Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per call to step()."""
+
+    def __init__(self, model: RobotModel, dt: float, substeps: int = 1):
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"integration step must be a finite number > 0, got {dt!r}")
+        if int(substeps) < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps!r}")
+        self.model = model
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+
+    def step(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
+        """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
+        fd = self.model.forward_dynamics
+        h = self.dt / self.substeps
+        q = np.array(q, dtype=float)
+        v = np.array(qdot, dtype=float)
+        for _ in range(self.substeps):
+            a1 = fd(q, v, tau)
+            v2 = v + 0.5 * h * a1
+            a2 = fd(q + 0.5 * h * v, v2, tau)
+            v3 = v + 0.5 * h * a2
+            a3 = fd(q + 0.5 * h * v2, v3, tau)
+            v4 = v + h * a3
+            a4 = fd(q + h * v3, v4, tau)
+            q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return q, v
+
+
+def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz: float,
+             disturbance=None, substeps: int = 1):
+    """ROS-free sampled closed loop: the controller is evaluated at t_k = k / rate_hz and its torque
+    held over [t_k, t_k+1). ``disturbance(t)`` returns the external torque tau_e for the step starting at t.
+
+    Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] applied over [t_k, t_k+1).
+    """
+    dt = 1.0 / rate_hz
+    steps = int(round(duration * rate_hz))
+    integ = RK4Integrator(model, dt, substeps)
+    n = model.n
+    t = np.arange(steps + 1) * dt
+    Q = np.empty((steps + 1, n))
+    V = np.empty((steps + 1, n))
+    T = np.zeros((steps + 1, n))
+    q = np.array(q0, dtype=float)
+    v = np.array(qdot0, dtype=float)
+    Q[0], V[0] = q, v
+    for k in range(steps):
+        tau = controller.torque(q, v) if controller is not None else np.zeros(n)
+        T[k] = tau
+        applied = tau if disturbance is None else tau + disturbance(t[k])
+        q, v = integ.step(q, v, applied)
+        Q[k + 1], V[k + 1] = q, v
+    return t, Q, V, T

@@ -1,0 +1,222 @@
+"""Robot model on Pinocchio: the metric g = M(q), its Levi-Civita connection, kinematics.
+
+A :class:`RobotModel` owns one Pinocchio ``Model`` (the constant description) and one ``Data``
+(scratch space). It is not thread-safe: give each node or integrator its own instance
+(:meth:`RobotModel.copy`).
+
+Notation follows the paper (Duindam, Stramigioli, Scherpen 2004, Section II):
+  g_ij = M(q)_ij                            the metric (inertia tensor)
+  U_k  = 1/2 <qdot, qdot> = 1/2 qdot' M qdot   (7)
+  M qddot + C(q, qdot) qdot = tau            (8)-(9) in matrix form, zero gravity.
+
+Levi-Civita symbols (standard form; the paper's printed formula has a typo in its last term):
+  Gamma_ljk = 1/2 (dg_lj/dq^k + dg_lk/dq^j - dg_jk/dq^l).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+GRAVITY = np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0])
+_NO_GRAVITY = np.zeros(6)
+
+
+@dataclass(frozen=True)
+class TwoLinkParameters:
+    """The contract's benchmark arm (paper Fig. 5): planar, uniform slender rods, q2 relative."""
+
+    l1: float = 1.0
+    l2: float = 1.0
+    m1: float = 1.0
+    m2: float = 1.0
+    # Rotational inertia of each link about its centre of mass; None = uniform rod m l^2 / 12.
+    I1: float | None = None
+    I2: float | None = None
+
+    def inertia(self, k: int) -> float:
+        l, m, i = ((self.l1, self.m1, self.I1), (self.l2, self.m2, self.I2))[k]
+        return m * l * l / 12.0 if i is None else i
+
+
+class RobotModel:
+    """Pinocchio-backed model of a fixed-base robot with n single-DOF joints (revolute/prismatic)."""
+
+    def __init__(self, model: pin.Model, tip_frame: str | None = None, *, gravity: bool = False,
+                 source: str = "pinocchio"):
+        if model.nq != model.nv:
+            raise ValueError(
+                f"model has nq={model.nq} != nv={model.nv}: only single-DOF joints (revolute, prismatic) "
+                "are supported; continuous and floating joints are not")
+        if model.nv == 0:
+            raise ValueError("model has no actuated joints")
+        self.model = model = model.copy()   # own copy: set_gravity() must not reach other instances
+        self.data = model.createData()
+        # A zero-gravity twin: RNEA on it gives the Coriolis/centrifugal terms alone.
+        self._model0 = model.copy()
+        self._model0.gravity = pin.Motion.Zero()
+        self._data0 = self._model0.createData()
+        self._lower = np.tril_indices(model.nv, -1)
+        self.source = source
+        self.joint_names = [model.names[i] for i in range(1, model.njoints)]
+        if tip_frame is None:
+            tip_frame = model.frames[model.nframes - 1].name
+        if not model.existFrame(tip_frame):
+            raise ValueError(f"tip frame '{tip_frame}' is not in the model; frames: "
+                             f"{[f.name for f in model.frames]}")
+        self.tip_frame = tip_frame
+        self.tip_frame_id = model.getFrameId(tip_frame)
+        self.gravity_enabled = False
+        self.set_gravity(gravity)
+        self._zero = np.zeros(model.nv)
+        lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+        # Pinocchio fills "no limit" with +-max double; keep only real limits.
+        self.lower_limits = np.where(lo > -1e300, lo, -np.inf)
+        self.upper_limits = np.where(hi < 1e300, hi, np.inf)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def two_link(cls, l1: float = 1.0, l2: float = 1.0, m1: float = 1.0, m2: float = 1.0,
+                 I1: float | None = None, I2: float | None = None, *, gravity: bool = False) -> "RobotModel":
+        """The benchmark arm (contract defaults). Joints rotate about z; the arm moves in the x-y plane."""
+        p = TwoLinkParameters(l1, l2, m1, m2, I1, I2)
+        out = cls.planar([l1, l2], [m1, m2], [I1, I2], gravity=gravity)
+        out.source = f"two_link(l=[{l1}, {l2}], m=[{m1}, {m2}], I=[{p.inertia(0)}, {p.inertia(1)}])"
+        out.two_link_parameters = p
+        return out
+
+    @classmethod
+    def planar(cls, lengths, masses, inertias=None, *, gravity: bool = False) -> "RobotModel":
+        """A planar serial arm of uniform slender rods (n = len(lengths)), joints about z, each joint
+        angle relative to the previous link; ``inertias`` (about each centre of mass) default m l^2/12."""
+        lengths = [float(x) for x in lengths]
+        masses = [float(x) for x in masses]
+        if len(lengths) == 0 or len(lengths) != len(masses):
+            raise ValueError(f"planar arm: need one mass per link, got {len(lengths)} lengths and "
+                             f"{len(masses)} masses")
+        if inertias is None:
+            inertias = [None] * len(lengths)
+        if len(inertias) != len(lengths):
+            raise ValueError(f"planar arm: need one inertia per link, got {len(inertias)}")
+        model = pin.Model()
+        model.name = f"planar_{len(lengths)}link"
+        parent = 0
+        placement = pin.SE3.Identity()
+        for k, (l, m, i) in enumerate(zip(lengths, masses, inertias)):
+            izz = m * l * l / 12.0 if i is None else float(i)
+            for name, v in ((f"length {k + 1}", l), (f"mass {k + 1}", m), (f"inertia {k + 1}", izz)):
+                if not (math.isfinite(v) and v > 0):
+                    raise ValueError(f"planar arm: link {name} must be a finite number > 0, got {v!r}")
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{k + 1}")
+            # A slender rod along x: izz about the y and z axes through its centre, ~0 about x.
+            inertia = pin.Inertia(m, np.array([l / 2.0, 0.0, 0.0]), np.diag([1e-9 * izz, izz, izz]))
+            model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
+            model.addFrame(pin.Frame(f"link{k + 1}", jid, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+            parent = jid
+            placement = pin.SE3(np.eye(3), np.array([l, 0.0, 0.0]))
+        model.addFrame(pin.Frame("tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+        return cls(model, "tip", gravity=gravity, source=f"planar(l={lengths}, m={masses})")
+
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, tip_frame: str | None = None, *,
+                  gravity: bool = False) -> "RobotModel":
+        """Load a fixed-base URDF. ``tip_frame`` defaults to the last frame of the model."""
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"URDF not found: {path}")
+        try:
+            model = pin.buildModelFromUrdf(path)
+        except (RuntimeError, ValueError) as exc:
+            raise ValueError(f"cannot parse URDF {path}: {exc}") from None
+        return cls(model, tip_frame, gravity=gravity, source=path)
+
+    def copy(self) -> "RobotModel":
+        """Same description, own scratch space (for another thread or node)."""
+        out = RobotModel(self.model, self.tip_frame, gravity=self.gravity_enabled, source=self.source)
+        if hasattr(self, "two_link_parameters"):
+            out.two_link_parameters = self.two_link_parameters
+        return out
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n(self) -> int:
+        """Degrees of freedom."""
+        return self.model.nv
+
+    def set_gravity(self, enabled: bool) -> None:
+        self.gravity_enabled = bool(enabled)
+        self.model.gravity = pin.Motion(GRAVITY if enabled else _NO_GRAVITY)
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """g = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
+        M = pin.crba(self._model0, self._data0, q).copy()
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """C(q, qdot) qdot = Gamma_ijk qdot^j qdot^k (lowered index), gravity excluded."""
+        return pin.rnea(self._model0, self._data0, q, qdot, self._zero).copy()
+
+    def coriolis_matrix(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Pinocchio's C(q, qdot): C qdot = coriolis(q, qdot) and dM/dt = C + C' (M_dot - 2C skew)."""
+        return pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot).copy()
+
+    def christoffel(self, q: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
+        u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k)."""
+        return 0.25 * (self.coriolis(q, u + v) - self.coriolis(q, u - v))
+
+    def mass_matrix_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """D_v M = sum_k dM/dq^k v^k (the time derivative of M along velocity v)."""
+        C = self.coriolis_matrix(q, v)
+        return C + C.T
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """G(q) (zero while gravity is off)."""
+        if not self.gravity_enabled:
+            return np.zeros(self.n)
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """qddot from M qddot + C qdot + G = tau (ABA)."""
+        return pin.aba(self.model, self.data, q, qdot, tau)
+
+    def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
+        """U_k = 1/2 qdot' M(q) qdot, eq. (7)."""
+        return 0.5 * float(qdot @ self.mass_matrix(q) @ qdot)
+
+    # ------------------------------------------------------------------ kinematics
+    def tip_position(self, q: np.ndarray) -> np.ndarray:
+        """Tip position in the base frame, 3-vector."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation.copy()
+
+    def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Linear part (3 x n) of the tip Jacobian, expressed in the base frame."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.tip_frame_id,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return J[:3].copy()
+
+    def tip_jacobian_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dJ/dt along velocity v (3 x n): sum_k dJ/dq^k v^k, linear part, base frame."""
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
+        pin.updateFramePlacements(self.model, self.data)
+        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tip_frame_id,
+                                               pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return dJ[:3].copy()
+
+    def link_positions(self, q: np.ndarray) -> np.ndarray:
+        """Positions of every joint and of the tip ((n+1) x 3), for drawing the arm."""
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        pts = [self.data.oMi[i].translation.copy() for i in range(1, self.model.njoints)]
+        pts.append(self.data.oMf[self.tip_frame_id].translation.copy())
+        return np.array(pts)
+
+    def describe(self) -> str:
+        return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"

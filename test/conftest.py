@@ -1,0 +1,34 @@
+"""Shared fixtures. DDS isolation: every test session gets its own domain id and localhost-only
+discovery, so runs on the same machine (or network) never see each other."""
+
+import os
+import pathlib
+import random
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+if "PCR_TEST_DOMAIN_ID" not in os.environ:
+    # 0-101 and 215-232 are the valid Fast DDS domains on Linux; stay in 1..100, away from 0 (the default).
+    os.environ["PCR_TEST_DOMAIN_ID"] = str(random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), "little")).randint(1, 100))
+os.environ["ROS_DOMAIN_ID"] = os.environ["PCR_TEST_DOMAIN_ID"]
+
+# The paper-reproduction scenarios (issue 5): q1 absolute, q2 relative, SI units.
+FIG6_Q0 = np.array([-0.39082085365120567, 2.636232143305636])
+FIG6_QDOT0 = np.array([-0.26619171407038844, -1.9939784398750986])
+FIG7_Q0 = np.array([0.034321619544536386, 1.0121957614520958])
+FIG7_QDOT0 = np.array([0.04689595420670214, 0.45674046827796966])
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20041)
+
+
+@pytest.fixture
+def arm():
+    from passive_compensation_ros import RobotModel
+    return RobotModel.two_link()

@@ -1,0 +1,57 @@
+"""The plant integrator: accuracy that the energy figures can rely on."""
+
+import numpy as np
+import pytest
+
+from conftest import FIG6_Q0, FIG6_QDOT0
+from passive_compensation_ros import ConstantField, PassiveController, RK4Integrator, RobotModel, simulate
+
+
+def test_free_motion_conserves_energy(arm):
+    """tau = 0 for 20 s at 1 kHz: RK4's global error ~ (h)^4 * 20 s -> drift far below 1e-9."""
+    t, Q, V, _ = simulate(arm, None, FIG6_Q0, FIG6_QDOT0, 20.0, 1000.0)
+    ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
+    assert np.ptp(ek) / ek[0] < 1e-9
+
+
+def test_rk4_is_fourth_order(arm):
+    """Halving h divides the error of a 1 s run by ~2^4 = 16 (reference: h/64)."""
+    tau = np.array([0.3, -0.2])
+
+    def run(h):
+        integ = RK4Integrator(arm, h)
+        q, v = FIG6_Q0.copy(), FIG6_QDOT0.copy()
+        for _ in range(int(round(1.0 / h))):
+            q, v = integ.step(q, v, tau)
+        return np.concatenate([q, v])
+
+    ref = run(1e-3 / 64)
+    e1 = np.abs(run(1e-2) - ref).max()
+    e2 = np.abs(run(5e-3) - ref).max()
+    assert 12 < e1 / e2 < 20
+
+
+def test_zero_order_hold_work_is_tau_dot_dq(arm):
+    """Under a held torque the energy exchanged over a step is exactly tau . (q1 - q0)."""
+    integ = RK4Integrator(arm, 1e-3)
+    tau = np.array([0.7, -1.1])
+    q0, v0 = FIG6_Q0, FIG6_QDOT0
+    q1, v1 = integ.step(q0, v0, tau)
+    dE = arm.kinetic_energy(q1, v1) - arm.kinetic_energy(q0, v0)
+    assert dE == pytest.approx(tau @ (q1 - q0), abs=1e-13)   # RK4 local error ~h^5 = 1e-15
+
+
+def test_sampled_closed_loop_drift_is_first_order_in_the_period(arm):
+    """Zero-order hold breaks power continuity at O(h): 10x the rate, ~10x less drift (issue 5)."""
+    ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    drift = {}
+    for rate in (100.0, 1000.0):
+        _, Q, V, _ = simulate(arm, ctrl, FIG6_Q0, FIG6_QDOT0, 5.0, rate)
+        ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
+        drift[rate] = np.abs(ek - ek[0]).max() / ek[0]
+    assert 5 < drift[100.0] / drift[1000.0] < 20
+
+
+def test_bad_step():
+    with pytest.raises(ValueError, match="integration step"):
+        RK4Integrator(RobotModel.two_link(), 0.0)

@@ -1,0 +1,135 @@
+"""RobotModel: Pinocchio against closed forms, and the geometric identities the controller relies on."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from passive_compensation_ros import RobotModel
+
+
+def closed_form_mass_matrix(q, l1=1.0, l2=1.0, m1=1.0, m2=1.0):
+    """Textbook M(q) of the planar two-link arm of uniform rods (q2 relative)."""
+    I1, I2 = m1 * l1 ** 2 / 12, m2 * l2 ** 2 / 12
+    c1, c2 = l1 / 2, l2 / 2
+    c = math.cos(q[1])
+    m11 = I1 + I2 + m1 * c1 ** 2 + m2 * (l1 ** 2 + c2 ** 2 + 2 * l1 * c2 * c)
+    m12 = I2 + m2 * (c2 ** 2 + l1 * c2 * c)
+    m22 = I2 + m2 * c2 ** 2
+    return np.array([[m11, m12], [m12, m22]])
+
+
+def test_mass_matrix_matches_closed_form(rng):
+    for l1, l2, m1, m2 in [(1, 1, 1, 1), (0.7, 1.3, 1.5, 0.7)]:
+        model = RobotModel.two_link(l1, l2, m1, m2)
+        for q in rng.uniform(-4, 4, size=(200, 2)):
+            # 1e-12: both are a handful of floating-point operations on O(1) numbers.
+            np.testing.assert_allclose(model.mass_matrix(q), closed_form_mass_matrix(q, l1, l2, m1, m2),
+                                       rtol=0, atol=1e-12)
+
+
+def test_urdf_equals_builtin_arm(rng):
+    a = RobotModel.from_urdf(ROOT / "urdf" / "two_link.urdf")
+    b = RobotModel.two_link()
+    assert a.joint_names == ["joint1", "joint2"] and a.tip_frame == "tip"
+    for q in rng.uniform(-4, 4, size=(50, 2)):
+        np.testing.assert_allclose(a.mass_matrix(q), b.mass_matrix(q), atol=1e-12)
+        np.testing.assert_allclose(a.tip_position(q), b.tip_position(q), atol=1e-12)
+
+
+def test_tip_kinematics_closed_form(arm, rng):
+    for q in rng.uniform(-4, 4, size=(50, 2)):
+        x = math.cos(q[0]) + math.cos(q[0] + q[1])
+        y = math.sin(q[0]) + math.sin(q[0] + q[1])
+        np.testing.assert_allclose(arm.tip_position(q), [x, y, 0.0], atol=1e-12)
+        J = np.array([[-math.sin(q[0]) - math.sin(q[0] + q[1]), -math.sin(q[0] + q[1])],
+                      [math.cos(q[0]) + math.cos(q[0] + q[1]), math.cos(q[0] + q[1])]])
+        np.testing.assert_allclose(arm.tip_jacobian(q)[:2], J, atol=1e-12)
+
+
+def test_jacobian_derivative_against_finite_difference(arm, rng):
+    eps = 1e-6  # central difference: truncation ~eps^2 = 1e-12, rounding ~1e-16/eps = 1e-10
+    for q, v in zip(rng.uniform(-3, 3, size=(20, 2)), rng.normal(size=(20, 2))):
+        fd = (arm.tip_jacobian(q + eps * v) - arm.tip_jacobian(q - eps * v)) / (2 * eps)
+        np.testing.assert_allclose(arm.tip_jacobian_derivative(q, v), fd, atol=1e-8)
+
+
+def test_coriolis_matrix_identities(rng):
+    """C v = Gamma(v, v) (RNEA), and dM/dt - 2C is skew: the identity fields.py relies on."""
+    for model in (RobotModel.two_link(), RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])):
+        n = model.n
+        eps = 1e-6
+        for q, v in zip(rng.uniform(-3, 3, size=(30, n)), rng.normal(size=(30, n))):
+            C = model.coriolis_matrix(q, v)
+            np.testing.assert_allclose(C @ v, model.coriolis(q, v), atol=1e-12)
+            Mdot_fd = (model.mass_matrix(q + eps * v) - model.mass_matrix(q - eps * v)) / (2 * eps)
+            np.testing.assert_allclose(model.mass_matrix_derivative(q, v), Mdot_fd, atol=1e-8)
+            N = model.mass_matrix_derivative(q, v) - 2 * C
+            np.testing.assert_allclose(N, -N.T, atol=1e-12)
+
+
+def levi_civita_fd(model, q, u, v, eps=1e-6):
+    """Gamma_ljk u^j v^k from the standard formula 1/2 (dg_lj/dq^k + dg_lk/dq^j - dg_jk/dq^l),
+    with dg/dq^k by central differences."""
+    n = model.n
+    dg = np.empty((n, n, n))  # dg[k] = dM/dq^k
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = eps
+        dg[k] = (model.mass_matrix(q + e) - model.mass_matrix(q - e)) / (2 * eps)
+    out = np.zeros(n)
+    for l in range(n):
+        for j in range(n):
+            for k in range(n):
+                out[l] += 0.5 * (dg[k][l, j] + dg[j][l, k] - dg[l][j, k]) * u[j] * v[k]
+    return out
+
+
+def test_christoffel_symbols_are_levi_civita(rng):
+    for model in (RobotModel.two_link(), RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])):
+        n = model.n
+        for q, u, v in zip(rng.uniform(-3, 3, size=(20, n)), rng.normal(size=(20, n)), rng.normal(size=(20, n))):
+            G = model.christoffel(q, u, v)
+            np.testing.assert_allclose(G, model.christoffel(q, v, u), atol=1e-13)  # symmetric connection
+            np.testing.assert_allclose(G, levi_civita_fd(model, q, u, v), atol=1e-8)
+
+
+def test_metric_compatibility_identity_5(rng):
+    """(5): L_u <v, w> = <nabla_u v, w> + <v, nabla_u w> for coordinate-constant v, w, for which
+    nabla_u v = Gamma(u, v); the left side is v' (D_u M) w. Exact algebra: 1e-12."""
+    model = RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])
+    for q, u, v, w in zip(*(rng.normal(size=(30, 3)) for _ in range(4))):
+        lhs = v @ model.mass_matrix_derivative(q, u) @ w
+        rhs = model.christoffel(q, u, v) @ w + v @ model.christoffel(q, u, w)
+        assert abs(lhs - rhs) <= 1e-12 * (1 + abs(lhs))
+
+
+def test_gravity_switch(rng):
+    off = RobotModel.two_link()
+    on = RobotModel.two_link(gravity=True)
+    q = np.array([0.3, 0.4])
+    assert np.all(off.gravity_torque(q) == 0)
+    # Gravity along -z, the arm moves in the x-y plane: no gravity torque about z either way.
+    np.testing.assert_allclose(on.gravity_torque(q), 0.0, atol=1e-12)
+    assert on.gravity_enabled and not off.gravity_enabled
+
+
+def test_kinetic_energy(arm, rng):
+    for q, v in zip(rng.uniform(-3, 3, size=(10, 2)), rng.normal(size=(10, 2))):
+        assert arm.kinetic_energy(q, v) == pytest.approx(0.5 * v @ closed_form_mass_matrix(q) @ v, abs=1e-12)
+
+
+def test_bad_models(tmp_path):
+    with pytest.raises(FileNotFoundError, match="URDF not found"):
+        RobotModel.from_urdf(tmp_path / "missing.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot")
+    with pytest.raises(ValueError, match="cannot parse URDF"):
+        RobotModel.from_urdf(bad)
+    with pytest.raises(ValueError, match="length 1 must be a finite number > 0"):
+        RobotModel.two_link(l1=-1.0)
+    with pytest.raises(ValueError, match="mass 2"):
+        RobotModel.two_link(m2=float("nan"))
+    with pytest.raises(ValueError, match="tip frame 'nope'"):
+        RobotModel.from_urdf(ROOT / "urdf" / "two_link.urdf", tip_frame="nope")
