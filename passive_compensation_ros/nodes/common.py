@@ -1,0 +1,190 @@
+"""What the node shells share: parameter declaration, the robot model from parameters, the executor,
+QoS, message checks, and the console-script runner. Everything here translates between ROS and the
+ROS-free core; no control math."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy
+
+from ..model import RobotModel
+
+#: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
+#: (SystemDefaultsQoS), and what lockstep needs (a lost state would cost a timeout).
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = STATE_QOS
+
+
+class ConfigError(Exception):
+    """A start-up parameter or file is wrong; the message names it. Nodes exit with status 2."""
+
+
+def make_executor(context=None):
+    """The one place the executor is chosen. EventsExecutor ran a two-node ping-pong ~7x faster than
+    SingleThreadedExecutor here; set PCR_EXECUTOR=single to compare."""
+    if os.environ.get("PCR_EXECUTOR", "events") == "single":
+        return rclpy.executors.SingleThreadedExecutor(context=context)
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
+
+
+# ---------------------------------------------------------------------- parameters
+_TYPE_OF_DEFAULT = {bool: Parameter.Type.BOOL, int: Parameter.Type.INTEGER, float: Parameter.Type.DOUBLE,
+                    str: Parameter.Type.STRING}
+
+
+def declare(node, name: str, default, description: str, *, read_only: bool = False, constraints: str = "",
+            array_of=None):
+    """Declare a statically typed parameter. An integer in YAML where a double is expected
+    (``beta: 2``, ``w: [1, -2]``) is accepted as the double it means; any other type mismatch is a
+    ConfigError that names the parameter."""
+    if array_of is not None:
+        ptype = {float: Parameter.Type.DOUBLE_ARRAY, str: Parameter.Type.STRING_ARRAY}[array_of]
+    else:
+        ptype = _TYPE_OF_DEFAULT[type(default)]
+    desc = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
+    overrides = getattr(node, "_parameter_overrides", {})
+    ov = overrides.get(name)
+    if ov is not None:
+        if ptype == Parameter.Type.DOUBLE and ov.type_ == Parameter.Type.INTEGER:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
+        elif ptype == Parameter.Type.DOUBLE_ARRAY and ov.type_ == Parameter.Type.INTEGER_ARRAY:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value])
+    try:
+        if array_of is not None and not default:
+            node.declare_parameter(name, ptype, desc)
+        else:
+            node.declare_parameter(name, default, desc)
+    except InvalidParameterTypeException:
+        got = overrides.get(name)
+        raise ConfigError(f"parameter '{name}' must be of type {ptype.name.lower()}, got "
+                          f"{got.type_.name.lower() if got is not None else '?'} "
+                          f"{got.value if got is not None else ''!r}") from None
+
+
+def value(node, name: str):
+    """A parameter's value; an uninitialized (empty-array) parameter reads as []."""
+    try:
+        v = node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return []
+    return list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
+
+
+def check_no_unknown_parameters(node) -> None:
+    """rclpy silently ignores overrides for undeclared names; a typo in a YAML file should not be."""
+    overrides = getattr(node, "_parameter_overrides", {})
+    unknown = sorted(n for n in overrides if not node.has_parameter(n))
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) for node '{node.get_name()}': {', '.join(unknown)} "
+                          f"(declared: {', '.join(sorted(node._parameters))})")
+
+
+def declare_model_parameters(node) -> None:
+    declare(node, "model.urdf", "", "URDF of the robot; '' = the built-in benchmark two-link arm", read_only=True)
+    declare(node, "model.tip_frame", "", "frame whose position the task-space potential uses; '' = the last frame",
+            read_only=True)
+    declare(node, "model.link_lengths", [1.0, 1.0], "built-in arm: link lengths [m]", read_only=True,
+            array_of=float, constraints="> 0")
+    declare(node, "model.link_masses", [1.0, 1.0], "built-in arm: link masses [kg] (uniform rods, I = m l^2/12)",
+            read_only=True, array_of=float, constraints="> 0")
+    declare(node, "model.gravity", False, "gravity along -z in the model (eq. 8 assumes it compensated)",
+            read_only=True)
+
+
+def model_from_parameters(node) -> RobotModel:
+    urdf = value(node, "model.urdf")
+    tip = value(node, "model.tip_frame") or None
+    gravity = value(node, "model.gravity")
+    try:
+        if urdf:
+            if not os.path.isabs(urdf) and not os.path.exists(urdf):
+                urdf = _share_path(urdf)
+            return RobotModel.from_urdf(urdf, tip, gravity=gravity)
+        lengths = value(node, "model.link_lengths")
+        masses = value(node, "model.link_masses")
+        if len(lengths) == 2 and len(masses) == 2:
+            model = RobotModel.two_link(*lengths, *masses, gravity=gravity)
+        else:
+            model = RobotModel.planar(lengths, masses, gravity=gravity)
+        if tip and tip != model.tip_frame:
+            raise ValueError(f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')")
+        return model
+    except (ValueError, FileNotFoundError) as exc:
+        raise ConfigError(f"robot model: {exc}") from None
+
+
+def _share_path(relative: str) -> str:
+    """Resolve a path such as 'urdf/two_link.urdf' in the installed package share (ROS install) or the
+    source tree (venv)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        p = os.path.join(get_package_share_directory("passive_compensation_ros"), relative)
+        if os.path.exists(p):
+            return p
+    except Exception:  # noqa: BLE001 - not installed through colcon: fall back to the source tree
+        pass
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), relative)
+
+
+def finite_array(name: str, values, n: int) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if v.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got {v.size}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+    return v
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns: int, stamp) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+# ---------------------------------------------------------------------- console scripts
+def run(node_factory, args=None) -> int:
+    """Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
+    A ConfigError prints one clear line and exits 2 (no traceback)."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        try:
+            node = node_factory()
+        except ConfigError as exc:
+            print(f"[ERROR] {exc}", file=sys.stderr)
+            return 2
+        executor = make_executor()
+        executor.add_node(node)
+        done = getattr(node, "finished", None)
+        # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
+        # EventsExecutor across processes here, and a short timeout keeps SIGINT/SIGTERM responsive.
+        while rclpy.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def isfinite_all(x) -> bool:
+    return all(math.isfinite(v) for v in x)

@@ -1,0 +1,212 @@
+"""passive_controller: on each joint_states message, tau = PassiveController.torque(q, qdot) (eq. 12 or
+14) published on effort_controller/commands in the order of the ``joints`` parameter, plus one
+passive_controller/energy message per sample.
+
+The energy message is a std_msgs/Float64MultiArray whose layout.dim[0].label lists the field names
+(``ENERGY_FIELDS``), so a recording explains itself; data[i] is the value of field i.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ..control import DEFAULT_W_MIN, PassiveController
+from ..fields import ConstantField, PotentialField
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
+                     declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
+
+#: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
+ENERGY_FIELDS = (
+    "t",             # header.stamp of the joint_states sample [s]
+    "kinetic",       # U_k = 1/2 <qdot, qdot>, eq. (7), in the controller's model
+    "kinetic_w",     # 1/2 alpha^2 <w, w>: along w (NaN where |w| < w_min)
+    "kinetic_p",     # 1/2 <p, p>: across w (NaN where |w| < w_min)
+    "potential",     # U
+    "total",         # U_k + U
+    "power",         # <tau | qdot> of the published command
+    "power_a",       # <tau_a | qdot>: zero by eq. (12) (power continuity), up to rounding
+    "beta0",         # beta_0(q), eq. (13) (inf where |w| < w_min)
+    "beta",          # the beta in use
+    "w_norm",        # |w|
+    "switched_off",  # 1 if |w| < w_min (footnote 1): tau_a = 0
+    "limited",       # 1 if the torque limit scaled the command
+    "enabled",       # 1 if tau_a is on
+)
+
+PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
+                   "enabled")
+
+
+class PassiveControllerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("passive_controller", **kwargs)
+        declare_model_parameters(self)
+        declare(self, "beta", 1.5, "convergence gain of eq. (12); Theorem 2 needs beta > beta_0 (eq. 13)",
+                constraints="> 0")
+        declare(self, "field.type", "constant", "'constant' (eq. 12 with w = field.w) or 'potential' (eq. 14, "
+                "w = g^-1 dU)")
+        declare(self, "field.w", [1.0, -2.0], "constant field w, one entry per joint, nonzero", array_of=float)
+        declare(self, "potential.target", [0.0, 1.0], "task-space minimum of U [m] (tip x, y)", array_of=float)
+        declare(self, "potential.mu", 1.0, "Hessian of U at the minimum = mu g (Section V)", constraints="> 0")
+        declare(self, "w_min", DEFAULT_W_MIN, "|w| below which tau_a is switched off (paper footnote 1)",
+                constraints=">= 0")
+        declare(self, "torque_limit", 0.0, "max |tau_i| [N m], 0 = off; scales the whole vector (keeps power "
+                "continuity)", constraints=">= 0")
+        declare(self, "enabled", True, "false: tau_a off, only -dU (and gravity compensation) commanded")
+        declare(self, "joints", [], "command order (the effort controller's joints); [] = the model's joints",
+                read_only=True, array_of=str)
+        declare(self, "state_timeout", 0.5, "no joint_states for this long [s, wall]: report it (never a stale "
+                "command)", read_only=True, constraints="> 0")
+        declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
+        check_no_unknown_parameters(self)
+
+        self.model = model_from_parameters(self)
+        self.joints = value(self, "joints") or list(self.model.joint_names)
+        unknown = [j for j in self.joints if j not in self.model.joint_names]
+        if unknown or sorted(self.joints) != sorted(self.model.joint_names):
+            raise ConfigError(f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
+                              f"{self.model.joint_names}")
+        # Command order -> model index.
+        self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
+        try:
+            self.controller = self._build({})
+        except ValueError as exc:
+            raise ConfigError(f"parameter {exc}") from None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.state_timeout = value(self, "state_timeout")
+        self.publish_energy = value(self, "publish_energy")
+        self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+        self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
+        self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
+        self.cmd = Float64MultiArray()
+        self.cmd.layout.dim = [MultiArrayDimension(label="joints:" + ",".join(self.joints), size=len(self.joints),
+                                                   stride=len(self.joints))]
+        self.energy = Float64MultiArray()
+        self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=len(ENERGY_FIELDS),
+                                                      stride=len(ENERGY_FIELDS))]
+        self._name_map = (None, None)     # (names tuple, index array) of the last JointState layout
+        self.last_stamp_ns = None
+        self.last_state_wall = None
+        self.silent = False
+        self.stats = {"commands": 0, "refused": 0}
+        self.create_timer(self.state_timeout / 2, self._watch_state)
+        self.get_logger().info(f"{self.model.describe()}; field {self.controller.field!r}, beta = "
+                               f"{self.controller.beta:g}; commands in order {self.joints}")
+
+    # ------------------------------------------------------------------ parameters
+    def _build(self, changes: dict) -> PassiveController:
+        """A new PassiveController from the current parameters overlaid with ``changes``; raises
+        ValueError with a reason a person understands."""
+        p = {name: changes[name] if name in changes else value(self, name) for name in PARAMETERS_LIVE}
+        kind = p["field.type"]
+        if kind == "constant":
+            field = ConstantField(p["field.w"])
+        elif kind == "potential":
+            field = PotentialField.task_space_quadratic(self.model, p["potential.target"], p["potential.mu"])
+        else:
+            raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
+        # Every ValueError of the core names the parameter it is about (field.w, beta, ...).
+        return PassiveController(self.model, field, p["beta"], w_min=p["w_min"],
+                                 torque_limit=p["torque_limit"] or None, enabled=p["enabled"])
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in PARAMETERS_LIVE}
+        if not changes:
+            return SetParametersResult(successful=True)
+        for name, v in changes.items():
+            if isinstance(v, float) and not math.isfinite(v):
+                return SetParametersResult(successful=False, reason=f"{name} must be finite, got {v}")
+        try:
+            ctrl = self._build(changes)
+        except ValueError as exc:
+            self.get_logger().warning(f"parameter change refused: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.)
+        self.controller = ctrl
+        self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ the loop
+    def _indices(self, names):
+        """Model-order indices of the model's joints in a JointState's name list (by name, not position)."""
+        key = tuple(names)
+        if key == self._name_map[0]:
+            return self._name_map[1]
+        missing = [j for j in self.model.joint_names if j not in key]
+        if missing:
+            return f"joint_states lacks joint(s) {missing} (has {list(key)})"
+        if len(set(key)) != len(key):
+            return f"joint_states has duplicate names {list(key)}"
+        idx = np.array([key.index(j) for j in self.model.joint_names])
+        self._name_map = (key, idx)
+        return idx
+
+    def _refuse(self, problem: str):
+        self.stats["refused"] += 1
+        self.get_logger().error(f"refused joint_states: {problem}; no command published", throttle_duration_sec=1.0)
+
+    def _on_state(self, msg: JointState):
+        idx = self._indices(msg.name)
+        if isinstance(idx, str):
+            return self._refuse(idx)
+        n_names = len(msg.name)
+        if len(msg.position) != n_names or len(msg.velocity) != n_names:
+            return self._refuse(f"{n_names} names but {len(msg.position)} positions and {len(msg.velocity)} "
+                                "velocities (the controller needs both)")
+        q = np.asarray(msg.position)[idx]
+        qdot = np.asarray(msg.velocity)[idx]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
+            return self._refuse(f"non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}")
+        stamp = stamp_to_ns(msg.header.stamp)
+        now = time.monotonic()
+        if (self.last_stamp_ns is not None and stamp < self.last_stamp_ns
+                and now - self.last_state_wall < self.state_timeout):
+            return self._refuse(f"stamp {stamp * 1e-9:.6f} s is older than the last one "
+                                f"({self.last_stamp_ns * 1e-9:.6f} s)")
+        self.last_stamp_ns = stamp
+        self.last_state_wall = now
+        if self.silent:
+            self.silent = False
+            self.get_logger().info("joint_states resumed: commanding again")
+
+        ctrl = self.controller
+        try:
+            terms = ctrl.evaluate(q, qdot)
+        except (ValueError, FloatingPointError) as exc:
+            return self._refuse(str(exc))
+        self.cmd.data = terms.tau[self.cmd_index].tolist()
+        self.cmd_pub.publish(self.cmd)
+        self.stats["commands"] += 1
+        if self.publish_energy:
+            self._publish_energy(ctrl, stamp, q, qdot, terms)
+
+    def _publish_energy(self, ctrl, stamp_ns, q, qdot, terms):
+        e = ctrl.energies(q, qdot)
+        beta0 = ctrl.beta0(q)
+        self.energy.data = [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
+                            float(terms.tau @ qdot), float(terms.tau_a @ qdot), beta0, ctrl.beta, terms.w_norm,
+                            float(terms.switched_off), float(terms.limited), float(ctrl.enabled)]
+        self.energy_pub.publish(self.energy)
+
+    def _watch_state(self):
+        if (not self.silent and self.last_state_wall is not None
+                and time.monotonic() - self.last_state_wall > self.state_timeout):
+            self.silent = True
+            self.get_logger().warning(f"no joint_states for {self.state_timeout:g} s: not commanding until they "
+                                      "resume")
+
+
+def main(args=None):
+    raise SystemExit(run(PassiveControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,239 @@
+"""robot_sim: the simulated arm. Integrates M(q) qddot + C(q, qdot) qdot = tau_cmd + tau_e (eqs. 8-9)
+with the core's RK4, holding each command over one step (zero-order hold), and publishes
+sensor_msgs/JointState and /clock.
+
+Modes
+  lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic and as
+            fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero torque, warn.
+  realtime  a wall-clock timer at ``rate_hz`` steps with the latest command; a command older than
+            ``command_timeout`` is replaced by zero torque.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..integration import RK4Integrator
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
+                     declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
+
+
+class RobotSim(Node):
+    def __init__(self, **kwargs):
+        super().__init__("robot_sim", **kwargs)
+        declare_model_parameters(self)
+        declare(self, "initial.q", [], "initial joint positions [rad]; [] = zeros", read_only=True, array_of=float)
+        declare(self, "initial.qdot", [], "initial joint velocities [rad/s]; [] = zeros", read_only=True,
+                array_of=float)
+        declare(self, "rate_hz", 1000.0, "integration and publishing rate [Hz]", read_only=True, constraints="> 0")
+        declare(self, "substeps", 1, "RK4 steps per sample", read_only=True, constraints=">= 1")
+        declare(self, "mode", "lockstep", "'lockstep' (wait for each command) or 'realtime' (wall-clock timer)",
+                read_only=True)
+        declare(self, "duration", 0.0, "stop after this much sim time [s]; 0 = run until shut down",
+                read_only=True, constraints=">= 0")
+        declare(self, "lockstep_timeout", 1.0, "lockstep: wall time to wait for a command before stepping with "
+                "zero torque [s]", read_only=True, constraints="> 0")
+        declare(self, "command_timeout", 0.05, "realtime: a command older than this (wall) [s] is replaced by "
+                "zero torque", read_only=True, constraints="> 0")
+        declare(self, "max_command", 1000.0, "commands with any |tau_i| above this [N m] are refused (zero torque "
+                "applied)", read_only=True, constraints="> 0")
+        declare(self, "disturbance.start", [], "scripted pulses: start times [s]", read_only=True, array_of=float)
+        declare(self, "disturbance.duration", [], "scripted pulses: durations [s]", read_only=True, array_of=float)
+        declare(self, "disturbance.torque", [], "scripted pulses: n torques per pulse, concatenated [N m]",
+                read_only=True, array_of=float)
+        declare(self, "disturbance_topic.enabled", True, "accept external torques on the 'disturbance' topic")
+        declare(self, "disturbance_topic.hold", 0.1, "a 'disturbance' message acts for this much sim time [s]",
+                constraints="> 0")
+        check_no_unknown_parameters(self)
+
+        self.model = model_from_parameters(self)
+        n = self.n = self.model.n
+        try:
+            self.q = finite_array("initial.q", value(self, "initial.q") or [0.0] * n, n)
+            self.qdot = finite_array("initial.qdot", value(self, "initial.qdot") or [0.0] * n, n)
+        except ValueError as exc:
+            raise ConfigError(f"parameter {exc}") from None
+        self.rate_hz = value(self, "rate_hz")
+        if not self.rate_hz > 0:
+            raise ConfigError(f"parameter 'rate_hz' must be > 0, got {self.rate_hz}")
+        self.dt = 1.0 / self.rate_hz
+        self.mode = value(self, "mode")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ConfigError(f"parameter 'mode' must be 'lockstep' or 'realtime', got '{self.mode}'")
+        self.duration = value(self, "duration")
+        self.steps_total = int(round(self.duration * self.rate_hz)) if self.duration > 0 else None
+        self.max_command = value(self, "max_command")
+        self.pulses = self._pulses_from_parameters()
+        try:
+            self.integrator = RK4Integrator(self.model, self.dt, value(self, "substeps"))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+
+        self.k = 0                        # sample index: t_k = k / rate_hz
+        self.applied = np.zeros(n)        # actuator torque over the step that ended at t_k
+        self.latest = None                # realtime: (torque, wall time received)
+        self.topic_disturbance = np.zeros(n)
+        self.topic_disturbance_until = -1  # sample index until which it acts (exclusive)
+        self.waiting_since = None         # lockstep: wall time the pending state was published
+        self.finished = Future()
+        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0}
+
+        self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self._on_command,
+                                                COMMAND_QOS)
+        self.create_subscription(Float64MultiArray, "disturbance", self._on_disturbance, 10)
+        self.msg = JointState()
+        self.msg.name = list(self.model.joint_names)
+        self.clock = Clock()
+
+        if self.mode == "lockstep":
+            self.lockstep_timeout = value(self, "lockstep_timeout")
+            self._start_timer = self.create_timer(0.01, self._try_start)
+            self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
+        else:
+            self.command_timeout = value(self, "command_timeout")
+            self._publish_state()
+            self.create_timer(self.dt, self._realtime_tick)
+        self.get_logger().info(
+            f"{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz"
+            + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)")
+
+    # ------------------------------------------------------------------ parameters
+    def _pulses_from_parameters(self):
+        start = value(self, "disturbance.start")
+        dur = value(self, "disturbance.duration")
+        torque = value(self, "disturbance.torque")
+        if len(dur) != len(start) or len(torque) != self.n * len(start):
+            raise ConfigError(
+                f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' ({len(dur)}) "
+                f"and 'disturbance.torque' ({len(torque)} = {self.n} per pulse expected) do not fit together")
+        pulses = []
+        for i, (s, d) in enumerate(zip(start, dur)):
+            tau = np.array(torque[i * self.n:(i + 1) * self.n])
+            if not (np.isfinite(s) and np.isfinite(d) and d > 0 and np.all(np.isfinite(tau))):
+                raise ConfigError(f"disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} "
+                                  "must be finite")
+            # Active on the steps whose start t_k lies in [start, start + duration): sample indices.
+            k0 = int(np.ceil(s * self.rate_hz - 1e-6))
+            k1 = int(np.ceil((s + d) * self.rate_hz - 1e-6))
+            pulses.append((k0, k1, tau))
+        return pulses
+
+    # ------------------------------------------------------------------ inputs
+    def _check_command(self, data):
+        if len(data) != self.n:
+            return None, f"command has {len(data)} entries, expected {self.n} ({', '.join(self.model.joint_names)})"
+        tau = np.array(data, dtype=float)
+        if not np.all(np.isfinite(tau)):
+            return None, f"command is not finite: {tau.tolist()}"
+        if np.max(np.abs(tau)) > self.max_command:
+            return None, f"command {tau.tolist()} exceeds max_command = {self.max_command:g} N m"
+        return tau, None
+
+    def _on_command(self, msg: Float64MultiArray):
+        tau, problem = self._check_command(msg.data)
+        if problem is not None:
+            self.stats["rejected"] += 1
+            self.get_logger().error(f"refused: {problem}; applying zero torque", throttle_duration_sec=1.0)
+            tau = np.zeros(self.n)
+        if self.mode == "realtime":
+            self.latest = (tau, time.monotonic())
+            return
+        if self.waiting_since is None:
+            self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
+                                      "ignored", throttle_duration_sec=1.0)
+            return
+        self._step(tau)
+
+    def _on_disturbance(self, msg: Float64MultiArray):
+        if not value(self, "disturbance_topic.enabled"):
+            self.get_logger().warning("'disturbance' message ignored: disturbance_topic.enabled is false",
+                                      throttle_duration_sec=5.0)
+            return
+        try:
+            tau = finite_array("disturbance", msg.data, self.n)
+        except ValueError as exc:
+            self.get_logger().error(f"refused: {exc}", throttle_duration_sec=1.0)
+            return
+        self.topic_disturbance = tau
+        self.topic_disturbance_until = self.k + max(1, int(round(value(self, "disturbance_topic.hold") * self.rate_hz)))
+
+    # ------------------------------------------------------------------ the loop
+    def _try_start(self):
+        """Lockstep starts once the controller is matched both ways (it hears the state, we hear it)."""
+        if self.state_pub.get_subscription_count() >= 1 and self.cmd_sub.get_publisher_count() >= 1:
+            self._start_timer.cancel()
+            self.get_logger().info("controller matched: starting lockstep")
+            self._publish_state()
+
+    def _watchdog(self):
+        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.lockstep_timeout:
+            self.stats["timeouts"] += 1
+            self.get_logger().warning(f"lockstep: no command within {self.lockstep_timeout:g} s at t = "
+                                      f"{self.k * self.dt:.3f} s; stepping with zero torque", throttle_duration_sec=2.0)
+            self._step(np.zeros(self.n))
+
+    def _realtime_tick(self):
+        tau = np.zeros(self.n)
+        if self.latest is not None:
+            age = time.monotonic() - self.latest[1]
+            if age <= self.command_timeout:
+                tau = self.latest[0]
+            else:
+                self.stats["timeouts"] += 1
+                self.get_logger().warning(f"realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); "
+                                          "applying zero torque", throttle_duration_sec=2.0)
+        self._step(tau)
+
+    def external_torque(self, k: int) -> np.ndarray:
+        """tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance."""
+        tau_e = np.zeros(self.n)
+        for k0, k1, tau in self.pulses:
+            if k0 <= k < k1:
+                tau_e += tau
+        if k < self.topic_disturbance_until:
+            tau_e += self.topic_disturbance
+        return tau_e
+
+    def _step(self, tau: np.ndarray):
+        if self.finished.done():
+            return
+        self.waiting_since = None
+        self.q, self.qdot = self.integrator.step(self.q, self.qdot, tau + self.external_torque(self.k))
+        self.applied = tau
+        self.k += 1
+        self.stats["steps"] += 1
+        self._publish_state()
+        if self.steps_total is not None and self.k >= self.steps_total:
+            self.get_logger().info(f"duration {self.duration:g} s reached after {self.k} steps "
+                                   f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands)")
+            self.finished.set_result(True)
+
+    def _publish_state(self):
+        ns = round(self.k * 1e9 / self.rate_hz)
+        ns_to_stamp(ns, self.msg.header.stamp)
+        self.msg.position = self.q.tolist()
+        self.msg.velocity = self.qdot.tolist()
+        self.msg.effort = self.applied.tolist()
+        ns_to_stamp(ns, self.clock.clock)
+        self.clock_pub.publish(self.clock)
+        if self.mode == "lockstep" and not (self.steps_total is not None and self.k >= self.steps_total):
+            self.waiting_since = time.monotonic()
+        self.state_pub.publish(self.msg)
+
+
+def main(args=None):
+    raise SystemExit(run(RobotSim, args))
+
+
+if __name__ == "__main__":
+    main()
