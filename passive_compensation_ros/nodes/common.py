@@ -62,7 +62,15 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value])
     try:
         if array_of is not None and not default:
-            node.declare_parameter(name, ptype, desc)
+            # rclpy cannot hold a typed empty array ([] is a BYTE_ARRAY) and a type-only declaration
+            # stays uninitialized, which breaks the get_parameters service (`ros2 param dump`). So an
+            # empty-by-default array is dynamically typed, and value() checks its element type.
+            desc.dynamic_typing = True
+            node.declare_parameter(name, [], desc)
+            v = node.get_parameter(name).value
+            if v is not None and len(v) and not all(isinstance(x, (int, float) if array_of is float else str)
+                                                    and not isinstance(x, bool) for x in v):
+                raise ConfigError(f"parameter '{name}' must be a list of {array_of.__name__}, got {list(v)!r}")
         else:
             node.declare_parameter(name, default, desc)
     except InvalidParameterTypeException:
@@ -188,3 +196,14 @@ def run(node_factory, args=None) -> int:
 
 def isfinite_all(x) -> bool:
     return all(math.isfinite(v) for v in x)
+
+
+def parameters_from_dict(params: dict) -> list:
+    """rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
+    doubles written as integers are fixed by declare() at declaration."""
+    out = []
+    for name, v in params.items():
+        if isinstance(v, list) and len(v) == 0:
+            continue   # an empty array: the parameter keeps its (empty) default
+        out.append(Parameter(name, value=v))
+    return out

@@ -107,12 +107,17 @@ class PassiveControllerNode(Node):
         ValueError with a reason a person understands."""
         p = {name: changes[name] if name in changes else value(self, name) for name in PARAMETERS_LIVE}
         kind = p["field.type"]
-        if kind == "constant":
-            field = ConstantField(p["field.w"])
-        elif kind == "potential":
-            field = PotentialField.task_space_quadratic(self.model, p["potential.target"], p["potential.mu"])
-        else:
+        if kind not in ("constant", "potential"):
             raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
+        # A value is refused when it is set, not later when field.type switches to it: field.w is always
+        # validated, the potential whenever it is in use or being changed.
+        constant = ConstantField(p["field.w"])
+        constant.check(self.model)
+        field = constant
+        if kind == "potential" or any(k.startswith("potential.") for k in changes):
+            potential = PotentialField.task_space_quadratic(self.model, p["potential.target"], p["potential.mu"])
+            if kind == "potential":
+                field = potential
         # Every ValueError of the core names the parameter it is about (field.w, beta, ...).
         return PassiveController(self.model, field, p["beta"], w_min=p["w_min"],
                                  torque_limit=p["torque_limit"] or None, enabled=p["enabled"])

@@ -49,6 +49,10 @@ class RobotSim(Node):
         declare(self, "disturbance.duration", [], "scripted pulses: durations [s]", read_only=True, array_of=float)
         declare(self, "disturbance.torque", [], "scripted pulses: n torques per pulse, concatenated [N m]",
                 read_only=True, array_of=float)
+        declare(self, "wait_for_subscribers", 1, "lockstep starts once joint_states has this many subscribers "
+                "(the controller, plus e.g. a recorder)", read_only=True, constraints=">= 1")
+        declare(self, "wait_for_clock_subscribers", 0, "... and /clock this many (a recorder on sim time)",
+                read_only=True, constraints=">= 0")
         declare(self, "disturbance_topic.enabled", True, "accept external torques on the 'disturbance' topic")
         declare(self, "disturbance_topic.hold", 0.1, "a 'disturbance' message acts for this much sim time [s]",
                 constraints="> 0")
@@ -148,6 +152,8 @@ class RobotSim(Node):
         if self.mode == "realtime":
             self.latest = (tau, time.monotonic())
             return
+        if self.finished.done():
+            return      # the answer to the final state
         if self.waiting_since is None:
             self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
                                       "ignored", throttle_duration_sec=1.0)
@@ -170,7 +176,9 @@ class RobotSim(Node):
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
         """Lockstep starts once the controller is matched both ways (it hears the state, we hear it)."""
-        if self.state_pub.get_subscription_count() >= 1 and self.cmd_sub.get_publisher_count() >= 1:
+        if (self.state_pub.get_subscription_count() >= value(self, "wait_for_subscribers")
+                and self.clock_pub.get_subscription_count() >= value(self, "wait_for_clock_subscribers")
+                and self.cmd_sub.get_publisher_count() >= 1):
             self._start_timer.cancel()
             self.get_logger().info("controller matched: starting lockstep")
             self._publish_state()

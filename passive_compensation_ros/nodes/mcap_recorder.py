@@ -1,0 +1,150 @@
+"""mcap_recorder: records topics to a rosbag2-compatible MCAP file (see ..recording).
+
+Topics are found on the graph (any type whose .msg ships with ROS), subscribed raw (CDR bytes as
+sent, nothing decoded) with a QoS adapted to the publishers' offers, as ``ros2 bag record`` does.
+log_time (= publish_time) is the node's clock: with ``use_sim_time: true`` the sim time of /clock, so that
+``ros2 bag play`` replays a lockstep run at its real-time rate. The parameters of the nodes named in
+``record_parameters_of`` go into MCAP metadata records ``parameters/<node>`` (values as YAML).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import yaml
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..recording import BagWriter
+from .common import ConfigError, check_no_unknown_parameters, declare, run, value
+
+DEFAULT_TOPICS = ["joint_states", "effort_controller/commands", "passive_controller/energy", "disturbance",
+                  "/clock", "/parameter_events"]
+
+
+def message_class(type_name: str):
+    pkg, _, name = type_name.partition("/msg/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+class McapRecorder(Node):
+    def __init__(self, **kwargs):
+        super().__init__("mcap_recorder", **kwargs)
+        declare(self, "path", "run.mcap", "output MCAP file", read_only=True)
+        declare(self, "topics", list(DEFAULT_TOPICS), "topics to record (relative names resolve in the node's "
+                "namespace)", read_only=True, array_of=str)
+        declare(self, "compression", "zstd", "chunk compression: zstd, lz4 or none", read_only=True)
+        declare(self, "chunk_size", 256 * 1024, "bytes per chunk: a hard kill loses at most one chunk",
+                read_only=True)
+        declare(self, "record_parameters_of", ["robot_sim", "passive_controller"], "nodes whose parameters are "
+                "stored as metadata", read_only=True, array_of=str)
+        check_no_unknown_parameters(self)
+        try:
+            self.bag = BagWriter(value(self, "path"), chunk_size=value(self, "chunk_size"),
+                                 compression=value(self, "compression"))
+        except (OSError, ValueError) as exc:
+            raise ConfigError(str(exc)) from None
+        self.wanted = {self.resolve_topic_name(t): t for t in value(self, "topics")}
+        self.subscribed = {}
+        self.param_clients = {n: AsyncParameterClient(self, n) for n in value(self, "record_parameters_of")}
+        self.param_pending = {}
+        self.parameters_recorded = set()
+        self._discover()
+        self.create_timer(0.1, self._discover)
+        self.get_logger().info(f"recording {sorted(self.wanted)} to {self.bag.path}")
+
+    # ------------------------------------------------------------------ topics
+    def _discover(self):
+        types = dict(self.get_topic_names_and_types())
+        for topic in self.wanted:
+            if topic in self.subscribed or topic not in types:
+                continue
+            type_name = types[topic][0]
+            try:
+                cls = message_class(type_name)
+                infos = self.get_publishers_info_by_topic(topic)
+                offered = [i.qos_profile for i in infos]
+                type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
+                cid = self.bag.channel(topic, type_name, offered, type_hash)
+            except (ImportError, AttributeError, FileNotFoundError) as exc:
+                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}", once=True)
+                self.subscribed[topic] = None
+                continue
+            qos = self._adapted_qos(offered)
+            self.subscribed[topic] = self.create_subscription(
+                cls, topic, lambda data, cid=cid: self._on_message(cid, data), qos, raw=True)
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+        self._record_parameters()
+
+    @staticmethod
+    def _adapted_qos(offered):
+        """Reliable only if every publisher offers it; transient-local likewise (ros2 bag record)."""
+        reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+        latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def _on_message(self, cid, data):
+        # publish_time = log_time: the EventsExecutor does not pass the DDS source timestamp to Python.
+        if self.bag.closed:
+            return
+        now = self.get_clock().now().nanoseconds
+        self.bag.write(cid, data, now, now)
+
+    def ready(self, topics) -> bool:
+        """True once each of ``topics`` is subscribed and matched with its publishers."""
+        for t in topics:
+            sub = self.subscribed.get(self.resolve_topic_name(t))
+            if sub is None or sub.get_publisher_count() < 1:
+                return False
+        return True
+
+    # ------------------------------------------------------------------ parameters
+    def _record_parameters(self):
+        for node_name, client in self.param_clients.items():
+            if node_name in self.parameters_recorded or node_name in self.param_pending:
+                continue
+            if not client.services_are_ready():
+                continue
+            fut = client.list_parameters()
+            self.param_pending[node_name] = fut
+            fut.add_done_callback(lambda f, n=node_name: self._got_names(n, f))
+
+    def _got_names(self, node_name, fut):
+        names = list(fut.result().result.names)
+        get = self.param_clients[node_name].get_parameters(names)
+        get.add_done_callback(lambda f: self._got_values(node_name, names, f))
+
+    def _got_values(self, node_name, names, fut):
+        values = {n: yaml.safe_dump(_plain(parameter_value_to_python(v)), default_flow_style=True).strip()
+                  for n, v in zip(names, fut.result().values)}
+        if not self.bag.closed:
+            self.bag.metadata(f"parameters/{node_name}", values)
+        self.parameters_recorded.add(node_name)
+        self.param_pending.pop(node_name, None)
+
+    def close(self):
+        if not self.bag.closed:
+            self.bag.close()
+            self.get_logger().info(f"closed {self.bag.path}: {self.bag.count} messages")
+
+
+def _plain(v):
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (bytes, bytearray)):
+        return list(v)
+    return v
+
+
+def main(args=None):
+    raise SystemExit(run(McapRecorder, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,152 @@
+"""run_scenario: the main job. robot_sim + passive_controller + mcap_recorder in one process, in
+lockstep (as fast as the loop allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the
+figures and metrics.json, and prints a metrics summary.
+
+  run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--rate-hz 1000] [--duration 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import sys
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+
+from .. import analysis, runs, scenario
+from .common import ConfigError, make_executor, parameters_from_dict
+
+
+def _spin_until(executor, predicate, timeout):
+    end = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > end:
+            return False
+        executor.spin_once(timeout_sec=0.01)
+    return True
+
+
+def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, duration: float | None = None,
+        domain_id: int | None = None, figures: bool = True, quiet: bool = False) -> dict:
+    from .mcap_recorder import McapRecorder
+    from .passive_controller import PassiveControllerNode
+    from .robot_sim import RobotSim
+
+    params = scenario.load(config)
+    name = os.path.splitext(os.path.basename(config))[0]
+    out_dir = out_dir or os.path.join("runs", name)
+    os.makedirs(out_dir, exist_ok=True)
+    bag_path = os.path.join(out_dir, "run.mcap")
+    if os.path.exists(bag_path):
+        os.remove(bag_path)
+    sim_p = dict(params.get("robot_sim", {}))
+    sim_p["mode"] = "lockstep"
+    if rate_hz is not None:
+        sim_p["rate_hz"] = float(rate_hz)
+    if duration is not None:
+        sim_p["duration"] = float(duration)
+    if not sim_p.get("duration", 0) > 0:
+        raise ConfigError(f"{config}: robot_sim.duration must be > 0 for a run")
+    # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or --domain-id
+    # override it), so concurrent runs and other ROS graphs never cross-talk.
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if domain_id is None:
+        domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(120, 230))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    executor = make_executor(ctx)
+    nodes = []
+    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+    try:
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
+            params.get("passive_controller", {})))
+        rec = McapRecorder(context=ctx, parameter_overrides=[
+            Parameter("path", value=bag_path), Parameter("use_sim_time", value=True)])
+        nodes += [ctl, rec]
+        for n in nodes:
+            executor.add_node(n)
+        if not _spin_until(executor, lambda: rec.ready(["effort_controller/commands", "passive_controller/energy"]),
+                           20):
+            raise RuntimeError("the recorder did not match the controller's topics within 20 s")
+        # The recorder subscribes to joint_states and /clock, and its sim-time clock to /clock too.
+        sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
+            Parameter("wait_for_subscribers", value=2), Parameter("wait_for_clock_subscribers", value=2)])
+        nodes.append(sim)
+        executor.add_node(sim)
+        t_wall = time.monotonic()
+        last_report = t_wall
+        total = sim.steps_total
+        while not sim.finished.done():
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now - last_report > 2.0:
+                last_report = now
+                say(f"  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p['duration']:g} s "
+                    f"({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real time)")
+            if sim.stats["timeouts"] > 10:
+                raise RuntimeError("the loop is not closing (more than 10 lockstep timeouts)")
+        wall = time.monotonic() - t_wall
+        # Let the recorder take the last messages (the final state and its answer) and the nodes'
+        # parameters, then finalise the file.
+        n_states = sim.k + 1
+
+        def complete():
+            return (all(rec.bag.messages_on(t) >= n_states for t in
+                        ("/joint_states", "/effort_controller/commands", "/passive_controller/energy"))
+                    and {"passive_controller", "robot_sim"} <= rec.parameters_recorded)
+
+        if not _spin_until(executor, complete, 10):
+            say("  warning: the recording may lack the last messages or the parameters")
+        rec.close()
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        ctx.try_shutdown()
+
+    run_ = runs.load(bag_path)
+    s = analysis.series(run_)
+    m = analysis.metrics(run_, s)
+    m["wall_time_s"] = wall
+    m["real_time_factor"] = (sim.k / sim.rate_hz) / wall
+    m["steps_per_second"] = sim.k / wall
+    m["rate_hz"] = sim.rate_hz
+    m["lockstep_timeouts"] = sim.stats["timeouts"]
+    with open(os.path.join(out_dir, "metrics.json"), "w") as f:
+        json.dump(m, f, indent=2)
+    paths = analysis.plot(run_, out_dir, name, s)[0] if figures else []
+    say(f"{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {rec.bag.count} messages)")
+    for p in paths:
+        say(f"  figure {p}")
+    say(analysis.format_metrics(m))
+    return m
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="run_scenario", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("config", nargs="+", help="scenario YAML file(s), e.g. config/fig6_lines.yaml")
+    ap.add_argument("--out", help="output folder (default runs/<scenario>; one scenario only)")
+    ap.add_argument("--rate-hz", type=float, help="override robot_sim.rate_hz")
+    ap.add_argument("--duration", type=float, help="override robot_sim.duration [s]")
+    ap.add_argument("--domain-id", type=int, help="ROS domain id of the run (default: ROS_DOMAIN_ID or random)")
+    ap.add_argument("--no-figures", action="store_true")
+    a = ap.parse_args(argv)
+    if a.out and len(a.config) > 1:
+        ap.error("--out takes one scenario")
+    for cfg in a.config:
+        try:
+            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures)
+        except (ConfigError, scenario.ScenarioError, OSError) as exc:
+            print(f"[ERROR] {exc}", file=sys.stderr)
+            return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,193 @@
+"""rosbag2-compatible MCAP files (ROS-free part): what rosbag2 Jazzy's MCAP storage plugin writes.
+
+- Header profile ``ros2``; one Schema per type: name ``pkg/msg/Type``, encoding ``ros2msg``, data = the
+  root .msg text verbatim, then each dependency once, depth-first in sorted order, each preceded by
+  "\\n" + 80 "=" + "\\nMSG: pkg/Type\\n" (rosbag2_cpp LocalMessageDefinitionSource::get_full_text).
+- Channels: message encoding ``cdr``, metadata ``offered_qos_profiles`` (YAML list with every key,
+  policies as strings, rosbag2 metadata version >= 9) and ``topic_type_hash`` where known.
+- Messages: CDR bytes as received, ``log_time`` / ``publish_time`` in ns.
+- Chunked, zstd-compressed, Statistics + indexes + summary on finish (``ros2 bag info`` needs Statistics).
+- Written unbuffered, so that after a hard kill every completed chunk is on disk.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+
+from mcap.writer import CompressionType, Writer
+
+from . import __version__
+
+SEPARATOR = "=" * 80
+_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+               "uint32", "int64", "uint64", "string", "wstring"}
+#: rmw's RMW_DURATION_INFINITE as rosbag2 serializes it (sec, nsec).
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+
+def share_directories():
+    """Where .msg files live: a ROS install's AMENT_PREFIX_PATH, then this interpreter's prefix (the
+    PyPI wheels install share/<pkg>/msg/ there)."""
+    dirs = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    dirs += [sys.prefix, os.path.join(sys.prefix, "local")]
+    return [os.path.join(d, "share") for d in dirs]
+
+
+def _msg_text(type_name: str) -> str:
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    for share in share_directories():
+        path = os.path.join(share, pkg, "msg", f"{name}.msg")
+        if os.path.isfile(path):
+            with open(path, encoding="utf-8") as f:
+                return f.read()
+    raise FileNotFoundError(f"no .msg definition for {type_name} under {share_directories()}")
+
+
+def _dependencies(text: str, package: str):
+    deps = set()
+    for m in _MSG_FIELD_TYPE.finditer(text):
+        t = m.group(1)
+        if t in _PRIMITIVES:
+            continue
+        deps.add(t if "/" in t else f"{package}/{t}")
+    return sorted(deps)
+
+
+def message_definition(type_name: str) -> str:
+    """Full ros2msg definition text of ``pkg/msg/Type`` as rosbag2 Jazzy stores it."""
+    seen = set()
+
+    def text_of(t: str) -> str:
+        body = _msg_text(t)
+        out = body
+        for dep in _dependencies(body, t.partition("/")[0]):
+            if dep not in seen:
+                seen.add(dep)
+                out += f"\n{SEPARATOR}\nMSG: {dep}\n" + text_of(dep)
+        return out
+
+    return text_of(type_name)
+
+
+def _duration(ns: int) -> dict:
+    if ns >= 2 ** 63 - 1 or ns < 0:
+        return dict(INFINITE)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def qos_yaml(profiles) -> str:
+    """``offered_qos_profiles`` for rclpy QoSProfiles, every key rosbag2 parses, policies as strings."""
+    import yaml
+
+    def name(policy):
+        return policy.name.lower()
+
+    out = []
+    for p in profiles:
+        out.append({
+            "history": name(p.history),
+            "depth": int(p.depth),
+            "reliability": name(p.reliability),
+            "durability": name(p.durability),
+            "deadline": _duration(p.deadline.nanoseconds),
+            "lifespan": _duration(p.lifespan.nanoseconds),
+            "liveliness": name(p.liveliness),
+            "liveliness_lease_duration": _duration(p.liveliness_lease_duration.nanoseconds),
+            "avoid_ros_namespace_conventions": bool(p.avoid_ros_namespace_conventions),
+        })
+    return yaml.safe_dump(out, sort_keys=False)
+
+
+class _Sink:
+    """A file that hands every write to the OS at once (no user-space buffer): after a SIGKILL the
+    file holds every record written so far. (mcap's Writer would wrap a raw file in a BufferedWriter.)"""
+
+    def __init__(self, path: str):
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._pos = 0
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            n = os.write(self._fd, view)
+            view = view[n:]
+            self._pos += n
+        return len(data)
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.fsync(self._fd)
+            os.close(self._fd)
+            self._fd = -1
+
+
+class BagWriter:
+    """An MCAP file in the layout above. Not thread-safe; one writer per file."""
+
+    def __init__(self, path: str, *, chunk_size: int = 256 * 1024, compression: str = "zstd"):
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        if compression not in comp:
+            raise ValueError(f"compression must be one of {sorted(comp)}, got '{compression}'")
+        directory = os.path.dirname(os.path.abspath(path))
+        try:
+            os.makedirs(directory, exist_ok=True)
+            # Unbuffered: each record goes to the OS as it is written, so a SIGKILL loses at most the
+            # chunk being filled, never a completed one.
+            self._file = _Sink(path)
+        except OSError as exc:
+            raise OSError(f"cannot write MCAP file {path}: {exc.strerror or exc}") from None
+        self.path = path
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp[compression])
+        self._writer.start(profile="ros2", library=f"passive_compensation_ros {__version__} (mcap-python)")
+        self._schemas = {}
+        self._channels = {}
+        self._sequence = {}
+        self.count = 0
+        self.closed = False
+
+    def channel(self, topic: str, type_name: str, offered_qos=(), type_hash: str = "") -> int:
+        key = (topic, type_name)
+        if key in self._channels:
+            return self._channels[key]
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding="ros2msg", data=message_definition(type_name).encode())
+        metadata = {"offered_qos_profiles": qos_yaml(offered_qos) if offered_qos else ""}
+        if type_hash:
+            metadata["topic_type_hash"] = type_hash
+        cid = self._writer.register_channel(topic=topic, message_encoding="cdr",
+                                            schema_id=self._schemas[type_name], metadata=metadata)
+        self._channels[key] = cid
+        self._sequence[cid] = 0
+        return cid
+
+    def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        self._sequence[channel_id] += 1
+        self._writer.add_message(channel_id=channel_id, log_time=int(log_time_ns), data=bytes(data),
+                                 publish_time=int(publish_time_ns), sequence=self._sequence[channel_id])
+        self.count += 1
+
+    def messages_on(self, topic: str) -> int:
+        return sum(self._sequence[cid] for (t, _), cid in self._channels.items() if t == topic)
+
+    def metadata(self, name: str, data: dict) -> None:
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
+    def close(self) -> None:
+        """Write the summary (Statistics, indexes) and close; safe to call twice."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()

@@ -1,0 +1,121 @@
+"""Reading a recorded run back (ROS-free: mcap + mcap_ros2): arrays of the state, commands and energy
+topics, the parameters each node ran with, and the models rebuilt from them."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from .control import PassiveController
+from .fields import ConstantField, PotentialField
+from .model import RobotModel
+
+
+class TruncatedRecording(UserWarning):
+    pass
+
+
+@dataclass
+class Run:
+    path: str
+    messages: dict = field(default_factory=dict)        # topic -> list of (log_time_ns, decoded msg)
+    types: dict = field(default_factory=dict)           # topic -> type name
+    parameters: dict = field(default_factory=dict)      # node -> {name: value}
+    complete: bool = True
+    problem: str = ""
+
+    # -- arrays
+    def joint_states(self):
+        msgs = [m for _, m in self.messages.get("/joint_states", [])]
+        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+        names = list(msgs[0].name) if msgs else []
+        q = np.array([list(m.position) for m in msgs])
+        qdot = np.array([list(m.velocity) for m in msgs])
+        effort = np.array([list(m.effort) for m in msgs])
+        return t, q, qdot, effort, names
+
+    def energy(self):
+        msgs = [m for _, m in self.messages.get("/passive_controller/energy", [])]
+        if not msgs:
+            return {}
+        labels = msgs[0].layout.dim[0].label.split(",")
+        data = np.array([list(m.data) for m in msgs])
+        return {name: data[:, i] for i, name in enumerate(labels)}
+
+    def commands(self):
+        return np.array([list(m.data) for _, m in self.messages.get("/effort_controller/commands", [])])
+
+    # -- models from the recorded parameters
+    def _model(self, node: str) -> RobotModel:
+        p = self.parameters.get(node, {})
+        urdf = p.get("model.urdf", "")
+        gravity = bool(p.get("model.gravity", False))
+        if urdf:
+            return RobotModel.from_urdf(urdf, p.get("model.tip_frame") or None, gravity=gravity)
+        lengths = p.get("model.link_lengths", [1.0, 1.0])
+        masses = p.get("model.link_masses", [1.0, 1.0])
+        if len(lengths) == 2:
+            return RobotModel.two_link(*lengths, *masses, gravity=gravity)
+        return RobotModel.planar(lengths, masses, gravity=gravity)
+
+    def plant_model(self) -> RobotModel:
+        return self._model("robot_sim")
+
+    def controller(self, model: RobotModel | None = None) -> PassiveController:
+        """The controller as it was configured at the start (its own model unless ``model`` is given)."""
+        p = self.parameters.get("passive_controller", {})
+        model = model or self._model("passive_controller")
+        ctrl_model = self._model("passive_controller")
+        if p.get("field.type", "constant") == "potential":
+            # The potential (and w = g^-1 dU) is defined with the controller's model.
+            fld = PotentialField.task_space_quadratic(ctrl_model, p.get("potential.target", [0.0, 1.0]),
+                                                      p.get("potential.mu", 1.0))
+        else:
+            fld = ConstantField(p.get("field.w", [1.0, -2.0]))
+        return PassiveController(model, fld, p.get("beta", 1.5), w_min=p.get("w_min", 1e-6),
+                                 torque_limit=p.get("torque_limit", 0.0) or None)
+
+    def pulses(self):
+        p = self.parameters.get("robot_sim", {})
+        return list(zip(p.get("disturbance.start", []) or [], p.get("disturbance.duration", []) or []))
+
+
+def load(path: str) -> Run:
+    """Read every message of an MCAP file. A truncated or corrupt file gives what is readable, with a
+    TruncatedRecording warning (run.complete False, run.problem the reason)."""
+    import os
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"recording not found: {path}")
+    run = Run(str(path))
+    schemas, channels, decoders = {}, {}, {}
+    factory = DecoderFactory()
+    try:
+        with open(path, "rb") as f:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    run.types[record.topic] = schemas[record.schema_id].name if record.schema_id in schemas else ""
+                elif isinstance(record, Message):
+                    ch = channels[record.channel_id]
+                    dec = decoders.get(ch.id)
+                    if dec is None:
+                        dec = decoders[ch.id] = factory.decoder_for(ch.message_encoding, schemas[ch.schema_id])
+                    run.messages.setdefault(ch.topic, []).append((record.log_time, dec(record.data)))
+                elif isinstance(record, Metadata) and record.name.startswith("parameters/"):
+                    run.parameters[record.name.split("/", 1)[1]] = {
+                        k: yaml.safe_load(v) for k, v in record.metadata.items()}
+    except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
+        run.complete = False
+        run.problem = f"{type(exc).__name__}: {exc}"
+        warnings.warn(f"{path}: recording is truncated or corrupt ({run.problem}); using the "
+                      f"{sum(len(v) for v in run.messages.values())} messages before it", TruncatedRecording)
+    return run

@@ -1,0 +1,56 @@
+"""In-process ROS helpers for the tests: an isolated context, an executor, spinning until a condition."""
+
+import contextlib
+import os
+import time
+
+import rclpy
+from rclpy.node import Node
+
+from passive_compensation_ros import scenario
+from passive_compensation_ros.nodes.common import make_executor, parameters_from_dict
+
+from conftest import ROOT
+
+
+@contextlib.contextmanager
+def ros_context():
+    """A context of its own on the session's domain id (conftest), shut down afterwards."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    executor = make_executor(ctx)
+    nodes = []
+    try:
+        yield ctx, executor, nodes
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        ctx.try_shutdown()
+
+
+def spin_until(executor, predicate, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def scenario_parameters(name: str, node: str, **overrides):
+    params = scenario.load(ROOT / "config" / f"{name}.yaml").get(node, {})
+    params.update(overrides)
+    return parameters_from_dict(params)
+
+
+class Collector(Node):
+    """Subscribes to topics and keeps every message."""
+
+    def __init__(self, ctx, topics: dict, name="collector"):
+        super().__init__(name, context=ctx)
+        from passive_compensation_ros.nodes.common import STATE_QOS
+        self.msgs = {t: [] for t in topics}
+        for topic, mtype in topics.items():
+            self.create_subscription(mtype, topic, lambda m, t=topic: self.msgs[t].append(m), STATE_QOS)

@@ -1,0 +1,246 @@
+"""passive_controller node: the Fig. 6 closed loop, live parameter changes through the parameter
+service (what `ros2 param set` calls), bad input, and the two nodes as separate processes."""
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
+from passive_compensation_ros import ConstantField, PassiveController, RobotModel
+from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
+from passive_compensation_ros.nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
+from passive_compensation_ros.nodes.robot_sim import RobotSim
+from rosutil import Collector, ros_context, scenario_parameters, spin_until
+
+F = {name: i for i, name in enumerate(ENERGY_FIELDS)}
+
+
+def run_loop(scenario, sim_overrides=None, ctl_overrides=None, timeout=120):
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(scenario, "robot_sim",
+                                                                            **(sim_overrides or {})))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
+            scenario, "passive_controller", **(ctl_overrides or {})))
+        col = Collector(ctx, {"joint_states": JointState, "passive_controller/energy": Float64MultiArray,
+                              "effort_controller/commands": Float64MultiArray})
+        nodes += [sim, ctl, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: sim.finished.done(), timeout)
+        spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) >= sim.k, 5)
+    return sim, ctl, col
+
+
+def test_fig6_closed_loop_lockstep():
+    sim, ctl, col = run_loop("fig6_lines")
+    assert sim.k == 20000 and sim.stats["timeouts"] == 0
+    E = np.array([m.data for m in col.msgs["passive_controller/energy"]])
+    assert E.shape == (20000, len(ENERGY_FIELDS))
+    assert col.msgs["passive_controller/energy"][0].layout.dim[0].label == ",".join(ENERGY_FIELDS)
+    t, ek, kp = E[:, F["t"]], E[:, F["kinetic"]], E[:, F["kinetic_p"]]
+    before, after = (t < 10.0), (t > 10.1)
+    # Kinetic energy constant on each side of the push. The sampled loop (zero-order hold at 1 kHz)
+    # breaks power continuity at first order in the period: ~1e-3 measured (issue 6); 5e-3 bounds it.
+    assert np.ptp(ek[before]) / ek[0] < 5e-3
+    assert np.ptp(ek[after]) / ek[after][0] < 5e-3
+    assert abs(ek[after][0] - ek[before][-1]) > 0.05 * ek[0]          # the push changed the energy
+    # The p-energy decays (Theorem 2, beta = 1.5 > beta_0 <= 1.21), before and after the push.
+    assert kp[before][-1] < 1e-6 * kp[0]
+    i_push = np.argmax(after)
+    assert kp[-1] < 1e-6 * kp[after].max()
+    assert np.all(E[:, F["beta0"]] < 1.5) and np.all(E[:, F["switched_off"]] == 0)
+    # Power continuity of tau_a: zero to rounding at every sample.
+    assert np.abs(E[:, F["power_a"]]).max() < 1e-12
+    # Straight tip lines through the origin (direction mod pi), and a different line after the push.
+    arm = RobotModel.two_link()
+    Q = np.array([m.position for m in col.msgs["joint_states"]])
+    ts = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in col.msgs["joint_states"]])
+    tip = np.array([arm.tip_position(q)[:2] for q in Q])
+    direction = np.degrees(np.mod(np.arctan2(tip[:, 1], tip[:, 0]), math.pi))
+    spread_before = np.ptp(direction[(ts >= 5) & (ts <= 10)])
+    spread_after = np.ptp(direction[ts >= 18])
+    assert spread_before < 0.05 and spread_after < 0.05
+    assert abs(np.median(direction[ts >= 18]) - np.median(direction[(ts >= 5) & (ts <= 10)])) > 1.0
+    # The angle between qdot and w converges (to 0 here: the start is 45 deg off, nearer 0 than pi).
+    ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    last = col.msgs["joint_states"][-1]
+    assert ctrl.angle(np.array(last.position), np.array(last.velocity)) < 1e-3
+    del i_push
+
+
+class ParamSetter(Node):
+    def __init__(self, ctx):
+        super().__init__("param_setter", context=ctx)
+        self.client = AsyncParameterClient(self, "passive_controller")
+
+
+def set_params(ex, setter, params):
+    fut = setter.client.set_parameters(params)
+    assert spin_until(ex, fut.done, 10)
+    return fut.result().results
+
+
+def test_live_parameter_changes_through_the_service():
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim", duration=0.0))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                         "passive_controller"))
+        setter = ParamSetter(ctx)
+        col = Collector(ctx, {"passive_controller/energy": Float64MultiArray})
+        nodes += [sim, ctl, setter, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
+
+        # Accepted: acts at the next sample.
+        (r,) = set_params(ex, setter, [Parameter("beta", value=0.8)])
+        assert r.successful
+        k = len(col.msgs["passive_controller/energy"])
+        assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
+        assert col.msgs["passive_controller/energy"][-1].data[F["beta"]] == 0.8
+        (r,) = set_params(ex, setter, [Parameter("field.w", value=[2.0, -1.0])])
+        assert r.successful and ctl.controller.field.vector.tolist() == [2.0, -1.0]
+        (r,) = set_params(ex, setter, [Parameter("field.type", value="potential")])
+        assert r.successful and ctl.controller.field.has_potential
+
+        # Refused, with a reason a person understands; the node keeps running on its last good values.
+        refused = {
+            "beta": (Parameter("beta", value=0.0), "beta must be a finite number > 0"),
+            "beta_nan": (Parameter("beta", value=float("nan")), "beta must be finite"),
+            "w_zero": (Parameter("field.w", value=[0.0, 0.0]), "field.w must be nonzero"),
+            "type": (Parameter("field.type", value="spline"), "field.type must be 'constant' or 'potential'"),
+            "target": (Parameter("potential.target", value=[5.0, 0.0]), "out of the arm's reach"),
+            "mu": (Parameter("potential.mu", value=-1.0), "potential.mu must be a finite number > 0"),
+            "model": (Parameter("model.link_masses", value=[2.0, 2.0]), "read-only"),
+            "wrongtype": (Parameter("beta", value="fast"), "type"),
+        }
+        for key, (param, reason) in refused.items():
+            (r,) = set_params(ex, setter, [param])
+            assert not r.successful, key
+            assert reason in r.reason, (key, r.reason)
+        (r,) = set_params(ex, setter, [Parameter("field.type", value="constant")])
+        (r2,) = set_params(ex, setter, [Parameter("field.w", value=[1.0, 2.0, 3.0])])
+        assert r.successful and not r2.successful and "3 entries but the model has 2" in r2.reason
+        assert ctl.controller.beta == 0.8 and ctl.controller.field.vector.tolist() == [2.0, -1.0]
+        k = sim.k
+        assert spin_until(ex, lambda: sim.k > k + 100, 10)            # still running
+
+        (r,) = set_params(ex, setter, [Parameter("enabled", value=False)])
+        assert r.successful
+        k = len(col.msgs["passive_controller/energy"])
+        assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
+        assert col.msgs["passive_controller/energy"][-1].data[F["enabled"]] == 0.0
+        assert sim.applied.tolist() == [0.0, 0.0]                     # constant field, tau_a off: nothing
+
+
+class StatePublisher(Node):
+    def __init__(self, ctx):
+        super().__init__("state_source", context=ctx)
+        self.pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+        self.commands = []
+        self.create_subscription(Float64MultiArray, "effort_controller/commands",
+                                 lambda m: self.commands.append(list(m.data)), STATE_QOS)
+        self.sec = 0
+
+    def send(self, names, position, velocity):
+        m = JointState(name=names, position=position, velocity=velocity)
+        self.sec += 1
+        m.header.stamp.sec = self.sec
+        self.pub.publish(m)
+
+
+def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
+    arm = RobotModel.two_link()
+    core = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    q, v = FIG6_Q0, FIG6_QDOT0
+    expected = core.torque(q, v)
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("joints", value=["joint2", "joint1"])])
+        src = StatePublisher(ctx)
+        nodes += [ctl, src]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
+                          ctl.cmd_pub.get_subscription_count() > 0, 10)
+        nan = float("nan")
+        bad = [
+            (["joint1", "joint2"], [nan, 0.0], [0.0, 0.0]),
+            (["joint1", "joint2"], [0.0, 0.0], [0.0, float("inf")]),
+            (["joint1", "joint2"], [0.0, 0.0], []),                    # no velocity
+            (["joint1", "joint2"], [0.0], [0.0, 0.0]),                 # lengths disagree
+            (["joint1", "elbow"], [0.0, 0.0], [0.0, 0.0]),             # unknown / missing joint
+            (["joint1"], [0.0], [0.0]),
+        ]
+        for names, pos, vel in bad:
+            src.send(names, pos, vel)
+        # Reordered names and an extra joint: handled by name; command in the 'joints' order.
+        src.send(["gripper", "joint2", "joint1"], [9.0, q[1], q[0]], [9.0, v[1], v[0]])
+        assert spin_until(ex, lambda: len(src.commands) >= 1 and ctl.stats["refused"] >= len(bad), 10)
+        spin_until(ex, lambda: False, 0.2)
+        # An older stamp than the last one: refused (out-of-order delivery).
+        src.sec -= 5
+        src.send(["joint1", "joint2"], list(q), list(v))
+        spin_until(ex, lambda: ctl.stats["refused"] > len(bad), 5)
+    assert ctl.stats["refused"] == len(bad) + 1
+    assert len(src.commands) == 1
+    np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
+
+
+def test_bad_start_parameters_name_the_parameter(tmp_path):
+    with ros_context() as (ctx, ex, nodes):
+        for overrides, msg in [
+            ([Parameter("beta", value=-1.0)], "beta must be a finite number > 0"),
+            ([Parameter("field.w", value=[1.0])], "field.w has 1 entries but the model has 2"),
+            ([Parameter("field.type", value="x")], "field.type must be"),
+            ([Parameter("joints", value=["joint1", "wrist"])], "'joints'"),
+            ([Parameter("beta", value=[1.0])], "'beta' must be of type double"),
+            ([Parameter("fiel.w", value=[1.0, 2.0])], "unknown parameter.*fiel.w"),
+        ]:
+            with pytest.raises(ConfigError, match=msg):
+                PassiveControllerNode(context=ctx, parameter_overrides=overrides)
+
+
+def _script(name):
+    path = shutil.which(name, path=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    return [path] if path else [sys.executable, "-m", f"passive_compensation_ros.nodes.{name}"]
+
+
+def test_two_processes_over_dds():
+    """The console scripts as separate processes, lockstep, 2 s of sim time: the loop closes."""
+    cfg = str(ROOT / "config" / "fig6_lines.yaml")
+    env = dict(os.environ)
+    ctl = subprocess.Popen(_script("passive_controller") + ["--ros-args", "--params-file", cfg], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        with ros_context() as (ctx, ex, nodes):
+            col = Collector(ctx, {"joint_states": JointState})
+            nodes.append(col)
+            ex.add_node(col)
+            sim = subprocess.Popen(_script("robot_sim") + ["--ros-args", "--params-file", cfg, "-p", "duration:=2.0"],
+                                   env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            assert spin_until(ex, lambda: sim.poll() is not None, 60), "robot_sim did not finish"
+            out = sim.stdout.read()
+            assert sim.returncode == 0, out
+            spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 2001, 5)
+        assert "duration 2 s reached after 2000 steps (0 timeouts, 0 refused commands)" in out, out
+        states = col.msgs["joint_states"]
+        # Discovery of our collector may miss the first few states; the rest must carry the commands.
+        assert len(states) > 1500
+        assert all(any(e != 0.0 for e in m.effort) for m in states[1:])
+    finally:
+        ctl.terminate()
+        try:
+            ctl.wait(10)
+        except subprocess.TimeoutExpired:
+            ctl.kill()
+    assert ctl.returncode == 0, ctl.stdout.read()

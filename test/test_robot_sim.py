@@ -1,0 +1,166 @@
+"""robot_sim node: lockstep equals the offline sampled loop, pulses, timeouts, bad commands."""
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from passive_compensation_ros import ConstantField, PassiveController, RobotModel, simulate
+from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
+from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+from passive_compensation_ros.nodes.robot_sim import RobotSim
+from rosutil import Collector, ros_context, scenario_parameters, spin_until
+
+
+def test_lockstep_is_the_offline_sampled_loop():
+    """Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
+    (same RK4, same held torques) to rounding: CDR carries doubles exactly."""
+    push = [Parameter("disturbance.start", value=[0.5]), Parameter("disturbance.duration", value=[0.1]),
+            Parameter("disturbance.torque", value=[0.0, 2.0])]
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim",
+                                                                            duration=1.0) + push)
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                         "passive_controller"))
+        col = Collector(ctx, {"joint_states": JointState})
+        nodes += [sim, ctl, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: sim.finished.done(), 60)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 1001, 5)
+    states = col.msgs["joint_states"]
+    assert len(states) == 1001 and sim.stats["timeouts"] == 0
+    arm = RobotModel.two_link()
+    ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    pulse = lambda t: np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
+    t, Q, V, T = simulate(arm, ctrl, states[0].position, states[0].velocity, 1.0, 1000.0, disturbance=pulse)
+    Qr = np.array([m.position for m in states])
+    Vr = np.array([m.velocity for m in states])
+    Er = np.array([m.effort for m in states])
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
+    np.testing.assert_allclose(stamps, t, atol=1e-9)
+    np.testing.assert_allclose(Qr, Q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Vr, V, rtol=0, atol=1e-12)
+    # effort at t_k is the actuator torque of the step that ended at t_k (disturbance excluded).
+    np.testing.assert_allclose(Er[1:], T[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(Er[0], 0.0)
+    # The push did act: the velocity jumps by about M^-1 tau_e * 0.1 s over the pulse.
+    assert np.abs(Vr[600] - Vr[500]).max() > 0.2
+
+
+class FakeController(Node):
+    """Answers each state with a command of our choosing."""
+
+    def __init__(self, ctx, command):
+        super().__init__("fake_controller", context=ctx)
+        self.command = command
+        self.pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+        self.create_subscription(JointState, "joint_states", self._on, STATE_QOS)
+        self.answers = 0
+
+    def _on(self, msg):
+        self.answers += 1
+        self.pub.publish(Float64MultiArray(data=list(self.command(self.answers))))
+
+
+@pytest.mark.parametrize("bad", [[1.0], [1.0, 2.0, 3.0], [float("nan"), 0.0], [0.0, float("inf")], [1e6, 0.0]])
+def test_bad_commands_are_refused_and_never_integrated(bad):
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[
+            Parameter("duration", value=0.05), Parameter("initial.qdot", value=[0.5, -0.3])])
+        # Every other command is bad; the good ones are a small constant torque.
+        fake = FakeController(ctx, lambda k: bad if k % 2 else [0.1, -0.1])
+        col = Collector(ctx, {"joint_states": JointState})
+        nodes += [sim, fake, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 51, 5)
+    assert sim.stats["rejected"] == 25 and sim.stats["steps"] == 50
+    eff = np.array([m.effort for m in col.msgs["joint_states"][1:]])
+    assert np.all(np.isfinite([m.position + m.velocity for m in col.msgs["joint_states"]]))
+    # Refused commands are applied as zero torque, valid ones as sent.
+    np.testing.assert_array_equal(eff[0::2], 0.0)
+    np.testing.assert_array_equal(eff[1::2], np.tile([0.1, -0.1], (25, 1)))
+
+
+def test_lockstep_timeout_steps_with_zero_torque():
+    """A controller that answers only the first 3 states: the sim carries on with zero torque."""
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[
+            Parameter("duration", value=0.006), Parameter("lockstep_timeout", value=0.05),
+            Parameter("initial.qdot", value=[0.5, -0.3])])
+
+        class Quits(FakeController):
+            def _on(self, msg):
+                if self.answers < 3:
+                    super()._on(msg)
+
+        fake = Quits(ctx, lambda k: [0.2, 0.2])
+        nodes += [sim, fake]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+    assert sim.stats["timeouts"] == 3 and sim.stats["steps"] == 6
+    np.testing.assert_array_equal(sim.applied, 0.0)
+
+
+def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[
+            Parameter("mode", value="realtime"), Parameter("rate_hz", value=200.0), Parameter("duration", value=0.5),
+            Parameter("initial.qdot", value=[0.5, -0.3])])
+        nodes.append(sim)
+        ex.add_node(sim)
+        import time
+        t0 = time.monotonic()
+        assert spin_until(ex, lambda: sim.finished.done(), 10)
+        elapsed = time.monotonic() - t0
+    assert sim.stats["steps"] == 100
+    assert 0.4 < elapsed < 2.0          # paced by the wall clock, not as fast as possible
+    np.testing.assert_array_equal(sim.applied, 0.0)   # no controller: zero torque
+
+
+def test_disturbance_topic_acts_for_a_bounded_time():
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[
+            Parameter("duration", value=0.3), Parameter("disturbance_topic.hold", value=0.05)])
+        fake = FakeController(ctx, lambda k: [0.0, 0.0])
+        pub_node = Node("pusher", context=ctx)
+        pub = pub_node.create_publisher(Float64MultiArray, "disturbance", 10)
+        col = Collector(ctx, {"joint_states": JointState})
+        nodes += [sim, fake, pub_node, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
+        pub.publish(Float64MultiArray(data=[1.0, 0.0]))
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 301, 5)
+    arm = RobotModel.two_link()
+    ek = np.array([arm.kinetic_energy(np.array(m.position), np.array(m.velocity)) for m in col.msgs["joint_states"]])
+    start = sim.topic_disturbance_until - 50
+    # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free motion:
+    # kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
+    assert np.all(ek[: start + 1] == 0.0)
+    assert np.all(np.diff(ek[start: start + 51]) > 0)
+    after = ek[start + 50:]
+    assert after[0] > 1e-4 and np.ptp(after) < 1e-10 * after[0]
+    # effort excludes the external torque (contract): the actuator applied zero throughout.
+    assert all(max(abs(x) for x in m.effort) == 0.0 for m in col.msgs["joint_states"])
+
+
+def test_bad_start_parameters_name_the_parameter():
+    with ros_context() as (ctx, ex, nodes):
+        for overrides, msg in [
+            ([Parameter("mode", value="fast")], "'mode' must be 'lockstep' or 'realtime'"),
+            ([Parameter("initial.q", value=[0.0, 0.0, 0.0])], "initial.q must have 2 entries"),
+            ([Parameter("disturbance.start", value=[1.0])], "disturbance pulses"),
+            ([Parameter("rate_hz", value="x")], "'rate_hz' must be of type double"),
+            ([Parameter("rate_hz", value=0.0)], "'rate_hz' must be > 0"),
+            ([Parameter("model.urdf", value="/nope.urdf")], "URDF not found"),
+            ([Parameter("typo", value=1.0)], "unknown parameter.*typo"),
+        ]:
+            with pytest.raises(ConfigError, match=msg):
+                RobotSim(context=ctx, parameter_overrides=overrides)
