@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 import sys
 
 from mcap.writer import CompressionType, Writer
@@ -191,3 +192,47 @@ class BagWriter:
             self._writer.finish()
         finally:
             self._file.close()
+
+
+class Recording:
+    """Every record of an MCAP file, read front to back, so that a truncated file (hard kill) or a
+    corrupt one yields what precedes the damage: ``complete`` False and ``problem`` the reason."""
+
+    def __init__(self, path: str):
+        from mcap.exceptions import McapError
+        from mcap.records import Channel, Message, Metadata, Schema
+        from mcap.stream_reader import StreamReader
+
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"recording not found: {path}")
+        self.path = path
+        self.schemas = {}       # id -> Schema
+        self.channels = {}      # id -> Channel
+        self.messages = []      # Message records in file order
+        self.metadata = {}      # name -> dict
+        self.complete = False
+        self.problem = ""
+        try:
+            with open(path, "rb") as f:
+                for record in StreamReader(f, skip_magic=False).records:
+                    if isinstance(record, Message):
+                        self.messages.append(record)
+                    elif isinstance(record, Schema):
+                        self.schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        self.channels[record.id] = record
+                    elif isinstance(record, Metadata):
+                        self.metadata[record.name] = dict(record.metadata)
+            self.complete = True
+        except (McapError, EOFError, ValueError, KeyError, OSError, struct.error) as exc:
+            self.problem = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        # A chunk that was only partly written is dropped whole by the reader: messages are in
+        # completed chunks only. Keep log-time order (chunks are, records inside may not be).
+        self.messages.sort(key=lambda m: m.log_time)
+
+    def topic(self, channel_id: int) -> str:
+        return self.channels[channel_id].topic
+
+    def type_name(self, channel_id: int) -> str:
+        ch = self.channels[channel_id]
+        return self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else ""

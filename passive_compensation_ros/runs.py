@@ -8,14 +8,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
-from mcap.exceptions import McapError
-from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Message, Metadata, Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from .control import PassiveController
 from .fields import ConstantField, PotentialField
 from .model import RobotModel
+from .recording import Recording
 
 
 class TruncatedRecording(UserWarning):
@@ -88,34 +86,24 @@ class Run:
 
 
 def load(path: str) -> Run:
-    """Read every message of an MCAP file. A truncated or corrupt file gives what is readable, with a
-    TruncatedRecording warning (run.complete False, run.problem the reason)."""
-    import os
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"recording not found: {path}")
-    run = Run(str(path))
-    schemas, channels, decoders = {}, {}, {}
+    """Read and decode every message of an MCAP file. A truncated or corrupt file gives what is
+    readable, with a TruncatedRecording warning (run.complete False, run.problem the reason)."""
+    rec = Recording(str(path))
+    run = Run(str(path), complete=rec.complete, problem=rec.problem)
     factory = DecoderFactory()
-    try:
-        with open(path, "rb") as f:
-            for record in StreamReader(f, skip_magic=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                    run.types[record.topic] = schemas[record.schema_id].name if record.schema_id in schemas else ""
-                elif isinstance(record, Message):
-                    ch = channels[record.channel_id]
-                    dec = decoders.get(ch.id)
-                    if dec is None:
-                        dec = decoders[ch.id] = factory.decoder_for(ch.message_encoding, schemas[ch.schema_id])
-                    run.messages.setdefault(ch.topic, []).append((record.log_time, dec(record.data)))
-                elif isinstance(record, Metadata) and record.name.startswith("parameters/"):
-                    run.parameters[record.name.split("/", 1)[1]] = {
-                        k: yaml.safe_load(v) for k, v in record.metadata.items()}
-    except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
-        run.complete = False
-        run.problem = f"{type(exc).__name__}: {exc}"
+    decoders = {}
+    for cid, ch in rec.channels.items():
+        run.types[ch.topic] = rec.type_name(cid)
+    for m in rec.messages:
+        dec = decoders.get(m.channel_id)
+        if dec is None:
+            ch = rec.channels[m.channel_id]
+            dec = decoders[m.channel_id] = factory.decoder_for(ch.message_encoding, rec.schemas[ch.schema_id])
+        run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
+    for name, data in rec.metadata.items():
+        if name.startswith("parameters/"):
+            run.parameters[name.split("/", 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
+    if not rec.complete:
         warnings.warn(f"{path}: recording is truncated or corrupt ({run.problem}); using the "
-                      f"{sum(len(v) for v in run.messages.values())} messages before it", TruncatedRecording)
+                      f"{len(rec.messages)} messages before it", TruncatedRecording)
     return run

@@ -32,3 +32,13 @@ def rng():
 def arm():
     from passive_compensation_ros import RobotModel
     return RobotModel.two_link()
+
+
+@pytest.fixture(scope="session")
+def fig6_recording(tmp_path_factory):
+    """A 0.5 s lockstep run of the Fig. 6 scenario through sim + controller + recorder (run_scenario)."""
+    from passive_compensation_ros.nodes import run_scenario
+    out = tmp_path_factory.mktemp("fig6")
+    metrics = run_scenario.run(str(ROOT / "config" / "fig6_lines.yaml"), str(out), duration=0.5,
+                               domain_id=int(os.environ["ROS_DOMAIN_ID"]), quiet=True)
+    return out / "run.mcap", metrics

@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 
 import yaml
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -52,7 +53,8 @@ class McapRecorder(Node):
         self.param_pending = {}
         self.parameters_recorded = set()
         self._discover()
-        self.create_timer(0.1, self._discover)
+        # Discovery runs on the steady clock: on sim time it would wait for the /clock it is to find.
+        self.create_timer(0.1, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {sorted(self.wanted)} to {self.bag.path}")
 
     # ------------------------------------------------------------------ topics
@@ -61,10 +63,12 @@ class McapRecorder(Node):
         for topic in self.wanted:
             if topic in self.subscribed or topic not in types:
                 continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue     # only subscribers so far (e.g. our own /clock clock): wait for a publisher
             type_name = types[topic][0]
             try:
                 cls = message_class(type_name)
-                infos = self.get_publishers_info_by_topic(topic)
                 offered = [i.qos_profile for i in infos]
                 type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
                 cid = self.bag.channel(topic, type_name, offered, type_hash)
@@ -80,10 +84,11 @@ class McapRecorder(Node):
 
     @staticmethod
     def _adapted_qos(offered):
-        """Reliable only if every publisher offers it; transient-local likewise (ros2 bag record)."""
+        """Reliable only if every publisher offers it; transient-local likewise (ros2 bag record).
+        Keep-all history: a burst never overwrites a sample the recorder has not taken yet."""
         reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
         latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
