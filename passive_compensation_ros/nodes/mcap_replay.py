@@ -22,6 +22,9 @@ from .common import ConfigError, check_no_unknown_parameters, declare, ns_to_sta
 from .mcap_recorder import message_class
 
 
+MAX_BURST = 8
+
+
 def _offered_qos(metadata: dict) -> QoSProfile:
     """The first recorded offer (reliability, durability, depth), or reliable/volatile/10."""
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -108,8 +111,12 @@ class McapReplay(Node):
         if now < self.t0_wall:
             return
         due = self.t0_log + (now - self.t0_wall) * self.rate * 1e9
-        # Publish everything that is due, in recorded order.
-        while self.index < len(self.messages) and self.messages[self.index].log_time <= due:
+        # Publish what is due, in recorded order, at most MAX_BURST per tick: a late tick must not flood
+        # subscribers past their queue depth (10 is common). A replay that cannot keep up runs late.
+        burst = 0
+        while (self.index < len(self.messages) and self.messages[self.index].log_time <= due
+               and burst < MAX_BURST):
+            burst += 1
             m = self.messages[self.index]
             if self.clock_pub is not None:
                 ns_to_stamp(m.log_time, self.clock.clock)
