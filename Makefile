@@ -8,23 +8,26 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test figures bench clean
+.PHONY: setup demo test figures clean
 
 setup: $(STAMP)
 
 $(STAMP):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e . \
-	  || $(PY) -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -e .
 	rm -f $(VENV)/.installed-*
 	touch $@
 
 demo: setup
 	$(VENV)/bin/run_scenario config/fig6_lines.yaml
 
+# All three paper scenarios; figures and metrics are copied into docs/ for the README.
 figures: setup
-	for s in fig6_lines fig7_potential fig8_mismatch; do $(VENV)/bin/run_scenario config/$$s.yaml || exit 1; done
+	for s in fig6_lines fig7_potential fig8_mismatch; do \
+	  $(VENV)/bin/run_scenario config/$$s.yaml || exit 1; \
+	  mkdir -p docs/$$s && cp runs/$$s/*.png runs/$$s/metrics.json docs/$$s/; \
+	done
 
 test: setup
 	$(PY) -m pytest -q test

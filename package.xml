@@ -20,8 +20,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>pinocchio</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <!-- Recording, replay and plots also need the PyPI packages mcap and mcap-ros2-support (see the
+       README: no rosdep key is known to us for them, so they are not listed here). -->
 
   <test_depend>python3-pytest</test_depend>
 
