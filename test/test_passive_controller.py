@@ -196,6 +196,43 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 
 
+def test_no_state_means_no_command_and_one_report():
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("state_timeout", value=0.2)])
+        src = StatePublisher(ctx)
+        nodes += [ctl, src]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
+                          ctl.cmd_pub.get_subscription_count() > 0, 10)
+        src.send(["joint1", "joint2"], list(FIG6_Q0), list(FIG6_QDOT0))
+        assert spin_until(ex, lambda: len(src.commands) == 1, 5)
+        assert spin_until(ex, lambda: ctl.silent, 2)          # stale: reported (once), nothing published
+        spin_until(ex, lambda: False, 0.5)
+        assert len(src.commands) == 1
+        src.send(["joint1", "joint2"], list(FIG6_Q0), list(FIG6_QDOT0))
+        assert spin_until(ex, lambda: len(src.commands) == 2 and not ctl.silent, 5)
+
+
+def test_realtime_closed_loop():
+    """robot_sim on its wall-clock timer (200 Hz) with the controller: the loop closes."""
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "robot_sim", mode="realtime", rate_hz=200.0, duration=1.0))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                         "passive_controller"))
+        col = Collector(ctx, {"joint_states": JointState})
+        nodes += [sim, ctl, col]
+        for n in nodes:
+            ex.add_node(n)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+    eff = np.array([m.effort for m in col.msgs["joint_states"]])
+    # Discovery may take the first few steps (zero torque, counted as timeouts); then every step carries
+    # the controller's command for the state before it.
+    assert sim.stats["steps"] == 200 and sim.stats["timeouts"] < 20
+    assert np.sum(np.any(eff != 0.0, axis=1)) > 170
+
+
 def test_bad_start_parameters_name_the_parameter(tmp_path):
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [

@@ -124,9 +124,10 @@ class Flood(Node):
             self.pub.publish(m)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
 def test_recorder_survives_kill(sig, tmp_path):
-    """SIGKILL: every completed chunk reads back, in order, nothing invented. SIGINT: a complete file."""
+    """SIGKILL: every completed chunk reads back, in order, nothing invented. SIGINT, SIGTERM: a
+    complete file (summary, statistics)."""
     path = tmp_path / "kill.mcap"
     rec = subprocess.Popen(_script("mcap_recorder") + ["--ros-args", "-p", f"path:={path}", "-p", "chunk_size:=4096",
                                                        "-p", "topics:=[joint_states]"],
@@ -153,7 +154,7 @@ def test_recorder_survives_kill(sig, tmp_path):
     assert len(k) > 500
     gaps = [(a, b) for a, b in zip(k, k[1:]) if b != a + 1]
     assert not gaps, f"{sig!r}: gaps {gaps[:5]}"          # contiguous: no message lost or invented inside
-    if sig == signal.SIGINT:
+    if sig != signal.SIGKILL:
         assert rec.returncode == 0 and r.complete
         with open(path, "rb") as f:
             assert make_reader(f).get_summary().statistics.message_count == len(k)
