@@ -10,8 +10,8 @@ import numpy as np
 import yaml
 from mcap_ros2.decoder import DecoderFactory
 
+from . import scenario
 from .control import PassiveController
-from .fields import ConstantField, PotentialField
 from .model import RobotModel
 from .recording import Recording
 
@@ -51,34 +51,12 @@ class Run:
         return np.array([list(m.data) for _, m in self.messages.get("/effort_controller/commands", [])])
 
     # -- models from the recorded parameters
-    def _model(self, node: str) -> RobotModel:
-        p = self.parameters.get(node, {})
-        urdf = p.get("model.urdf", "")
-        gravity = bool(p.get("model.gravity", False))
-        if urdf:
-            return RobotModel.from_urdf(urdf, p.get("model.tip_frame") or None, gravity=gravity)
-        lengths = p.get("model.link_lengths", [1.0, 1.0])
-        masses = p.get("model.link_masses", [1.0, 1.0])
-        if len(lengths) == 2:
-            return RobotModel.two_link(*lengths, *masses, gravity=gravity)
-        return RobotModel.planar(lengths, masses, gravity=gravity)
-
     def plant_model(self) -> RobotModel:
-        return self._model("robot_sim")
+        return scenario.model_from_params(self.parameters.get("robot_sim", {}))
 
     def controller(self, model: RobotModel | None = None) -> PassiveController:
-        """The controller as it was configured at the start (its own model unless ``model`` is given)."""
-        p = self.parameters.get("passive_controller", {})
-        model = model or self._model("passive_controller")
-        ctrl_model = self._model("passive_controller")
-        if p.get("field.type", "constant") == "potential":
-            # The potential (and w = g^-1 dU) is defined with the controller's model.
-            fld = PotentialField.task_space_quadratic(ctrl_model, p.get("potential.target", [0.0, 1.0]),
-                                                      p.get("potential.mu", 1.0))
-        else:
-            fld = ConstantField(p.get("field.w", [1.0, -2.0]))
-        return PassiveController(model, fld, p.get("beta", 1.5), w_min=p.get("w_min", 1e-6),
-                                 torque_limit=p.get("torque_limit", 0.0) or None)
+        """The controller as configured at the start (its own model unless ``model`` is given)."""
+        return scenario.controller_from_params(self.parameters.get("passive_controller", {}), model)
 
     def pulses(self):
         p = self.parameters.get("robot_sim", {})

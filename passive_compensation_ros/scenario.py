@@ -44,3 +44,68 @@ def flatten(tree: dict, prefix: str = "") -> dict:
         else:
             flat[name] = v
     return flat
+
+
+# ---------------------------------------------------------------------- core objects from parameters
+# The same rules the nodes apply to their parameters, for the ROS-free users of a scenario (the
+# continuous reference, the analysis of recordings). Defaults are the nodes' defaults.
+
+def share_path(relative: str) -> str:
+    """A package file such as 'urdf/two_link.urdf': in the installed share directory (ROS install),
+    else in the source tree (venv)."""
+    if os.path.isabs(relative):
+        return relative
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        p = os.path.join(get_package_share_directory("passive_compensation_ros"), relative)
+        if os.path.exists(p):
+            return p
+    except Exception:  # noqa: BLE001 - no ament index (venv): fall back to the source tree
+        pass
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), relative)
+
+
+def model_from_params(p: dict):
+    """RobotModel from a node's parameters ({'model.urdf': ..., 'model.link_masses': ...})."""
+    from .model import RobotModel
+    urdf = p.get("model.urdf", "") or ""
+    gravity = bool(p.get("model.gravity", False))
+    if urdf:
+        path = urdf if os.path.exists(urdf) else share_path(urdf)
+        return RobotModel.from_urdf(path, p.get("model.tip_frame") or None, gravity=gravity)
+    lengths = [float(x) for x in p.get("model.link_lengths", [1.0, 1.0])]
+    masses = [float(x) for x in p.get("model.link_masses", [1.0, 1.0])]
+    if len(lengths) == 2 and len(masses) == 2:
+        model = RobotModel.two_link(*lengths, *masses, gravity=gravity)
+    else:
+        model = RobotModel.planar(lengths, masses, gravity=gravity)
+    tip = p.get("model.tip_frame") or ""
+    if tip and tip != model.tip_frame:
+        raise ValueError(f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')")
+    return model
+
+
+def controller_from_params(p: dict, model=None):
+    """PassiveController from passive_controller parameters. The field (w = g^-1 dU for a potential)
+    is always defined with the controller's own model; ``model`` (e.g. the true arm) only replaces the
+    metric used to evaluate the law, for analysis."""
+    from .control import DEFAULT_W_MIN, PassiveController
+    from .fields import ConstantField, PotentialField
+    own = model_from_params(p)
+    if p.get("field.type", "constant") == "potential":
+        fld = PotentialField.task_space_quadratic(own, p.get("potential.target", [0.0, 1.0]),
+                                                  p.get("potential.mu", 1.0))
+    else:
+        fld = ConstantField(p.get("field.w", [1.0, -2.0]))
+    return PassiveController(model or own, fld, p.get("beta", 1.5), w_min=p.get("w_min", DEFAULT_W_MIN),
+                             torque_limit=p.get("torque_limit", 0.0) or None, enabled=p.get("enabled", True))
+
+
+def pulses_from_params(p: dict, n: int):
+    """[(start, duration, torque)] from robot_sim's parallel disturbance arrays."""
+    import numpy as np
+    start = p.get("disturbance.start", []) or []
+    dur = p.get("disturbance.duration", []) or []
+    tau = p.get("disturbance.torque", []) or []
+    return [(float(s), float(d), np.array(tau[i * n:(i + 1) * n], dtype=float))
+            for i, (s, d) in enumerate(zip(start, dur))]

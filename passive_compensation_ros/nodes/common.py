@@ -16,6 +16,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy
 
+from .. import scenario
 from ..model import RobotModel
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
@@ -110,39 +111,15 @@ def declare_model_parameters(node) -> None:
             read_only=True)
 
 
+MODEL_PARAMETERS = ("model.urdf", "model.tip_frame", "model.link_lengths", "model.link_masses", "model.gravity")
+
+
 def model_from_parameters(node) -> RobotModel:
-    urdf = value(node, "model.urdf")
-    tip = value(node, "model.tip_frame") or None
-    gravity = value(node, "model.gravity")
+    p = {name: value(node, name) for name in MODEL_PARAMETERS}
     try:
-        if urdf:
-            if not os.path.isabs(urdf) and not os.path.exists(urdf):
-                urdf = _share_path(urdf)
-            return RobotModel.from_urdf(urdf, tip, gravity=gravity)
-        lengths = value(node, "model.link_lengths")
-        masses = value(node, "model.link_masses")
-        if len(lengths) == 2 and len(masses) == 2:
-            model = RobotModel.two_link(*lengths, *masses, gravity=gravity)
-        else:
-            model = RobotModel.planar(lengths, masses, gravity=gravity)
-        if tip and tip != model.tip_frame:
-            raise ValueError(f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')")
-        return model
+        return scenario.model_from_params(p)
     except (ValueError, FileNotFoundError) as exc:
         raise ConfigError(f"robot model: {exc}") from None
-
-
-def _share_path(relative: str) -> str:
-    """Resolve a path such as 'urdf/two_link.urdf' in the installed package share (ROS install) or the
-    source tree (venv)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        p = os.path.join(get_package_share_directory("passive_compensation_ros"), relative)
-        if os.path.exists(p):
-            return p
-    except Exception:  # noqa: BLE001 - not installed through colcon: fall back to the source tree
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), relative)
 
 
 def finite_array(name: str, values, n: int) -> np.ndarray:
