@@ -33,13 +33,14 @@ class Trajectory:
     q: np.ndarray
     qdot: np.ndarray
     segments: list = field(default_factory=list)   # (t0, t1) of each smooth segment
+    switches: list = field(default_factory=list)   # times where |w| crossed w_min (footnote 1)
 
 
 def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: float, *,
                         pulses=(), samples_per_second: float = 1000.0, rtol: float = 1e-10,
                         atol: float = 1e-12, method: str = "DOP853") -> Trajectory:
-    """Integrate M qddot + C qdot = tau(q, qdot) + tau_e(t) with DOP853; dense output sampled at
-    ``samples_per_second`` (plus every segment edge)."""
+    """Integrate M qddot + C qdot = tau(q, qdot) + tau_e(t) with DOP853, stopping at the push edges
+    and at the |w| = w_min switch events; sampled at ``samples_per_second`` (plus every segment edge)."""
     n = plant.n
     edges = {0.0, float(duration)}
     for p in pulses:
@@ -48,7 +49,7 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
                 edges.add(float(e))
     edges = sorted(edges)
     state = np.concatenate([np.asarray(q0, float), np.asarray(qdot0, float)])
-    ts, xs, segs = [], [], []
+    ts, xs, segs, switches = [], [], [], []
     for t0, t1 in zip(edges[:-1], edges[1:]):
         mid = 0.5 * (t0 + t1)
         tau_e = sum((p.torque for p in pulses if p.active(mid)), np.zeros(n))
@@ -62,13 +63,68 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
         k1 = int(np.floor(t1 * samples_per_second + 1e-9))
         t_eval = np.unique(np.concatenate([[t0], np.arange(k0, k1 + 1) / samples_per_second, [t1]]))
         t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
-        sol = solve_ivp(rhs, (t0, t1), state, method=method, rtol=rtol, atol=atol, t_eval=t_eval)
-        if not sol.success:
-            raise RuntimeError(f"reference integration failed on [{t0}, {t1}]: {sol.message}")
-        ts.append(sol.t)
-        xs.append(sol.y.T)
-        segs.append((t0, t1))
-        state = sol.y[:, -1]
+        # Integrate [t0, t1], restarting at every crossing of |w| = w_min (footnote 1 switches tau_a on
+        # or off there), so that no step straddles the discontinuity of the control law.
+        events = _switch_event(controller, n) if controller is not None and controller.w_min > 0 else None
+        ta = t0
+        nudge = 0.0
+        while True:
+            if nudge > 0.0:
+                # Just past a switch the event function is ~0: step over it without events, else the
+                # same root is found again at once.
+                tb = min(t1, ta + nudge)
+                sol = solve_ivp(rhs, (ta, tb), state, method=method, rtol=rtol, atol=atol)
+                state, ta, nudge = sol.y[:, -1], tb, 0.0
+                if t1 - ta <= 0.0:
+                    segs.append((t0, t1))
+                    break
+            te = t_eval[(t_eval >= ta) & (t_eval <= t1)]
+            sol = solve_ivp(rhs, (ta, t1), state, method=method, rtol=rtol, atol=atol, t_eval=te, events=events)
+            if not sol.success and sol.status != 1:
+                raise RuntimeError(f"reference integration failed on [{ta}, {t1}]: {sol.message}")
+            if len(sol.t):
+                ts.append(sol.t)
+                xs.append(np.asarray(sol.y).reshape(2 * n, -1).T)
+            if sol.status == 1 and sol.t_events[0].size:       # a switch: restart just past it
+                t_sw = float(sol.t_events[0][-1])
+                state = sol.y_events[0][-1]
+                switches.append(t_sw)
+                ta, nudge = t_sw, 1e-9
+                continue
+            segs.append((t0, t1))
+            state = sol.y[:, -1]
+            break
     t = np.concatenate(ts)
     x = np.concatenate(xs)
-    return Trajectory(t, x[:, :n], x[:, n:], segs)
+    t, keep = np.unique(t, return_index=True)          # segment edges appear twice
+    x = x[keep]
+    return Trajectory(t, x[:, :n], x[:, n:], segs, switches)
+
+
+def _switch_event(controller, n):
+    model, field = controller.model, controller.field
+
+    def w_minus_threshold(t, x):
+        q = x[:n]
+        w = field.w(model, q)
+        return float(np.sqrt(max(w @ model.mass_matrix(q) @ w, 0.0))) - controller.w_min
+
+    w_minus_threshold.terminal = True
+    return [w_minus_threshold]
+
+
+def scenario_reference(config: str, duration: float | None = None, samples_per_second: float = 1000.0,
+                       rtol: float = 1e-10):
+    """The continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
+    from . import scenario
+    params = scenario.load(config)
+    sim = params.get("robot_sim", {})
+    plant = scenario.model_from_params(sim)
+    ctrl = scenario.controller_from_params(params.get("passive_controller", {}))
+    n = plant.n
+    q0 = np.array(sim.get("initial.q") or np.zeros(n), dtype=float)
+    qdot0 = np.array(sim.get("initial.qdot") or np.zeros(n), dtype=float)
+    pulses = [Pulse(s, d, tau) for s, d, tau in scenario.pulses_from_params(sim, n)]
+    T = float(duration if duration is not None else sim.get("duration", 20.0))
+    return simulate_continuous(plant, ctrl, q0, qdot0, T, pulses=pulses, samples_per_second=samples_per_second,
+                               rtol=rtol), plant, ctrl
