@@ -118,15 +118,9 @@ def plot(run: Run, out_dir: str, title: str = "", s: dict | None = None):
         ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.35", lw=1.5, ms=3, alpha=0.35 + 0.65 * i / max(1, len(t) - 1))
     ax.plot([0], [0], "ks", ms=6)
     ax.plot(tip[0, 0], tip[0, 1], "g^", ms=8, label=f"start t = {t[0]:g} s")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(f"{title} — tip path (arm every {t[-1] / 8:.1f} s)".strip(" —"))
-    p1 = os.path.join(out_dir, "tip_path.png")
-    fig1.tight_layout()
-    fig1.savefig(p1, dpi=110)
+    p1 = _finish(fig1, ax, "x [m]", "y [m]", f"{title} — tip path (arm every {t[-1] / 8:.1f} s)",
+                 os.path.join(out_dir, "tip_path.png"))
 
     fig2, ax2 = plt.subplots(figsize=(8.0, 4.0))
     ax2.plot(t, s["kinetic"], label="kinetic $U_k$", color="k")
@@ -137,15 +131,20 @@ def plot(run: Run, out_dir: str, title: str = "", s: dict | None = None):
         ax2.plot(t, s["total"], label="total $U_k + U$", color="tab:red", ls="--")
     for start, dur in run.pulses():
         ax2.axvspan(start, start + dur, color="tab:red", alpha=0.2, label="disturbance")
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("energy [J]")
-    ax2.grid(True, alpha=0.3)
-    ax2.legend(loc="best", fontsize=8)
-    ax2.set_title(f"{title} — energies (true arm model)".strip(" —"))
-    p2 = os.path.join(out_dir, "energies.png")
-    fig2.tight_layout()
-    fig2.savefig(p2, dpi=110)
+    p2 = _finish(fig2, ax2, "t [s]", "energy [J]", f"{title} — energies (true arm model)",
+                 os.path.join(out_dir, "energies.png"))
     return [p1, p2], (fig1, fig2)
+
+
+def _finish(fig, ax, xlabel, ylabel, title, path):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title.strip(" —"))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
 
 
 def format_metrics(m: dict) -> str:

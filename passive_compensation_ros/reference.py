@@ -65,7 +65,8 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
         t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
         # Integrate [t0, t1], restarting at every crossing of |w| = w_min (footnote 1 switches tau_a on
         # or off there), so that no step straddles the discontinuity of the control law.
-        events = _switch_event(controller, n) if controller is not None and controller.w_min > 0 else None
+        # (Only for a PassiveController; any object with torque(q, qdot) may be integrated.)
+        events = _switch_event(controller, n) if getattr(controller, "w_min", 0.0) > 0 else None
         ta = t0
         nudge = 0.0
         while True:

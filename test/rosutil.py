@@ -1,33 +1,19 @@
 """In-process ROS helpers for the tests: an isolated context, an executor, spinning until a condition."""
 
-import contextlib
 import os
 import time
 
-import rclpy
 from rclpy.node import Node
 
 from passive_compensation_ros import scenario
-from passive_compensation_ros.nodes.common import make_executor, parameters_from_dict
+from passive_compensation_ros.nodes.common import isolated_graph, parameters_from_dict
 
 from conftest import ROOT
 
 
-@contextlib.contextmanager
 def ros_context():
     """A context of its own on the session's domain id (conftest), shut down afterwards."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
-    executor = make_executor(ctx)
-    nodes = []
-    try:
-        yield ctx, executor, nodes
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        ctx.try_shutdown()
+    return isolated_graph(int(os.environ["ROS_DOMAIN_ID"]))
 
 
 def spin_until(executor, predicate, timeout: float) -> bool:

@@ -1,7 +1,6 @@
 """Metrics and figures (plot_run): the plotted arrays are the recording's data."""
 
 import numpy as np
-import pytest
 
 from passive_compensation_ros import analysis, runs
 from passive_compensation_ros.plot_run import main as plot_run_main

@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
+from conftest import FIG6_Q0, FIG6_QDOT0
 from passive_compensation_ros import ConstantField, PassiveController, RobotModel, simulate
 from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder

@@ -4,6 +4,7 @@ ROS-free core; no control math."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -37,6 +38,28 @@ def make_executor(context=None):
         return rclpy.executors.SingleThreadedExecutor(context=context)
     from rclpy.experimental import EventsExecutor
     return EventsExecutor(context=context)
+
+
+@contextlib.contextmanager
+def isolated_graph(domain_id: int):
+    """An rclpy context of its own on ``domain_id`` and its executor; yields (context, executor, nodes):
+    the nodes appended to the list are closed (a recorder finalises its file, also after an error),
+    removed and destroyed on exit, then the context is shut down."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    executor = make_executor(ctx)
+    nodes = []
+    try:
+        yield ctx, executor, nodes
+    finally:
+        for n in nodes:
+            close = getattr(n, "close", None)
+            if close is not None:
+                close()
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        ctx.try_shutdown()
 
 
 # ---------------------------------------------------------------------- parameters

@@ -14,7 +14,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock

@@ -14,11 +14,10 @@ import random
 import sys
 import time
 
-import rclpy
 from rclpy.parameter import Parameter
 
 from .. import analysis, runs, scenario
-from .common import ConfigError, make_executor, parameters_from_dict
+from .common import ConfigError, isolated_graph, parameters_from_dict
 
 
 def _spin_until(executor, predicate, timeout):
@@ -56,12 +55,8 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if domain_id is None:
         domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(120, 230))
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    executor = make_executor(ctx)
-    nodes = []
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
-    try:
+    with isolated_graph(domain_id) as (ctx, executor, nodes):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
             params.get("passive_controller", {})))
         rec = McapRecorder(context=ctx, parameter_overrides=[
@@ -102,12 +97,6 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         if not _spin_until(executor, complete, 10):
             say("  warning: the recording may lack the last messages or the parameters")
         rec.close()
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        ctx.try_shutdown()
 
     run_ = runs.load(bag_path)
     s = analysis.series(run_)
