@@ -49,6 +49,7 @@ class McapRecorder(Node):
             raise ConfigError(str(exc)) from None
         self.wanted = {self.resolve_topic_name(t): t for t in value(self, "topics")}
         self.subscribed = {}
+        self.problems = {}        # topic -> why it cannot be recorded
         self.param_clients = {n: AsyncParameterClient(self, n) for n in value(self, "record_parameters_of")}
         self.param_pending = {}
         self.parameters_recorded = set()
@@ -73,7 +74,8 @@ class McapRecorder(Node):
                 type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
                 cid = self.bag.channel(topic, type_name, offered, type_hash)
             except (ImportError, AttributeError, FileNotFoundError) as exc:
-                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}", once=True)
+                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
+                self.problems[topic] = f"{type_name}: {exc}"
                 self.subscribed[topic] = None
                 continue
             qos = self._adapted_qos(offered)

@@ -66,7 +66,8 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
             executor.add_node(n)
         if not _spin_until(executor, lambda: rec.ready(["effort_controller/commands", "passive_controller/energy"]),
                            20):
-            raise RuntimeError("the recorder did not match the controller's topics within 20 s")
+            raise RuntimeError("the recorder did not match the controller's topics within 20 s"
+                               + (f": {rec.problems}" if rec.problems else ""))
         # The recorder subscribes to joint_states and /clock, and its sim-time clock to /clock too.
         sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
             Parameter("wait_for_subscribers", value=2), Parameter("wait_for_clock_subscribers", value=2)])
