@@ -32,7 +32,7 @@ class ControlTerms:
     """One evaluation of the control law, every term of eqs. (11)-(15)."""
 
     tau: np.ndarray          # what is commanded: scale * (tau_a - dU) + gravity compensation
-    tau_n: np.ndarray        # eq. (11)
+    tau_n: np.ndarray        # eq. (11) (reported also while enabled is False)
     tau_a: np.ndarray        # eq. (12), after the torque limit (still power continuous)
     dU: np.ndarray           # potential force (zeros for a pure curve field)
     w: np.ndarray
@@ -97,9 +97,8 @@ class PassiveController:
         p = qdot - alpha * w
         switched_off = w_norm < self.w_min
         zero = np.zeros(self.n)
-        if switched_off or not self.enabled:
-            tau_n = zero
-            tau_a = zero
+        if switched_off:
+            tau_n = tau_a = zero
         else:
             gp = M @ p
             pp = float(p @ gp)                                # <p, p>
@@ -108,6 +107,8 @@ class PassiveController:
             sign_qw = (qw > 0.0) - (qw < 0.0)
             tau_a = (tau_n + (self.beta * pp * sign_qw / w_norm) * gw
                      - (self.beta * abs(qw) / w_norm) * gp)                               # (12)
+            if not self.enabled:
+                tau_a = zero
         limited = False
         if self.torque_limit is not None:
             peak = float(np.max(np.abs(tau_a)))
@@ -133,14 +134,7 @@ class PassiveController:
 
     def tau_n(self, q, qdot) -> np.ndarray:
         """Nominal term alone, eq. (11) (zero where |w| < w_min)."""
-        q, qdot = self._check_state(q, qdot)
-        M = self.model.mass_matrix(q)
-        w, gw, _, g_nww = self.field.evaluate(self.model, q, M)
-        ww = float(w @ gw)
-        if math.sqrt(max(ww, 0.0)) < self.w_min:
-            return np.zeros(self.n)
-        qw = float(qdot @ gw)
-        return (qw * qw / (ww * ww)) * g_nww - (qw * float(g_nww @ qdot) / (ww * ww)) * gw
+        return self.evaluate(q, qdot).tau_n
 
     # ------------------------------------------------------------------ analysis
     def beta0(self, q) -> float:

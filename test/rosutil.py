@@ -16,6 +16,13 @@ def ros_context():
     return isolated_graph(int(os.environ["ROS_DOMAIN_ID"]))
 
 
+def add(executor, nodes, *new):
+    """Put nodes on the executor (and in the list that ros_context tears down)."""
+    nodes.extend(new)
+    for n in new:
+        executor.add_node(n)
+
+
 def spin_until(executor, predicate, timeout: float) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end:

@@ -14,7 +14,7 @@ from passive_compensation_ros import runs
 from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
-from rosutil import Collector, ros_context, scenario_parameters, spin_until
+from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 
 
 def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
@@ -25,14 +25,11 @@ def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
                                                                                          "passive_controller"))
         col = Collector(ctx, {"effort_controller/commands": Float64MultiArray})
-        nodes += [ctl, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, ctl, col)
         rep = McapReplay(context=ctx, parameter_overrides=[
             Parameter("path", value=str(path)), Parameter("topics", value=["joint_states"]),
             Parameter("rate", value=2.0)])
-        nodes.append(rep)
-        ex.add_node(rep)
+        add(ex, nodes, rep)
         assert spin_until(ex, lambda: rep.finished.done(), 30)
         assert spin_until(ex, lambda: len(col.msgs["effort_controller/commands"]) >= len(recorded), 10)
     replayed = np.array([m.data for m in col.msgs["effort_controller/commands"]])
@@ -45,14 +42,12 @@ def test_replay_timing_clock_and_remap(fig6_recording):
     path, _ = fig6_recording
     with ros_context() as (ctx, ex, nodes):
         col = Collector(ctx, {"replayed/joint_states": JointState, "/clock": Clock})
-        nodes.append(col)
-        ex.add_node(col)
+        add(ex, nodes, col)
         rep = McapReplay(context=ctx, parameter_overrides=[
             Parameter("path", value=str(path)), Parameter("topics", value=["joint_states"]),
             Parameter("remap", value=["joint_states:=replayed/joint_states"]), Parameter("rate", value=2.0),
             Parameter("publish_clock", value=True), Parameter("start_delay", value=0.3)])
-        nodes.append(rep)
-        ex.add_node(rep)
+        add(ex, nodes, rep)
         assert spin_until(ex, lambda: len(col.msgs["replayed/joint_states"]) > 0, 10)
         t0 = time.monotonic()
         assert spin_until(ex, lambda: rep.finished.done(), 30)
@@ -75,8 +70,7 @@ def test_damaged_recordings(fig6_recording, tmp_path):
     with ros_context() as (ctx, ex, nodes):
         rep = McapReplay(context=ctx, parameter_overrides=[Parameter("path", value=str(cut)),
                                                            Parameter("rate", value=50.0)])
-        nodes.append(rep)
-        ex.add_node(rep)
+        add(ex, nodes, rep)
         assert 0 < len(rep.messages) < 4 * 501              # what the completed chunks hold
         assert spin_until(ex, lambda: rep.finished.done(), 30)
         for bad, msg in [(junk, "nothing to replay"), (tmp_path / "missing.mcap", "recording not found")]:

@@ -20,7 +20,7 @@ from passive_compensation_ros import ConstantField, PassiveController, RobotMode
 from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
-from rosutil import Collector, ros_context, scenario_parameters, spin_until
+from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 
 F = {name: i for i, name in enumerate(ENERGY_FIELDS)}
 
@@ -33,9 +33,7 @@ def run_loop(scenario, sim_overrides=None, ctl_overrides=None, timeout=120):
             scenario, "passive_controller", **(ctl_overrides or {})))
         col = Collector(ctx, {"joint_states": JointState, "passive_controller/energy": Float64MultiArray,
                               "effort_controller/commands": Float64MultiArray})
-        nodes += [sim, ctl, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), timeout)
         spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) >= sim.k, 5)
     return sim, ctl, col
@@ -97,9 +95,7 @@ def test_live_parameter_changes_through_the_service():
                                                                                          "passive_controller"))
         setter = ParamSetter(ctx)
         col = Collector(ctx, {"passive_controller/energy": Float64MultiArray})
-        nodes += [sim, ctl, setter, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, ctl, setter, col)
         assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
 
         # Accepted: acts at the next sample.
@@ -167,9 +163,7 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     with ros_context() as (ctx, ex, nodes):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("joints", value=["joint2", "joint1"])])
         src = StatePublisher(ctx)
-        nodes += [ctl, src]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, ctl, src)
         assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
                           ctl.cmd_pub.get_subscription_count() > 0, 10)
         nan = float("nan")
@@ -200,9 +194,7 @@ def test_no_state_means_no_command_and_one_report():
     with ros_context() as (ctx, ex, nodes):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("state_timeout", value=0.2)])
         src = StatePublisher(ctx)
-        nodes += [ctl, src]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, ctl, src)
         assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
                           ctl.cmd_pub.get_subscription_count() > 0, 10)
         src.send(["joint1", "joint2"], list(FIG6_Q0), list(FIG6_QDOT0))
@@ -222,9 +214,7 @@ def test_realtime_closed_loop():
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
                                                                                          "passive_controller"))
         col = Collector(ctx, {"joint_states": JointState})
-        nodes += [sim, ctl, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
     eff = np.array([m.effort for m in col.msgs["joint_states"]])
     # Discovery may take the first few steps (zero torque, counted as timeouts); then every step carries
@@ -261,8 +251,7 @@ def test_two_processes_over_dds():
     try:
         with ros_context() as (ctx, ex, nodes):
             col = Collector(ctx, {"joint_states": JointState})
-            nodes.append(col)
-            ex.add_node(col)
+            add(ex, nodes, col)
             sim = subprocess.Popen(_script("robot_sim") + ["--ros-args", "--params-file", cfg, "-p", "duration:=2.0"],
                                    env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             assert spin_until(ex, lambda: sim.poll() is not None, 60), "robot_sim did not finish"

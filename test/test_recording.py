@@ -22,7 +22,7 @@ from passive_compensation_ros import ConstantField, PassiveController, RobotMode
 from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
 from passive_compensation_ros.recording import SEPARATOR, Recording, message_definition, qos_yaml
-from rosutil import ros_context, spin_until
+from rosutil import add, ros_context, spin_until
 
 TOPICS = {"/joint_states": "sensor_msgs/msg/JointState", "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
           "/passive_controller/energy": "std_msgs/msg/Float64MultiArray", "/clock": "rosgraph_msgs/msg/Clock"}
@@ -135,8 +135,7 @@ def test_recorder_survives_kill(sig, tmp_path):
     try:
         with ros_context() as (ctx, ex, nodes):
             flood = Flood(ctx)
-            nodes.append(flood)
-            ex.add_node(flood)
+            add(ex, nodes, flood)
             assert spin_until(ex, lambda: flood.pub.get_subscription_count() > 0, 30)
             # Enough for many 4 KiB chunks; pace the publisher so the recorder keeps up.
             deadline = time.monotonic() + 20

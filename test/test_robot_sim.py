@@ -11,7 +11,7 @@ from passive_compensation_ros import ConstantField, PassiveController, RobotMode
 from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
-from rosutil import Collector, ros_context, scenario_parameters, spin_until
+from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 
 
 def test_lockstep_is_the_offline_sampled_loop():
@@ -25,9 +25,7 @@ def test_lockstep_is_the_offline_sampled_loop():
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
                                                                                          "passive_controller"))
         col = Collector(ctx, {"joint_states": JointState})
-        nodes += [sim, ctl, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
         spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 1001, 5)
     states = col.msgs["joint_states"]
@@ -73,9 +71,7 @@ def test_bad_commands_are_refused_and_never_integrated(bad):
         # Every other command is bad; the good ones are a small constant torque.
         fake = FakeController(ctx, lambda k: bad if k % 2 else [0.1, -0.1])
         col = Collector(ctx, {"joint_states": JointState})
-        nodes += [sim, fake, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, fake, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
         spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 51, 5)
     assert sim.stats["rejected"] == 25 and sim.stats["steps"] == 50
@@ -99,9 +95,7 @@ def test_lockstep_timeout_steps_with_zero_torque():
                     super()._on(msg)
 
         fake = Quits(ctx, lambda k: [0.2, 0.2])
-        nodes += [sim, fake]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, fake)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
     assert sim.stats["timeouts"] == 3 and sim.stats["steps"] == 6
     np.testing.assert_array_equal(sim.applied, 0.0)
@@ -112,8 +106,7 @@ def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
         sim = RobotSim(context=ctx, parameter_overrides=[
             Parameter("mode", value="realtime"), Parameter("rate_hz", value=200.0), Parameter("duration", value=0.5),
             Parameter("initial.qdot", value=[0.5, -0.3])])
-        nodes.append(sim)
-        ex.add_node(sim)
+        add(ex, nodes, sim)
         import time
         t0 = time.monotonic()
         assert spin_until(ex, lambda: sim.finished.done(), 10)
@@ -131,9 +124,7 @@ def test_disturbance_topic_acts_for_a_bounded_time():
         pub_node = Node("pusher", context=ctx)
         pub = pub_node.create_publisher(Float64MultiArray, "disturbance", 10)
         col = Collector(ctx, {"joint_states": JointState})
-        nodes += [sim, fake, pub_node, col]
-        for n in nodes:
-            ex.add_node(n)
+        add(ex, nodes, sim, fake, pub_node, col)
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
         pub.publish(Float64MultiArray(data=[1.0, 0.0]))
         assert spin_until(ex, lambda: sim.finished.done(), 30)
