@@ -1,8 +1,8 @@
 """Robot model on Pinocchio: the metric g = M(q), its Levi-Civita connection, kinematics.
 
-A :class:`RobotModel` owns one Pinocchio ``Model`` (the constant description) and one ``Data``
-(scratch space). It is not thread-safe: give each node or integrator its own instance
-(:meth:`RobotModel.copy`).
+A :class:`RobotModel` owns one Pinocchio ``Model`` (the constant description, copied from the one
+given) and one ``Data`` (scratch space). It is not thread-safe: give each node or integrator its own
+instance.
 
 Notation follows the paper (Duindam, Stramigioli, Scherpen 2004, Section II):
   g_ij = M(q)_ij                            the metric (inertia tensor)
@@ -133,13 +133,6 @@ class RobotModel:
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f"cannot parse URDF {path}: {exc}") from None
         return cls(model, tip_frame, gravity=gravity, source=path)
-
-    def copy(self) -> "RobotModel":
-        """Same description, own scratch space (for another thread or node)."""
-        out = RobotModel(self.model, self.tip_frame, gravity=self.gravity_enabled, source=self.source)
-        if hasattr(self, "two_link_parameters"):
-            out.two_link_parameters = self.two_link_parameters
-        return out
 
     # ------------------------------------------------------------------ properties
     @property

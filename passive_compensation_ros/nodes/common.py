@@ -5,7 +5,6 @@ ROS-free core; no control math."""
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 
@@ -192,12 +191,6 @@ def run(node_factory, args=None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-
-
-def isfinite_all(x) -> bool:
-    return all(math.isfinite(v) for v in x)
-
-
 def parameters_from_dict(params: dict) -> list:
     """rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
     doubles written as integers are fixed by declare() at declaration."""
