@@ -59,8 +59,9 @@ class Run:
         return scenario.controller_from_params(self.parameters.get("passive_controller", {}), model)
 
     def pulses(self):
-        p = self.parameters.get("robot_sim", {})
-        return list(zip(p.get("disturbance.start", []) or [], p.get("disturbance.duration", []) or []))
+        """(start, duration) of each scripted disturbance pulse."""
+        sim = self.parameters.get("robot_sim", {})
+        return [(s, d) for s, d, _ in scenario.pulses_from_params(sim, self.plant_model().n)]
 
 
 def load(path: str) -> Run:

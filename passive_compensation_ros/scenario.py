@@ -102,10 +102,21 @@ def controller_from_params(p: dict, model=None):
 
 
 def pulses_from_params(p: dict, n: int):
-    """[(start, duration, torque)] from robot_sim's parallel disturbance arrays."""
+    """[(start, duration, torque)] from robot_sim's parallel disturbance arrays (n torques per pulse);
+    ValueError naming the parameters if they do not fit together or are not finite."""
     import numpy as np
     start = p.get("disturbance.start", []) or []
     dur = p.get("disturbance.duration", []) or []
-    tau = p.get("disturbance.torque", []) or []
-    return [(float(s), float(d), np.array(tau[i * n:(i + 1) * n], dtype=float))
-            for i, (s, d) in enumerate(zip(start, dur))]
+    torque = p.get("disturbance.torque", []) or []
+    if len(dur) != len(start) or len(torque) != n * len(start):
+        raise ValueError(
+            f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' ({len(dur)}) "
+            f"and 'disturbance.torque' ({len(torque)} = {n} per pulse expected) do not fit together")
+    pulses = []
+    for i, (s, d) in enumerate(zip(start, dur)):
+        tau = np.array(torque[i * n:(i + 1) * n], dtype=float)
+        if not (np.isfinite(s) and np.isfinite(d) and d > 0 and np.all(np.isfinite(tau))):
+            raise ValueError(f"disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} "
+                             "must be finite")
+        pulses.append((float(s), float(d), tau))
+    return pulses

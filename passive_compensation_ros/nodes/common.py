@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy
@@ -104,11 +104,8 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
 
 
 def value(node, name: str):
-    """A parameter's value; an uninitialized (empty-array) parameter reads as []."""
-    try:
-        v = node.get_parameter(name).value
-    except ParameterUninitializedException:
-        return []
+    """A parameter's value, arrays as lists."""
+    v = node.get_parameter(name).value
     return list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
 
 

@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .. import scenario
 from ..integration import RK4Integrator
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
                      declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
@@ -112,24 +113,15 @@ class RobotSim(Node):
 
     # ------------------------------------------------------------------ parameters
     def _pulses_from_parameters(self):
-        start = value(self, "disturbance.start")
-        dur = value(self, "disturbance.duration")
-        torque = value(self, "disturbance.torque")
-        if len(dur) != len(start) or len(torque) != self.n * len(start):
-            raise ConfigError(
-                f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' ({len(dur)}) "
-                f"and 'disturbance.torque' ({len(torque)} = {self.n} per pulse expected) do not fit together")
-        pulses = []
-        for i, (s, d) in enumerate(zip(start, dur)):
-            tau = np.array(torque[i * self.n:(i + 1) * self.n])
-            if not (np.isfinite(s) and np.isfinite(d) and d > 0 and np.all(np.isfinite(tau))):
-                raise ConfigError(f"disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} "
-                                  "must be finite")
-            # Active on the steps whose start t_k lies in [start, start + duration): sample indices.
-            k0 = int(np.ceil(s * self.rate_hz - 1e-6))
-            k1 = int(np.ceil((s + d) * self.rate_hz - 1e-6))
-            pulses.append((k0, k1, tau))
-        return pulses
+        params = {name: value(self, name) for name in ("disturbance.start", "disturbance.duration",
+                                                      "disturbance.torque")}
+        try:
+            pulses = scenario.pulses_from_params(params, self.n)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        # Active on the steps whose start t_k lies in [start, start + duration): sample indices.
+        return [(int(np.ceil(s * self.rate_hz - 1e-6)), int(np.ceil((s + d) * self.rate_hz - 1e-6)), tau)
+                for s, d, tau in pulses]
 
     # ------------------------------------------------------------------ inputs
     def _check_command(self, data):
