@@ -5,7 +5,8 @@ from .control import ControlTerms, Energies, PassiveController
 from .fields import ConstantField, CurveField, PotentialField
 from .integration import RK4Integrator, simulate
 from .model import RobotModel
+from .sampled import SampledPassiveController, SampledTerms
 
 __all__ = ["RobotModel", "ConstantField", "CurveField", "PotentialField", "PassiveController",
-           "ControlTerms", "Energies", "RK4Integrator", "simulate"]
+           "ControlTerms", "Energies", "RK4Integrator", "simulate", "SampledPassiveController", "SampledTerms"]
 __version__ = "0.1.0"

@@ -31,6 +31,20 @@ def tip_direction_deg(tip):
     return d
 
 
+def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
+    """The energy the paper promises constant, as relative peak-to-peak drift: U_k + U for a potential
+    field, else U_k; with pushes, U_k before the first and after the last, and the change they made."""
+    if pulses:
+        t0 = min(p[0] for p in pulses)
+        t1 = max(p[0] + p[1] for p in pulses)
+        before, after = kinetic[t < t0], kinetic[t > t1 + 1e-9]
+        return {"kinetic_drift_before_push": _rel_ptp(before), "kinetic_drift_after_push": _rel_ptp(after),
+                "kinetic_change_by_push": float(after[0] - before[-1])}
+    if potential:
+        return {"total_energy_drift": _rel_ptp(total)}
+    return {"kinetic_drift": _rel_ptp(kinetic)}
+
+
 def series(run: Run) -> dict:
     """Time series from the recording, energies of the true arm from joint_states (the plant's model)."""
     t, q, qdot, effort, names = run.joint_states()
@@ -60,16 +74,7 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     out = {"samples": int(t.size), "duration_s": float(t[-1] - t[0]) if t.size else 0.0,
            "recording_complete": run.complete}
     potential = bool(np.any(s["potential"] != 0))
-    if pulses:
-        t0 = min(p[0] for p in pulses)
-        t1 = max(p[0] + p[1] for p in pulses)
-        out["kinetic_drift_before_push"] = _rel_ptp(s["kinetic"][t < t0])
-        out["kinetic_drift_after_push"] = _rel_ptp(s["kinetic"][t > t1 + 1e-9])
-        out["kinetic_change_by_push"] = float(s["kinetic"][t > t1 + 1e-9][0] - s["kinetic"][t < t0][-1])
-    elif potential:
-        out["total_energy_drift"] = _rel_ptp(s["total"])
-    else:
-        out["kinetic_drift"] = _rel_ptp(s["kinetic"])
+    out.update(energy_drift(t, s["kinetic"], s["total"], potential, pulses))
     kp = s["kinetic_p"]
     dk = np.diff(kp)
     ok = np.isfinite(dk) & ~push[1:]

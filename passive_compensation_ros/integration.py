@@ -47,6 +47,9 @@ def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz:
     """ROS-free sampled closed loop: the controller is evaluated at t_k = k / rate_hz and its torque
     held over [t_k, t_k+1). ``disturbance(t)`` returns the external torque tau_e for the step starting at t.
 
+    ``controller``: a PassiveController (``torque(q, qdot)``), a SampledPassiveController
+    (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None (free motion).
+
     Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] applied over [t_k, t_k+1).
     """
     dt = 1.0 / rate_hz
@@ -60,8 +63,14 @@ def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz:
     q = np.array(q0, dtype=float)
     v = np.array(qdot0, dtype=float)
     Q[0], V[0] = q, v
+    sampled = hasattr(controller, "command")
     for k in range(steps):
-        tau = controller.torque(q, v) if controller is not None else np.zeros(n)
+        if controller is None:
+            tau = np.zeros(n)
+        elif sampled:
+            tau = controller.command(t[k], q, v, T[k - 1] if k else None).tau
+        else:
+            tau = controller.torque(q, v)
         T[k] = tau
         applied = tau if disturbance is None else tau + disturbance(t[k])
         q, v = integ.step(q, v, applied)

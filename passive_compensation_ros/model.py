@@ -175,6 +175,12 @@ class RobotModel:
             return np.zeros(self.n)
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
+    def gravity_potential(self, q: np.ndarray) -> float:
+        """V(q) with G = dV/dq (zero while gravity is off)."""
+        if not self.gravity_enabled:
+            return 0.0
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """qddot from M qddot + C qdot + G = tau (ABA)."""
         return pin.aba(self.model, self.data, q, qdot, tau)

@@ -7,6 +7,7 @@ integrated segment by segment, so the integrator never steps across a discontinu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,3 +130,52 @@ def scenario_reference(config: str, duration: float | None = None, samples_per_s
     T = float(duration if duration is not None else sim.get("duration", 20.0))
     return simulate_continuous(plant, ctrl, q0, qdot0, T, pulses=pulses, samples_per_second=samples_per_second,
                                rtol=rtol), plant, ctrl
+
+
+def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: bool = True,
+                     duration: float | None = None, max_speed_change: float | None = None):
+    """The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
+    (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant, controller).
+    ``correction``: the discrete-time power-continuous mode (passive_compensation_ros.sampled) or plain
+    hold. Energies are the true arm's, as in the recordings' metrics."""
+    from . import analysis, scenario
+    from .integration import simulate
+    from .sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
+    params = scenario.load(config)
+    sim = params.get("robot_sim", {})
+    ctl_p = params.get("passive_controller", {})
+    plant = scenario.model_from_params(sim)
+    ctrl = scenario.controller_from_params(ctl_p)
+    n = plant.n
+    rate = float(rate_hz or sim.get("rate_hz", 1000.0))
+    T = float(duration if duration is not None else sim.get("duration", 20.0))
+    pulses = scenario.pulses_from_params(sim, n)
+
+    def tau_e(t):
+        tau = np.zeros(n)
+        for s, d, p in pulses:
+            if s - 1e-9 <= t < s + d - 1e-9:     # the sim's rule: steps whose start lies in the pulse
+                tau += p
+        return tau
+
+    law = ctrl if not correction else SampledPassiveController(
+        ctrl, period=1.0 / rate, max_speed_change=max_speed_change or DEFAULT_MAX_SPEED_CHANGE)
+    q0 = np.array(sim.get("initial.q") or np.zeros(n), dtype=float)
+    qdot0 = np.array(sim.get("initial.qdot") or np.zeros(n), dtype=float)
+    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None)
+    true = scenario.controller_from_params(ctl_p, plant)
+    e = [true.energies(a, b) for a, b in zip(Q, V)]
+    kinetic = np.array([x.kinetic for x in e])
+    total = np.array([x.total for x in e])
+    m = analysis.energy_drift(t, kinetic, total, ctrl.field.has_potential,
+                              [(s, d) for s, d, _ in pulses if s + d < t[-1]])
+    a = ctrl.angle(Q[-1], V[-1])
+    m["final_misalignment_deg"] = math.degrees(min(a, math.pi - a))
+    if not ctrl.field.has_potential:
+        d = analysis.tip_direction_deg(np.array([plant.tip_position(x)[:2] for x in Q]))
+        sel = (t >= 18) & (t <= 20)
+        if sel.any():
+            m["tip_direction_spread_deg_18_20"] = float(np.ptp(d[sel]))
+    m["max_abs_torque"] = float(np.abs(tau).max())
+    m["max_energy_error"] = float(max(0.0, getattr(law, "max_energy_error", 0.0)))
+    return m, (t, Q, V, tau), plant, law

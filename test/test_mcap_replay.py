@@ -22,8 +22,11 @@ def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
     run = runs.load(str(path))
     recorded = run.commands()
     with ros_context() as (ctx, ex, nodes):
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
-                                                                                         "passive_controller"))
+        # The parameters the recorded controller ran with (run_scenario told it the period).
+        period = run.parameters["passive_controller"]["energy_correction.period"]
+        assert period == pytest.approx(1e-3)
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "passive_controller") + [Parameter("energy_correction.period", value=period)])
         col = Collector(ctx, {"effort_controller/commands": Float64MultiArray})
         add(ex, nodes, ctl, col)
         rep = McapReplay(context=ctx, parameter_overrides=[

@@ -136,7 +136,24 @@ def test_live_parameter_changes_through_the_service():
         k = len(col.msgs["passive_controller/energy"])
         assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
         assert col.msgs["passive_controller/energy"][-1].data[F["enabled"]] == 0.0
-        assert sim.applied.tolist() == [0.0, 0.0]                     # constant field, tau_a off: nothing
+        # Constant field, tau_a off: nothing but the energy correction of the sampling error left from
+        # before, which is tiny (e ~ 1e-9 J at 1 kHz) and along qdot.
+        assert np.abs(sim.applied).max() < 1e-6
+
+        refused = {
+            "speed": (Parameter("energy_correction.max_speed_change", value=0.0), "(0, 1]"),
+            "speed2": (Parameter("energy_correction.max_speed_change", value=1.5), "(0, 1]"),
+            "period": (Parameter("energy_correction.period", value=-1.0), ">= 0"),
+        }
+        for key, (param, reason) in refused.items():
+            (r,) = set_params(ex, setter, [param])
+            assert not r.successful and reason in r.reason, (key, r.reason)
+        (r,) = set_params(ex, setter, [Parameter("energy_correction.enabled", value=False)])
+        assert r.successful and not ctl.sampled.correct
+        k = len(col.msgs["passive_controller/energy"])
+        assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
+        assert col.msgs["passive_controller/energy"][-1].data[F["correcting"]] == 0.0
+        assert sim.applied.tolist() == [0.0, 0.0]                     # plain hold, tau_a off: nothing
 
 
 class StatePublisher(Node):

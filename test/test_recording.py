@@ -18,7 +18,8 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from conftest import FIG6_Q0, FIG6_QDOT0
-from passive_compensation_ros import ConstantField, PassiveController, RobotModel, simulate
+from passive_compensation_ros import (ConstantField, PassiveController, RobotModel, SampledPassiveController,
+                                      simulate)
 from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
 from passive_compensation_ros.recording import SEPARATOR, Recording, message_definition, qos_yaml
@@ -85,7 +86,9 @@ def test_recording_reads_back_with_mcap_ros2_and_rosbags(fig6_recording):
     np.testing.assert_array_equal(q, q2)
     # --- what was published: the lockstep run is the offline zero-order-hold loop (test_robot_sim)
     arm = RobotModel.two_link()
-    _, Q, V, _ = simulate(arm, PassiveController(arm, ConstantField([1.0, -2.0]), 1.5), FIG6_Q0, FIG6_QDOT0, 0.5, 1000.0)
+    # run_scenario: energy correction on, the controller told the period.
+    ctrl = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5), period=1e-3)
+    _, Q, V, _ = simulate(arm, ctrl, FIG6_Q0, FIG6_QDOT0, 0.5, 1000.0)
     np.testing.assert_allclose(q, Q, atol=1e-12)
     np.testing.assert_allclose(v, V, atol=1e-12)
     # log_time is sim time (recorder on /clock): state k logged at k ms.

@@ -75,14 +75,15 @@ def test_fig8_reference():
 
 @pytest.mark.parametrize("name, duration", [("fig6_lines", 9.9), ("fig7_potential", 5.0), ("fig8_mismatch", 5.0)])
 def test_sampled_ros_loop_converges_to_the_reference(name, duration, tmp_path):
-    """Zero-order hold breaks power continuity at first order in the period: 10x the rate, ~10x less
-    drift; tracking approaches the continuous reference."""
+    """Plain zero-order hold (the energy correction off) breaks power continuity at first order in the
+    period: 10x the rate, ~10x less drift; tracking approaches the continuous reference."""
     ref, plant, ctrl = scenario_reference(cfg(name), duration=duration, samples_per_second=1000)
     ek_ref, _, total_ref = true_energies(ref, plant, ctrl)
     energy = total_ref if name == "fig7_potential" else ek_ref
     drift_ref = np.ptp(energy) / energy[0]
+    plain = {"passive_controller": {"energy_correction.enabled": False}}
     m = {rate: run_scenario.run(cfg(name), str(tmp_path / f"r{int(rate)}"), rate_hz=rate, duration=duration,
-                                figures=False, quiet=True) for rate in (100.0, 1000.0)}
+                                figures=False, quiet=True, overrides=plain) for rate in (100.0, 1000.0)}
     key = "total_energy_drift" if name == "fig7_potential" else "kinetic_drift"
     d100, d1000 = m[100.0][key], m[1000.0][key]
     assert drift_ref < 1e-8 < d1000 < d100

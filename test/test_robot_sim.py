@@ -7,23 +7,26 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from passive_compensation_ros import ConstantField, PassiveController, RobotModel, simulate
+from passive_compensation_ros import (ConstantField, PassiveController, RobotModel, SampledPassiveController,
+                                      simulate)
 from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
 from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 
 
-def test_lockstep_is_the_offline_sampled_loop():
+@pytest.mark.parametrize("correction", [True, False])
+def test_lockstep_is_the_offline_sampled_loop(correction):
     """Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
-    (same RK4, same held torques) to rounding: CDR carries doubles exactly."""
+    (same RK4, same held torques, the same energy correction or plain hold) to rounding: CDR carries
+    doubles exactly."""
     push = [Parameter("disturbance.start", value=[0.5]), Parameter("disturbance.duration", value=[0.1]),
             Parameter("disturbance.torque", value=[0.0, 2.0])]
     with ros_context() as (ctx, ex, nodes):
         sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim",
                                                                             duration=1.0) + push)
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
-                                                                                         "passive_controller"))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "passive_controller") + [Parameter("energy_correction.enabled", value=correction)])
         col = Collector(ctx, {"joint_states": JointState})
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
@@ -32,6 +35,8 @@ def test_lockstep_is_the_offline_sampled_loop():
     assert len(states) == 1001 and sim.stats["timeouts"] == 0
     arm = RobotModel.two_link()
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    if correction:
+        ctrl = SampledPassiveController(ctrl)      # the period learned from the stamps, like the node
     pulse = lambda t: np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
     t, Q, V, T = simulate(arm, ctrl, states[0].position, states[0].velocity, 1.0, 1000.0, disturbance=pulse)
     Qr = np.array([m.position for m in states])

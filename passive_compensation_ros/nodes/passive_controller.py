@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..control import DEFAULT_W_MIN, PassiveController
 from ..fields import ConstantField, PotentialField
+from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController, check_max_speed_change
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
@@ -38,10 +39,18 @@ ENERGY_FIELDS = (
     "switched_off",  # 1 if |w| < w_min (footnote 1): tau_a = 0
     "limited",       # 1 if the torque limit scaled the command
     "enabled",       # 1 if tau_a is on
+    # discrete-time power continuity (energy_correction.*, passive_compensation_ros.sampled)
+    "energy_error",  # e: energy sampling has put in (> 0) or taken out of (< 0) the robot so far [J]
+    "tank",          # max(0, -e): energy the loop lost that the correction may give back [J]
+    "correction",    # lambda of tau + lambda g qdot [1/s]
+    "steering",      # scale kept of tau_a by the steering bound (1 = all)
+    "clipped",       # 1 if the correction was bounded (part deferred)
+    "correcting",    # 1 if energy_correction.enabled
 )
 
 PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
                    "enabled")
+CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period")
 
 
 class PassiveControllerNode(Node):
@@ -64,6 +73,12 @@ class PassiveControllerNode(Node):
                 read_only=True, array_of=str)
         declare(self, "state_timeout", 0.5, "no joint_states for this long [s, wall]: report it (never a stale "
                 "command)", read_only=True, constraints="> 0")
+        declare(self, "energy_correction.enabled", True, "keep <tau|qdot> = 0 (or U_k + U constant) between "
+                "samples: correct the zero-order-hold energy error along qdot (false = plain hold)")
+        declare(self, "energy_correction.max_speed_change", DEFAULT_MAX_SPEED_CHANGE, "the correction changes "
+                "|qdot| by at most this fraction per sample", constraints="> 0, <= 1")
+        declare(self, "energy_correction.period", 0.0, "sample period [s] for the first command's correction; "
+                "0 = learned from the joint_states stamps", constraints=">= 0")
         declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
         check_no_unknown_parameters(self)
 
@@ -75,13 +90,14 @@ class PassiveControllerNode(Node):
                               f"{self.model.joint_names}")
         # Command order -> model index.
         self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
+        self.state_timeout = value(self, "state_timeout")
         try:
-            self.controller = self._build({})
+            self.sampled = SampledPassiveController(self._build({}), max_gap=self.state_timeout,
+                                                    **self._correction_settings({}))
         except ValueError as exc:
             raise ConfigError(f"parameter {exc}") from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.state_timeout = value(self, "state_timeout")
         self.publish_energy = value(self, "publish_energy")
         self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
         self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
@@ -122,20 +138,38 @@ class PassiveControllerNode(Node):
         return PassiveController(self.model, field, p["beta"], w_min=p["w_min"],
                                  torque_limit=p["torque_limit"] or None, enabled=p["enabled"])
 
+    def _correction_settings(self, changes: dict) -> dict:
+        p = {name: changes[name] if name in changes else value(self, name) for name in CORRECTION_LIVE}
+        period = p["energy_correction.period"]
+        if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
+            raise ValueError(f"energy_correction.period must be a finite number >= 0, got {period!r}")
+        return {"correct": p["energy_correction.enabled"],
+                "max_speed_change": check_max_speed_change(p["energy_correction.max_speed_change"]),
+                "period": period or None}
+
+    @property
+    def controller(self) -> PassiveController:
+        return self.sampled.controller
+
     def _on_set_parameters(self, params) -> SetParametersResult:
-        changes = {p.name: p.value for p in params if p.name in PARAMETERS_LIVE}
+        changes = {p.name: p.value for p in params if p.name in PARAMETERS_LIVE + CORRECTION_LIVE}
         if not changes:
             return SetParametersResult(successful=True)
         for name, v in changes.items():
             if isinstance(v, float) and not math.isfinite(v):
                 return SetParametersResult(successful=False, reason=f"{name} must be finite, got {v}")
         try:
-            ctrl = self._build(changes)
+            ctrl = self._build({k: v for k, v in changes.items() if k in PARAMETERS_LIVE})
+            settings = self._correction_settings(changes)
         except ValueError as exc:
             self.get_logger().warning(f"parameter change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.)
-        self.controller = ctrl
+        # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
+        # energy account goes on: e is energy in the robot, whatever law put it there.
+        s = self.sampled
+        s.controller = ctrl
+        s.correct, s.max_speed_change = settings["correct"], settings["max_speed_change"]
+        s.set_period(settings["period"])
         self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
         return SetParametersResult(successful=True)
 
@@ -182,23 +216,31 @@ class PassiveControllerNode(Node):
             self.silent = False
             self.get_logger().info("joint_states resumed: commanding again")
 
-        ctrl = self.controller
+        # The actuator torque applied over the interval that ends at this stamp (the sim's effort; a
+        # robot without effort: our own last command).
+        applied = np.asarray(msg.effort)[idx] if len(msg.effort) == n_names else None
+        if applied is not None and not np.all(np.isfinite(applied)):
+            applied = None
+        s = self.sampled
         try:
-            terms = ctrl.evaluate(q, qdot)
+            out = s.command(stamp * 1e-9, q, qdot, applied)
         except (ValueError, FloatingPointError) as exc:
             return self._refuse(str(exc))
-        self.cmd.data = terms.tau[self.cmd_index].tolist()
+        self.cmd.data = out.tau[self.cmd_index].tolist()
         self.cmd_pub.publish(self.cmd)
         self.stats["commands"] += 1
         if self.publish_energy:
-            self._publish_energy(ctrl, stamp, q, qdot, terms)
+            self._publish_energy(s, stamp, q, qdot, out)
 
-    def _publish_energy(self, ctrl, stamp_ns, q, qdot, terms):
+    def _publish_energy(self, s, stamp_ns, q, qdot, out):
+        ctrl, terms = s.controller, out.terms
         e = ctrl.energies(q, qdot)
         beta0 = ctrl.beta0(q)
         self.energy.data = [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
-                            float(terms.tau @ qdot), float(terms.tau_a @ qdot), beta0, ctrl.beta, terms.w_norm,
-                            float(terms.switched_off), float(terms.limited), float(ctrl.enabled)]
+                            float(out.tau @ qdot), float(terms.tau_a @ qdot), beta0, ctrl.beta, terms.w_norm,
+                            float(terms.switched_off), float(terms.limited), float(ctrl.enabled),
+                            out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
+                            float(s.correct)]
         self.energy_pub.publish(self.energy)
 
     def _watch_state(self):

@@ -3,6 +3,7 @@ lockstep (as fast as the loop allows), for one scenario YAML; writes runs/<scena
 figures and metrics.json, and prints a metrics summary.
 
   run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--rate-hz 1000] [--duration 20]
+               [--set passive_controller:energy_correction.enabled=false]
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import random
 import sys
 import time
 
+import yaml
 from rclpy.parameter import Parameter
 
 from .. import analysis, runs, scenario
@@ -30,12 +32,18 @@ def _spin_until(executor, predicate, timeout):
 
 
 def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, duration: float | None = None,
-        domain_id: int | None = None, figures: bool = True, quiet: bool = False) -> dict:
+        domain_id: int | None = None, figures: bool = True, quiet: bool = False,
+        overrides: dict | None = None) -> dict:
+    """Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML."""
     from .mcap_recorder import McapRecorder
     from .passive_controller import PassiveControllerNode
     from .robot_sim import RobotSim
 
     params = scenario.load(config)
+    for node, values in (overrides or {}).items():
+        if node not in ("robot_sim", "passive_controller"):
+            raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
+        params.setdefault(node, {}).update(values)
     name = os.path.splitext(os.path.basename(config))[0]
     out_dir = out_dir or os.path.join("runs", name)
     os.makedirs(out_dir, exist_ok=True)
@@ -48,6 +56,9 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         sim_p["rate_hz"] = float(rate_hz)
     if duration is not None:
         sim_p["duration"] = float(duration)
+    ctl_p = dict(params.get("passive_controller", {}))
+    # The controller learns the period from the stamps; told it, it corrects the very first command too.
+    ctl_p.setdefault("energy_correction.period", 1.0 / float(sim_p.get("rate_hz", 1000.0)))
     if not sim_p.get("duration", 0) > 0:
         raise ConfigError(f"{config}: robot_sim.duration must be > 0 for a run")
     # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or --domain-id
@@ -57,8 +68,7 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(120, 230))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     with isolated_graph(domain_id) as (ctx, executor, nodes):
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
-            params.get("passive_controller", {})))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
         rec = McapRecorder(context=ctx, parameter_overrides=[
             Parameter("path", value=bag_path), Parameter("use_sim_time", value=True)])
         nodes += [ctl, rec]
@@ -125,13 +135,22 @@ def main(argv=None) -> int:
     ap.add_argument("--rate-hz", type=float, help="override robot_sim.rate_hz")
     ap.add_argument("--duration", type=float, help="override robot_sim.duration [s]")
     ap.add_argument("--domain-id", type=int, help="ROS domain id of the run (default: ROS_DOMAIN_ID or random)")
+    ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME=VALUE",
+                    help="override a parameter, e.g. passive_controller:energy_correction.enabled=false")
     ap.add_argument("--no-figures", action="store_true")
     a = ap.parse_args(argv)
+    overrides = {}
+    for item in a.set:
+        node, sep, rest = item.partition(":")
+        name, eq, text = rest.partition("=")
+        if not (sep and eq and name):
+            ap.error(f"--set {item!r}: expected NODE:NAME=VALUE")
+        overrides.setdefault(node, {})[name] = yaml.safe_load(text)
     if a.out and len(a.config) > 1:
         ap.error("--out takes one scenario")
     for cfg in a.config:
         try:
-            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures)
+            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides)
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
             print(f"[ERROR] {exc}", file=sys.stderr)
             return 2

@@ -1,0 +1,237 @@
+"""Keeping the energy promise between samples: a discrete-time power-continuous mode (issue 6).
+
+The paper's guarantee, <tau_a | qdot> = 0 (eq. 12) and hence a constant U_k (or U_k + U with eq. 14),
+is continuous-time. A sampled loop holds each command tau_k over [t_k, t_k+1) (zero-order hold)
+while qdot keeps changing, so every step exchanges a little energy the continuous law would not.
+
+Under zero-order hold the energy the actuator exchanged with the robot over the interval is exactly
+
+    E_k = tau_k . (q_k+1 - q_k)                      (Stramigioli, Secchi, van der Schaft, Fantuzzi,
+                                                      IEEE T-RO 21(4), 2005)
+
+whatever the dynamics did inside it, and the continuous controller would have exchanged exactly
+
+    D_k = -(Phi(q_k+1) - Phi(q_k)),   Phi = U - V
+
+(tau_a is workless; -dU does the work -dU; the gravity compensation G = dV/dq of the model, if on, the
+work dV). So e = sum_k (E_k - D_k), the *energy error*, is the energy sampling has put into (e > 0) or
+taken out of (e < 0) the robot, measured from positions alone, with the torque actually applied.
+
+Each sample the command of the continuous law is corrected along the velocity,
+
+    tau' = tau + lambda g qdot,
+
+which adds the acceleration lambda qdot: it changes the speed, never the direction tau_a steers.
+lambda solves "e + predicted (E - D) of the coming interval = 0" with the model's prediction
+Delta q = qdot h + 1/2 qddot(tau') h^2; what the prediction misses is measured at the next sample
+and corrected then, so errors do not accumulate.
+
+Safety
+- |lambda| h <= max_speed_change: a sample may change |qdot| by at most that fraction, so the
+  correction torque is bounded by (max_speed_change / h) |g qdot| and waits while qdot ~ 0
+  (near turnarounds); what it cannot correct yet stays in e.
+- The plan never ends the interval above e = 0: energy is given back only as far as the loop lost it
+  (the tank, max(0, -e)); removing an excess (e > 0) is always allowed.
+- Held for h, a steering torque tau_a does the work ~ 1/2 h^2 |tau_a|^2 (in g^-1) whichever way it
+  steers, more than one sample can correct when h is long for the field's curvature (near |w| -> 0 at
+  100 Hz). tau_a is then scaled as a whole vector (still power continuous) to keep that work within
+  max_speed_change U_k.
+- A torque limit of the controller also bounds the corrected command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .control import ControlTerms, PassiveController
+
+#: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
+DEFAULT_MAX_SPEED_CHANGE = 0.05
+
+
+@dataclass
+class SampledTerms:
+    """One sample of the discrete-time mode."""
+
+    tau: np.ndarray          # the command: terms.tau + correction * g qdot
+    terms: ControlTerms      # the continuous law (eqs. 11-15) at this sample
+    energy_error: float      # e [J] after accounting for the interval that ended at this sample
+    tank: float              # max(0, -e) [J]: energy the loop lost and may get back
+    correction: float        # lambda [1/s]
+    clipped: bool            # lambda was bounded: part of the correction is deferred
+    steering: float          # the scale of tau_a kept by the steering bound (1 = all of it)
+    accounted: bool          # the interval that ended at this sample was accounted for
+
+
+@dataclass
+class _Sample:
+    t: float
+    q: np.ndarray
+    phi: float
+    controller: PassiveController
+    tau: np.ndarray
+
+
+class SampledPassiveController:
+    """PassiveController for a sampled loop with zero-order hold.
+
+    Parameters
+    ----------
+    controller : the continuous law; may be replaced between samples (live parameters).
+    correct : False accounts e (it is still reported) but commands the plain law (plain hold).
+    max_speed_change : bound on |lambda| h, in (0, 1].
+    max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g. the
+        controller was silent and the robot applied something else).
+    period : the sample period h [s] if known, so that the very first command is corrected too;
+        None = learned from the stamps (the shortest interval seen), from the second sample on.
+    """
+
+    def __init__(self, controller: PassiveController, *, correct: bool = True,
+                 max_speed_change: float = DEFAULT_MAX_SPEED_CHANGE, max_gap: float = math.inf,
+                 period: float | None = None):
+        self.controller = controller
+        self.correct = bool(correct)
+        self.max_speed_change = check_max_speed_change(max_speed_change)
+        if not max_gap > 0:
+            raise ValueError(f"max_gap must be > 0, got {max_gap!r}")
+        self.max_gap = float(max_gap)
+        self._measured = None
+        self.set_period(period)
+        self.reset()
+
+    def set_period(self, period: float | None) -> None:
+        if period is not None and not (period > 0 and math.isfinite(period)):
+            raise ValueError(f"energy_correction.period must be a finite number > 0, got {period!r}")
+        self.period = period
+        if self._measured is None:
+            self.h = period
+
+    def reset(self) -> None:
+        self.energy_error = 0.0
+        self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
+        self.h = self.period       # the sample period: given, then the shortest interval seen
+        self._measured = None
+        self.skipped = 0           # intervals not accounted (gaps)
+        self._prev: _Sample | None = None
+
+    # ------------------------------------------------------------------ the loop
+    def command(self, t: float, q, qdot, applied=None) -> SampledTerms:
+        """The command for the sample at time t [s].
+
+        ``applied``: the actuator torque the robot applied over the interval that ends at t (a
+        JointState's effort); None = the command returned at the previous sample.
+        """
+        ctrl = self.controller
+        terms = ctrl.evaluate(q, qdot)            # validates q, qdot
+        q = np.asarray(q, dtype=float)
+        qdot = np.asarray(qdot, dtype=float)
+        accounted = self._account(t, q, applied)
+        tau = terms.tau
+        phi = _phi(ctrl, q)
+        lam, clipped = 0.0, False
+        steer = 1.0
+        if self.correct and self.h is not None:
+            tau, steer = self._limit_steering(ctrl, q, qdot, terms, self.h)
+            lam, clipped, g_qdot = self._correction(ctrl, q, qdot, tau, phi, self.h)
+            if lam != 0.0:
+                tau = tau + lam * g_qdot
+        self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
+        e = self.energy_error
+        return SampledTerms(tau, terms, e, max(0.0, -e), lam, clipped, steer, accounted)
+
+    def _account(self, t: float, q: np.ndarray, applied) -> bool:
+        prev = self._prev
+        if prev is None:
+            return False
+        dt = t - prev.t
+        if not (0.0 < dt <= self.max_gap):
+            self.skipped += 1
+            return False
+        tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
+        if tau.shape != q.shape or not np.all(np.isfinite(tau)):
+            raise ValueError(f"applied torque must be {q.size} finite numbers, got {tau.tolist()}")
+        # E_k - D_k, with D_k from the controller that made the command (parameters may change).
+        self.energy_error += float(tau @ (q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
+        self.max_energy_error = max(self.max_energy_error, self.energy_error)
+        self.h = dt if self._measured is None else min(self._measured, dt)
+        self._measured = self.h
+        return True
+
+    def _limit_steering(self, ctrl, q, qdot, terms, h):
+        """Held for h, tau_a does the work ~ 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous zero,
+        whichever way it steers. Keep that within what one sample's correction can remove
+        (max_speed_change U_k) by scaling tau_a as a whole vector (still power continuous): the held
+        steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample."""
+        tau_a = terms.tau_a
+        if not terms.tau_a.any():
+            return terms.tau, 1.0
+        M = ctrl.model.mass_matrix(q)
+        work = 0.5 * h * h * float(tau_a @ np.linalg.solve(M, tau_a))
+        allowed = self.max_speed_change * 0.5 * float(qdot @ M @ qdot)
+        if work <= allowed:
+            return terms.tau, 1.0
+        s = math.sqrt(allowed / work)
+        tau = terms.tau - (1.0 - s) * tau_a
+        if ctrl.torque_limit is not None:      # less tau_a may uncover more of -dU: limit again
+            G = ctrl.model.gravity_torque(q)
+            peak = float(np.max(np.abs(tau - G)))
+            if peak > ctrl.torque_limit:
+                tau = G + (tau - G) * (ctrl.torque_limit / peak)
+        return tau, s
+
+    def _correction(self, ctrl, q, qdot, tau, phi, h):
+        """lambda for tau' = tau + lambda g qdot; returns (lambda, clipped, g qdot)."""
+        model = ctrl.model
+        g_qdot = model.mass_matrix(q) @ qdot
+        qq = float(g_qdot @ qdot)                                  # <qdot, qdot> = 2 U_k
+        lam_max = self.max_speed_change / h
+        e = self.energy_error
+        if not qq > 0.0:
+            return 0.0, e != 0.0, g_qdot
+        # qddot is affine in the torque and qddot(tau + lambda g qdot) = qddot(tau) + lambda qdot, so
+        # Delta q(lambda) = dq0 + 1/2 h^2 lambda qdot, and the predicted interval error is
+        #   f(lambda) = (tau + lambda g qdot) . Delta q(lambda) + Phi(q + Delta q(lambda)) - Phi(q)
+        #             ~ c0 + b lambda + a lambda^2,
+        # with dPhi/dlambda ~ 1/2 h dphi0 (dPhi along qdot is first order in h).
+        dq0 = h * qdot + (0.5 * h * h) * model.forward_dynamics(q, qdot, tau)
+        dphi0 = _phi(ctrl, q + dq0) - phi
+        a = 0.5 * h * h * qq
+        b = float(g_qdot @ dq0) + 0.5 * h * h * float(tau @ qdot) + 0.5 * h * dphi0
+        c = float(tau @ dq0) + dphi0 + e                           # solve e + f(lambda) = 0
+        if not b > 0.0:
+            return 0.0, True, g_qdot
+        disc = b * b - 4.0 * a * c
+        lam = -2.0 * c / (b + math.sqrt(disc)) if disc >= 0.0 else -c / b
+        lo, hi = -lam_max, lam_max
+        if ctrl.torque_limit is not None:
+            # |tau_i + lambda (g qdot)_i| <= max(limit, |tau_i|): the correction never adds to an excess.
+            bound = np.maximum(ctrl.torque_limit, np.abs(tau))
+            nz = g_qdot != 0.0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                l1 = (-bound[nz] - tau[nz]) / g_qdot[nz]
+                l2 = (bound[nz] - tau[nz]) / g_qdot[nz]
+            if l1.size:
+                lo = max(lo, float(np.max(np.minimum(l1, l2))))
+                hi = min(hi, float(np.min(np.maximum(l1, l2))))
+        clipped = not (lo <= lam <= hi)
+        lam = min(max(lam, lo), hi)
+        return lam, clipped, g_qdot
+
+
+def _phi(ctrl: PassiveController, q) -> float:
+    """Phi = U - V: minus the potential of the energy the continuous law exchanges (U of the field,
+    V the gravity the model compensates)."""
+    return float(ctrl.field.U(ctrl.model, q)) - ctrl.model.gravity_potential(q)
+
+
+def check_max_speed_change(value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"energy_correction.max_speed_change must be a number, got {value!r}") from None
+    if not (0.0 < v <= 1.0):
+        raise ValueError(f"energy_correction.max_speed_change must be in (0, 1], got {value!r}")
+    return v
