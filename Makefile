@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test figures clean
+.PHONY: setup demo test figures bench clean
 
 setup: $(STAMP)
 
@@ -28,6 +28,9 @@ figures: setup
 	  $(VENV)/bin/run_scenario config/$$s.yaml || exit 1; \
 	  mkdir -p docs/$$s && cp runs/$$s/*.png runs/$$s/metrics.json docs/$$s/; \
 	done
+
+bench: setup
+	$(PY) -m passive_compensation_ros.bench
 
 test: setup
 	$(PY) -m pytest -q test

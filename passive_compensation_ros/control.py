@@ -27,20 +27,37 @@ from .model import RobotModel
 DEFAULT_W_MIN = 1e-6
 
 
-@dataclass
 class ControlTerms:
-    """One evaluation of the control law, every term of eqs. (11)-(15)."""
+    """One evaluation of the control law, every term of eqs. (11)-(15).
 
-    tau: np.ndarray          # what is commanded: scale * (tau_a - dU) + gravity compensation
-    tau_n: np.ndarray        # eq. (11) (reported also while enabled is False)
-    tau_a: np.ndarray        # eq. (12), after the torque limit (still power continuous)
-    dU: np.ndarray           # potential force (zeros for a pure curve field)
-    w: np.ndarray
-    alpha: float             # qdot = alpha w + p
-    p: np.ndarray
-    w_norm: float            # |w|
-    switched_off: bool       # |w| < w_min: tau_a = 0 (footnote 1)
-    limited: bool            # the torque limit acted
+    tau           what is commanded: scale * (tau_a - dU) + gravity compensation
+    tau_a         eq. (12), after the torque limit (still power continuous)
+    tau_n         eq. (11) (computed on access; reported also while enabled is False)
+    dU            potential force (zeros for a pure curve field)
+    w, alpha, p   qdot = alpha w + p (p computed on access)
+    w_norm        |w|
+    switched_off  |w| < w_min: tau_a = 0 (footnote 1)
+    limited       the torque limit acted
+    M, gw         g(q) and g w, for reuse (energies, beta_0, the sampled mode)
+    """
+
+    __slots__ = ("tau", "tau_a", "dU", "w", "alpha", "w_norm", "switched_off", "limited", "M", "gw", "qdot",
+                 "_g_nww", "_a", "_b")
+
+    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, qdot, g_nww, a, b):
+        self.tau, self.tau_a, self.dU, self.w, self.alpha = tau, tau_a, dU, w, alpha
+        self.w_norm, self.switched_off, self.limited, self.M, self.gw = w_norm, switched_off, limited, M, gw
+        self.qdot, self._g_nww, self._a, self._b = qdot, g_nww, a, b
+
+    @property
+    def tau_n(self) -> np.ndarray:
+        if self.switched_off:
+            return np.zeros_like(self.w)
+        return self._a * self._g_nww - self._b * self.gw                                  # (11)
+
+    @property
+    def p(self) -> np.ndarray:
+        return self.qdot - self.alpha * self.w
 
 
 @dataclass
@@ -86,29 +103,37 @@ class PassiveController:
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
-        q, qdot = self._check_state(q, qdot)
+        q = np.asarray(q, dtype=float)
+        qdot = np.asarray(qdot, dtype=float)
+        if q.shape != (self.n,) or qdot.shape != (self.n,):
+            self._check_state(q, qdot)                        # raises, naming the argument
         model = self.model
         M = model.mass_matrix(q)
         w, gw, dU, g_nww = self.field.evaluate(model, q, M)   # g w, and g nabla_w w
+        gq = M @ qdot                                         # g qdot
         ww = float(w @ gw)                                    # <w, w>
-        w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         qw = float(qdot @ gw)                                 # <qdot, w>
+        qq = float(qdot @ gq)                                 # <qdot, qdot>
+        if not math.isfinite(q.sum() + qq):                   # NaN/inf in q or qdot (qq sums qdot's)
+            self._check_state(q, qdot)
+        w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         alpha = qw / ww if ww > 0.0 else 0.0
-        p = qdot - alpha * w
         switched_off = w_norm < self.w_min
-        zero = np.zeros(self.n)
-        if switched_off:
-            tau_n = tau_a = zero
-        else:
-            gp = M @ p
-            pp = float(p @ gp)                                # <p, p>
+        a = b = 0.0
+        if switched_off or not self.enabled:
+            tau_a = np.zeros(self.n)
+        if not switched_off:
             nww_qdot = float(g_nww @ qdot)                    # <nabla_w w, qdot>
-            tau_n = (qw * qw / (ww * ww)) * g_nww - (qw * nww_qdot / (ww * ww)) * gw       # (11)
-            sign_qw = (qw > 0.0) - (qw < 0.0)
-            tau_a = (tau_n + (self.beta * pp * sign_qw / w_norm) * gw
-                     - (self.beta * abs(qw) / w_norm) * gp)                               # (12)
-            if not self.enabled:
-                tau_a = zero
+            a = qw * qw / (ww * ww)
+            b = qw * nww_qdot / (ww * ww)                     # (11): tau_n = a g nabla_w w - b g w
+            if self.enabled:
+                # <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, and g p = g qdot - alpha g w, so (12) is
+                # tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w - k_p g qdot,
+                # k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term with this <p, p>.
+                pp = max(qq - qw * alpha, 0.0)
+                sign_qw = (qw > 0.0) - (qw < 0.0)
+                k_p = self.beta * abs(qw) / w_norm
+                tau_a = a * g_nww + (self.beta * pp * sign_qw / w_norm - b + k_p * alpha) * gw - k_p * gq  # (12)
         limited = False
         if self.torque_limit is not None:
             peak = float(np.max(np.abs(tau_a)))
@@ -123,10 +148,12 @@ class PassiveController:
                 limited = True
         if model.gravity_enabled:
             tau = tau + model.gravity_torque(q)
-        if not np.all(np.isfinite(tau)):
+        # (The sum is the cheap test; overflow of the sum alone is told apart by the exact one.)
+        if not math.isfinite(tau.sum()) and not np.isfinite(tau).all():
+            self._check_state(q, qdot)
             raise FloatingPointError(f"non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}")
-        return ControlTerms(tau, tau_n, tau_a, zero if dU is None else dU, w, alpha, p, w_norm,
-                            switched_off, limited)
+        return ControlTerms(tau, tau_a, np.zeros(self.n) if dU is None else dU, w, alpha, w_norm,
+                            switched_off, limited, M, gw, qdot, g_nww, a, b)
 
     def torque(self, q, qdot) -> np.ndarray:
         """The commanded joint torque, eq. (12) or (14)."""
@@ -137,31 +164,36 @@ class PassiveController:
         return self.evaluate(q, qdot).tau_n
 
     # ------------------------------------------------------------------ analysis
-    def beta0(self, q) -> float:
+    def beta0(self, q, terms: ControlTerms | None = None) -> float:
         """beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
 
         <nabla_v w, v> = v' S v with S = sym(g nabla w), so the maximum over <v, v> = 1 is the largest
-        |eigenvalue| of the pencil (S, g). Infinite where w = 0.
+        |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's evaluate(),
+        to reuse g and w.
         """
-        q = self._check_vector("q", q)
-        M = self.model.mass_matrix(q)
-        w = self.field.w(self.model, q)
-        w_norm = math.sqrt(max(float(w @ M @ w), 0.0))
+        if terms is None:
+            q = self._check_vector("q", q)
+            M = self.model.mass_matrix(q)
+            w = self.field.w(self.model, q)
+            w_norm = math.sqrt(max(float(w @ M @ w), 0.0))
+        else:
+            M, w, w_norm = terms.M, terms.w, terms.w_norm
         if w_norm < self.w_min:
             return math.inf
-        S = self.field.killing_form(self.model, q)
-        L = np.linalg.cholesky(M)
-        Linv = np.linalg.inv(L)
-        lam = np.linalg.eigvalsh(Linv @ S @ Linv.T)
-        return float(np.max(np.abs(lam))) / w_norm
+        S = self.field.killing_form(self.model, q, M, w)
+        return _pencil_spectral_radius(S, M) / w_norm
 
-    def energies(self, q, qdot) -> Energies:
-        q, qdot = self._check_state(q, qdot)
+    def energies(self, q, qdot, terms: ControlTerms | None = None) -> Energies:
+        """The energies at (q, qdot); ``terms``: this sample's evaluate(), to reuse g and w."""
         model = self.model
-        M = model.mass_matrix(q)
+        if terms is None:
+            q, qdot = self._check_state(q, qdot)
+            M = model.mass_matrix(q)
+            w = self.field.w(model, q)
+            gw = M @ w
+        else:
+            M, w, gw = terms.M, terms.w, terms.gw
         kinetic = 0.5 * float(qdot @ M @ qdot)
-        w = self.field.w(model, q)
-        gw = M @ w
         ww = float(w @ gw)
         if math.sqrt(max(ww, 0.0)) < self.w_min:
             k_w = k_p = math.nan
@@ -189,12 +221,25 @@ class PassiveController:
         v = np.asarray(v, dtype=float)
         if v.shape != (self.n,):
             raise ValueError(f"{name} must have shape ({self.n},), got {v.shape}")
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise ValueError(f"{name} must be finite, got {v.tolist()}")
         return v
 
     def _check_state(self, q, qdot):
         return self._check_vector("q", q), self._check_vector("qdot", qdot)
+
+
+def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:
+    """max |lambda| with det(S - lambda M) = 0, S symmetric, M symmetric positive definite."""
+    if S.shape == (2, 2):
+        # det(S - lambda M) = a lambda^2 - b lambda + c: real roots (a symmetric-definite pencil).
+        a = M[0, 0] * M[1, 1] - M[0, 1] * M[0, 1]
+        b = S[0, 0] * M[1, 1] + S[1, 1] * M[0, 0] - 2.0 * S[0, 1] * M[0, 1]
+        c = S[0, 0] * S[1, 1] - S[0, 1] * S[0, 1]
+        r = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
+        return max(abs(b + r), abs(b - r)) / (2.0 * a)
+    Linv = np.linalg.inv(np.linalg.cholesky(M))
+    return float(np.max(np.abs(np.linalg.eigvalsh(Linv @ S @ Linv.T))))
 
 
 def _nonnegative(name, value):

@@ -34,6 +34,7 @@ class CurveField:
     """Base class. Subclasses define w, its Jacobian, and (optionally) a potential."""
 
     has_potential = False
+    constant = False          # dw/dq = 0
 
     def w(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -62,18 +63,26 @@ class CurveField:
         M = model.mass_matrix(q)
         return self.jacobian(model, q) @ v + np.linalg.solve(M, model.christoffel(q, v, w))
 
-    def killing_form(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
+    def killing_form(self, model: RobotModel, q: np.ndarray, M: np.ndarray | None = None,
+                     w: np.ndarray | None = None) -> np.ndarray:
         """S = sym(g nabla w), so that <nabla_v w, v> = v' S v for every v.
 
         S = sym(M dw/dq) + 1/2 D_w M, since the symmetric part of Gamma_ijk w^k is 1/2 dg_ij/dq^k w^k.
+        ``M``, ``w``: g(q) and w(q) if already computed.
         """
-        w = self.w(model, q)
-        MJ = model.mass_matrix(q) @ self.jacobian(model, q)
-        return 0.5 * (MJ + MJ.T) + 0.5 * model.mass_matrix_derivative(q, w)
+        w = self.w(model, q) if w is None else w
+        M = model.mass_matrix(q) if M is None else M
+        S = 0.5 * model.mass_matrix_derivative(q, w)
+        if not self.constant:
+            MJ = M @ self.jacobian(model, q)
+            S += 0.5 * (MJ + MJ.T)
+        return S
 
 
 class ConstantField(CurveField):
     """w(q) = w for all q (paper Section VI, Fig. 6: w = [1, -2] gives straight tip lines)."""
+
+    constant = True
 
     def __init__(self, w):
         self._w = _finite_vector("field.w", w)

@@ -60,7 +60,8 @@ class RobotModel:
         self._model0 = model.copy()
         self._model0.gravity = pin.Motion.Zero()
         self._data0 = self._model0.createData()
-        self._lower = np.tril_indices(model.nv, -1)
+        i, j = np.tril_indices(model.nv, -1)
+        self._lower, self._upper = i * model.nv + j, j * model.nv + i     # flat indices of M_ij and M_ji
         self.source = source
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         if tip_frame is None:
@@ -148,7 +149,8 @@ class RobotModel:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """g = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
         M = pin.crba(self._model0, self._data0, q).copy()
-        M[self._lower] = M.T[self._lower]
+        f = M.reshape(-1)
+        f[self._lower] = f[self._upper]
         return M
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -174,6 +176,10 @@ class RobotModel:
         if not self.gravity_enabled:
             return np.zeros(self.n)
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def inverse_mass_times(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """g^-1 tau = M(q)^-1 tau (ABA at zero velocity without gravity: no factorization in Python)."""
+        return pin.aba(self._model0, self._data0, q, self._zero, tau)
 
     def gravity_potential(self, q: np.ndarray) -> float:
         """V(q) with G = dV/dq (zero while gravity is off)."""

@@ -135,7 +135,7 @@ class SampledPassiveController:
         steer = 1.0
         if self.correct and self.h is not None:
             tau, steer = self._limit_steering(ctrl, q, qdot, terms, self.h)
-            lam, clipped, g_qdot = self._correction(ctrl, q, qdot, tau, phi, self.h)
+            lam, clipped, g_qdot = self._correction(ctrl, q, qdot, tau, phi, self.h, terms.M)
             if lam != 0.0:
                 tau = tau + lam * g_qdot
         self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
@@ -151,7 +151,7 @@ class SampledPassiveController:
             self.skipped += 1
             return False
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
-        if tau.shape != q.shape or not np.all(np.isfinite(tau)):
+        if tau.shape != q.shape or not np.isfinite(tau).all():
             raise ValueError(f"applied torque must be {q.size} finite numbers, got {tau.tolist()}")
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += float(tau @ (q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
@@ -168,9 +168,8 @@ class SampledPassiveController:
         tau_a = terms.tau_a
         if not terms.tau_a.any():
             return terms.tau, 1.0
-        M = ctrl.model.mass_matrix(q)
-        work = 0.5 * h * h * float(tau_a @ np.linalg.solve(M, tau_a))
-        allowed = self.max_speed_change * 0.5 * float(qdot @ M @ qdot)
+        work = 0.5 * h * h * float(tau_a @ ctrl.model.inverse_mass_times(q, tau_a))
+        allowed = self.max_speed_change * 0.5 * float(qdot @ (terms.M @ qdot))
         if work <= allowed:
             return terms.tau, 1.0
         s = math.sqrt(allowed / work)
@@ -182,10 +181,10 @@ class SampledPassiveController:
                 tau = G + (tau - G) * (ctrl.torque_limit / peak)
         return tau, s
 
-    def _correction(self, ctrl, q, qdot, tau, phi, h):
+    def _correction(self, ctrl, q, qdot, tau, phi, h, M):
         """lambda for tau' = tau + lambda g qdot; returns (lambda, clipped, g qdot)."""
         model = ctrl.model
-        g_qdot = model.mass_matrix(q) @ qdot
+        g_qdot = M @ qdot
         qq = float(g_qdot @ qdot)                                  # <qdot, qdot> = 2 U_k
         lam_max = self.max_speed_change / h
         e = self.energy_error

@@ -90,6 +90,25 @@ def test_beta0_matches_brute_force_and_known_supremum():
     assert ctrl.beta > sup
 
 
+def test_pencil_closed_form_matches_the_general_eigensolver(rng):
+    """beta_0's 2x2 fast path (the roots of det(S - lambda g) = 0) against Cholesky + eigvalsh, and the
+    reuse of this sample's terms against a fresh evaluation, for both field kinds and n = 3."""
+    from passive_compensation_ros.control import _pencil_spectral_radius
+    for _ in range(200):
+        A = rng.normal(size=(2, 2))
+        M = A @ A.T + 0.1 * np.eye(2)
+        S = rng.normal(size=(2, 2))
+        S = S + S.T
+        Linv = np.linalg.inv(np.linalg.cholesky(M))
+        ref = np.max(np.abs(np.linalg.eigvalsh(Linv @ S @ Linv.T)))
+        assert _pencil_spectral_radius(S, M) == pytest.approx(ref, rel=1e-10)
+    for ctrl in controllers().values():
+        q, v = rng.uniform(-2, 2, ctrl.n), rng.uniform(-2, 2, ctrl.n)
+        terms = ctrl.evaluate(q, v)
+        assert ctrl.beta0(q, terms) == pytest.approx(ctrl.beta0(q), rel=1e-12)
+        assert ctrl.energies(q, v, terms) == ctrl.energies(q, v)
+
+
 def test_theorem1_velocity_along_w_stays_along_w(arm):
     """tau_n alone (beta -> 0 would still add nothing when p = 0): start with qdot0 = alpha0 w."""
     class Nominal:

@@ -269,7 +269,9 @@ def test_two_processes_over_dds():
         with ros_context() as (ctx, ex, nodes):
             col = Collector(ctx, {"joint_states": JointState})
             add(ex, nodes, col)
-            sim = subprocess.Popen(_script("robot_sim") + ["--ros-args", "--params-file", cfg, "-p", "duration:=2.0"],
+            # Start once both the controller and our collector hear the states (discovery takes seconds).
+            sim = subprocess.Popen(_script("robot_sim") + ["--ros-args", "--params-file", cfg, "-p", "duration:=2.0",
+                                                           "-p", "wait_for_subscribers:=2"],
                                    env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             assert spin_until(ex, lambda: sim.poll() is not None, 60), "robot_sim did not finish"
             out = sim.stdout.read()
@@ -277,8 +279,7 @@ def test_two_processes_over_dds():
             spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 2001, 5)
         assert "duration 2 s reached after 2000 steps (0 timeouts, 0 refused commands)" in out, out
         states = col.msgs["joint_states"]
-        # Discovery of our collector may miss the first few states; the rest must carry the commands.
-        assert len(states) > 1500
+        assert len(states) == 2001
         assert all(any(e != 0.0 for e in m.effort) for m in states[1:])
     finally:
         ctl.terminate()

@@ -234,8 +234,8 @@ class PassiveControllerNode(Node):
 
     def _publish_energy(self, s, stamp_ns, q, qdot, out):
         ctrl, terms = s.controller, out.terms
-        e = ctrl.energies(q, qdot)
-        beta0 = ctrl.beta0(q)
+        e = ctrl.energies(q, qdot, terms)
+        beta0 = ctrl.beta0(q, terms)
         self.energy.data = [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
                             float(out.tau @ qdot), float(terms.tau_a @ qdot), beta0, ctrl.beta, terms.w_norm,
                             float(terms.switched_off), float(terms.limited), float(ctrl.enabled),

@@ -53,6 +53,8 @@ class RobotSim(Node):
                 "(the controller, plus e.g. a recorder)", read_only=True, constraints=">= 1")
         declare(self, "wait_for_clock_subscribers", 0, "... and /clock this many (a recorder on sim time)",
                 read_only=True, constraints=">= 0")
+        declare(self, "report_path", "", "write the run's statistics (steps, timeouts; realtime: commands on time, "
+                "state->command latency) as JSON here at the end; '' = none", read_only=True)
         declare(self, "disturbance_topic.enabled", True, "accept external torques on the 'disturbance' topic")
         declare(self, "disturbance_topic.hold", 0.1, "a 'disturbance' message acts for this much sim time [s]",
                 constraints="> 0")
@@ -89,6 +91,11 @@ class RobotSim(Node):
         self.waiting_since = None         # lockstep: wall time the pending state was published
         self.finished = Future()
         self.stats = {"steps": 0, "timeouts": 0, "rejected": 0}
+        # realtime: was the last state answered before the next tick, and how fast (wall)
+        self.state_wall = None
+        self.answered = True
+        self.on_time = 0
+        self.latencies = []
 
         self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
@@ -141,7 +148,11 @@ class RobotSim(Node):
             self.get_logger().error(f"refused: {problem}; applying zero torque", throttle_duration_sec=1.0)
             tau = np.zeros(self.n)
         if self.mode == "realtime":
-            self.latest = (tau, time.monotonic())
+            now = time.monotonic()
+            self.latest = (tau, now)
+            if not self.answered and self.state_wall is not None:
+                self.answered = True
+                self.latencies.append(now - self.state_wall)
             return
         if self.finished.done():
             return      # the answer to the final state
@@ -182,6 +193,7 @@ class RobotSim(Node):
             self._step(np.zeros(self.n))
 
     def _realtime_tick(self):
+        self.on_time += self.answered
         tau = np.zeros(self.n)
         if self.latest is not None:
             age = time.monotonic() - self.latest[1]
@@ -216,6 +228,24 @@ class RobotSim(Node):
             self.get_logger().info(f"duration {self.duration:g} s reached after {self.k} steps "
                                    f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands)")
             self.finished.set_result(True)
+            self._write_report()
+
+    def report(self) -> dict:
+        out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
+        if self.mode == "realtime" and self.stats["steps"]:
+            lat = np.array(self.latencies) * 1e3
+            out.update(on_time_fraction=self.on_time / self.stats["steps"], answered=len(lat))
+            if lat.size:
+                out.update(latency_ms_p50=float(np.median(lat)), latency_ms_p99=float(np.percentile(lat, 99)),
+                           latency_ms_max=float(lat.max()))
+        return out
+
+    def _write_report(self):
+        path = value(self, "report_path")
+        if path:
+            import json
+            with open(path, "w") as f:
+                json.dump(self.report(), f, indent=2)
 
     def _publish_state(self):
         ns = round(self.k * 1e9 / self.rate_hz)
@@ -228,6 +258,9 @@ class RobotSim(Node):
         if self.mode == "lockstep" and not (self.steps_total is not None and self.k >= self.steps_total):
             self.waiting_since = time.monotonic()
         self.state_pub.publish(self.msg)
+        if self.mode == "realtime":
+            self.state_wall = time.monotonic()
+            self.answered = False
 
 
 def main(args=None):

@@ -1,0 +1,356 @@
+"""Benchmarks (issue 7): every figure is a ratio against a baseline run side by side in the same
+process, so it means something on a noisy shared machine.
+
+  python -m passive_compensation_ros.bench [--only 1,2,3,4] [--steps N] [--realtime-seconds S]
+
+  1  control-law cost: PassiveController.torque vs a plain impedance law -dU - D qdot, per DOF
+  2  closed loop in lockstep, one process: sim + controller (+ recorder) vs the messaging ceiling
+  3  real time across processes: robot_sim (realtime, 1 kHz) + passive_controller vs a bare echo
+  4  energy accuracy vs rate: the Fig. 6 run (no push) in lockstep vs the continuous reference
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _config(name):
+    from . import scenario
+    return scenario.share_path(os.path.join("config", f"{name}.yaml"))
+
+
+def machine() -> str:
+    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+            f"{platform.python_version()}, {platform.system()} {platform.release()}")
+
+
+# ---------------------------------------------------------------------- 1. control law
+def _robots():
+    import pinocchio as pin
+
+    from .model import RobotModel
+    out = [("two-link arm", RobotModel.two_link()),
+           ("planar 4-link", RobotModel.planar([0.5] * 4, [1.0] * 4))]
+    import site
+    robots = None
+    for sp in site.getsitepackages() + [site.getusersitepackages()]:
+        d = os.path.join(sp, "cmeel.prefix", "share", "example-robot-data", "robots")
+        if os.path.isdir(d):
+            robots = d
+            break
+    if robots:
+        ur5 = os.path.join(robots, "ur_description", "urdf", "ur5_robot.urdf")
+        panda = os.path.join(robots, "panda_description", "urdf", "panda.urdf")
+        if os.path.exists(ur5):
+            out.append(("UR5 (URDF)", RobotModel.from_urdf(ur5)))
+        if os.path.exists(panda):
+            full = pin.buildModelFromUrdf(panda)
+            fingers = [full.getJointId(n) for n in full.names if "finger" in n]
+            arm = pin.buildReducedModel(full, fingers, pin.neutral(full))
+            out.append(("Panda arm (URDF, fingers locked)", RobotModel(arm, source="panda.urdf")))
+    return out
+
+
+def _time_pair(f, g, states, repeat):
+    """Per-call wall times [us] of f and g, interleaved call by call on the same states."""
+    tf = np.empty(len(states) * repeat)
+    tg = np.empty_like(tf)
+    clock = time.perf_counter_ns
+    i = 0
+    for _ in range(repeat):
+        for q, v in states:
+            t0 = clock()
+            f(q, v)
+            t1 = clock()
+            g(q, v)
+            t2 = clock()
+            tf[i], tg[i] = t1 - t0, t2 - t1
+            i += 1
+    return tf / 1e3, tg / 1e3
+
+
+def bench_control_law(repeat: int = 20):
+    from .control import PassiveController
+    from .fields import ConstantField, PotentialField
+    rng = np.random.default_rng(7)
+    rows = []
+    for name, model in _robots():
+        n = model.n
+        if n == 2:
+            pot = PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
+        else:
+            pot = PotentialField.joint_space_quadratic(model, np.full(n, 0.3), 1.0)
+        D = 2.0 * np.eye(n)
+
+        def impedance(q, v, pot=pot, model=model, D=D):
+            return -pot.dU(model, q) - D @ v
+
+        lo = np.where(np.isfinite(model.lower_limits), model.lower_limits, -2.0)
+        hi = np.where(np.isfinite(model.upper_limits), model.upper_limits, 2.0)
+        states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
+        w = np.ones(n)
+        w[1::2] = -2.0
+        for field_name, field in (("constant", ConstantField(w)), ("potential", pot)):
+            ctrl = PassiveController(model, field, 1.5)
+            for q, v in states[:5]:
+                ctrl.torque(q, v), impedance(q, v)
+            tc, ti = _time_pair(ctrl.torque, impedance, states, repeat)
+            rows.append({"robot": name, "dof": n, "field": field_name,
+                         "median_us": float(np.median(tc)), "p99_us": float(np.percentile(tc, 99)),
+                         "impedance_median_us": float(np.median(ti)),
+                         "ratio": float(np.median(tc) / np.median(ti))})
+    return rows
+
+
+# ---------------------------------------------------------------------- 2. closed loop
+def _ceiling_nodes(ctx, n, energy_fields):
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from .nodes.common import COMMAND_QOS, STATE_QOS
+
+    class EchoSim(Node):
+        """robot_sim's topics with an empty step: each command answered by the next state + /clock."""
+
+        def __init__(self):
+            super().__init__("robot_sim", context=ctx)
+            self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+            self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+            self.cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.on_cmd,
+                                                    COMMAND_QOS)
+            self.msg = JointState()
+            self.msg.name = [f"joint{i + 1}" for i in range(n)]
+            self.clock = Clock()
+            self.k = 0
+
+        def on_cmd(self, msg):
+            self.k += 1
+            self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.k * 1_000_000, 1_000_000_000)
+            self.msg.position = self.msg.velocity = self.msg.effort = msg.data
+            self.clock.clock = self.msg.header.stamp
+            self.clock_pub.publish(self.clock)
+            self.state_pub.publish(self.msg)
+
+    class EchoController(Node):
+        """passive_controller's topics with an empty law: each state answered by a command + energy."""
+
+        def __init__(self):
+            super().__init__("passive_controller", context=ctx)
+            self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+            self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
+            self.create_subscription(JointState, "joint_states", self.on_state, STATE_QOS)
+            self.cmd = Float64MultiArray()
+            self.energy = Float64MultiArray()
+            self.energy.data = [0.0] * energy_fields
+
+        def on_state(self, msg):
+            self.cmd.data = msg.position
+            self.cmd_pub.publish(self.cmd)
+            self.energy_pub.publish(self.energy)
+
+    return EchoSim(), EchoController()
+
+
+def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int) -> float:
+    """Lockstep steps per second: kind 'ceiling' (empty callbacks) or 'closed' (robot_sim + passive_controller)."""
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64MultiArray
+
+    from . import scenario
+    from .nodes.common import isolated_graph, parameters_from_dict
+    from .nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
+    from .nodes.robot_sim import RobotSim
+    params = scenario.load(_config("fig6_lines"))
+    with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
+        if kind == "ceiling":
+            sim, ctl = _ceiling_nodes(ctx, 2, len(ENERGY_FIELDS))
+        else:
+            ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
+                dict(params["passive_controller"], **{"energy_correction.period": 1e-3})))
+            sim_p = dict(params["robot_sim"], duration=0.0)
+            sim_p.pop("disturbance.start"), sim_p.pop("disturbance.duration"), sim_p.pop("disturbance.torque")
+            sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
+                Parameter("wait_for_subscribers", value=2 if recorder else 1),
+                Parameter("wait_for_clock_subscribers", value=2 if recorder else 0)])
+        nodes += [ctl, sim]
+        if recorder:
+            from .nodes.mcap_recorder import McapRecorder
+            rec = McapRecorder(context=ctx, parameter_overrides=[
+                Parameter("path", value=os.path.join(tmp, "bench.mcap")), Parameter("use_sim_time", value=True)])
+            nodes.append(rec)
+        for nd in nodes:
+            ex.add_node(nd)
+        end = time.monotonic() + 30
+        need = ["/joint_states", "/effort_controller/commands", "/passive_controller/energy", "/clock"]
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+            if (sim.cmd_sub.get_publisher_count() >= 1 and sim.state_pub.get_subscription_count() >= 1
+                    and (not recorder or rec.ready([t.lstrip("/") for t in need]))):
+                break
+        if kind == "ceiling":
+            sim.on_cmd(Float64MultiArray(data=[0.0, 0.0]))
+        while sim.k < 20 and time.monotonic() < end:      # warm up (the sim starts on its own)
+            ex.spin_once(timeout_sec=0.1)
+        k0, t0 = sim.k, time.perf_counter()
+        while sim.k - k0 < steps:
+            ex.spin_once(timeout_sec=0.1)
+        return (sim.k - k0) / (time.perf_counter() - t0)
+
+
+def bench_closed_loop(steps: int = 5000, rounds: int = 2):
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or 150)
+    rows = []
+    for recorder in (False, True):
+        best = {"ceiling": 0.0, "closed": 0.0}
+        for _ in range(rounds):            # alternate, keep each one's best: the least disturbed run
+            for kind in ("ceiling", "closed"):
+                best[kind] = max(best[kind], _loop_rate(kind, steps, recorder, domain))
+        rows.append({"recorder": recorder, "ceiling_steps_per_s": best["ceiling"],
+                     "closed_steps_per_s": best["closed"], "fraction": best["closed"] / best["ceiling"]})
+    return rows
+
+
+# ---------------------------------------------------------------------- 3. real time
+def _echo_main():
+    """A bare answerer: each joint_states gets a zero command at once (bench section 3's baseline)."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from .nodes.common import COMMAND_QOS, STATE_QOS, make_executor
+    rclpy.init()
+    node = Node("passive_controller")
+    pub = node.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+    cmd = Float64MultiArray(data=[0.0, 0.0])
+    node.create_subscription(JointState, "joint_states", lambda m: pub.publish(cmd), STATE_QOS)
+    ex = make_executor()
+    ex.add_node(node)
+    try:
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+
+
+def _realtime_run(controller: str, seconds: float, domain_id: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    with tempfile.TemporaryDirectory() as tmp:
+        report = os.path.join(tmp, "report.json")
+        cfg = _config("fig6_lines")
+        if controller == "echo":
+            ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.bench", "--echo"]
+        else:
+            ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
+                       "--params-file", cfg, "-p", "energy_correction.period:=0.001"]
+        ctl = subprocess.Popen(ctl_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            sim = subprocess.run(
+                [sys.executable, "-m", "passive_compensation_ros.nodes.robot_sim", "--ros-args", "--params-file", cfg,
+                 "-p", "mode:=realtime", "-p", f"duration:={seconds}", "-p", "disturbance.start:=[]",
+                 "-p", "disturbance.duration:=[]", "-p", "disturbance.torque:=[]",
+                 "-p", f"report_path:={report}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                timeout=seconds + 60, text=True)
+        finally:
+            ctl.terminate()
+            ctl.wait(10)
+        if sim.returncode != 0 or not os.path.exists(report):
+            raise RuntimeError(f"robot_sim failed ({sim.returncode}): {sim.stderr[-2000:]}")
+        with open(report) as f:
+            return json.load(f)
+
+
+def bench_realtime(seconds: float = 20.0):
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or 151)
+    return {kind: _realtime_run(kind, seconds, domain) for kind in ("echo", "passive_controller")}
+
+
+# ---------------------------------------------------------------------- 4. energy vs rate
+def bench_energy(duration: float = 5.0):
+    from .integration import RK4Integrator
+    from .model import RobotModel
+    from .nodes import run_scenario
+    from .reference import scenario_reference
+    cfg = _config("fig6_lines")
+    tr, plant, ctrl = scenario_reference(cfg, duration=duration, samples_per_second=1000)
+    ek = np.array([plant.kinetic_energy(q, v) for q, v in zip(tr.q, tr.qdot)])
+    rows = {"continuous": float(np.ptp(ek) / ek[0])}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rate in (100.0, 1000.0, 10000.0):
+            for corr in (False, True):
+                m = run_scenario.run(cfg, os.path.join(tmp, f"r{rate:g}{corr}"), rate_hz=rate, duration=duration,
+                                     figures=False, quiet=True,
+                                     overrides={"passive_controller": {"energy_correction.enabled": corr}})
+                rows[(rate, corr)] = m["kinetic_drift"]
+                rows[(rate, corr, "steps/s")] = m["steps_per_second"]
+    # The sim's integrator alone: free motion (tau = 0) for 20 s at 1 kHz.
+    arm = RobotModel.two_link()
+    integ = RK4Integrator(arm, 1e-3)
+    q, v = np.array([-0.39, 2.64]), np.array([-0.27, -1.99])
+    k = [arm.kinetic_energy(q, v)]
+    for _ in range(20000):
+        q, v = integ.step(q, v, np.zeros(2))
+        k.append(arm.kinetic_energy(q, v))
+    rows["free_motion_rk4"] = float(np.ptp(k) / k[0])
+    return rows
+
+
+# ---------------------------------------------------------------------- report
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="passive_compensation_ros.bench", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--only", default="1,2,3,4", help="sections to run, e.g. 1,2")
+    ap.add_argument("--steps", type=int, default=5000, help="section 2: steps per measurement")
+    ap.add_argument("--realtime-seconds", type=float, default=20.0, help="section 3: run length [s]")
+    ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.echo:
+        _echo_main()
+        return 0
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    only = {int(x) for x in a.only.split(",")}
+    print(f"machine: {machine()}; executor: {os.environ.get('PCR_EXECUTOR', 'events')}", flush=True)
+    if 1 in only:
+        print("\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot (same run)")
+        print(f"   {'robot':34s} {'DOF':>3s} {'field':9s} {'median':>7s} {'p99':>7s} {'impedance':>9s} {'ratio':>6s}")
+        for r in bench_control_law():
+            print(f"   {r['robot']:34s} {r['dof']:3d} {r['field']:9s} {r['median_us']:7.1f} {r['p99_us']:7.1f} "
+                  f"{r['impedance_median_us']:9.1f} {r['ratio']:6.2f}", flush=True)
+    if 2 in only:
+        print("\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty callbacks)")
+        print(f"   {'recorder':9s} {'ceiling':>9s} {'closed loop':>12s} {'fraction':>9s}")
+        for r in bench_closed_loop(a.steps):
+            print(f"   {str(r['recorder']):9s} {r['ceiling_steps_per_s']:9.0f} {r['closed_steps_per_s']:12.0f} "
+                  f"{100 * r['fraction']:8.0f}%", flush=True)
+    if 3 in only:
+        print(f"\n3. real time across processes: robot_sim realtime 1 kHz for {a.realtime_seconds:g} s")
+        print(f"   {'answerer':20s} {'on time':>9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'timeouts':>8s}")
+        for kind, r in bench_realtime(a.realtime_seconds).items():
+            print(f"   {kind:20s} {100 * r['on_time_fraction']:8.2f}% {r['latency_ms_p50']:7.3f} "
+                  f"{r['latency_ms_p99']:7.3f} {r['latency_ms_max']:7.2f} {r['timeouts']:8d}", flush=True)
+    if 4 in only:
+        print("\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop")
+        r = bench_energy()
+        print(f"   continuous reference (DOP853, same law): {r['continuous']:.1e}")
+        print(f"   {'rate':>7s} {'plain hold':>11s} {'energy mode':>12s} {'steps/s':>8s}")
+        for rate in (100.0, 1000.0, 10000.0):
+            print(f"   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} {r[(rate, True, 'steps/s')]:8.0f}")
+        print(f"   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): {r['free_motion_rk4']:.1e}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,11 @@
+"""The benchmark's own parts run (their figures are printed by `make bench`, never asserted here)."""
+
+from passive_compensation_ros import bench
+
+
+def test_control_law_benchmark_covers_the_urdf_robots():
+    rows = bench.bench_control_law(repeat=1)
+    robots = {r["robot"]: r["dof"] for r in rows}
+    # example-robot-data is a pinned dependency: the 6- and 7-DOF URDFs must be found and loaded.
+    assert robots["UR5 (URDF)"] == 6 and robots["Panda arm (URDF, fingers locked)"] == 7
+    assert all(r["median_us"] > 0 and r["impedance_median_us"] > 0 for r in rows)
