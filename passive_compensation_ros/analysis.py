@@ -31,6 +31,18 @@ def tip_direction_deg(tip):
     return d
 
 
+def tip_direction_spreads(t, tip, windows=((5, 10), (18, 20))) -> dict:
+    """Spread [deg] of the tip's direction from the origin in each time window: ~0 on a straight line
+    through the origin (Fig. 6)."""
+    d = tip_direction_deg(tip)
+    out = {}
+    for a, b in windows:
+        m = (t >= a) & (t <= b)
+        if m.any():
+            out[f"tip_direction_spread_deg_{a}_{b}"] = float(np.ptp(d[m]))
+    return out
+
+
 def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
     """The energy the paper promises constant, as relative peak-to-peak drift: U_k + U for a potential
     field, else U_k; with pushes, U_k before the first and after the last, and the change they made."""
@@ -82,11 +94,7 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     out["final_angle_deg"] = float(np.degrees(s["angle"][-1]))
     out["final_angle_towards"] = "0" if s["angle"][-1] < math.pi / 2 else "pi"
     if not potential:   # constant w = [1, -2]: straight tip lines through the origin
-        d = tip_direction_deg(s["tip"])
-        for a, b in ((5, 10), (18, 20)):
-            m = (t >= a) & (t <= b)
-            if m.any():
-                out[f"tip_direction_spread_deg_{a}_{b}"] = float(np.ptp(d[m]))
+        out.update(tip_direction_spreads(t, s["tip"]))
     out["max_abs_torque"] = float(np.abs(s["effort"]).max()) if s["effort"].size else 0.0
     et = s["energy_topic"]
     if et:

@@ -180,8 +180,8 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int) -> float:
         else:
             ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
                 dict(params["passive_controller"], **{"energy_correction.period": 1e-3})))
-            sim_p = dict(params["robot_sim"], duration=0.0)
-            sim_p.pop("disturbance.start"), sim_p.pop("disturbance.duration"), sim_p.pop("disturbance.torque")
+            sim_p = {k: v for k, v in params["robot_sim"].items() if not k.startswith("disturbance.")}
+            sim_p["duration"] = 0.0      # no push: the loop's steady cost
             sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
                 Parameter("wait_for_subscribers", value=2 if recorder else 1),
                 Parameter("wait_for_clock_subscribers", value=2 if recorder else 0)])
@@ -280,12 +280,11 @@ def bench_realtime(seconds: float = 20.0):
 
 # ---------------------------------------------------------------------- 4. energy vs rate
 def bench_energy(duration: float = 5.0):
-    from .integration import RK4Integrator
-    from .model import RobotModel
+    from .integration import simulate
     from .nodes import run_scenario
     from .reference import scenario_reference
     cfg = _config("fig6_lines")
-    tr, plant, ctrl = scenario_reference(cfg, duration=duration, samples_per_second=1000)
+    tr, plant, _ = scenario_reference(cfg, duration=duration, samples_per_second=1000)
     ek = np.array([plant.kinetic_energy(q, v) for q, v in zip(tr.q, tr.qdot)])
     rows = {"continuous": float(np.ptp(ek) / ek[0])}
     with tempfile.TemporaryDirectory() as tmp:
@@ -296,14 +295,9 @@ def bench_energy(duration: float = 5.0):
                                      overrides={"passive_controller": {"energy_correction.enabled": corr}})
                 rows[(rate, corr)] = m["kinetic_drift"]
                 rows[(rate, corr, "steps/s")] = m["steps_per_second"]
-    # The sim's integrator alone: free motion (tau = 0) for 20 s at 1 kHz.
-    arm = RobotModel.two_link()
-    integ = RK4Integrator(arm, 1e-3)
-    q, v = np.array([-0.39, 2.64]), np.array([-0.27, -1.99])
-    k = [arm.kinetic_energy(q, v)]
-    for _ in range(20000):
-        q, v = integ.step(q, v, np.zeros(2))
-        k.append(arm.kinetic_energy(q, v))
+    # The sim's integrator alone: free motion (tau = 0) from the Fig. 6 start, 20 s at 1 kHz.
+    _, Q, V, _ = simulate(plant, None, tr.q[0], tr.qdot[0], 20.0, 1000.0)
+    k = np.array([plant.kinetic_energy(q, v) for q, v in zip(Q, V)])
     rows["free_motion_rk4"] = float(np.ptp(k) / k[0])
     return rows
 

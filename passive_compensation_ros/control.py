@@ -38,16 +38,19 @@ class ControlTerms:
     w_norm        |w|
     switched_off  |w| < w_min: tau_a = 0 (footnote 1)
     limited       the torque limit acted
-    M, gw         g(q) and g w, for reuse (energies, beta_0, the sampled mode)
+    M, gw, g_qdot g(q), g w and g qdot, and qq = <qdot, qdot>, for reuse (energies, beta_0, the
+                  sampled mode)
     """
 
     __slots__ = ("tau", "tau_a", "dU", "w", "alpha", "w_norm", "switched_off", "limited", "M", "gw", "qdot",
-                 "_g_nww", "_a", "_b")
+                 "g_qdot", "qq", "_g_nww", "_a", "_b")
 
-    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, qdot, g_nww, a, b):
+    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, qdot, g_qdot, qq,
+                 g_nww, a, b):
         self.tau, self.tau_a, self.dU, self.w, self.alpha = tau, tau_a, dU, w, alpha
         self.w_norm, self.switched_off, self.limited, self.M, self.gw = w_norm, switched_off, limited, M, gw
-        self.qdot, self._g_nww, self._a, self._b = qdot, g_nww, a, b
+        self.qdot, self.g_qdot, self.qq = qdot, g_qdot, qq
+        self._g_nww, self._a, self._b = g_nww, a, b
 
     @property
     def tau_n(self) -> np.ndarray:
@@ -153,7 +156,7 @@ class PassiveController:
             self._check_state(q, qdot)
             raise FloatingPointError(f"non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}")
         return ControlTerms(tau, tau_a, np.zeros(self.n) if dU is None else dU, w, alpha, w_norm,
-                            switched_off, limited, M, gw, qdot, g_nww, a, b)
+                            switched_off, limited, M, gw, qdot, gq, qq, g_nww, a, b)
 
     def torque(self, q, qdot) -> np.ndarray:
         """The commanded joint torque, eq. (12) or (14)."""
@@ -191,9 +194,10 @@ class PassiveController:
             M = model.mass_matrix(q)
             w = self.field.w(model, q)
             gw = M @ w
+            qq = float(qdot @ (M @ qdot))
         else:
-            M, w, gw = terms.M, terms.w, terms.gw
-        kinetic = 0.5 * float(qdot @ M @ qdot)
+            M, w, gw, qdot, qq = terms.M, terms.w, terms.gw, terms.qdot, terms.qq
+        kinetic = 0.5 * qq
         ww = float(w @ gw)
         if math.sqrt(max(ww, 0.0)) < self.w_min:
             k_w = k_p = math.nan

@@ -115,67 +115,62 @@ def _switch_event(controller, n):
     return [w_minus_threshold]
 
 
-def scenario_reference(config: str, duration: float | None = None, samples_per_second: float = 1000.0,
-                       rtol: float = 1e-10):
-    """The continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
+def _load_scenario(config: str, duration: float | None):
+    """What both runs of a scenario YAML need: (robot_sim and passive_controller parameters, plant,
+    controller, q0, qdot0, duration, pulses)."""
     from . import scenario
     params = scenario.load(config)
     sim = params.get("robot_sim", {})
+    ctl_p = params.get("passive_controller", {})
     plant = scenario.model_from_params(sim)
-    ctrl = scenario.controller_from_params(params.get("passive_controller", {}))
     n = plant.n
     q0 = np.array(sim.get("initial.q") or np.zeros(n), dtype=float)
     qdot0 = np.array(sim.get("initial.qdot") or np.zeros(n), dtype=float)
-    pulses = [Pulse(s, d, tau) for s, d, tau in scenario.pulses_from_params(sim, n)]
     T = float(duration if duration is not None else sim.get("duration", 20.0))
+    pulses = [Pulse(s, d, tau) for s, d, tau in scenario.pulses_from_params(sim, n)]
+    return sim, ctl_p, plant, scenario.controller_from_params(ctl_p), q0, qdot0, T, pulses
+
+
+def scenario_reference(config: str, duration: float | None = None, samples_per_second: float = 1000.0,
+                       rtol: float = 1e-10):
+    """The continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
+    _, _, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
     return simulate_continuous(plant, ctrl, q0, qdot0, T, pulses=pulses, samples_per_second=samples_per_second,
                                rtol=rtol), plant, ctrl
 
 
 def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: bool = True,
-                     duration: float | None = None, max_speed_change: float | None = None):
+                     duration: float | None = None):
     """The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
     (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant, controller).
     ``correction``: the discrete-time power-continuous mode (passive_compensation_ros.sampled) or plain
     hold. Energies are the true arm's, as in the recordings' metrics."""
     from . import analysis, scenario
     from .integration import simulate
-    from .sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
-    params = scenario.load(config)
-    sim = params.get("robot_sim", {})
-    ctl_p = params.get("passive_controller", {})
-    plant = scenario.model_from_params(sim)
-    ctrl = scenario.controller_from_params(ctl_p)
+    from .sampled import SampledPassiveController
+    sim, ctl_p, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
     n = plant.n
     rate = float(rate_hz or sim.get("rate_hz", 1000.0))
-    T = float(duration if duration is not None else sim.get("duration", 20.0))
-    pulses = scenario.pulses_from_params(sim, n)
 
     def tau_e(t):
         tau = np.zeros(n)
-        for s, d, p in pulses:
-            if s - 1e-9 <= t < s + d - 1e-9:     # the sim's rule: steps whose start lies in the pulse
-                tau += p
+        for p in pulses:
+            if p.start - 1e-9 <= t < p.start + p.duration - 1e-9:   # the sim's rule: steps starting in the pulse
+                tau += p.torque
         return tau
 
-    law = ctrl if not correction else SampledPassiveController(
-        ctrl, period=1.0 / rate, max_speed_change=max_speed_change or DEFAULT_MAX_SPEED_CHANGE)
-    q0 = np.array(sim.get("initial.q") or np.zeros(n), dtype=float)
-    qdot0 = np.array(sim.get("initial.qdot") or np.zeros(n), dtype=float)
+    law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
     t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None)
     true = scenario.controller_from_params(ctl_p, plant)
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
     total = np.array([x.total for x in e])
     m = analysis.energy_drift(t, kinetic, total, ctrl.field.has_potential,
-                              [(s, d) for s, d, _ in pulses if s + d < t[-1]])
+                              [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]])
     a = ctrl.angle(Q[-1], V[-1])
     m["final_misalignment_deg"] = math.degrees(min(a, math.pi - a))
     if not ctrl.field.has_potential:
-        d = analysis.tip_direction_deg(np.array([plant.tip_position(x)[:2] for x in Q]))
-        sel = (t >= 18) & (t <= 20)
-        if sel.any():
-            m["tip_direction_spread_deg_18_20"] = float(np.ptp(d[sel]))
+        m.update(analysis.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q])))
     m["max_abs_torque"] = float(np.abs(tau).max())
-    m["max_energy_error"] = float(max(0.0, getattr(law, "max_energy_error", 0.0)))
+    m["max_energy_error"] = law.max_energy_error if correction else 0.0
     return m, (t, Q, V, tau), plant, law

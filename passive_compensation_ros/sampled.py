@@ -98,24 +98,21 @@ class SampledPassiveController:
         if not max_gap > 0:
             raise ValueError(f"max_gap must be > 0, got {max_gap!r}")
         self.max_gap = float(max_gap)
-        self._measured = None
         self.set_period(period)
-        self.reset()
+        self.energy_error = 0.0
+        self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
+        self._measured = None         # the shortest interval accounted so far [s]
+        self._prev: _Sample | None = None
 
     def set_period(self, period: float | None) -> None:
         if period is not None and not (period > 0 and math.isfinite(period)):
             raise ValueError(f"energy_correction.period must be a finite number > 0, got {period!r}")
         self.period = period
-        if self._measured is None:
-            self.h = period
 
-    def reset(self) -> None:
-        self.energy_error = 0.0
-        self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
-        self.h = self.period       # the sample period: given, then the shortest interval seen
-        self._measured = None
-        self.skipped = 0           # intervals not accounted (gaps)
-        self._prev: _Sample | None = None
+    @property
+    def h(self) -> float | None:
+        """The sample period used for the prediction: measured once an interval is seen, else given."""
+        return self._measured if self._measured is not None else self.period
 
     # ------------------------------------------------------------------ the loop
     def command(self, t: float, q, qdot, applied=None) -> SampledTerms:
@@ -131,13 +128,13 @@ class SampledPassiveController:
         accounted = self._account(t, q, applied)
         tau = terms.tau
         phi = _phi(ctrl, q)
-        lam, clipped = 0.0, False
-        steer = 1.0
-        if self.correct and self.h is not None:
-            tau, steer = self._limit_steering(ctrl, q, qdot, terms, self.h)
-            lam, clipped, g_qdot = self._correction(ctrl, q, qdot, tau, phi, self.h, terms.M)
+        lam, clipped, steer = 0.0, False, 1.0
+        h = self.h
+        if self.correct and h is not None:
+            tau, steer = self._limit_steering(ctrl, q, terms, h)
+            lam, clipped = self._correction(ctrl, q, qdot, tau, phi, h, terms)
             if lam != 0.0:
-                tau = tau + lam * g_qdot
+                tau = tau + lam * terms.g_qdot
         self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
         e = self.energy_error
         return SampledTerms(tau, terms, e, max(0.0, -e), lam, clipped, steer, accounted)
@@ -148,7 +145,6 @@ class SampledPassiveController:
             return False
         dt = t - prev.t
         if not (0.0 < dt <= self.max_gap):
-            self.skipped += 1
             return False
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
         if tau.shape != q.shape or not np.isfinite(tau).all():
@@ -156,20 +152,19 @@ class SampledPassiveController:
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += float(tau @ (q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
-        self.h = dt if self._measured is None else min(self._measured, dt)
-        self._measured = self.h
+        self._measured = dt if self._measured is None else min(self._measured, dt)
         return True
 
-    def _limit_steering(self, ctrl, q, qdot, terms, h):
+    def _limit_steering(self, ctrl, q, terms, h):
         """Held for h, tau_a does the work ~ 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous zero,
         whichever way it steers. Keep that within what one sample's correction can remove
         (max_speed_change U_k) by scaling tau_a as a whole vector (still power continuous): the held
         steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample."""
         tau_a = terms.tau_a
-        if not terms.tau_a.any():
+        if not tau_a.any():
             return terms.tau, 1.0
         work = 0.5 * h * h * float(tau_a @ ctrl.model.inverse_mass_times(q, tau_a))
-        allowed = self.max_speed_change * 0.5 * float(qdot @ (terms.M @ qdot))
+        allowed = self.max_speed_change * 0.5 * terms.qq
         if work <= allowed:
             return terms.tau, 1.0
         s = math.sqrt(allowed / work)
@@ -181,15 +176,14 @@ class SampledPassiveController:
                 tau = G + (tau - G) * (ctrl.torque_limit / peak)
         return tau, s
 
-    def _correction(self, ctrl, q, qdot, tau, phi, h, M):
-        """lambda for tau' = tau + lambda g qdot; returns (lambda, clipped, g qdot)."""
+    def _correction(self, ctrl, q, qdot, tau, phi, h, terms):
+        """lambda for tau' = tau + lambda g qdot; returns (lambda, clipped)."""
         model = ctrl.model
-        g_qdot = M @ qdot
-        qq = float(g_qdot @ qdot)                                  # <qdot, qdot> = 2 U_k
+        g_qdot, qq = terms.g_qdot, terms.qq                        # g qdot, <qdot, qdot> = 2 U_k
         lam_max = self.max_speed_change / h
         e = self.energy_error
         if not qq > 0.0:
-            return 0.0, e != 0.0, g_qdot
+            return 0.0, e != 0.0
         # qddot is affine in the torque and qddot(tau + lambda g qdot) = qddot(tau) + lambda qdot, so
         # Delta q(lambda) = dq0 + 1/2 h^2 lambda qdot, and the predicted interval error is
         #   f(lambda) = (tau + lambda g qdot) . Delta q(lambda) + Phi(q + Delta q(lambda)) - Phi(q)
@@ -201,7 +195,7 @@ class SampledPassiveController:
         b = float(g_qdot @ dq0) + 0.5 * h * h * float(tau @ qdot) + 0.5 * h * dphi0
         c = float(tau @ dq0) + dphi0 + e                           # solve e + f(lambda) = 0
         if not b > 0.0:
-            return 0.0, True, g_qdot
+            return 0.0, True
         disc = b * b - 4.0 * a * c
         lam = -2.0 * c / (b + math.sqrt(disc)) if disc >= 0.0 else -c / b
         lo, hi = -lam_max, lam_max
@@ -216,8 +210,7 @@ class SampledPassiveController:
                 lo = max(lo, float(np.max(np.minimum(l1, l2))))
                 hi = min(hi, float(np.min(np.maximum(l1, l2))))
         clipped = not (lo <= lam <= hi)
-        lam = min(max(lam, lo), hi)
-        return lam, clipped, g_qdot
+        return min(max(lam, lo), hi), clipped
 
 
 def _phi(ctrl: PassiveController, q) -> float:

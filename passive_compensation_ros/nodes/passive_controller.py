@@ -158,8 +158,9 @@ class PassiveControllerNode(Node):
         for name, v in changes.items():
             if isinstance(v, float) and not math.isfinite(v):
                 return SetParametersResult(successful=False, reason=f"{name} must be finite, got {v}")
+        law = {k: v for k, v in changes.items() if k in PARAMETERS_LIVE}
         try:
-            ctrl = self._build({k: v for k, v in changes.items() if k in PARAMETERS_LIVE})
+            ctrl = self._build(law) if law else self.controller
             settings = self._correction_settings(changes)
         except ValueError as exc:
             self.get_logger().warning(f"parameter change refused: {exc}")
@@ -219,7 +220,9 @@ class PassiveControllerNode(Node):
         # The actuator torque applied over the interval that ends at this stamp (the sim's effort; a
         # robot without effort: our own last command).
         applied = np.asarray(msg.effort)[idx] if len(msg.effort) == n_names else None
-        if applied is not None and not np.all(np.isfinite(applied)):
+        if applied is not None and not np.isfinite(applied).all():
+            self.get_logger().warning(f"joint_states effort is not finite ({applied.tolist()}): energy account "
+                                      "uses the last command instead", throttle_duration_sec=1.0)
             applied = None
         s = self.sampled
         try:
