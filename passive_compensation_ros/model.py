@@ -78,6 +78,7 @@ class RobotModel:
         # Pinocchio fills "no limit" with +-max double; keep only real limits.
         self.lower_limits = np.where(lo > -1e300, lo, -np.inf)
         self.upper_limits = np.where(hi < 1e300, hi, np.inf)
+        self.has_position_limits = bool(np.isfinite(self.lower_limits).any() or np.isfinite(self.upper_limits).any())
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -222,6 +223,17 @@ class RobotModel:
         pts = [self.data.oMi[i].translation.copy() for i in range(1, self.model.njoints)]
         pts.append(self.data.oMf[self.tip_frame_id].translation.copy())
         return np.array(pts)
+
+    def limit_violation(self, q: np.ndarray, tolerance: float) -> str | None:
+        """None if q is within the model's position limits widened by ``tolerance`` [rad or m], else
+        which joints are outside and by how much (a wrong calibration, joint map or model)."""
+        if not self.has_position_limits:
+            return None
+        out = (q < self.lower_limits - tolerance) | (q > self.upper_limits + tolerance)
+        if not out.any():
+            return None
+        return ", ".join(f"{self.joint_names[i]} = {q[i]:.6g} outside [{self.lower_limits[i]:.6g}, "
+                         f"{self.upper_limits[i]:.6g}]" for i in np.flatnonzero(out))
 
     def describe(self) -> str:
         return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"

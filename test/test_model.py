@@ -133,3 +133,23 @@ def test_bad_models(tmp_path):
         RobotModel.two_link(m2=float("nan"))
     with pytest.raises(ValueError, match="tip frame 'nope'"):
         RobotModel.from_urdf(ROOT / "urdf" / "two_link.urdf", tip_frame="nope")
+
+
+def limited_two_link(tmp_path, lower=-2.5, upper=2.5):
+    """The benchmark arm's URDF with real joint stops (the shipped one has none)."""
+    text = (ROOT / "urdf" / "two_link.urdf").read_text()
+    path = tmp_path / "two_link_limited.urdf"
+    path.write_text(text.replace('lower="-10000" upper="10000"', f'lower="{lower}" upper="{upper}"'))
+    return path
+
+
+def test_position_limits(tmp_path):
+    assert not RobotModel.two_link().has_position_limits
+    assert RobotModel.two_link().limit_violation(np.array([1e6, -1e6]), 0.0) is None
+    arm = RobotModel.from_urdf(limited_two_link(tmp_path))
+    assert arm.has_position_limits
+    np.testing.assert_array_equal(arm.lower_limits, [-2.5, -2.5])
+    assert arm.limit_violation(np.array([2.5, -2.5]), 0.0) is None             # on the stop: inside
+    assert arm.limit_violation(np.array([2.55, 0.0]), 0.1) is None             # within the tolerance
+    msg = arm.limit_violation(np.array([0.0, -2.7]), 0.1)
+    assert msg == "joint2 = -2.7 outside [-2.5, 2.5]"

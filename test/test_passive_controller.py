@@ -76,6 +76,29 @@ def test_fig6_closed_loop_lockstep():
     del i_push
 
 
+def test_torque_limit_in_the_loop_keeps_power_continuity():
+    """Fig. 6 with torque_limit 0.5 N m (the law asks up to 1.3 N m at the start): the limit scales the
+    whole vector, so tau_a stays workless and the kinetic energy constant while the limit acts."""
+    sim, ctl, col = run_loop("fig6_lines", {"duration": 2.0}, {"torque_limit": 0.5})
+    E = np.array([m.data for m in col.msgs["passive_controller/energy"]])
+    tau = np.array([m.data for m in col.msgs["effort_controller/commands"]])
+    limited = E[:, F["limited"]] == 1.0
+    assert limited[:100].all() and limited.sum() > 300          # it acts for the first ~0.4 s
+    assert np.abs(tau).max() <= 0.5 + 1e-12
+    assert np.abs(E[:, F["power_a"]]).max() < 1e-12             # <tau_a|qdot> = 0 to rounding
+    ek = E[:, F["kinetic"]]
+    e = E[:, F["energy_error"]]
+    # While the command sits at the limit the energy correction has no room in one direction (it never
+    # adds to an excess), so the sampling error builds up there (6e-6 e0 measured; plain hold without a
+    # limit: 1e-3 over 2 s). Bound 1e-5 e0. Once the limit lets go it is corrected: back to ~1e-13.
+    assert e.max() < 1e-5 * ek[0] and np.max(ek) - ek[0] < 1e-5 * ek[0]
+    assert abs(e[-1]) < 1e-9 * ek[0] and abs(ek[-1] - ek[0]) < 1e-9 * ek[0]
+    # Slower, but it still steers: the misalignment falls (45 deg at the start).
+    law = PassiveController(RobotModel.two_link(), ConstantField([1.0, -2.0]), 1.5)
+    last = col.msgs["joint_states"][-1]
+    assert math.degrees(law.angle(np.array(last.position), np.array(last.velocity))) < 20.0
+
+
 class ParamSetter(Node):
     def __init__(self, ctx):
         super().__init__("param_setter", context=ctx)
@@ -207,6 +230,22 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 
 
+def test_state_far_outside_joint_limits_is_refused(tmp_path):
+    from test_model import limited_two_link
+    urdf = str(limited_two_link(tmp_path))
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("model.urdf", value=urdf)])
+        src = StatePublisher(ctx)
+        add(ex, nodes, ctl, src)
+        assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
+                          ctl.cmd_pub.get_subscription_count() > 0, 10)
+        src.send(["joint1", "joint2"], [2.9, 0.5], [0.1, 0.1])       # 0.4 rad past the stop: refused
+        assert spin_until(ex, lambda: ctl.stats["refused"] == 1, 5)
+        src.send(["joint1", "joint2"], [2.55, 0.5], [0.1, 0.1])      # within joint_limit_tolerance (0.1)
+        assert spin_until(ex, lambda: len(src.commands) == 1, 5)
+    assert ctl.stats == {"commands": 1, "refused": 1}
+
+
 def test_no_state_means_no_command_and_one_report():
     with ros_context() as (ctx, ex, nodes):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=[Parameter("state_timeout", value=0.2)])
@@ -234,10 +273,10 @@ def test_realtime_closed_loop():
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
     eff = np.array([m.effort for m in col.msgs["joint_states"]])
-    # Discovery may take the first few steps (zero torque, counted as timeouts); then every step carries
-    # the controller's command for the state before it.
-    assert sim.stats["steps"] == 200 and sim.stats["timeouts"] < 20
-    assert np.sum(np.any(eff != 0.0, axis=1)) > 170
+    # The sim starts once the controller is matched, so every step carries a command (the first state's
+    # effort is 0). Slack of 2 timeouts / 10 zero steps for a stall of the test machine (> 50 ms).
+    assert sim.stats["steps"] == 200 and sim.stats["timeouts"] <= 2
+    assert np.sum(np.any(eff != 0.0, axis=1)) >= 190
 
 
 def test_bad_start_parameters_name_the_parameter(tmp_path):

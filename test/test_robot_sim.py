@@ -110,7 +110,7 @@ def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
     with ros_context() as (ctx, ex, nodes):
         sim = RobotSim(context=ctx, parameter_overrides=[
             Parameter("mode", value="realtime"), Parameter("rate_hz", value=200.0), Parameter("duration", value=0.5),
-            Parameter("initial.qdot", value=[0.5, -0.3])])
+            Parameter("initial.qdot", value=[0.5, -0.3]), Parameter("wait_for_subscribers", value=0)])
         add(ex, nodes, sim)
         import time
         t0 = time.monotonic()

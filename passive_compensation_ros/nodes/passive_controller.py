@@ -79,6 +79,9 @@ class PassiveControllerNode(Node):
                 "|qdot| by at most this fraction per sample", constraints="> 0, <= 1")
         declare(self, "energy_correction.period", 0.0, "sample period [s] for the first command's correction; "
                 "0 = learned from the joint_states stamps", constraints=">= 0")
+        declare(self, "joint_limit_tolerance", 0.1, "states further than this outside the model's position "
+                "limits [rad or m] are refused (wrong calibration, joint map or model)", read_only=True,
+                constraints=">= 0")
         declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
         check_no_unknown_parameters(self)
 
@@ -91,6 +94,9 @@ class PassiveControllerNode(Node):
         # Command order -> model index.
         self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
         self.state_timeout = value(self, "state_timeout")
+        self.limit_tolerance = value(self, "joint_limit_tolerance")
+        if not self.limit_tolerance >= 0:
+            raise ConfigError(f"parameter 'joint_limit_tolerance' must be >= 0, got {self.limit_tolerance}")
         try:
             self.sampled = SampledPassiveController(self._build({}), max_gap=self.state_timeout,
                                                     **self._correction_settings({}))
@@ -205,6 +211,10 @@ class PassiveControllerNode(Node):
         qdot = np.asarray(msg.velocity)[idx]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
             return self._refuse(f"non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}")
+        outside = self.model.limit_violation(q, self.limit_tolerance)
+        if outside is not None:
+            return self._refuse(f"state beyond the model's joint limits (+ joint_limit_tolerance = "
+                                f"{self.limit_tolerance:g}): {outside}")
         stamp = stamp_to_ns(msg.header.stamp)
         now = time.monotonic()
         if (self.last_stamp_ns is not None and stamp < self.last_stamp_ns

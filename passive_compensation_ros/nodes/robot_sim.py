@@ -7,6 +7,8 @@ Modes
             fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero torque, warn.
   realtime  a wall-clock timer at ``rate_hz`` steps with the latest command; a command older than
             ``command_timeout`` is replaced by zero torque.
+Both start at t = 0 once ``wait_for_subscribers`` subscribers hear joint_states and a command
+publisher is matched; realtime also offers the initial state until a command answers it.
 """
 
 from __future__ import annotations
@@ -49,8 +51,9 @@ class RobotSim(Node):
         declare(self, "disturbance.duration", [], "scripted pulses: durations [s]", read_only=True, array_of=float)
         declare(self, "disturbance.torque", [], "scripted pulses: n torques per pulse, concatenated [N m]",
                 read_only=True, array_of=float)
-        declare(self, "wait_for_subscribers", 1, "lockstep starts once joint_states has this many subscribers "
-                "(the controller, plus e.g. a recorder)", read_only=True, constraints=">= 1")
+        declare(self, "wait_for_subscribers", 1, "start once joint_states has this many subscribers (the "
+                "controller, plus e.g. a recorder) and a command publisher is matched; 0 = start at once",
+                read_only=True, constraints=">= 0")
         declare(self, "wait_for_clock_subscribers", 0, "... and /clock this many (a recorder on sim time)",
                 read_only=True, constraints=">= 0")
         declare(self, "report_path", "", "write the run's statistics (steps, timeouts; realtime: commands on time, "
@@ -108,12 +111,10 @@ class RobotSim(Node):
 
         if self.mode == "lockstep":
             self.lockstep_timeout = value(self, "lockstep_timeout")
-            self._start_timer = self.create_timer(0.01, self._try_start)
             self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
         else:
             self.command_timeout = value(self, "command_timeout")
-            self._publish_state()
-            self.create_timer(self.dt, self._realtime_tick)
+        self._start_timer = self.create_timer(0.01, self._try_start)
         self.get_logger().info(
             f"{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz"
             + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)")
@@ -149,7 +150,7 @@ class RobotSim(Node):
             tau = np.zeros(self.n)
         if self.mode == "realtime":
             now = time.monotonic()
-            self.latest = (tau, now)
+            self.latest = (tau, now)     # before the start: the handshake (_try_start)
             if not self.answered and self.state_wall is not None:
                 self.answered = True
                 self.latencies.append(now - self.state_wall)
@@ -177,12 +178,23 @@ class RobotSim(Node):
 
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
-        """Lockstep starts once the controller is matched both ways (it hears the state, we hear it)."""
-        if (self.state_pub.get_subscription_count() >= value(self, "wait_for_subscribers")
+        """Start once the controller is matched both ways (it hears the state, we hear it), so that no
+        step runs before the loop can close: t = 0 is the first state the controller can answer."""
+        wanted = value(self, "wait_for_subscribers")
+        if (self.state_pub.get_subscription_count() >= wanted
                 and self.clock_pub.get_subscription_count() >= value(self, "wait_for_clock_subscribers")
-                and self.cmd_sub.get_publisher_count() >= 1):
+                and (wanted == 0 or self.cmd_sub.get_publisher_count() >= 1)):
+            if self.mode == "realtime" and wanted and self.latest is None:
+                # Matched on our side is not matched on the controller's (discovery is per endpoint and
+                # asymmetric): offer the initial state until a command answers it, then start the clock.
+                self._publish_state()
+                return
             self._start_timer.cancel()
-            self.get_logger().info("controller matched: starting lockstep")
+            self.get_logger().info(f"{'controller answered' if wanted else 'wait_for_subscribers = 0'}: "
+                                   f"starting {self.mode}")
+            if self.mode == "realtime":
+                self.latencies.clear()
+                self._tick_timer = self.create_timer(self.dt, self._realtime_tick)
             self._publish_state()
 
     def _watchdog(self):
@@ -228,6 +240,8 @@ class RobotSim(Node):
             self.get_logger().info(f"duration {self.duration:g} s reached after {self.k} steps "
                                    f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands)")
             self.finished.set_result(True)
+            if self.mode == "realtime":
+                self._tick_timer.cancel()
             self._write_report()
 
     def report(self) -> dict:
