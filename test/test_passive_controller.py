@@ -327,3 +327,17 @@ def test_two_processes_over_dds():
         except subprocess.TimeoutExpired:
             ctl.kill()
     assert ctl.returncode == 0, ctl.stdout.read()
+
+
+@pytest.mark.parametrize("text", [None, "passive_controller:\n  ros__parameters: [unclosed\n",
+                                  "passive_controller:\n  ros__parameters:\n    beta: fast\n"],
+                         ids=["missing", "malformed", "wrong_type"])
+def test_console_script_with_a_bad_params_file(tmp_path, text):
+    path = tmp_path / "p.yaml"
+    if text is not None:
+        path.write_text(text)
+    r = subprocess.run(_script("passive_controller") + ["--ros-args", "--params-file", str(path)],
+                       env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr and "[ERROR]" in r.stderr
+    assert ("'beta' must be of type double" if text and "fast" in text else "params file") in r.stderr

@@ -162,7 +162,12 @@ def ns_to_stamp(ns: int, stamp) -> None:
 def run(node_factory, args=None) -> int:
     """Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
     A ConfigError prints one clear line and exits 2 (no traceback)."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except _rclpy.RCLError as exc:     # e.g. a --params-file that is missing or not valid YAML
+        print(f"[ERROR] cannot start: {str(exc).replace('failed to initialize rcl: ', '')}", file=sys.stderr)
+        return 2
     node = None
     try:
         try:

@@ -1,0 +1,57 @@
+"""Scenario YAML files: what a wrong file gives (a one-line reason, exit 2 from run_scenario)."""
+
+import pytest
+
+from conftest import ROOT
+from passive_compensation_ros import scenario
+from passive_compensation_ros.nodes import run_scenario
+
+
+def test_the_shipped_scenarios_load():
+    for name in ("fig6_lines", "fig7_potential", "fig8_mismatch"):
+        s = scenario.load(ROOT / "config" / f"{name}.yaml")
+        assert set(s) == {"robot_sim", "passive_controller"}
+        assert s["robot_sim"]["rate_hz"] == 1000.0
+
+
+@pytest.mark.parametrize("text, reason", [
+    (None, "scenario file not found"),
+    ("robot_sim: [unclosed", "is not valid YAML"),
+    ("- a\n- b\n", "expected 'node_name: ros__parameters: ...'"),
+    ("robot_sim:\n  rate_hz: 10\n", "'robot_sim' has no 'ros__parameters' section"),
+    ("robot_sim:\n  ros__parameters: [1, 2]\n", "'robot_sim.ros__parameters' must be a mapping"),
+])
+def test_bad_scenario_files(tmp_path, capfd, text, reason):
+    path = tmp_path / "s.yaml"
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(scenario.ScenarioError, match=reason):
+        scenario.load(path)
+    assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures"]) == 2
+    err = capfd.readouterr().err.strip()
+    assert err.startswith("[ERROR]") and reason.split("'")[0] in err and "Traceback" not in err
+
+
+def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
+    base = (ROOT / "config" / "fig6_lines.yaml").read_text()
+    for bad, reason in [
+        (base.replace("beta: 1.5", "beta: fast"), "'beta' must be of type double"),
+        (base.replace("beta: 1.5", "betta: 1.5"), "unknown parameter(s) for node 'passive_controller': betta"),
+        (base.replace("rate_hz: 1000.0", "rate_hz: 1000.0\n    model:\n      urdf: /nope.urdf"), "URDF not found"),
+    ]:
+        path = tmp_path / "s.yaml"
+        path.write_text(bad)
+        assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures", "--duration", "0.1"]) == 2
+        err = capfd.readouterr().err
+        assert reason in err and "Traceback" not in err, err
+
+
+def test_malformed_urdf_is_a_clear_error(tmp_path, capfd):
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text("<robot name='x'><link name='a'></robot")
+    base = (ROOT / "config" / "fig6_lines.yaml").read_text()
+    path = tmp_path / "s.yaml"
+    path.write_text(base.replace("rate_hz: 1000.0", f"rate_hz: 1000.0\n    model:\n      urdf: {urdf}"))
+    assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures", "--duration", "0.1"]) == 2
+    err = capfd.readouterr().err
+    assert "cannot parse URDF" in err and "Traceback" not in err, err
