@@ -17,7 +17,19 @@ whatever the dynamics did inside it, and the continuous controller would have ex
 work dV). So e = sum_k (E_k - D_k), the *energy error*, is the energy sampling has put into (e > 0) or
 taken out of (e < 0) the robot, measured from positions alone, with the torque actually applied.
 
-Each sample the command of the continuous law is corrected along the velocity,
+The held torque is the law evaluated where the interval is on average (``midpoint``): zero-order
+hold delays a command by h/2 on average, so the law (eqs. 12, 14) is evaluated at the state predicted
+for t_k + h/2,
+
+    q_m = q_k + 1/2 h qdot_k + 1/8 h^2 qddot_k,   qdot_m = qdot_k + 1/2 h qddot_k,
+
+with qddot_k from the model under the torque held so far. The held command then equals the interval
+average of the continuous law to O(h^2) instead of O(h): the steering is no longer late by half a
+sample, which at low rates is what keeps the velocity on the field where the field turns quickly (near
+|w| -> 0). It is still tau_a(q_m, qdot_m), workless at the state it was made for; what it exchanges
+with the robot is measured like any other command.
+
+Each sample the command is then corrected along the velocity,
 
     tau' = tau + lambda g qdot,
 
@@ -56,8 +68,9 @@ DEFAULT_MAX_SPEED_CHANGE = 0.05
 class SampledTerms:
     """One sample of the discrete-time mode."""
 
-    tau: np.ndarray          # the command: terms.tau + correction * g qdot
-    terms: ControlTerms      # the continuous law (eqs. 11-15) at this sample
+    tau: np.ndarray          # the command: law.tau (steering-bounded) + correction * g qdot
+    terms: ControlTerms      # the continuous law (eqs. 11-15) at the sample's state (q, qdot)
+    law: ControlTerms        # ... at the state the command was made for (the midpoint, or terms)
     energy_error: float      # e [J] after accounting for the interval that ended at this sample
     tank: float              # max(0, -e) [J]: energy the loop lost and may get back
     correction: float        # lambda [1/s]
@@ -83,6 +96,8 @@ class SampledPassiveController:
     controller : the continuous law; may be replaced between samples (live parameters).
     correct : False accounts e (it is still reported) but commands the plain law (plain hold).
     max_speed_change : bound on |lambda| h, in (0, 1].
+    midpoint : evaluate the law at the predicted mid-interval state (with ``correct`` only: plain hold
+        stays the plain law at the sample).
     max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g. the
         controller was silent and the robot applied something else).
     period : the sample period h [s] if known, so that the very first command is corrected too;
@@ -91,9 +106,10 @@ class SampledPassiveController:
 
     def __init__(self, controller: PassiveController, *, correct: bool = True,
                  max_speed_change: float = DEFAULT_MAX_SPEED_CHANGE, max_gap: float = math.inf,
-                 period: float | None = None):
+                 period: float | None = None, midpoint: bool = True):
         self.controller = controller
         self.correct = bool(correct)
+        self.midpoint = bool(midpoint)
         self.max_speed_change = check_max_speed_change(max_speed_change)
         if not max_gap > 0:
             raise ValueError(f"max_gap must be > 0, got {max_gap!r}")
@@ -126,18 +142,28 @@ class SampledPassiveController:
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
         accounted = self._account(t, q, applied)
+        law = terms
         tau = terms.tau
         phi = _phi(ctrl, q)
         lam, clipped, steer = 0.0, False, 1.0
         h = self.h
         if self.correct and h is not None:
-            tau, steer = self._limit_steering(ctrl, q, terms, h)
+            if self.midpoint:
+                law = self._at_midpoint(ctrl, q, qdot, terms, h, accounted)
+            tau, steer = self._limit_steering(ctrl, q, law, h)
             lam, clipped = self._correction(ctrl, q, qdot, tau, phi, h, terms)
             if lam != 0.0:
                 tau = tau + lam * terms.g_qdot
         self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
         e = self.energy_error
-        return SampledTerms(tau, terms, e, max(0.0, -e), lam, clipped, steer, accounted)
+        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted)
+
+    def _at_midpoint(self, ctrl, q, qdot, terms, h, accounted):
+        """The law at the state predicted for t + h/2, qddot from the torque held so far (the last
+        command if the last interval ran normally, else the law's own torque)."""
+        held = self._prev.tau if accounted else terms.tau
+        qddot = ctrl.model.forward_dynamics(q, qdot, held)
+        return ctrl.evaluate(q + (0.5 * h) * qdot + (0.125 * h * h) * qddot, qdot + (0.5 * h) * qddot)
 
     def _account(self, t: float, q: np.ndarray, applied) -> bool:
         prev = self._prev

@@ -171,6 +171,10 @@ def test_live_parameter_changes_through_the_service():
         for key, (param, reason) in refused.items():
             (r,) = set_params(ex, setter, [param])
             assert not r.successful and reason in r.reason, (key, r.reason)
+        (r,) = set_params(ex, setter, [Parameter("energy_correction.midpoint", value=False)])
+        assert r.successful and not ctl.sampled.midpoint
+        (r,) = set_params(ex, setter, [Parameter("energy_correction.midpoint", value="yes")])
+        assert not r.successful and ctl.sampled.midpoint is False
         (r,) = set_params(ex, setter, [Parameter("energy_correction.enabled", value=False)])
         assert r.successful and not ctl.sampled.correct
         k = len(col.msgs["passive_controller/energy"])

@@ -62,7 +62,7 @@ def test_the_correction_is_along_qdot_bounded_and_defers_at_rest(arm):
     s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=0.05)
     s.energy_error = -0.3                                  # a lot to give back
     out = s.command(0.0, FIG6_Q0, FIG6_QDOT0)
-    extra = out.tau - out.terms.tau
+    extra = out.tau - out.law.tau                          # the law (at the midpoint) + the correction
     g_qdot = arm.mass_matrix(FIG6_Q0) @ FIG6_QDOT0
     np.testing.assert_allclose(extra, out.correction * g_qdot, rtol=1e-12)   # along g qdot only
     assert out.clipped and out.correction * 1e-3 == pytest.approx(0.05)    # |lambda| h bounded
@@ -130,6 +130,39 @@ def test_lost_commands_are_accounted_with_the_torque_applied(arm):
     assert drift[True] < 1e-7 and drift[False] > 1e-5
 
 
+@pytest.mark.parametrize("field_name", ["constant", "potential"])
+def test_the_held_torque_is_the_interval_average_of_the_law(arm, field_name):
+    """Zero-order hold applies one torque over [t, t + h]; the continuous law would have applied tau(t')
+    along the way. The law at the sample is off its interval average by O(h); at the predicted midpoint
+    (the mode's default) by O(h^2): halving h divides the error by ~2 and ~4 (measured 2.0 and 4.0)."""
+    if field_name == "constant":
+        field, beta, q0, v0 = ConstantField([1.0, -2.0]), 1.5, FIG6_Q0, FIG6_QDOT0
+    else:
+        field, beta, q0, v0 = PotentialField.task_space_quadratic(arm, [0.0, 1.0], 1.0), 2.0, FIG7_Q0, FIG7_QDOT0
+    law = PassiveController(arm, field, beta)
+    errors = {False: [], True: []}
+    for h in (1e-2, 5e-3, 2.5e-3):
+        # The continuous closed loop over [0, h] (RK4 at h/500, the law at every substep) and the
+        # trapezoidal average of its torque: O((h/500)^2), far below the errors compared here.
+        n = 500
+        integ = RK4Integrator(arm, h / n)
+        q, v = q0.copy(), v0.copy()
+        total, tau = np.zeros(2), law.torque(q0, v0)
+        for _ in range(n):
+            q, v = integ.step(q, v, tau)
+            tau_next = law.torque(q, v)
+            total += 0.5 * (tau + tau_next)
+            tau = tau_next
+        average = total / n
+        for midpoint in (False, True):
+            out = SampledPassiveController(law, period=h, midpoint=midpoint).command(0.0, q0, v0)
+            errors[midpoint].append(np.linalg.norm(out.law.tau - average))
+    at_sample, at_midpoint = np.array(errors[False]), np.array(errors[True])
+    assert np.all((at_sample[:-1] / at_sample[1:] > 1.8) & (at_sample[:-1] / at_sample[1:] < 2.2))   # O(h)
+    assert np.all(at_midpoint[:-1] / at_midpoint[1:] > 3.5)                                          # O(h^2)
+    assert np.all(at_midpoint < 0.01 * at_sample)
+
+
 # ---------------------------------------------------------------------- Section VI targets
 def test_fig6_at_1khz():
     plain, mode = sampled("fig6_lines", 1000.0, False), sampled("fig6_lines", 1000.0, True)
@@ -165,10 +198,12 @@ def test_at_100hz_never_worse_than_plain_hold(name):
         if key.endswith("drift") or "drift_" in key:
             assert mode[key] <= v, key
     assert np.isfinite(mode["max_abs_torque"]) and mode["max_abs_torque"] <= 1.05 * plain["max_abs_torque"]
+    assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
+    for key in ("tip_direction_spread_deg_5_10", "tip_direction_spread_deg_18_20"):
+        if key in plain:
+            assert mode[key] <= 2 * plain[key], key
     if name == "fig7_potential":
-        assert mode["total_energy_drift"] <= 1e-2                          # measured 1.1e-3 (plain 0.91)
-    else:
-        assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
+        assert mode["total_energy_drift"] <= 1e-2                          # measured 1.6e-4 (plain 0.91)
 
 
 def test_potential_field_energy_is_kept_from_the_first_sample():

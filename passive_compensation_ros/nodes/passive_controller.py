@@ -32,7 +32,8 @@ ENERGY_FIELDS = (
     "potential",     # U
     "total",         # U_k + U
     "power",         # <tau | qdot> of the published command
-    "power_a",       # <tau_a | qdot>: zero by eq. (12) (power continuity), up to rounding
+    "power_a",       # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
+                     # mode): zero by eq. (12) (power continuity), up to rounding
     "beta0",         # beta_0(q), eq. (13) (inf where |w| < w_min)
     "beta",          # the beta in use
     "w_norm",        # |w|
@@ -50,7 +51,8 @@ ENERGY_FIELDS = (
 
 PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
                    "enabled")
-CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period")
+CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period",
+                   "energy_correction.midpoint")
 
 
 class PassiveControllerNode(Node):
@@ -82,6 +84,8 @@ class PassiveControllerNode(Node):
         declare(self, "joint_limit_tolerance", 0.1, "states further than this outside the model's position "
                 "limits [rad or m] are refused (wrong calibration, joint map or model)", read_only=True,
                 constraints=">= 0")
+        declare(self, "energy_correction.midpoint", True, "evaluate the law at the state predicted for the "
+                "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
         declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
         check_no_unknown_parameters(self)
 
@@ -149,7 +153,7 @@ class PassiveControllerNode(Node):
         period = p["energy_correction.period"]
         if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
             raise ValueError(f"energy_correction.period must be a finite number >= 0, got {period!r}")
-        return {"correct": p["energy_correction.enabled"],
+        return {"correct": p["energy_correction.enabled"], "midpoint": p["energy_correction.midpoint"],
                 "max_speed_change": check_max_speed_change(p["energy_correction.max_speed_change"]),
                 "period": period or None}
 
@@ -176,6 +180,7 @@ class PassiveControllerNode(Node):
         s = self.sampled
         s.controller = ctrl
         s.correct, s.max_speed_change = settings["correct"], settings["max_speed_change"]
+        s.midpoint = settings["midpoint"]
         s.set_period(settings["period"])
         self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
         return SetParametersResult(successful=True)
@@ -250,7 +255,7 @@ class PassiveControllerNode(Node):
         e = ctrl.energies(q, qdot, terms)
         beta0 = ctrl.beta0(q, terms)
         self.energy.data = [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
-                            float(out.tau @ qdot), float(terms.tau_a @ qdot), beta0, ctrl.beta, terms.w_norm,
+                            float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, terms.w_norm,
                             float(terms.switched_off), float(terms.limited), float(ctrl.enabled),
                             out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
                             float(s.correct)]
