@@ -58,7 +58,7 @@ def _robots():
             full = pin.buildModelFromUrdf(panda)
             fingers = [full.getJointId(n) for n in full.names if "finger" in n]
             arm = pin.buildReducedModel(full, fingers, pin.neutral(full))
-            out.append(("Panda arm (URDF, fingers locked)", RobotModel(arm, source="panda.urdf")))
+            out.append(("Panda (URDF, fingers locked)", RobotModel(arm, source="panda.urdf")))
     return out
 
 
@@ -164,7 +164,7 @@ def _ceiling_nodes(ctx, n, energy_fields):
     return EchoSim(), EchoController()
 
 
-def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int) -> float:
+def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller: dict | None = None) -> float:
     """Lockstep steps per second: kind 'ceiling' (empty callbacks) or 'closed' (robot_sim + passive_controller)."""
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
@@ -179,7 +179,7 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int) -> float:
             sim, ctl = _ceiling_nodes(ctx, 2, len(ENERGY_FIELDS))
         else:
             ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
-                dict(params["passive_controller"], **{"energy_correction.period": 1e-3})))
+                dict(params["passive_controller"], **{"energy_correction.period": 1e-3}, **(controller or {}))))
             sim_p = {k: v for k, v in params["robot_sim"].items() if not k.startswith("disturbance.")}
             sim_p["duration"] = 0.0      # no push: the loop's steady cost
             sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
@@ -221,6 +221,23 @@ def bench_closed_loop(steps: int = 5000, rounds: int = 2):
         rows.append({"recorder": recorder, "ceiling_steps_per_s": best["ceiling"],
                      "closed_steps_per_s": best["closed"], "fraction": best["closed"] / best["ceiling"]})
     return rows
+
+
+#: What a closed-loop step spends on the controller's optional work (section 2, second table).
+FEATURES = (("default (energy mode, energy topic)", {}),
+            ("energy mode, no energy topic", {"publish_energy": False}),
+            ("plain hold, energy topic", {"energy_correction.enabled": False}),
+            ("plain hold, no energy topic", {"energy_correction.enabled": False, "publish_energy": False}))
+
+
+def bench_closed_loop_features(steps: int = 5000, rounds: int = 2):
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or 150)
+    ceiling = max(_loop_rate("ceiling", steps, False, domain) for _ in range(rounds))
+    rows = []
+    for name, extra in FEATURES:
+        rate = max(_loop_rate("closed", steps, False, domain, extra) for _ in range(rounds))
+        rows.append({"config": name, "steps_per_s": rate, "us_per_step": 1e6 / rate, "fraction": rate / ceiling})
+    return ceiling, rows
 
 
 # ---------------------------------------------------------------------- 3. real time
@@ -319,9 +336,9 @@ def main(argv=None) -> int:
     print(f"machine: {machine()}; executor: {os.environ.get('PCR_EXECUTOR', 'events')}", flush=True)
     if 1 in only:
         print("\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot (same run)")
-        print(f"   {'robot':34s} {'DOF':>3s} {'field':9s} {'median':>7s} {'p99':>7s} {'impedance':>9s} {'ratio':>6s}")
+        print(f"   {'robot':33s} {'DOF':>3s} {'field':9s} {'median':>7s} {'p99':>7s} {'impedance':>9s} {'ratio':>6s}")
         for r in bench_control_law():
-            print(f"   {r['robot']:34s} {r['dof']:3d} {r['field']:9s} {r['median_us']:7.1f} {r['p99_us']:7.1f} "
+            print(f"   {r['robot']:33s} {r['dof']:3d} {r['field']:9s} {r['median_us']:7.1f} {r['p99_us']:7.1f} "
                   f"{r['impedance_median_us']:9.1f} {r['ratio']:6.2f}", flush=True)
     if 2 in only:
         print("\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty callbacks)")
@@ -329,6 +346,13 @@ def main(argv=None) -> int:
         for r in bench_closed_loop(a.steps):
             print(f"   {str(r['recorder']):9s} {r['ceiling_steps_per_s']:9.0f} {r['closed_steps_per_s']:12.0f} "
                   f"{100 * r['fraction']:8.0f}%", flush=True)
+        ceiling, rows = bench_closed_loop_features(a.steps)
+        print(f"   without the recorder, by controller configuration (ceiling {ceiling:.0f} steps/s, "
+              f"{1e6 / ceiling:.0f} us/step):")
+        print(f"   {'configuration':38s} {'steps/s':>8s} {'us/step':>8s} {'fraction':>9s}")
+        for r in rows:
+            print(f"   {r['config']:38s} {r['steps_per_s']:8.0f} {r['us_per_step']:8.0f} {100 * r['fraction']:8.0f}%",
+                  flush=True)
     if 3 in only:
         print(f"\n3. real time across processes: robot_sim realtime 1 kHz for {a.realtime_seconds:g} s")
         print(f"   {'answerer':20s} {'on time':>9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'timeouts':>8s}")

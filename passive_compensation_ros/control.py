@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import mul
 
 import numpy as np
 
@@ -103,6 +104,8 @@ class PassiveController:
         self.torque_limit = torque_limit
         self.enabled = bool(enabled)
         self.n = model.n
+        self._zero_dU = np.zeros(self.n)
+        self._zero_dU.flags.writeable = False      # shared by every ControlTerms of a pure curve field
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
@@ -113,22 +116,23 @@ class PassiveController:
         model = self.model
         M = model.mass_matrix(q)
         w, gw, dU, g_nww = self.field.evaluate(model, q, M)   # g w, and g nabla_w w
-        gq = M @ qdot                                         # g qdot
-        ww = float(w @ gw)                                    # <w, w>
-        qw = float(qdot @ gw)                                 # <qdot, w>
-        qq = float(qdot @ gq)                                 # <qdot, qdot>
-        if not math.isfinite(q.sum() + qq):                   # NaN/inf in q or qdot (qq sums qdot's)
+        gq = M.dot(qdot)                                      # g qdot
+        # The scalars of (11)-(12) in Python floats: n multiply-adds each, where a numpy call costs ~1 us.
+        v, gwl, gql = qdot.tolist(), gw.tolist(), gq.tolist()
+        ww = _dot(w.tolist(), gwl)                            # <w, w>
+        qw = _dot(v, gwl)                                     # <qdot, w>
+        qq = _dot(v, gql)                                     # <qdot, qdot>
+        if not math.isfinite(qq + sum(q.tolist())):           # NaN/inf in q or qdot (qq sums qdot's)
             self._check_state(q, qdot)
         w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         alpha = qw / ww if ww > 0.0 else 0.0
         switched_off = w_norm < self.w_min
         a = b = 0.0
-        if switched_off or not self.enabled:
-            tau_a = np.zeros(self.n)
+        tau_a = None
         if not switched_off:
-            nww_qdot = float(g_nww @ qdot)                    # <nabla_w w, qdot>
+            nwl = g_nww.tolist()
             a = qw * qw / (ww * ww)
-            b = qw * nww_qdot / (ww * ww)                     # (11): tau_n = a g nabla_w w - b g w
+            b = qw * _dot(nwl, v) / (ww * ww)                 # (11): tau_n = a g nabla_w w - b g w
             if self.enabled:
                 # <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, and g p = g qdot - alpha g w, so (12) is
                 # tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w - k_p g qdot,
@@ -136,27 +140,43 @@ class PassiveController:
                 pp = max(qq - qw * alpha, 0.0)
                 sign_qw = (qw > 0.0) - (qw < 0.0)
                 k_p = self.beta * abs(qw) / w_norm
-                tau_a = a * g_nww + (self.beta * pp * sign_qw / w_norm - b + k_p * alpha) * gw - k_p * gq  # (12)
+                c = self.beta * pp * sign_qw / w_norm - b + k_p * alpha
+                tau_a = [a * x + c * y - k_p * z for x, y, z in zip(nwl, gwl, gql)]                # (12)
+        if tau_a is None:
+            tau_a = [0.0] * self.n
         limited = False
         if self.torque_limit is not None:
-            peak = float(np.max(np.abs(tau_a)))
+            peak = max(map(abs, tau_a))
             if peak > self.torque_limit:
-                tau_a = tau_a * (self.torque_limit / peak)
+                tau_a = [x * (self.torque_limit / peak) for x in tau_a]
                 limited = True
-        tau = tau_a if dU is None else tau_a - dU                                          # (14)
+        tau = tau_a if dU is None else [x - y for x, y in zip(tau_a, dU.tolist())]            # (14)
         if self.torque_limit is not None:
-            peak = float(np.max(np.abs(tau)))
+            peak = max(map(abs, tau))
             if peak > self.torque_limit:
-                tau = tau * (self.torque_limit / peak)
+                tau = [x * (self.torque_limit / peak) for x in tau]
                 limited = True
-        if model.gravity_enabled:
-            tau = tau + model.gravity_torque(q)
         # (The sum is the cheap test; overflow of the sum alone is told apart by the exact one.)
-        if not math.isfinite(tau.sum()) and not np.isfinite(tau).all():
+        if not math.isfinite(sum(tau)) and not all(map(math.isfinite, tau)):
             self._check_state(q, qdot)
             raise FloatingPointError(f"non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}")
-        return ControlTerms(tau, tau_a, np.zeros(self.n) if dU is None else dU, w, alpha, w_norm,
+        tau = np.array(tau)
+        if model.gravity_enabled:
+            tau += model.gravity_torque(q)
+        return ControlTerms(tau, np.array(tau_a), self._zero_dU if dU is None else dU, w, alpha, w_norm,
                             switched_off, limited, M, gw, qdot, gq, qq, g_nww, a, b)
+
+    def metric_terms(self, q, qdot):
+        """(q, qdot, g qdot, <qdot, qdot>) as arrays, validated: the metric part of evaluate() alone."""
+        q = np.asarray(q, dtype=float)
+        qdot = np.asarray(qdot, dtype=float)
+        if q.shape != (self.n,) or qdot.shape != (self.n,):
+            self._check_state(q, qdot)
+        gq = self.model.mass_matrix(q).dot(qdot)
+        qq = _dot(qdot.tolist(), gq.tolist())
+        if not math.isfinite(qq + sum(q.tolist())):
+            self._check_state(q, qdot)
+        return q, qdot, gq, qq
 
     def torque(self, q, qdot) -> np.ndarray:
         """The commanded joint torque, eq. (12) or (14)."""
@@ -193,19 +213,22 @@ class PassiveController:
             q, qdot = self._check_state(q, qdot)
             M = model.mass_matrix(q)
             w = self.field.w(model, q)
-            gw = M @ w
-            qq = float(qdot @ (M @ qdot))
+            gw, gq = M @ w, M @ qdot
+            qq = float(qdot @ gq)
         else:
-            M, w, gw, qdot, qq = terms.M, terms.w, terms.gw, terms.qdot, terms.qq
+            w, gw, qdot, gq, qq = terms.w, terms.gw, terms.qdot, terms.g_qdot, terms.qq
         kinetic = 0.5 * qq
-        ww = float(w @ gw)
+        wl, gwl, v = w.tolist(), gw.tolist(), qdot.tolist()
+        ww = _dot(wl, gwl)
         if math.sqrt(max(ww, 0.0)) < self.w_min:
             k_w = k_p = math.nan
         else:
-            qw = float(qdot @ gw)
-            k_w = 0.5 * qw * qw / ww
-            p = qdot - (qw / ww) * w
-            k_p = 0.5 * float(p @ M @ p)   # directly, not kinetic - k_w (keeps it >= 0 near alignment)
+            qw = _dot(v, gwl)
+            alpha = qw / ww
+            k_w = 0.5 * qw * alpha
+            # 1/2 <p, p> with p = qdot - alpha w, g p = g qdot - alpha g w: directly, not kinetic - k_w
+            # (keeps it >= 0 and accurate near alignment).
+            k_p = 0.5 * sum((x - alpha * y) * (gx - alpha * gy) for x, y, gx, gy in zip(v, wl, gq.tolist(), gwl))
         potential = float(self.field.U(model, q))
         return Energies(kinetic, k_w, k_p, potential, kinetic + potential)
 
@@ -233,13 +256,19 @@ class PassiveController:
         return self._check_vector("q", q), self._check_vector("qdot", qdot)
 
 
+def _dot(a: list, b: list) -> float:
+    return sum(map(mul, a, b))
+
+
 def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:
     """max |lambda| with det(S - lambda M) = 0, S symmetric, M symmetric positive definite."""
     if S.shape == (2, 2):
         # det(S - lambda M) = a lambda^2 - b lambda + c: real roots (a symmetric-definite pencil).
-        a = M[0, 0] * M[1, 1] - M[0, 1] * M[0, 1]
-        b = S[0, 0] * M[1, 1] + S[1, 1] * M[0, 0] - 2.0 * S[0, 1] * M[0, 1]
-        c = S[0, 0] * S[1, 1] - S[0, 1] * S[0, 1]
+        (m00, m01), (_, m11) = M.tolist()
+        (s00, s01), (_, s11) = S.tolist()
+        a = m00 * m11 - m01 * m01
+        b = s00 * m11 + s11 * m00 - 2.0 * s01 * m01
+        c = s00 * s11 - s01 * s01
         r = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
         return max(abs(b + r), abs(b - r)) / (2.0 * a)
     Linv = np.linalg.inv(np.linalg.cholesky(M))

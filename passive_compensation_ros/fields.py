@@ -125,12 +125,24 @@ class TaskSpaceQuadratic:
 
     def value(self, model, q):
         e = self.error(model, q)
-        return 0.5 * float(e @ self.K @ e)
+        return 0.5 * float(e.dot(self.K.dot(e)))
 
     def gradient(self, model, q):
-        e = self.error(model, q)
-        J = model.tip_jacobian(q)[: self.m]
-        return J.T @ (self.K @ e)
+        return self.gradient_parts(model, q)[0]
+
+    def gradient_parts(self, model, q):
+        """(dU = J' K e, (J, K e)) from one kinematics pass; the parts serve hessian_vector at this q."""
+        x, J = model.tip_kinematics(q)
+        m = self.m
+        J = J[:m]
+        Ke = self.K.dot(x[:m] - self.target)
+        return J.T.dot(Ke), (J, Ke)
+
+    def hessian_vector(self, model, q, v, parts):
+        """H v = J' K J v + (dJ/dt along v)' K e, with (J, K e) of gradient_parts at this q."""
+        J, Ke = parts
+        dJ = model.tip_jacobian_derivative(q, v)[: self.m]
+        return J.T.dot(self.K.dot(J.dot(v))) + dJ.T.dot(Ke)
 
     def gradient_and_hessian_vector(self, model, q, v):
         """(dU, H v) with H v = J' K J v + (dJ/dt along v)' K e."""
@@ -169,6 +181,12 @@ class JointSpaceQuadratic:
 
     def gradient_and_hessian_vector(self, model, q, v):
         return self.K @ (q - self.q_star), self.K @ v
+
+    def gradient_parts(self, model, q):
+        return self.K.dot(q - self.q_star), None
+
+    def hessian_vector(self, model, q, v, parts):
+        return self.K.dot(v)
 
     def hessian(self, model, q):
         return self.K.copy()
@@ -237,7 +255,7 @@ class PotentialField(CurveField):
         return self.potential.gradient(model, q)
 
     def w(self, model, q):
-        return np.linalg.solve(model.mass_matrix(q), self.potential.gradient(model, q))
+        return model.inverse_mass_times(q, self.potential.gradient(model, q))
 
     def jacobian(self, model, q):
         """dw/dq = M^-1 (H - B), B = d(M(q) w)/dq with w held fixed (RNEA derivative at v = 0, a = w)."""
@@ -249,13 +267,12 @@ class PotentialField(CurveField):
         return np.linalg.solve(M, self.potential.hessian(model, q) - dtau_dq)
 
     def evaluate(self, model, q, M):
-        dU = self.potential.gradient(model, q)
-        w = np.linalg.solve(M, dU)
+        dU, parts = self.potential.gradient_parts(model, q)
+        w = model.inverse_mass_times(q, dU)                                                   # (15)
         # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
         # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w), C + C' = dM/dt.
-        _, Hw = self.potential.gradient_and_hessian_vector(model, q, w)
-        C = model.coriolis_matrix(q, w)
-        return w, dU, dU, Hw - C.T @ w
+        Hw = self.potential.hessian_vector(model, q, w, parts)
+        return w, dU, dU, Hw - model.coriolis_matrix(q, w).T.dot(w)
 
     def __repr__(self):
         return f"PotentialField.{self.description}"

@@ -27,18 +27,19 @@ class RK4Integrator:
         """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
         fd = self.model.forward_dynamics
         h = self.dt / self.substeps
+        hh, h6 = 0.5 * h, h / 6.0
         q = np.array(q, dtype=float)
         v = np.array(qdot, dtype=float)
         for _ in range(self.substeps):
             a1 = fd(q, v, tau)
-            v2 = v + 0.5 * h * a1
-            a2 = fd(q + 0.5 * h * v, v2, tau)
-            v3 = v + 0.5 * h * a2
-            a3 = fd(q + 0.5 * h * v2, v3, tau)
+            v2 = v + hh * a1
+            a2 = fd(q + hh * v, v2, tau)
+            v3 = v + hh * a2
+            a3 = fd(q + hh * v2, v3, tau)
             v4 = v + h * a3
             a4 = fd(q + h * v3, v4, tau)
-            q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            q = q + h6 * (v + v4 + 2.0 * (v2 + v3))
+            v = v + h6 * (a1 + a4 + 2.0 * (a2 + a3))
         return q, v
 
 

@@ -43,6 +43,11 @@ class TwoLinkParameters:
         return m * l * l / 12.0 if i is None else i
 
 
+def _owned(a: np.ndarray) -> np.ndarray:
+    """Pinocchio 4 returns results as new arrays; older bindings may return views of Data. Copy only then."""
+    return a if a.flags.owndata else a.copy()
+
+
 class RobotModel:
     """Pinocchio-backed model of a fixed-base robot with n single-DOF joints (revolute/prismatic)."""
 
@@ -149,18 +154,18 @@ class RobotModel:
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """g = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
-        M = pin.crba(self._model0, self._data0, q).copy()
+        M = _owned(pin.crba(self._model0, self._data0, q))
         f = M.reshape(-1)
         f[self._lower] = f[self._upper]
         return M
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """C(q, qdot) qdot = Gamma_ijk qdot^j qdot^k (lowered index), gravity excluded."""
-        return pin.rnea(self._model0, self._data0, q, qdot, self._zero).copy()
+        return _owned(pin.rnea(self._model0, self._data0, q, qdot, self._zero))
 
     def coriolis_matrix(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Pinocchio's C(q, qdot): C qdot = coriolis(q, qdot) and dM/dt = C + C' (M_dot - 2C skew)."""
-        return pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot).copy()
+        return _owned(pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot))
 
     def christoffel(self, q: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
@@ -176,11 +181,11 @@ class RobotModel:
         """G(q) (zero while gravity is off)."""
         if not self.gravity_enabled:
             return np.zeros(self.n)
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return _owned(pin.computeGeneralizedGravity(self.model, self.data, q))
 
     def inverse_mass_times(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """g^-1 tau = M(q)^-1 tau (ABA at zero velocity without gravity: no factorization in Python)."""
-        return pin.aba(self._model0, self._data0, q, self._zero, tau)
+        return _owned(pin.aba(self._model0, self._data0, q, self._zero, tau))
 
     def gravity_potential(self, q: np.ndarray) -> float:
         """V(q) with G = dV/dq (zero while gravity is off)."""
@@ -190,7 +195,7 @@ class RobotModel:
 
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """qddot from M qddot + C qdot + G = tau (ABA)."""
-        return pin.aba(self.model, self.data, q, qdot, tau)
+        return _owned(pin.aba(self.model, self.data, q, qdot, tau))
 
     def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
         """U_k = 1/2 qdot' M(q) qdot, eq. (7)."""
@@ -202,6 +207,14 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation.copy()
 
+    def tip_kinematics(self, q: np.ndarray):
+        """(tip position, linear tip Jacobian 3 x n), base frame, from one kinematics pass. Leaves the
+        joint Jacobians in ``data`` for ``tip_jacobian_derivative`` at the same q."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        x = pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation
+        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return x.copy(), _owned(J)[:3]
+
     def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Linear part (3 x n) of the tip Jacobian, expressed in the base frame."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.tip_frame_id,
@@ -211,10 +224,10 @@ class RobotModel:
     def tip_jacobian_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dJ/dt along velocity v (3 x n): sum_k dJ/dq^k v^k, linear part, base frame."""
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
-        pin.updateFramePlacements(self.model, self.data)
+        pin.updateFramePlacement(self.model, self.data, self.tip_frame_id)
         dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tip_frame_id,
                                                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return dJ[:3].copy()
+        return _owned(dJ)[:3]
 
     def link_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of every joint and of the tip ((n+1) x 3), for drawing the arm."""

@@ -64,19 +64,31 @@ from .control import ControlTerms, PassiveController
 DEFAULT_MAX_SPEED_CHANGE = 0.05
 
 
-@dataclass
 class SampledTerms:
     """One sample of the discrete-time mode."""
 
-    tau: np.ndarray          # the command: law.tau (steering-bounded) + correction * g qdot
-    terms: ControlTerms      # the continuous law (eqs. 11-15) at the sample's state (q, qdot)
-    law: ControlTerms        # ... at the state the command was made for (the midpoint, or terms)
-    energy_error: float      # e [J] after accounting for the interval that ended at this sample
-    tank: float              # max(0, -e) [J]: energy the loop lost and may get back
-    correction: float        # lambda [1/s]
-    clipped: bool            # lambda was bounded: part of the correction is deferred
-    steering: float          # the scale of tau_a kept by the steering bound (1 = all of it)
-    accounted: bool          # the interval that ended at this sample was accounted for
+    __slots__ = ("tau", "law", "energy_error", "tank", "correction", "clipped", "steering", "accounted",
+                 "_terms", "_at")
+
+    def __init__(self, tau, terms, law, energy_error, tank, correction, clipped, steering, accounted, at=None):
+        self.tau = tau                    # the command: law.tau (steering-bounded) + correction * g qdot
+        self.law = law                    # the law (eqs. 11-15) at the state the command was made for
+        self.energy_error = energy_error  # e [J] after accounting for the interval that ended at this sample
+        self.tank = tank                  # max(0, -e) [J]: energy the loop lost and may get back
+        self.correction = correction      # lambda [1/s]
+        self.clipped = clipped            # lambda was bounded: part of the correction is deferred
+        self.steering = steering          # the scale of tau_a kept by the steering bound (1 = all of it)
+        self.accounted = accounted        # the interval that ended at this sample was accounted for
+        self._terms, self._at = terms, at
+
+    @property
+    def terms(self) -> ControlTerms:
+        """The law at the sample's own state (q, qdot): the same as ``law`` unless the law was evaluated
+        at the midpoint; then computed on first use (diagnostics, after the command is out)."""
+        if self._terms is None:
+            ctrl, q, qdot = self._at
+            self._terms = ctrl.evaluate(q, qdot)
+        return self._terms
 
 
 @dataclass
@@ -138,30 +150,36 @@ class SampledPassiveController:
         JointState's effort); None = the command returned at the previous sample.
         """
         ctrl = self.controller
-        terms = ctrl.evaluate(q, qdot)            # validates q, qdot
-        q = np.asarray(q, dtype=float)
-        qdot = np.asarray(qdot, dtype=float)
+        h = self.h
+        midpoint = self.correct and self.midpoint and h is not None
+        if midpoint:
+            # The law is evaluated at the midpoint; here only what the correction needs.
+            q, qdot, g_qdot, qq = ctrl.metric_terms(q, qdot)     # validates q, qdot
+            terms = None
+        else:
+            terms = ctrl.evaluate(q, qdot)                       # validates q, qdot
+            q, qdot, g_qdot, qq = np.asarray(q, dtype=float), terms.qdot, terms.g_qdot, terms.qq
         accounted = self._account(t, q, applied)
         law = terms
-        tau = terms.tau
         phi = _phi(ctrl, q)
         lam, clipped, steer = 0.0, False, 1.0
-        h = self.h
         if self.correct and h is not None:
-            if self.midpoint:
-                law = self._at_midpoint(ctrl, q, qdot, terms, h, accounted)
+            if midpoint:
+                law = self._at_midpoint(ctrl, q, qdot, h, accounted)
             tau, steer = self._limit_steering(ctrl, q, law, h)
-            lam, clipped = self._correction(ctrl, q, qdot, tau, phi, h, terms)
+            lam, clipped = self._correction(ctrl, q, qdot, tau, phi, h, g_qdot, qq)
             if lam != 0.0:
-                tau = tau + lam * terms.g_qdot
+                tau = tau + lam * g_qdot
+        else:
+            tau = terms.tau
         self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
         e = self.energy_error
-        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted)
+        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted, (ctrl, q, qdot))
 
-    def _at_midpoint(self, ctrl, q, qdot, terms, h, accounted):
+    def _at_midpoint(self, ctrl, q, qdot, h, accounted):
         """The law at the state predicted for t + h/2, qddot from the torque held so far (the last
-        command if the last interval ran normally, else the law's own torque)."""
-        held = self._prev.tau if accounted else terms.tau
+        command if the last interval ran normally, else the law's own torque at the sample)."""
+        held = self._prev.tau if accounted else ctrl.evaluate(q, qdot).tau
         qddot = ctrl.model.forward_dynamics(q, qdot, held)
         return ctrl.evaluate(q + (0.5 * h) * qdot + (0.125 * h * h) * qddot, qdot + (0.5 * h) * qddot)
 
@@ -173,10 +191,10 @@ class SampledPassiveController:
         if not (0.0 < dt <= self.max_gap):
             return False
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
-        if tau.shape != q.shape or not np.isfinite(tau).all():
+        if tau.shape != q.shape or not all(map(math.isfinite, tau.tolist())):
             raise ValueError(f"applied torque must be {q.size} finite numbers, got {tau.tolist()}")
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
-        self.energy_error += float(tau @ (q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
+        self.energy_error += float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
         self._measured = dt if self._measured is None else min(self._measured, dt)
         return True
@@ -187,9 +205,9 @@ class SampledPassiveController:
         (max_speed_change U_k) by scaling tau_a as a whole vector (still power continuous): the held
         steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample."""
         tau_a = terms.tau_a
-        if not tau_a.any():
+        if terms.switched_off or not ctrl.enabled:
             return terms.tau, 1.0
-        work = 0.5 * h * h * float(tau_a @ ctrl.model.inverse_mass_times(q, tau_a))
+        work = 0.5 * h * h * float(tau_a.dot(ctrl.model.inverse_mass_times(q, tau_a)))
         allowed = self.max_speed_change * 0.5 * terms.qq
         if work <= allowed:
             return terms.tau, 1.0
@@ -202,10 +220,9 @@ class SampledPassiveController:
                 tau = G + (tau - G) * (ctrl.torque_limit / peak)
         return tau, s
 
-    def _correction(self, ctrl, q, qdot, tau, phi, h, terms):
-        """lambda for tau' = tau + lambda g qdot; returns (lambda, clipped)."""
+    def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq):
+        """lambda for tau' = tau + lambda g qdot (qq = <qdot, qdot> = 2 U_k); returns (lambda, clipped)."""
         model = ctrl.model
-        g_qdot, qq = terms.g_qdot, terms.qq                        # g qdot, <qdot, qdot> = 2 U_k
         lam_max = self.max_speed_change / h
         e = self.energy_error
         if not qq > 0.0:
@@ -218,8 +235,8 @@ class SampledPassiveController:
         dq0 = h * qdot + (0.5 * h * h) * model.forward_dynamics(q, qdot, tau)
         dphi0 = _phi(ctrl, q + dq0) - phi
         a = 0.5 * h * h * qq
-        b = float(g_qdot @ dq0) + 0.5 * h * h * float(tau @ qdot) + 0.5 * h * dphi0
-        c = float(tau @ dq0) + dphi0 + e                           # solve e + f(lambda) = 0
+        b = float(g_qdot.dot(dq0)) + 0.5 * h * h * float(tau.dot(qdot)) + 0.5 * h * dphi0
+        c = float(tau.dot(dq0)) + dphi0 + e                           # solve e + f(lambda) = 0
         if not b > 0.0:
             return 0.0, True
         disc = b * b - 4.0 * a * c

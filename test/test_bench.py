@@ -7,5 +7,5 @@ def test_control_law_benchmark_covers_the_urdf_robots():
     rows = bench.bench_control_law(repeat=1)
     robots = {r["robot"]: r["dof"] for r in rows}
     # example-robot-data is a pinned dependency: the 6- and 7-DOF URDFs must be found and loaded.
-    assert robots["UR5 (URDF)"] == 6 and robots["Panda arm (URDF, fingers locked)"] == 7
+    assert robots["UR5 (URDF)"] == 6 and robots["Panda (URDF, fingers locked)"] == 7
     assert all(r["median_us"] > 0 and r["impedance_median_us"] > 0 for r in rows)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from array import array
 
 import numpy as np
 import rclpy
@@ -148,6 +149,14 @@ def finite_array(name: str, values, n: int) -> np.ndarray:
     if not np.all(np.isfinite(v)):
         raise ValueError(f"{name} must be finite, got {v.tolist()}")
     return v
+
+
+def as_float64_array(x: np.ndarray) -> array:
+    """A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
+    not checked element by element, as a list is)."""
+    out = array("d")
+    out.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
+    return out
 
 
 def stamp_to_ns(stamp) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -20,7 +21,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from ..control import DEFAULT_W_MIN, PassiveController
 from ..fields import ConstantField, PotentialField
 from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController, check_max_speed_change
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
@@ -97,6 +98,7 @@ class PassiveControllerNode(Node):
                               f"{self.model.joint_names}")
         # Command order -> model index.
         self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
+        self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
         self.state_timeout = value(self, "state_timeout")
         self.limit_tolerance = value(self, "joint_limit_tolerance")
         if not self.limit_tolerance >= 0:
@@ -197,6 +199,8 @@ class PassiveControllerNode(Node):
         if len(set(key)) != len(key):
             return f"joint_states has duplicate names {list(key)}"
         idx = np.array([key.index(j) for j in self.model.joint_names])
+        if len(key) == len(idx) and np.all(idx == np.arange(len(idx))):
+            idx = None                    # the model's order: no reordering
         self._name_map = (key, idx)
         return idx
 
@@ -212,9 +216,8 @@ class PassiveControllerNode(Node):
         if len(msg.position) != n_names or len(msg.velocity) != n_names:
             return self._refuse(f"{n_names} names but {len(msg.position)} positions and {len(msg.velocity)} "
                                 "velocities (the controller needs both)")
-        q = np.asarray(msg.position)[idx]
-        qdot = np.asarray(msg.velocity)[idx]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
+        q, qdot = _take(msg.position, idx), _take(msg.velocity, idx)
+        if not _finite(q) or not _finite(qdot):
             return self._refuse(f"non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}")
         outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
@@ -234,8 +237,8 @@ class PassiveControllerNode(Node):
 
         # The actuator torque applied over the interval that ends at this stamp (the sim's effort; a
         # robot without effort: our own last command).
-        applied = np.asarray(msg.effort)[idx] if len(msg.effort) == n_names else None
-        if applied is not None and not np.isfinite(applied).all():
+        applied = _take(msg.effort, idx) if len(msg.effort) == n_names else None
+        if applied is not None and not _finite(applied):
             self.get_logger().warning(f"joint_states effort is not finite ({applied.tolist()}): energy account "
                                       "uses the last command instead", throttle_duration_sec=1.0)
             applied = None
@@ -244,7 +247,7 @@ class PassiveControllerNode(Node):
             out = s.command(stamp * 1e-9, q, qdot, applied)
         except (ValueError, FloatingPointError) as exc:
             return self._refuse(str(exc))
-        self.cmd.data = out.tau[self.cmd_index].tolist()
+        self.cmd.data = as_float64_array(out.tau if self.cmd_identity else out.tau[self.cmd_index])
         self.cmd_pub.publish(self.cmd)
         self.stats["commands"] += 1
         if self.publish_energy:
@@ -254,11 +257,11 @@ class PassiveControllerNode(Node):
         ctrl, terms = s.controller, out.terms
         e = ctrl.energies(q, qdot, terms)
         beta0 = ctrl.beta0(q, terms)
-        self.energy.data = [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
+        self.energy.data = array("d", [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
                             float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, terms.w_norm,
                             float(terms.switched_off), float(terms.limited), float(ctrl.enabled),
                             out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
-                            float(s.correct)]
+                            float(s.correct)])
         self.energy_pub.publish(self.energy)
 
     def _watch_state(self):
@@ -267,6 +270,17 @@ class PassiveControllerNode(Node):
             self.silent = True
             self.get_logger().warning(f"no joint_states for {self.state_timeout:g} s: not commanding until they "
                                       "resume")
+
+
+def _take(values, idx) -> np.ndarray:
+    """A JointState array field in model order (idx None: it is already)."""
+    return np.array(values, dtype=float) if idx is None else np.asarray(values, dtype=float)[idx]
+
+
+def _finite(x: np.ndarray) -> bool:
+    """All finite (the sum is the cheap test; one that overflows is told apart by the exact one)."""
+    v = x.tolist()
+    return math.isfinite(sum(v)) or all(map(math.isfinite, v))
 
 
 def main(args=None):

@@ -13,6 +13,7 @@ publisher is matched; realtime also offers the initial state until a command ans
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -24,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .. import scenario
 from ..integration import RK4Integrator
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, check_no_unknown_parameters, declare,
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
                      declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
 
 
@@ -135,12 +136,12 @@ class RobotSim(Node):
     def _check_command(self, data):
         if len(data) != self.n:
             return None, f"command has {len(data)} entries, expected {self.n} ({', '.join(self.model.joint_names)})"
-        tau = np.array(data, dtype=float)
-        if not np.all(np.isfinite(tau)):
-            return None, f"command is not finite: {tau.tolist()}"
-        if np.max(np.abs(tau)) > self.max_command:
-            return None, f"command {tau.tolist()} exceeds max_command = {self.max_command:g} N m"
-        return tau, None
+        values = list(data)
+        if not all(map(math.isfinite, values)):
+            return None, f"command is not finite: {values}"
+        if max(map(abs, values)) > self.max_command:
+            return None, f"command {values} exceeds max_command = {self.max_command:g} N m"
+        return np.array(values), None
 
     def _on_command(self, msg: Float64MultiArray):
         tau, problem = self._check_command(msg.data)
@@ -190,7 +191,7 @@ class RobotSim(Node):
                 self._publish_state()
                 return
             self._start_timer.cancel()
-            self.get_logger().info(f"{'controller answered' if wanted else 'wait_for_subscribers = 0'}: "
+            self.get_logger().info(f"{('controller answered' if self.mode == 'realtime' else 'controller matched') if wanted else 'wait_for_subscribers = 0'}: "
                                    f"starting {self.mode}")
             if self.mode == "realtime":
                 self.latencies.clear()
@@ -217,8 +218,10 @@ class RobotSim(Node):
                                           "applying zero torque", throttle_duration_sec=2.0)
         self._step(tau)
 
-    def external_torque(self, k: int) -> np.ndarray:
-        """tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance."""
+    def external_torque(self, k: int) -> np.ndarray | None:
+        """tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance (None: none)."""
+        if k >= self.topic_disturbance_until and not any(k0 <= k < k1 for k0, k1, _ in self.pulses):
+            return None
         tau_e = np.zeros(self.n)
         for k0, k1, tau in self.pulses:
             if k0 <= k < k1:
@@ -231,7 +234,8 @@ class RobotSim(Node):
         if self.finished.done():
             return
         self.waiting_since = None
-        self.q, self.qdot = self.integrator.step(self.q, self.qdot, tau + self.external_torque(self.k))
+        tau_e = self.external_torque(self.k)
+        self.q, self.qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
         self.applied = tau
         self.k += 1
         self.stats["steps"] += 1
@@ -264,9 +268,9 @@ class RobotSim(Node):
     def _publish_state(self):
         ns = round(self.k * 1e9 / self.rate_hz)
         ns_to_stamp(ns, self.msg.header.stamp)
-        self.msg.position = self.q.tolist()
-        self.msg.velocity = self.qdot.tolist()
-        self.msg.effort = self.applied.tolist()
+        self.msg.position = as_float64_array(self.q)
+        self.msg.velocity = as_float64_array(self.qdot)
+        self.msg.effort = as_float64_array(self.applied)
         ns_to_stamp(ns, self.clock.clock)
         self.clock_pub.publish(self.clock)
         if self.mode == "lockstep" and not (self.steps_total is not None and self.k >= self.steps_total):
