@@ -118,9 +118,10 @@ def _ceiling_nodes(ctx, n, energy_fields):
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
     from .nodes.common import COMMAND_QOS, STATE_QOS
+    from .nodes.passive_controller import ENERGY_FIELDS
 
     class EchoSim(Node):
         """robot_sim's topics with an empty step: each command answered by the next state + /clock."""
@@ -152,8 +153,13 @@ def _ceiling_nodes(ctx, n, energy_fields):
             self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
             self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
             self.create_subscription(JointState, "joint_states", self.on_state, STATE_QOS)
+            # The same messages as passive_controller's: the layouts carry the field and joint names.
             self.cmd = Float64MultiArray()
+            self.cmd.layout.dim = [MultiArrayDimension(label="joints:" + ",".join(f"joint{i + 1}" for i in range(n)),
+                                                       size=n, stride=n)]
             self.energy = Float64MultiArray()
+            self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=energy_fields,
+                                                          stride=energy_fields)]
             self.energy.data = [0.0] * energy_fields
 
         def on_state(self, msg):

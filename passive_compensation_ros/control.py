@@ -41,16 +41,17 @@ class ControlTerms:
     limited       the torque limit acted
     M, gw, g_qdot g(q), g w and g qdot, and qq = <qdot, qdot>, for reuse (energies, beta_0, the
                   sampled mode)
+    q, qdot       the state the law was evaluated at
     """
 
-    __slots__ = ("tau", "tau_a", "dU", "w", "alpha", "w_norm", "switched_off", "limited", "M", "gw", "qdot",
+    __slots__ = ("tau", "tau_a", "dU", "w", "alpha", "w_norm", "switched_off", "limited", "M", "gw", "q", "qdot",
                  "g_qdot", "qq", "_g_nww", "_a", "_b")
 
-    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, qdot, g_qdot, qq,
+    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, q, qdot, g_qdot, qq,
                  g_nww, a, b):
         self.tau, self.tau_a, self.dU, self.w, self.alpha = tau, tau_a, dU, w, alpha
         self.w_norm, self.switched_off, self.limited, self.M, self.gw = w_norm, switched_off, limited, M, gw
-        self.qdot, self.g_qdot, self.qq = qdot, g_qdot, qq
+        self.q, self.qdot, self.g_qdot, self.qq = q, qdot, g_qdot, qq
         self._g_nww, self._a, self._b = g_nww, a, b
 
     @property
@@ -62,6 +63,16 @@ class ControlTerms:
     @property
     def p(self) -> np.ndarray:
         return self.qdot - self.alpha * self.w
+
+
+class StateTerms:
+    """The metric quantities at a state without the law: what energies() and beta0() need."""
+
+    __slots__ = ("M", "w", "gw", "w_norm", "q", "qdot", "g_qdot", "qq")
+
+    def __init__(self, M, w, gw, w_norm, q, qdot, g_qdot, qq):
+        self.M, self.w, self.gw, self.w_norm = M, w, gw, w_norm
+        self.q, self.qdot, self.g_qdot, self.qq = q, qdot, g_qdot, qq
 
 
 @dataclass
@@ -164,7 +175,7 @@ class PassiveController:
         if model.gravity_enabled:
             tau += model.gravity_torque(q)
         return ControlTerms(tau, np.array(tau_a), self._zero_dU if dU is None else dU, w, alpha, w_norm,
-                            switched_off, limited, M, gw, qdot, gq, qq, g_nww, a, b)
+                            switched_off, limited, M, gw, q, qdot, gq, qq, g_nww, a, b)
 
     def metric_terms(self, q, qdot):
         """(q, qdot, g qdot, <qdot, qdot>) as arrays, validated: the metric part of evaluate() alone."""
@@ -178,6 +189,16 @@ class PassiveController:
             self._check_state(q, qdot)
         return q, qdot, gq, qq
 
+    def state(self, q, qdot) -> StateTerms:
+        """g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law."""
+        q, qdot, gq, qq = self.metric_terms(q, qdot)
+        model = self.model
+        M = model.mass_matrix(q)
+        w = self.field.w(model, q)
+        gw = M.dot(w)
+        ww = _dot(w.tolist(), gw.tolist())
+        return StateTerms(M, w, gw, math.sqrt(ww) if ww > 0.0 else 0.0, q, qdot, gq, qq)
+
     def torque(self, q, qdot) -> np.ndarray:
         """The commanded joint torque, eq. (12) or (14)."""
         return self.evaluate(q, qdot).tau
@@ -187,7 +208,7 @@ class PassiveController:
         return self.evaluate(q, qdot).tau_n
 
     # ------------------------------------------------------------------ analysis
-    def beta0(self, q, terms: ControlTerms | None = None) -> float:
+    def beta0(self, q, terms: ControlTerms | StateTerms | None = None) -> float:
         """beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
 
         <nabla_v w, v> = v' S v with S = sym(g nabla w), so the maximum over <v, v> = 1 is the largest
@@ -206,7 +227,7 @@ class PassiveController:
         S = self.field.killing_form(self.model, q, M, w)
         return _pencil_spectral_radius(S, M) / w_norm
 
-    def energies(self, q, qdot, terms: ControlTerms | None = None) -> Energies:
+    def energies(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> Energies:
         """The energies at (q, qdot); ``terms``: this sample's evaluate(), to reuse g and w."""
         model = self.model
         if terms is None:

@@ -28,19 +28,22 @@ class RK4Integrator:
         fd = self.model.forward_dynamics
         h = self.dt / self.substeps
         hh, h6 = 0.5 * h, h / 6.0
-        q = np.array(q, dtype=float)
-        v = np.array(qdot, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        q = np.asarray(q, dtype=float).tolist()
+        v = np.asarray(qdot, dtype=float).tolist()
+        # The stage combinations in Python floats (n multiply-adds each; a numpy call costs ~1 us here),
+        # the accelerations from Pinocchio's ABA.
         for _ in range(self.substeps):
-            a1 = fd(q, v, tau)
-            v2 = v + hh * a1
-            a2 = fd(q + hh * v, v2, tau)
-            v3 = v + hh * a2
-            a3 = fd(q + hh * v2, v3, tau)
-            v4 = v + h * a3
-            a4 = fd(q + h * v3, v4, tau)
-            q = q + h6 * (v + v4 + 2.0 * (v2 + v3))
-            v = v + h6 * (a1 + a4 + 2.0 * (a2 + a3))
-        return q, v
+            a1 = fd(np.array(q), np.array(v), tau).tolist()
+            v2 = [x + hh * a for x, a in zip(v, a1)]
+            a2 = fd(np.array([x + hh * y for x, y in zip(q, v)]), np.array(v2), tau).tolist()
+            v3 = [x + hh * a for x, a in zip(v, a2)]
+            a3 = fd(np.array([x + hh * y for x, y in zip(q, v2)]), np.array(v3), tau).tolist()
+            v4 = [x + h * a for x, a in zip(v, a3)]
+            a4 = fd(np.array([x + h * y for x, y in zip(q, v3)]), np.array(v4), tau).tolist()
+            q = [x + h6 * (k1 + k4 + 2.0 * (k2 + k3)) for x, k1, k2, k3, k4 in zip(q, v, v2, v3, v4)]
+            v = [x + h6 * (k1 + k4 + 2.0 * (k2 + k3)) for x, k1, k2, k3, k4 in zip(v, a1, a2, a3, a4)]
+        return np.array(q), np.array(v)
 
 
 def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz: float,

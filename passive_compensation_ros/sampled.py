@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import ControlTerms, PassiveController
+from .control import ControlTerms, PassiveController, _dot
 
 #: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
 DEFAULT_MAX_SPEED_CHANGE = 0.05
@@ -80,6 +80,15 @@ class SampledTerms:
         self.steering = steering          # the scale of tau_a kept by the steering bound (1 = all of it)
         self.accounted = accounted        # the interval that ended at this sample was accounted for
         self._terms, self._at = terms, at
+
+    @property
+    def state(self):
+        """The metric quantities at the sample's state (for energies() and beta0()): from ``terms`` if
+        the law was evaluated there, else computed on first use without the law."""
+        if self._terms is not None:
+            return self._terms
+        ctrl, q, qdot = self._at
+        return ctrl.state(q, qdot)
 
     @property
     def terms(self) -> ControlTerms:
@@ -180,8 +189,12 @@ class SampledPassiveController:
         """The law at the state predicted for t + h/2, qddot from the torque held so far (the last
         command if the last interval ran normally, else the law's own torque at the sample)."""
         held = self._prev.tau if accounted else ctrl.evaluate(q, qdot).tau
-        qddot = ctrl.model.forward_dynamics(q, qdot, held)
-        return ctrl.evaluate(q + (0.5 * h) * qdot + (0.125 * h * h) * qddot, qdot + (0.5 * h) * qddot)
+        qddot = ctrl.model.forward_dynamics(q, qdot, held).tolist()
+        hh, h8 = 0.5 * h, 0.125 * h * h
+        v = qdot.tolist()
+        q_m = [x + hh * y + h8 * a for x, y, a in zip(q.tolist(), v, qddot)]
+        qdot_m = [y + hh * a for y, a in zip(v, qddot)]
+        return ctrl.evaluate(np.array(q_m), np.array(qdot_m))
 
     def _account(self, t: float, q: np.ndarray, applied) -> bool:
         prev = self._prev
@@ -214,7 +227,7 @@ class SampledPassiveController:
         s = math.sqrt(allowed / work)
         tau = terms.tau - (1.0 - s) * tau_a
         if ctrl.torque_limit is not None:      # less tau_a may uncover more of -dU: limit again
-            G = ctrl.model.gravity_torque(q)
+            G = ctrl.model.gravity_torque(terms.q)     # the compensation in terms.tau (the law's state)
             peak = float(np.max(np.abs(tau - G)))
             if peak > ctrl.torque_limit:
                 tau = G + (tau - G) * (ctrl.torque_limit / peak)
@@ -232,11 +245,13 @@ class SampledPassiveController:
         #   f(lambda) = (tau + lambda g qdot) . Delta q(lambda) + Phi(q + Delta q(lambda)) - Phi(q)
         #             ~ c0 + b lambda + a lambda^2,
         # with dPhi/dlambda ~ 1/2 h dphi0 (dPhi along qdot is first order in h).
-        dq0 = h * qdot + (0.5 * h * h) * model.forward_dynamics(q, qdot, tau)
-        dphi0 = _phi(ctrl, q + dq0) - phi
-        a = 0.5 * h * h * qq
-        b = float(g_qdot.dot(dq0)) + 0.5 * h * h * float(tau.dot(qdot)) + 0.5 * h * dphi0
-        c = float(tau.dot(dq0)) + dphi0 + e                           # solve e + f(lambda) = 0
+        hh2 = 0.5 * h * h
+        v, tl = qdot.tolist(), tau.tolist()
+        dq0 = [h * x + hh2 * y for x, y in zip(v, model.forward_dynamics(q, qdot, tau).tolist())]
+        dphi0 = _phi(ctrl, q + np.array(dq0)) - phi if _has_phi(ctrl) else 0.0
+        a = hh2 * qq
+        b = _dot(g_qdot.tolist(), dq0) + hh2 * _dot(tl, v) + 0.5 * h * dphi0
+        c = _dot(tl, dq0) + dphi0 + e                                 # solve e + f(lambda) = 0
         if not b > 0.0:
             return 0.0, True
         disc = b * b - 4.0 * a * c
@@ -256,9 +271,15 @@ class SampledPassiveController:
         return min(max(lam, lo), hi), clipped
 
 
+def _has_phi(ctrl: PassiveController) -> bool:
+    return ctrl.field.has_potential or ctrl.model.gravity_enabled
+
+
 def _phi(ctrl: PassiveController, q) -> float:
     """Phi = U - V: minus the potential of the energy the continuous law exchanges (U of the field,
-    V the gravity the model compensates)."""
+    V the gravity the model compensates); zero for a pure curve field without gravity."""
+    if not _has_phi(ctrl):
+        return 0.0
     return float(ctrl.field.U(ctrl.model, q)) - ctrl.model.gravity_potential(q)
 
 

@@ -55,3 +55,21 @@ def test_sampled_closed_loop_drift_is_first_order_in_the_period(arm):
 def test_bad_step():
     with pytest.raises(ValueError, match="integration step"):
         RK4Integrator(RobotModel.two_link(), 0.0)
+
+
+def test_rk4_step_is_the_textbook_scheme(rng):
+    """RK4Integrator combines the stages in Python floats (faster for small n); the same scheme written
+    with numpy vectors, as in a textbook, gives the same step to rounding (also for 7 joints)."""
+    for model in (RobotModel.two_link(), RobotModel.planar([0.4] * 7, [1.0] * 7)):
+        fd, n, h = model.forward_dynamics, model.n, 1e-2
+        for _ in range(10):
+            q, v, tau = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n), rng.uniform(-1, 1, n)
+            k1q, k1v = v, fd(q, v, tau)
+            k2q, k2v = v + h / 2 * k1v, fd(q + h / 2 * k1q, v + h / 2 * k1v, tau)
+            k3q, k3v = v + h / 2 * k2v, fd(q + h / 2 * k2q, v + h / 2 * k2v, tau)
+            k4q, k4v = v + h * k3v, fd(q + h * k3q, v + h * k3v, tau)
+            q1 = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            v1 = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            q2, v2 = RK4Integrator(model, h).step(q, v, tau)
+            np.testing.assert_allclose(q2, q1, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(v2, v1, rtol=0, atol=1e-12)

@@ -319,11 +319,15 @@ def test_two_processes_over_dds():
             assert spin_until(ex, lambda: sim.poll() is not None, 60), "robot_sim did not finish"
             out = sim.stdout.read()
             assert sim.returncode == 0, out
-            spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 2001, 5)
+            spin_until(ex, lambda: col.msgs["joint_states"] and col.msgs["joint_states"][-1].header.stamp.sec == 2, 5)
         assert "duration 2 s reached after 2000 steps (0 timeouts, 0 refused commands)" in out, out
+        # Discovery is per endpoint: the sim may see our reader before our reader has matched its writer,
+        # so the first few states can miss us (not the controller: 0 timeouts). From the first one we
+        # get, every state arrives, to the last, and each carries the controller's command.
         states = col.msgs["joint_states"]
-        assert len(states) == 2001
-        assert all(any(e != 0.0 for e in m.effort) for m in states[1:])
+        k = [round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 1000) for m in states]
+        assert k[-1] == 2000 and k == list(range(k[0], 2001)) and len(k) > 1800, (k[0], len(k))
+        assert all(any(e != 0.0 for e in m.effort) for m in states if m.header.stamp.nanosec or m.header.stamp.sec)
     finally:
         ctl.terminate()
         try:

@@ -38,8 +38,8 @@ ENERGY_FIELDS = (
     "beta0",         # beta_0(q), eq. (13) (inf where |w| < w_min)
     "beta",          # the beta in use
     "w_norm",        # |w|
-    "switched_off",  # 1 if |w| < w_min (footnote 1): tau_a = 0
-    "limited",       # 1 if the torque limit scaled the command
+    "switched_off",  # 1 if |w| < w_min (footnote 1) where the law was evaluated: tau_a = 0
+    "limited",       # 1 if the torque limit scaled the law's command
     "enabled",       # 1 if tau_a is on
     # discrete-time power continuity (energy_correction.*, passive_compensation_ros.sampled)
     "energy_error",  # e: energy sampling has put in (> 0) or taken out of (< 0) the robot so far [J]
@@ -254,12 +254,12 @@ class PassiveControllerNode(Node):
             self._publish_energy(s, stamp, q, qdot, out)
 
     def _publish_energy(self, s, stamp_ns, q, qdot, out):
-        ctrl, terms = s.controller, out.terms
-        e = ctrl.energies(q, qdot, terms)
-        beta0 = ctrl.beta0(q, terms)
+        ctrl, at = s.controller, out.state          # the sample's own state (the law may be at the midpoint)
+        e = ctrl.energies(q, qdot, at)
+        beta0 = ctrl.beta0(q, at)
         self.energy.data = array("d", [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
-                            float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, terms.w_norm,
-                            float(terms.switched_off), float(terms.limited), float(ctrl.enabled),
+                            float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, at.w_norm,
+                            float(out.law.switched_off), float(out.law.limited), float(ctrl.enabled),
                             out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
                             float(s.correct)])
         self.energy_pub.publish(self.energy)
