@@ -131,9 +131,13 @@ def test_pencil_closed_form_matches_the_general_eigensolver(rng):
         terms = ctrl.evaluate(q, v)
         assert ctrl.beta0(q, terms) == pytest.approx(ctrl.beta0(q), rel=1e-12)
         # Reusing the sample's terms gives the same energies to rounding (g w is dU itself there).
-        reused, fresh = ctrl.energies(q, v, terms), ctrl.energies(q, v)
-        for name in ("kinetic", "kinetic_w", "kinetic_p", "potential", "total"):
-            assert getattr(reused, name) == pytest.approx(getattr(fresh, name), rel=1e-12, abs=1e-15), name
+        # ... and so do the metric terms alone (what the energy topic uses when the law ran at the midpoint).
+        state = ctrl.state(q, v)
+        assert ctrl.beta0(q, state) == pytest.approx(ctrl.beta0(q), rel=1e-12)
+        fresh = ctrl.energies(q, v)
+        for reused in (ctrl.energies(q, v, terms), ctrl.energies(q, v, state)):
+            for name in ("kinetic", "kinetic_w", "kinetic_p", "potential", "total"):
+                assert getattr(reused, name) == pytest.approx(getattr(fresh, name), rel=1e-12, abs=1e-15), name
 
 
 def test_theorem1_velocity_along_w_stays_along_w(arm):
