@@ -176,7 +176,7 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller
     from std_msgs.msg import Float64MultiArray
 
     from . import scenario
-    from .nodes.common import isolated_graph, parameters_from_dict
+    from .nodes.common import frozen_heap, isolated_graph, parameters_from_dict
     from .nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
     from .nodes.robot_sim import RobotSim
     params = scenario.load(_config("fig6_lines"))
@@ -210,10 +210,11 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller
             sim.on_cmd(Float64MultiArray(data=[0.0, 0.0]))
         while sim.k < 20 and time.monotonic() < end:      # warm up (the sim starts on its own)
             ex.spin_once(timeout_sec=0.1)
-        k0, t0 = sim.k, time.perf_counter()
-        while sim.k - k0 < steps:
-            ex.spin_once(timeout_sec=0.1)
-        return (sim.k - k0) / (time.perf_counter() - t0)
+        with frozen_heap():                               # as run_scenario runs its loop
+            k0, t0 = sim.k, time.perf_counter()
+            while sim.k - k0 < steps:
+                ex.spin_once(timeout_sec=0.1)
+            return (sim.k - k0) / (time.perf_counter() - t0)
 
 
 def bench_closed_loop(steps: int = 5000, rounds: int = 2):

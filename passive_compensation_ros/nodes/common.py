@@ -5,6 +5,7 @@ ROS-free core; no control math."""
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import sys
 from array import array
@@ -60,6 +61,19 @@ def isolated_graph(domain_id: int):
             n.destroy_node()
         executor.shutdown()
         ctx.try_shutdown()
+
+
+@contextlib.contextmanager
+def frozen_heap():
+    """Everything built before a loop (modules, models, nodes) outlives it: keep it out of the garbage
+    collector's view while the loop runs, so that a full collection scans only what the loop allocates
+    (~7 ms for the ~34 000 objects of a node process here otherwise: the latency tail of a 1 kHz loop)."""
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 # ---------------------------------------------------------------------- parameters
@@ -186,6 +200,7 @@ def run(node_factory, args=None) -> int:
             return 2
         executor = make_executor()
         executor.add_node(node)
+        frozen_heap().__enter__()     # for the life of the process
         done = getattr(node, "finished", None)
         # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
         # EventsExecutor across processes here, and a short timeout keeps SIGINT/SIGTERM responsive.

@@ -19,7 +19,7 @@ import yaml
 from rclpy.parameter import Parameter
 
 from .. import analysis, runs, scenario
-from .common import ConfigError, isolated_graph, parameters_from_dict
+from .common import ConfigError, frozen_heap, isolated_graph, parameters_from_dict
 
 
 def _spin_until(executor, predicate, timeout):
@@ -84,17 +84,8 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         nodes.append(sim)
         executor.add_node(sim)
         t_wall = time.monotonic()
-        last_report = t_wall
-        total = sim.steps_total
-        while not sim.finished.done():
-            executor.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            if now - last_report > 2.0:
-                last_report = now
-                say(f"  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p['duration']:g} s "
-                    f"({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real time)")
-            if sim.stats["timeouts"] > 10:
-                raise RuntimeError("the loop is not closing (more than 10 lockstep timeouts)")
+        with frozen_heap():
+            _spin_loop(executor, sim, say, name, sim_p, t_wall)
         wall = time.monotonic() - t_wall
         # Let the recorder take the last messages (the final state and its answer) and the nodes'
         # parameters, then finalise the file.
@@ -125,6 +116,22 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         say(f"  figure {p}")
     say(analysis.format_metrics(m))
     return m
+
+
+
+def _spin_loop(executor, sim, say, name, sim_p, t_wall):
+    """Spin until the sim's duration is reached, with a progress line every 2 s."""
+    last_report = t_wall
+    total = sim.steps_total
+    while not sim.finished.done():
+        executor.spin_once(timeout_sec=0.05)
+        now = time.monotonic()
+        if now - last_report > 2.0:
+            last_report = now
+            say(f"  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p['duration']:g} s "
+                f"({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real time)")
+        if sim.stats["timeouts"] > 10:
+            raise RuntimeError("the loop is not closing (more than 10 lockstep timeouts)")
 
 
 def main(argv=None) -> int:
