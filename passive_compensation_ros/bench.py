@@ -270,7 +270,7 @@ def _echo_main():
         pass
 
 
-def _realtime_run(controller: str, seconds: float, domain_id: int) -> dict:
+def _realtime_run(controller: str, seconds: float, domain_id: int, extra=()) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with tempfile.TemporaryDirectory() as tmp:
         report = os.path.join(tmp, "report.json")
@@ -279,7 +279,7 @@ def _realtime_run(controller: str, seconds: float, domain_id: int) -> dict:
             ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.bench", "--echo"]
         else:
             ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
-                       "--params-file", cfg, "-p", "energy_correction.period:=0.001"]
+                       "--params-file", cfg, "-p", "energy_correction.period:=0.001", *extra]
         ctl = subprocess.Popen(ctl_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             sim = subprocess.run(
@@ -362,10 +362,15 @@ def main(argv=None) -> int:
                   flush=True)
     if 3 in only:
         print(f"\n3. real time across processes: robot_sim realtime 1 kHz for {a.realtime_seconds:g} s")
-        print(f"   {'answerer':20s} {'on time':>9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'timeouts':>8s}")
+        print(f"   {'answerer':20s} {'on time':>9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'timeouts':>8s} "
+              f"{'sim on time':>11s} {'on time then':>12s}")
         for kind, r in bench_realtime(a.realtime_seconds).items():
             print(f"   {kind:20s} {100 * r['on_time_fraction']:8.2f}% {r['latency_ms_p50']:7.3f} "
-                  f"{r['latency_ms_p99']:7.3f} {r['latency_ms_max']:7.2f} {r['timeouts']:8d}", flush=True)
+                  f"{r['latency_ms_p99']:7.3f} {r['latency_ms_max']:7.2f} {r['timeouts']:8d} "
+                  f"{100 * r['full_period_fraction']:10.2f}% {100 * r['on_time_fraction_full_period']:11.2f}%",
+                  flush=True)
+        print("   (sim on time: states the sim published with >= 0.75 of the period left before its next tick;"
+              " on time then: the answers among those)")
     if 4 in only:
         print("\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop")
         r = bench_energy()

@@ -281,6 +281,11 @@ def test_realtime_closed_loop():
     # effort is 0). Slack of 2 timeouts / 10 zero steps for a stall of the test machine (> 50 ms).
     assert sim.stats["steps"] == 200 and sim.stats["timeouts"] <= 2
     assert np.sum(np.any(eff != 0.0, axis=1)) >= 190
+    # The report's statistics (figures for the benchmark, not asserted): present and consistent.
+    r = sim.report()
+    assert r["answered"] <= r["steps"] and 0.0 <= r["on_time_fraction"] <= 1.0
+    assert 0.0 < r["budget_ms_p1"] <= 1e3 / 200 and 0.0 <= r["full_period_fraction"] <= 1.0
+    assert r["latency_ms_p50"] <= r["latency_ms_p99"] <= r["latency_ms_max"]
 
 
 def test_bad_start_parameters_name_the_parameter(tmp_path):

@@ -100,6 +100,7 @@ class RobotSim(Node):
         self.answered = True
         self.on_time = 0
         self.latencies = []
+        self.budgets = []                 # realtime: (time the state had for its answer [s], answered)
 
         self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
@@ -195,6 +196,7 @@ class RobotSim(Node):
                                    f"starting {self.mode}")
             if self.mode == "realtime":
                 self.latencies.clear()
+                self.budgets.clear()
                 self._tick_timer = self.create_timer(self.dt, self._realtime_tick)
             self._publish_state()
 
@@ -207,6 +209,11 @@ class RobotSim(Node):
 
     def _realtime_tick(self):
         self.on_time += self.answered
+        now = time.monotonic()
+        if self.state_wall is not None:
+            # What the last state had for its answer: from its publication to this tick (the period, less
+            # what this node's own timer was late by before publishing it).
+            self.budgets.append((now - self.state_wall, self.answered))
         tau = np.zeros(self.n)
         if self.latest is not None:
             age = time.monotonic() - self.latest[1]
@@ -253,6 +260,13 @@ class RobotSim(Node):
         if self.mode == "realtime" and self.stats["steps"]:
             lat = np.array(self.latencies) * 1e3
             out.update(on_time_fraction=self.on_time / self.stats["steps"], answered=len(lat))
+            if self.budgets:
+                budget = np.array([b for b, _ in self.budgets])
+                full = budget >= 0.75 * self.dt     # states this node published on time (its own step ~0.15 ms)
+                ok = np.array([a for _, a in self.budgets])
+                out.update(budget_ms_p1=float(np.percentile(budget, 1)) * 1e3,
+                           full_period_fraction=float(full.mean()),
+                           on_time_fraction_full_period=float(ok[full].mean()) if full.any() else float("nan"))
             if lat.size:
                 out.update(latency_ms_p50=float(np.median(lat)), latency_ms_p99=float(np.percentile(lat, 99)),
                            latency_ms_max=float(lat.max()))
