@@ -120,21 +120,13 @@ class PassiveController:
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
-        q = np.asarray(q, dtype=float)
-        qdot = np.asarray(qdot, dtype=float)
-        if q.shape != (self.n,) or qdot.shape != (self.n,):
-            self._check_state(q, qdot)                        # raises, naming the argument
+        q, qdot, M, gq, qq = self.metric_terms(q, qdot)     # validated; g, g qdot, <qdot, qdot>
         model = self.model
-        M = model.mass_matrix(q)
         w, gw, dU, g_nww = self.field.evaluate(model, q, M)   # g w, and g nabla_w w
-        gq = M.dot(qdot)                                      # g qdot
         # The scalars of (11)-(12) in Python floats: n multiply-adds each, where a numpy call costs ~1 us.
         v, gwl, gql = qdot.tolist(), gw.tolist(), gq.tolist()
         ww = _dot(w.tolist(), gwl)                            # <w, w>
         qw = _dot(v, gwl)                                     # <qdot, w>
-        qq = _dot(v, gql)                                     # <qdot, qdot>
-        if not math.isfinite(qq + sum(q.tolist())):           # NaN/inf in q or qdot (qq sums qdot's)
-            self._check_state(q, qdot)
         w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         alpha = qw / ww if ww > 0.0 else 0.0
         switched_off = w_norm < self.w_min
@@ -167,9 +159,7 @@ class PassiveController:
             if peak > self.torque_limit:
                 tau = [x * (self.torque_limit / peak) for x in tau]
                 limited = True
-        # (The sum is the cheap test; overflow of the sum alone is told apart by the exact one.)
-        if not math.isfinite(sum(tau)) and not all(map(math.isfinite, tau)):
-            self._check_state(q, qdot)
+        if not all_finite(tau):
             raise FloatingPointError(f"non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}")
         tau = np.array(tau)
         if model.gravity_enabled:
@@ -178,22 +168,24 @@ class PassiveController:
                             switched_off, limited, M, gw, q, qdot, gq, qq, g_nww, a, b)
 
     def metric_terms(self, q, qdot):
-        """(q, qdot, g qdot, <qdot, qdot>) as arrays, validated: the metric part of evaluate() alone."""
+        """(q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays: the metric part of
+        evaluate() alone."""
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
         if q.shape != (self.n,) or qdot.shape != (self.n,):
-            self._check_state(q, qdot)
-        gq = self.model.mass_matrix(q).dot(qdot)
+            self._check_state(q, qdot)                        # raises, naming the argument
+        M = self.model.mass_matrix(q)
+        gq = M.dot(qdot)
         qq = _dot(qdot.tolist(), gq.tolist())
-        if not math.isfinite(qq + sum(q.tolist())):
+        if not math.isfinite(qq + sum(q.tolist())):           # NaN/inf in q or qdot (qq sums qdot's)
             self._check_state(q, qdot)
-        return q, qdot, gq, qq
+        return q, qdot, M, gq, qq
 
-    def state(self, q, qdot) -> StateTerms:
-        """g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law."""
-        q, qdot, gq, qq = self.metric_terms(q, qdot)
+    def state(self, q, qdot, metric=None) -> StateTerms:
+        """g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law; ``metric``:
+        this state's metric_terms() if already computed."""
+        q, qdot, M, gq, qq = self.metric_terms(q, qdot) if metric is None else metric
         model = self.model
-        M = model.mass_matrix(q)
         w = self.field.w(model, q)
         gw = M.dot(w)
         ww = _dot(w.tolist(), gw.tolist())
@@ -279,6 +271,12 @@ class PassiveController:
 
 def _dot(a: list, b: list) -> float:
     return sum(map(mul, a, b))
+
+
+def all_finite(values) -> bool:
+    """No NaN/inf among the floats (the sum is the cheap test; a sum that only overflows is told apart
+    by the exact one)."""
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:

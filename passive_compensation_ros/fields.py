@@ -144,14 +144,6 @@ class TaskSpaceQuadratic:
         dJ = model.tip_jacobian_derivative(q, v)[: self.m]
         return J.T.dot(self.K.dot(J.dot(v))) + dJ.T.dot(Ke)
 
-    def gradient_and_hessian_vector(self, model, q, v):
-        """(dU, H v) with H v = J' K J v + (dJ/dt along v)' K e."""
-        e = self.error(model, q)
-        J = model.tip_jacobian(q)[: self.m]
-        Ke = self.K @ e
-        dJ = model.tip_jacobian_derivative(q, v)[: self.m]
-        return J.T @ Ke, J.T @ (self.K @ (J @ v)) + dJ.T @ Ke
-
     def hessian(self, model, q):
         """d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2; column k of the second term is
         (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time variation along e_k."""
@@ -178,9 +170,6 @@ class JointSpaceQuadratic:
 
     def gradient(self, model, q):
         return self.K @ (q - self.q_star)
-
-    def gradient_and_hessian_vector(self, model, q, v):
-        return self.K @ (q - self.q_star), self.K @ v
 
     def gradient_parts(self, model, q):
         return self.K.dot(q - self.q_star), None

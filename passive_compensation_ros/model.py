@@ -208,8 +208,7 @@ class RobotModel:
         return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation.copy()
 
     def tip_kinematics(self, q: np.ndarray):
-        """(tip position, linear tip Jacobian 3 x n), base frame, from one kinematics pass. Leaves the
-        joint Jacobians in ``data`` for ``tip_jacobian_derivative`` at the same q."""
+        """(tip position, linear tip Jacobian 3 x n), base frame, from one kinematics pass."""
         pin.computeJointJacobians(self.model, self.data, q)
         x = pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation
         J = pin.getFrameJacobian(self.model, self.data, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import ControlTerms, PassiveController, _dot
+from .control import ControlTerms, PassiveController, _dot, all_finite
 
 #: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
 DEFAULT_MAX_SPEED_CHANGE = 0.05
@@ -70,7 +70,7 @@ class SampledTerms:
     __slots__ = ("tau", "law", "energy_error", "tank", "correction", "clipped", "steering", "accounted",
                  "_terms", "_at")
 
-    def __init__(self, tau, terms, law, energy_error, tank, correction, clipped, steering, accounted, at=None):
+    def __init__(self, tau, terms, law, energy_error, tank, correction, clipped, steering, accounted, at):
         self.tau = tau                    # the command: law.tau (steering-bounded) + correction * g qdot
         self.law = law                    # the law (eqs. 11-15) at the state the command was made for
         self.energy_error = energy_error  # e [J] after accounting for the interval that ended at this sample
@@ -79,7 +79,7 @@ class SampledTerms:
         self.clipped = clipped            # lambda was bounded: part of the correction is deferred
         self.steering = steering          # the scale of tau_a kept by the steering bound (1 = all of it)
         self.accounted = accounted        # the interval that ended at this sample was accounted for
-        self._terms, self._at = terms, at
+        self._terms, self._at = terms, at    # at = (controller, its metric_terms at the sample)
 
     @property
     def state(self):
@@ -87,16 +87,16 @@ class SampledTerms:
         the law was evaluated there, else computed on first use without the law."""
         if self._terms is not None:
             return self._terms
-        ctrl, q, qdot = self._at
-        return ctrl.state(q, qdot)
+        ctrl, metric = self._at
+        return ctrl.state(*metric[:2], metric)
 
     @property
     def terms(self) -> ControlTerms:
         """The law at the sample's own state (q, qdot): the same as ``law`` unless the law was evaluated
         at the midpoint; then computed on first use (diagnostics, after the command is out)."""
         if self._terms is None:
-            ctrl, q, qdot = self._at
-            self._terms = ctrl.evaluate(q, qdot)
+            ctrl, metric = self._at
+            self._terms = ctrl.evaluate(*metric[:2])
         return self._terms
 
 
@@ -129,22 +129,23 @@ class SampledPassiveController:
                  max_speed_change: float = DEFAULT_MAX_SPEED_CHANGE, max_gap: float = math.inf,
                  period: float | None = None, midpoint: bool = True):
         self.controller = controller
-        self.correct = bool(correct)
-        self.midpoint = bool(midpoint)
-        self.max_speed_change = check_max_speed_change(max_speed_change)
         if not max_gap > 0:
             raise ValueError(f"max_gap must be > 0, got {max_gap!r}")
         self.max_gap = float(max_gap)
-        self.set_period(period)
+        self.configure(correct=correct, midpoint=midpoint, max_speed_change=max_speed_change, period=period)
         self.energy_error = 0.0
         self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
         self._measured = None         # the shortest interval accounted so far [s]
         self._prev: _Sample | None = None
 
-    def set_period(self, period: float | None) -> None:
+    def configure(self, *, correct: bool, midpoint: bool, max_speed_change: float, period: float | None) -> None:
+        """Set the mode's settings (live parameters: from the next sample on; the energy account goes on).
+        Validates all of them before changing any."""
+        max_speed_change = check_max_speed_change(max_speed_change)
         if period is not None and not (period > 0 and math.isfinite(period)):
             raise ValueError(f"energy_correction.period must be a finite number > 0, got {period!r}")
-        self.period = period
+        self.correct, self.midpoint = bool(correct), bool(midpoint)
+        self.max_speed_change, self.period = max_speed_change, period
 
     @property
     def h(self) -> float | None:
@@ -163,11 +164,13 @@ class SampledPassiveController:
         midpoint = self.correct and self.midpoint and h is not None
         if midpoint:
             # The law is evaluated at the midpoint; here only what the correction needs.
-            q, qdot, g_qdot, qq = ctrl.metric_terms(q, qdot)     # validates q, qdot
+            metric = ctrl.metric_terms(q, qdot)                  # validates q, qdot
+            q, qdot, _, g_qdot, qq = metric
             terms = None
         else:
             terms = ctrl.evaluate(q, qdot)                       # validates q, qdot
-            q, qdot, g_qdot, qq = np.asarray(q, dtype=float), terms.qdot, terms.g_qdot, terms.qq
+            q, qdot, g_qdot, qq = terms.q, terms.qdot, terms.g_qdot, terms.qq
+            metric = (q, qdot, terms.M, g_qdot, qq)
         accounted = self._account(t, q, applied)
         law = terms
         phi = _phi(ctrl, q)
@@ -183,7 +186,7 @@ class SampledPassiveController:
             tau = terms.tau
         self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
         e = self.energy_error
-        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted, (ctrl, q, qdot))
+        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted, (ctrl, metric))
 
     def _at_midpoint(self, ctrl, q, qdot, h, accounted):
         """The law at the state predicted for t + h/2, qddot from the torque held so far (the last
@@ -204,7 +207,7 @@ class SampledPassiveController:
         if not (0.0 < dt <= self.max_gap):
             return False
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
-        if tau.shape != q.shape or not all(map(math.isfinite, tau.tolist())):
+        if tau.shape != q.shape or not all_finite(tau.tolist()):
             raise ValueError(f"applied torque must be {q.size} finite numbers, got {tau.tolist()}")
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)

@@ -63,13 +63,18 @@ def isolated_graph(domain_id: int):
         ctx.try_shutdown()
 
 
-@contextlib.contextmanager
-def frozen_heap():
-    """Everything built before a loop (modules, models, nodes) outlives it: keep it out of the garbage
-    collector's view while the loop runs, so that a full collection scans only what the loop allocates
+def freeze_heap() -> None:
+    """Everything built before a loop (modules, models, nodes) outlives it: move it out of the garbage
+    collector's view, so that a full collection during the loop scans only what the loop allocates
     (~7 ms for the ~34 000 objects of a node process here otherwise: the latency tail of a 1 kHz loop)."""
     gc.collect()
     gc.freeze()
+
+
+@contextlib.contextmanager
+def frozen_heap():
+    """freeze_heap() for the duration of a loop in a longer-lived process."""
+    freeze_heap()
     try:
         yield
     finally:
@@ -200,7 +205,7 @@ def run(node_factory, args=None) -> int:
             return 2
         executor = make_executor()
         executor.add_node(node)
-        frozen_heap().__enter__()     # for the life of the process
+        freeze_heap()                 # for the life of the process
         done = getattr(node, "finished", None)
         # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
         # EventsExecutor across processes here, and a short timeout keeps SIGINT/SIGTERM responsive.
@@ -217,6 +222,8 @@ def run(node_factory, args=None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
 def parameters_from_dict(params: dict) -> list:
     """rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
     doubles written as integers are fixed by declare() at declaration."""

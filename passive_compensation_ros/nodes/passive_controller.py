@@ -18,9 +18,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..control import DEFAULT_W_MIN, PassiveController
+from ..control import DEFAULT_W_MIN, PassiveController, all_finite
 from ..fields import ConstantField, PotentialField
-from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController, check_max_speed_change
+from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
@@ -82,11 +82,11 @@ class PassiveControllerNode(Node):
                 "|qdot| by at most this fraction per sample", constraints="> 0, <= 1")
         declare(self, "energy_correction.period", 0.0, "sample period [s] for the first command's correction; "
                 "0 = learned from the joint_states stamps", constraints=">= 0")
+        declare(self, "energy_correction.midpoint", True, "evaluate the law at the state predicted for the "
+                "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
         declare(self, "joint_limit_tolerance", 0.1, "states further than this outside the model's position "
                 "limits [rad or m] are refused (wrong calibration, joint map or model)", read_only=True,
                 constraints=">= 0")
-        declare(self, "energy_correction.midpoint", True, "evaluate the law at the state predicted for the "
-                "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
         declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
         check_no_unknown_parameters(self)
 
@@ -156,8 +156,7 @@ class PassiveControllerNode(Node):
         if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
             raise ValueError(f"energy_correction.period must be a finite number >= 0, got {period!r}")
         return {"correct": p["energy_correction.enabled"], "midpoint": p["energy_correction.midpoint"],
-                "max_speed_change": check_max_speed_change(p["energy_correction.max_speed_change"]),
-                "period": period or None}
+                "max_speed_change": p["energy_correction.max_speed_change"], "period": period or None}
 
     @property
     def controller(self) -> PassiveController:
@@ -171,19 +170,15 @@ class PassiveControllerNode(Node):
             if isinstance(v, float) and not math.isfinite(v):
                 return SetParametersResult(successful=False, reason=f"{name} must be finite, got {v}")
         law = {k: v for k, v in changes.items() if k in PARAMETERS_LIVE}
+        # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
+        # energy account goes on: e is energy in the robot, whatever law put it there.
         try:
             ctrl = self._build(law) if law else self.controller
-            settings = self._correction_settings(changes)
+            self.sampled.configure(**self._correction_settings(changes))   # validates before it changes
         except ValueError as exc:
             self.get_logger().warning(f"parameter change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
-        # energy account goes on: e is energy in the robot, whatever law put it there.
-        s = self.sampled
-        s.controller = ctrl
-        s.correct, s.max_speed_change = settings["correct"], settings["max_speed_change"]
-        s.midpoint = settings["midpoint"]
-        s.set_period(settings["period"])
+        self.sampled.controller = ctrl
         self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
         return SetParametersResult(successful=True)
 
@@ -278,9 +273,7 @@ def _take(values, idx) -> np.ndarray:
 
 
 def _finite(x: np.ndarray) -> bool:
-    """All finite (the sum is the cheap test; one that overflows is told apart by the exact one)."""
-    v = x.tolist()
-    return math.isfinite(sum(v)) or all(map(math.isfinite, v))
+    return all_finite(x.tolist())
 
 
 def main(args=None):

@@ -13,6 +13,7 @@ publisher is matched; realtime also offers the initial state until a command ans
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -98,9 +99,8 @@ class RobotSim(Node):
         # realtime: was the last state answered before the next tick, and how fast (wall)
         self.state_wall = None
         self.answered = True
-        self.on_time = 0
         self.latencies = []
-        self.budgets = []                 # realtime: (time the state had for its answer [s], answered)
+        self.budgets = []                 # per tick: (time the last state had for its answer [s], answered)
 
         self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
@@ -192,8 +192,9 @@ class RobotSim(Node):
                 self._publish_state()
                 return
             self._start_timer.cancel()
-            self.get_logger().info(f"{('controller answered' if self.mode == 'realtime' else 'controller matched') if wanted else 'wait_for_subscribers = 0'}: "
-                                   f"starting {self.mode}")
+            why = "wait_for_subscribers = 0" if not wanted else (
+                "controller answered" if self.mode == "realtime" else "controller matched")
+            self.get_logger().info(f"{why}: starting {self.mode}")
             if self.mode == "realtime":
                 self.latencies.clear()
                 self.budgets.clear()
@@ -208,15 +209,13 @@ class RobotSim(Node):
             self._step(np.zeros(self.n))
 
     def _realtime_tick(self):
-        self.on_time += self.answered
         now = time.monotonic()
-        if self.state_wall is not None:
-            # What the last state had for its answer: from its publication to this tick (the period, less
-            # what this node's own timer was late by before publishing it).
-            self.budgets.append((now - self.state_wall, self.answered))
+        # What the last state had for its answer: from its publication to this tick (the period, less
+        # what this node's own timer was late by before publishing it).
+        self.budgets.append((now - self.state_wall, self.answered))
         tau = np.zeros(self.n)
         if self.latest is not None:
-            age = time.monotonic() - self.latest[1]
+            age = now - self.latest[1]
             if age <= self.command_timeout:
                 tau = self.latest[0]
             else:
@@ -227,14 +226,12 @@ class RobotSim(Node):
 
     def external_torque(self, k: int) -> np.ndarray | None:
         """tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance (None: none)."""
-        if k >= self.topic_disturbance_until and not any(k0 <= k < k1 for k0, k1, _ in self.pulses):
-            return None
-        tau_e = np.zeros(self.n)
+        tau_e = None
         for k0, k1, tau in self.pulses:
             if k0 <= k < k1:
-                tau_e += tau
+                tau_e = tau if tau_e is None else tau_e + tau
         if k < self.topic_disturbance_until:
-            tau_e += self.topic_disturbance
+            tau_e = self.topic_disturbance if tau_e is None else tau_e + self.topic_disturbance
         return tau_e
 
     def _step(self, tau: np.ndarray):
@@ -259,14 +256,12 @@ class RobotSim(Node):
         out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
         if self.mode == "realtime" and self.stats["steps"]:
             lat = np.array(self.latencies) * 1e3
-            out.update(on_time_fraction=self.on_time / self.stats["steps"], answered=len(lat))
-            if self.budgets:
-                budget = np.array([b for b, _ in self.budgets])
-                full = budget >= 0.75 * self.dt     # states this node published on time (its own step ~0.15 ms)
-                ok = np.array([a for _, a in self.budgets])
-                out.update(budget_ms_p1=float(np.percentile(budget, 1)) * 1e3,
-                           full_period_fraction=float(full.mean()),
-                           on_time_fraction_full_period=float(ok[full].mean()) if full.any() else float("nan"))
+            budget = np.array([b for b, _ in self.budgets])
+            ok = np.array([a for _, a in self.budgets], dtype=bool)
+            full = budget >= 0.75 * self.dt     # states this node published on time (its own step ~0.15 ms)
+            out.update(on_time_fraction=float(ok.mean()), answered=len(lat),
+                       budget_ms_p1=float(np.percentile(budget, 1)) * 1e3, full_period_fraction=float(full.mean()),
+                       on_time_fraction_full_period=float(ok[full].mean()) if full.any() else float("nan"))
             if lat.size:
                 out.update(latency_ms_p50=float(np.median(lat)), latency_ms_p99=float(np.percentile(lat, 99)),
                            latency_ms_max=float(lat.max()))
@@ -275,7 +270,6 @@ class RobotSim(Node):
     def _write_report(self):
         path = value(self, "report_path")
         if path:
-            import json
             with open(path, "w") as f:
                 json.dump(self.report(), f, indent=2)
 
