@@ -47,14 +47,18 @@ class RK4Integrator:
 
 
 def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz: float,
-             disturbance=None, substeps: int = 1):
+             disturbance=None, substeps: int = 1, channel=None):
     """ROS-free sampled closed loop: the controller is evaluated at t_k = k / rate_hz and its torque
     held over [t_k, t_k+1). ``disturbance(t)`` returns the external torque tau_e for the step starting at t.
 
     ``controller``: a PassiveController (``torque(q, qdot)``), a SampledPassiveController
     (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None (free motion).
 
-    Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] applied over [t_k, t_k+1).
+    ``channel``: a channel.CommandChannel between the controller and the plant (delays, late and held
+    commands), as robot_sim's lockstep applies it; None = each command applied over its own interval.
+
+    Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] the actuator torque applied over
+    [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
     """
     dt = 1.0 / rate_hz
     steps = int(round(duration * rate_hz))
@@ -75,6 +79,9 @@ def simulate(model: RobotModel, controller, q0, qdot0, duration: float, rate_hz:
             tau = controller.command(t[k], q, v, T[k - 1] if k else None).tau
         else:
             tau = controller.torque(q, v)
+        if channel is not None:
+            channel.offer(k, tau)
+            tau = channel.take(k)[0]
         T[k] = tau
         applied = tau if disturbance is None else tau + disturbance(t[k])
         q, v = integ.step(q, v, applied)

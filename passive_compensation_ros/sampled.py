@@ -49,11 +49,43 @@ Safety
   100 Hz). tau_a is then scaled as a whole vector (still power continuous) to keep that work within
   max_speed_change U_k.
 - A torque limit of the controller also bounds the corrected command.
+
+Real-time loops: delay, jitter, held commands
+A realtime robot applies the newest command that has arrived at its tick. A late command means the
+previous one is held again, with the correction planned for its own interval; a deadbeat plan
+(remove all of e at once) applied twice overshoots by the whole error, and with commands held for
+several ticks the loop oscillates and grows (measured: kinetic energy 0.64 -> 119 J). So:
+
+- Which command was applied over which interval is read off the effort each state reports (the
+  robot applies a command bit for bit; a match among the recent commands gives its age a, in
+  samples, 0 = on time). D = the longest age seen within ``hold_memory`` seconds (``assumed_delay``
+  where the efforts match nothing: a robot reporting measured torque).
+- The plan removes only K = 1 / (D + 1) of e per sample. With the correction energy of a command
+  applied over an interval ~ K e_j (j the sample it was made for), the loop is
+  e_k+1 = e_k - K e_k-a_k with 0 <= a_k <= D; it is asymptotically stable when
+  K (D + 1) < 3/2 + 1 / (2 (D + 1)) (the discrete 3/2 theorem: Yorke's for delay equations; Yu and
+  Cheng, discrete form, with a time-varying delay), and K (D + 1) = 1 keeps a margin for the
+  prediction's errors. D = 0 is today's deadbeat plan. |lambda| h (D + 1) <= max_speed_change too:
+  a command held for all D + 1 intervals still changes |qdot| by at most that fraction.
+- The law (midpoint) and the correction's prediction are made for the interval the command will
+  really be held over: it starts d h after the sample, d the median age at which commands were first
+  applied.
+- The account takes only intervals the states can explain: a stamp step of at least half the period
+  (the period is the median of recent steps, never below MIN_PERIOD), positions that moved as the
+  velocities say (within POSITION_TOLERANCE), an effort no larger than EFFORT_FACTOR times the
+  recent commands. Anything else (a 2 pi wrap, a corrupt or rogue state, a lying effort) is reported
+  with its numbers and left out of e.
+- A supervisor falls back to plain hold when e goes non-finite (an internal fault: the account is
+  reset), when |e| exceeds ``fallback_error`` of the largest energy seen and grew over the last
+  GROWTH_WINDOW samples (the mode is not keeping its promise), or when five intervals within a second were left out (the account cannot be trusted);
+  it resumes, with a new account, after ``resume_after`` seconds without a trip (doubled on each trip
+  after the first, up to 64 times).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,23 +94,51 @@ from .control import ControlTerms, PassiveController, _dot, all_finite
 
 #: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
 DEFAULT_MAX_SPEED_CHANGE = 0.05
+#: Robot loops run below 1 MHz: a stamp step shorter than this is not a sample period.
+MIN_PERIOD = 1e-6
+#: Positions may move this much [rad or m] beyond what the velocities explain: one count of a coarse
+#: (2^16 per turn) encoder. A larger jump (a wrap, re-homing, a corrupt state) is not accounted.
+POSITION_TOLERANCE = 1e-4
+#: An applied torque larger than this many times every recent command was not commanded.
+EFFORT_FACTOR = 2.0
+#: Commands remembered to identify which one the robot applied (64 samples: 64 ms at 1 kHz).
+COMMAND_MEMORY = 64
+#: Intervals over which the period (median) and the first-application age (median) are learned.
+LEARNING_WINDOW = 31
+#: Left-out intervals within a second that make the account untrustworthy (a single bad state
+#: costs two: the step to it and the step back).
+MAX_SKIPPED_PER_SECOND = 5
+
+#: The supervisor trips on a large |e| only if it grew over this many samples (a large e being
+#: corrected, e.g. after a stall, is no fault).
+GROWTH_WINDOW = 50
+
+DEFAULTS = {"correct": True, "midpoint": True, "max_speed_change": DEFAULT_MAX_SPEED_CHANGE, "period": None,
+            "hold_memory": 10.0, "hold_tolerance": 1e-4, "assumed_delay": 2, "fallback_error": 0.01, "resume_after": 1.0}
 
 
 class SampledTerms:
     """One sample of the discrete-time mode."""
 
     __slots__ = ("tau", "law", "energy_error", "tank", "correction", "clipped", "steering", "accounted",
-                 "_terms", "_at")
+                 "skipped", "fallback", "delay", "hold", "gain", "events", "_terms", "_at")
 
-    def __init__(self, tau, terms, law, energy_error, tank, correction, clipped, steering, accounted, at):
+    def __init__(self, tau, terms, law, energy_error, correction, clipped, steering, accounted, at, *,
+                 skipped=None, fallback=False, delay=0, hold=0, gain=1.0, events=()):
         self.tau = tau                    # the command: law.tau (steering-bounded) + correction * g qdot
         self.law = law                    # the law (eqs. 11-15) at the state the command was made for
         self.energy_error = energy_error  # e [J] after accounting for the interval that ended at this sample
-        self.tank = tank                  # max(0, -e) [J]: energy the loop lost and may get back
+        self.tank = max(0.0, -energy_error)   # energy the loop lost and may get back [J]
         self.correction = correction      # lambda [1/s]
         self.clipped = clipped            # lambda was bounded: part of the correction is deferred
         self.steering = steering          # the scale of tau_a kept by the steering bound (1 = all of it)
         self.accounted = accounted        # the interval that ended at this sample was accounted for
+        self.skipped = skipped            # why that interval was left out of e as implausible, else None
+        self.fallback = fallback          # the supervisor holds the plain law (the mode is off for now)
+        self.delay = delay                # D: the longest age of an applied command seen [samples]
+        self.hold = hold                  # H: the most intervals a command was held after its first
+        self.gain = gain                  # K = 1 / (D + 1): the part of e the plan removes per sample
+        self.events = events              # (level, text) for the log: 'warning' or 'info'
         self._terms, self._at = terms, at    # at = (controller, its metric_terms at the sample)
 
     @property
@@ -93,7 +153,8 @@ class SampledTerms:
     @property
     def terms(self) -> ControlTerms:
         """The law at the sample's own state (q, qdot): the same as ``law`` unless the law was evaluated
-        at the midpoint; then computed on first use (diagnostics, after the command is out)."""
+        elsewhere (the midpoint of the hold interval); then computed on first use (diagnostics, after
+        the command is out)."""
         if self._terms is None:
             ctrl, metric = self._at
             self._terms = ctrl.evaluate(*metric[:2])
@@ -104,6 +165,7 @@ class SampledTerms:
 class _Sample:
     t: float
     q: np.ndarray
+    qdot: list
     phi: float
     controller: PassiveController
     tau: np.ndarray
@@ -116,41 +178,98 @@ class SampledPassiveController:
     ----------
     controller : the continuous law; may be replaced between samples (live parameters).
     correct : False accounts e (it is still reported) but commands the plain law (plain hold).
-    max_speed_change : bound on |lambda| h, in (0, 1].
-    midpoint : evaluate the law at the predicted mid-interval state (with ``correct`` only: plain hold
-        stays the plain law at the sample).
+    max_speed_change : bound on |lambda| h (D + 1), in (0, 1].
+    midpoint : evaluate the law at the predicted middle of the hold interval (with ``correct`` only:
+        plain hold stays the plain law at the sample).
     max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g. the
         controller was silent and the robot applied something else).
     period : the sample period h [s] if known, so that the very first command is corrected too;
-        None = learned from the stamps (the shortest interval seen), from the second sample on.
+        None = learned from the stamps (the median of recent steps), from the second sample on.
+    hold_memory : how long [s] the longest command age seen is remembered (D).
+    hold_tolerance : the work the steering of a command held for D + 1 intervals may do, as a fraction
+        of the kinetic energy (it is then scaled down, to no less than 1 / (D + 1)).
+    assumed_delay : D where the reported efforts identify none of the commands [samples].
+    fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of the
+        largest energy seen.
+    resume_after : seconds without a trip before the mode resumes, with a new account.
     """
 
-    def __init__(self, controller: PassiveController, *, correct: bool = True,
-                 max_speed_change: float = DEFAULT_MAX_SPEED_CHANGE, max_gap: float = math.inf,
-                 period: float | None = None, midpoint: bool = True):
+    def __init__(self, controller: PassiveController, *, max_gap: float = math.inf, **settings):
         self.controller = controller
         if not max_gap > 0:
-            raise ValueError(f"max_gap must be > 0, got {max_gap!r}")
+            raise ValueError(f"state_timeout must be > 0, got {max_gap!r}")
         self.max_gap = float(max_gap)
-        self.configure(correct=correct, midpoint=midpoint, max_speed_change=max_speed_change, period=period)
+        self.configure(**dict(DEFAULTS, **settings))
         self.energy_error = 0.0
         self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
-        self._measured = None         # the shortest interval accounted so far [s]
         self._prev: _Sample | None = None
+        self._steps = deque(maxlen=LEARNING_WINDOW)         # recent accounted stamp steps [s]
+        self._median_step = None
+        self._first_ages = deque(maxlen=LEARNING_WINDOW)    # age at which each command was first applied
+        self._ages = deque()                                # (t, age, held) of late commands (age > 0)
+        self._identified = deque(maxlen=100)                # recent intervals: effort matched a command?
+        self._sent = deque(maxlen=COMMAND_MEMORY)           # (stamp of the state answered, tau as a list)
+        self._peaks = deque(maxlen=COMMAND_MEMORY)          # max |tau_i| of each
+        self._last_applied, self._first_age = None, 0
+        self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
+        self._scale = 0.0                                   # the largest energy seen [J]
+        self._e_hist = deque(maxlen=GROWTH_WINDOW)          # |e| of the recent samples
+        self._fallback_until = None                         # in fallback until this stamp [s]
+        self._trips = 0
+        self.stats = {"skipped": 0, "fallbacks": 0, "identified": 0, "unidentified": 0}
 
-    def configure(self, *, correct: bool, midpoint: bool, max_speed_change: float, period: float | None) -> None:
+    def configure(self, **settings) -> None:
         """Set the mode's settings (live parameters: from the next sample on; the energy account goes on).
-        Validates all of them before changing any."""
-        max_speed_change = check_max_speed_change(max_speed_change)
-        if period is not None and not (period > 0 and math.isfinite(period)):
-            raise ValueError(f"energy_correction.period must be a finite number > 0, got {period!r}")
-        self.correct, self.midpoint = bool(correct), bool(midpoint)
-        self.max_speed_change, self.period = max_speed_change, period
+        Validates all of them before changing any; a setting not given keeps its value."""
+        cur = {k: getattr(self, k, DEFAULTS[k]) for k in DEFAULTS}
+        unknown = set(settings) - set(DEFAULTS)
+        if unknown:
+            raise TypeError(f"unknown setting(s) {sorted(unknown)}")
+        new = dict(cur, **settings)
+        new["max_speed_change"] = check_max_speed_change(new["max_speed_change"])
+        period = new["period"]
+        if period is not None and not (MIN_PERIOD <= period < math.inf):
+            raise ValueError(f"energy_correction.period must be a finite number >= {MIN_PERIOD:g} s, got {period!r}")
+        for name, lo in (("hold_memory", 0.0), ("hold_tolerance", 0.0), ("fallback_error", 0.0),
+                         ("resume_after", 0.0)):
+            v = new[name]
+            if not (isinstance(v, (int, float)) and lo < v < math.inf):
+                raise ValueError(f"energy_correction.{name} must be a finite number > {lo:g}, got {v!r}")
+        d = new["assumed_delay"]
+        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 1000:
+            raise ValueError(f"energy_correction.assumed_delay must be a whole number of samples in [0, 1000], "
+                             f"got {d!r}")
+        new["correct"], new["midpoint"] = bool(new["correct"]), bool(new["midpoint"])
+        for k, v in new.items():
+            setattr(self, k, v)
 
     @property
     def h(self) -> float | None:
-        """The sample period used for the prediction: measured once an interval is seen, else given."""
-        return self._measured if self._measured is not None else self.period
+        """The sample period: the median of the recent accounted stamp steps, else the one given."""
+        return self._median_step if self._median_step is not None else self.period
+
+    def _learn_step(self, dt: float) -> None:
+        steps = self._steps
+        steps.append(dt)
+        if len(steps) >= 3:
+            self._median_step = sorted(steps)[len(steps) // 2]
+
+    def hold(self, t: float) -> tuple[int, int]:
+        """(D, H) within hold_memory before t: D the longest age [samples] of an applied command, H the
+        most intervals a command was applied after its first (0: none was held)."""
+        ages = self._ages
+        while ages and ages[0][0] < t - self.hold_memory:
+            ages.popleft()
+        d = max((a for _, a, _ in ages), default=0)
+        held = max((n for _, _, n in ages), default=0)
+        ident = self._identified
+        if len(ident) >= 10 and 2 * sum(ident) < len(ident):
+            d = held = max(d, self.assumed_delay)      # the efforts do not tell: assume
+        return d, held
+
+    @property
+    def fallback(self) -> bool:
+        return self._fallback_until is not None
 
     # ------------------------------------------------------------------ the loop
     def command(self, t: float, q, qdot, applied=None) -> SampledTerms:
@@ -160,74 +279,193 @@ class SampledPassiveController:
         JointState's effort); None = the command returned at the previous sample.
         """
         ctrl = self.controller
-        h = self.h
-        midpoint = self.correct and self.midpoint and h is not None
-        if midpoint:
-            # The law is evaluated at the midpoint; here only what the correction needs.
-            metric = ctrl.metric_terms(q, qdot)                  # validates q, qdot
-            q, qdot, _, g_qdot, qq = metric
-            terms = None
-        else:
-            terms = ctrl.evaluate(q, qdot)                       # validates q, qdot
-            q, qdot, g_qdot, qq = terms.q, terms.qdot, terms.g_qdot, terms.qq
-            metric = (q, qdot, terms.M, g_qdot, qq)
-        accounted = self._account(t, q, applied)
-        law = terms
-        phi = _phi(ctrl, q)
-        lam, clipped, steer = 0.0, False, 1.0
-        if self.correct and h is not None:
-            if midpoint:
-                law = self._at_midpoint(ctrl, q, qdot, h, accounted)
-            tau, steer = self._limit_steering(ctrl, q, law, h)
-            lam, clipped = self._correction(ctrl, q, qdot, tau, phi, h, g_qdot, qq)
-            if lam != 0.0:
-                tau = tau + lam * g_qdot
-        else:
-            tau = terms.tau
-        self._prev = _Sample(float(t), q.copy(), phi, ctrl, tau)
-        e = self.energy_error
-        return SampledTerms(tau, terms, law, e, max(0.0, -e), lam, clipped, steer, accounted, (ctrl, metric))
-
-    def _at_midpoint(self, ctrl, q, qdot, h, accounted):
-        """The law at the state predicted for t + h/2, qddot from the torque held so far (the last
-        command if the last interval ran normally, else the law's own torque at the sample)."""
-        held = self._prev.tau if accounted else ctrl.evaluate(q, qdot).tau
-        qddot = ctrl.model.forward_dynamics(q, qdot, held).tolist()
-        hh, h8 = 0.5 * h, 0.125 * h * h
+        t = float(t)
+        metric = ctrl.metric_terms(q, qdot)                      # validates q, qdot
+        q, qdot, _, g_qdot, qq = metric
         v = qdot.tolist()
-        q_m = [x + hh * y + h8 * a for x, y, a in zip(q.tolist(), v, qddot)]
-        qdot_m = [y + hh * a for y, a in zip(v, qddot)]
-        return ctrl.evaluate(np.array(q_m), np.array(qdot_m))
+        events = []
+        accounted, skipped = self._account(t, q, v, applied, events)
+        phi = _phi(ctrl, q)
+        self._supervise(t, 0.5 * qq + abs(phi), events)
+        h = self.h
+        D, H = self.hold(t)
+        K = 1.0 / (D + 1)
+        terms = law = None
+        lam, clipped, steer = 0.0, False, 1.0
+        if self.correct and not self.fallback and h is not None:
+            try:
+                law, tau, lam, clipped, steer = self._plan(ctrl, q, qdot, metric, phi, h, D, H, K, accounted)
+            except (FloatingPointError, ValueError) as exc:     # internal: the state itself was checked
+                self._trip(t, f"internal: the plan failed ({exc}); the account is reset", events, reset=True)
+                law = None
+        if law is None:
+            terms = law = ctrl.evaluate(q, qdot)
+            tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
+        tl = tau.tolist()
+        self._sent.append((t, tl))
+        self._peaks.append(max(map(abs, tl)))
+        self._prev = _Sample(t, q.copy(), v, phi, ctrl, tau)
+        return SampledTerms(tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
+                            skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events)
 
-    def _account(self, t: float, q: np.ndarray, applied) -> bool:
+    def _plan(self, ctrl, q, qdot, metric, phi, h, D, H, K, accounted):
+        """The law and the correction for the interval the command will be held over: it starts d h
+        after the sample (d the median first-application age, at most D)."""
+        prev = self._prev
+        d = min(int(sorted(self._first_ages)[len(self._first_ages) // 2]) if self._first_ages else 0, D)
+        lead = d * h
+        need_qddot = self.midpoint or lead > 0.0
+        if need_qddot:
+            # The torque held until this command applies: the last command if the last interval ran
+            # normally, else the law's own torque at the sample.
+            held = prev.tau if accounted else ctrl.evaluate(q, qdot).tau
+            qddot = ctrl.model.forward_dynamics(q, qdot, held).tolist()
+        if lead > 0.0:
+            q_s, qdot_s = _taylor(q, qdot, qddot, lead)
+            metric = ctrl.metric_terms(q_s, qdot_s)
+            phi = _phi(ctrl, q_s)
+        q_s, qdot_s, _, g_qdot, qq = metric
+        if self.midpoint:
+            law = ctrl.evaluate(*_taylor(q, qdot, qddot, lead + 0.5 * h))
+        else:
+            law = ctrl.evaluate(q_s, qdot_s)
+        tau, steer = self._limit_steering(ctrl, q_s, law, h, H)
+        lam, clipped = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
+        if lam != 0.0:
+            tau = tau + lam * g_qdot
+        if not (math.isfinite(lam) and all_finite(tau.tolist())):
+            raise FloatingPointError(f"non-finite command {tau.tolist()} (lambda = {lam})")
+        return law, tau, lam, clipped, steer
+
+    # ------------------------------------------------------------------ the account
+    def _account(self, t: float, q: np.ndarray, v: list, applied, events):
+        """Add the interval that ended at t to e if the states explain it; returns (accounted, why not)."""
         prev = self._prev
         if prev is None:
-            return False
+            return False, None
         dt = t - prev.t
         if not (0.0 < dt <= self.max_gap):
-            return False
+            return False, None            # a repeated state, or the loop was not running
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
         if tau.shape != q.shape or not all_finite(tau.tolist()):
             raise ValueError(f"applied torque must be {q.size} finite numbers, got {tau.tolist()}")
+        why = self._implausible(dt, q, v, prev, tau)
+        if why is not None:
+            self.stats["skipped"] += 1
+            self._skipped_at.append(t)
+            events.append(("warning", f"interval [{prev.t:.6f}, {t:.6f}] s left out of the energy account: {why}"))
+            return False, why
+        dE = float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
+        if not math.isfinite(dE):
+            # Cannot come from checked states and torques: say so as ours.
+            self._trip(t, f"internal: non-finite interval energy {dE} from checked states; the account is reset",
+                       events, reset=True)
+            return False, None
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
-        self.energy_error += float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
+        self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
-        self._measured = dt if self._measured is None else min(self._measured, dt)
-        return True
+        self._learn_step(dt)
+        self._identify(t, tau if applied is not None else None)
+        return True, None
 
-    def _limit_steering(self, ctrl, q, terms, h):
-        """Held for h, tau_a does the work ~ 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous zero,
-        whichever way it steers. Keep that within what one sample's correction can remove
-        (max_speed_change U_k) by scaling tau_a as a whole vector (still power continuous): the held
-        steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample."""
+    def _implausible(self, dt, q, v, prev, tau):
+        """Why the interval cannot be what the states say, or None."""
+        h = self.h
+        if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
+            return f"stamp step {dt:.3g} s is shorter than half the period ({h or MIN_PERIOD:.3g} s)"
+        dq = (q - prev.q).tolist()
+        for i, (x, a, b) in enumerate(zip(dq, prev.qdot, v)):
+            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + POSITION_TOLERANCE:
+                return (f"joint {i} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain "
+                        f"{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt state?)")
+        if self._peaks:
+            biggest = max(self._peaks)
+            peak = max(map(abs, tau.tolist()))
+            if peak > EFFORT_FACTOR * biggest + 1e-9:
+                return (f"the reported effort {tau.tolist()} is more than {EFFORT_FACTOR:g} times every recent "
+                        f"command (largest {biggest:.6g} N m)")
+        return None
+
+    def _identify(self, t: float, applied):
+        """Which recent command the robot applied over the interval that ended at t, and how old it was
+        (applied None: our last command, on time)."""
+        h = self.h
+        if applied is None:
+            j = self._sent[-1][0] if self._sent else None
+        else:
+            tl = applied.tolist()
+            j = next((tj for tj, s in reversed(self._sent) if s == tl), None)
+        if j is None:
+            self._identified.append(False)
+            self.stats["unidentified"] += 1
+            return
+        self._identified.append(True)
+        self.stats["identified"] += 1
+        age = max(0, round((t - j) / h) - 1) if h else 0
+        if j != self._last_applied:
+            self._first_ages.append(age)
+            self._last_applied, self._first_age = j, age
+        if age > 0:
+            # (age, intervals it was applied before this one: 0 unless it is being held)
+            self._ages.append((t, age, age - self._first_age))
+
+    # ------------------------------------------------------------------ the supervisor
+    def _supervise(self, t: float, energy: float, events) -> None:
+        self._scale = max(self._scale, energy)
+        e = self.energy_error
+        self._e_hist.append(abs(e))
+        if not math.isfinite(e):
+            self._trip(t, f"internal: the energy error is {e}; the account is reset", events, reset=True)
+        elif (not self.fallback and self.correct and abs(e) > self.fallback_error * self._scale + 1e-9
+              and len(self._e_hist) == self._e_hist.maxlen and abs(e) > self._e_hist[0]):
+            self._trip(t, f"|e| = {abs(e):.3g} J, more than fallback_error = {self.fallback_error:g} of the "
+                          f"energy ({self._scale:.3g} J), grew over the last {self._e_hist.maxlen} samples: the "
+                          "loop is not what the plan assumes", events)
+        elif (self.correct and len(self._skipped_at) == MAX_SKIPPED_PER_SECOND
+              and t - self._skipped_at[0] <= 1.0 and self._skipped_at[-1] == t):
+            self._trip(t, f"{MAX_SKIPPED_PER_SECOND} intervals left out within 1 s: the states cannot be trusted",
+                       events)
+        elif self.fallback and t >= self._fallback_until:
+            self._fallback_until = None
+            self.energy_error = 0.0
+            if self.correct:
+                events.append(("info", "energy mode resumed with a new account (plain hold's energy is not "
+                                       "given back or taken out)"))
+
+    def _trip(self, t: float, why: str, events, reset: bool = False) -> None:
+        if reset:
+            self.energy_error = 0.0
+        wait = self.resume_after * 2.0 ** min(self._trips, 6)
+        if not self.fallback:
+            self._trips += 1
+            self.stats["fallbacks"] += 1
+            events.append(("warning", f"energy mode falls back to plain hold for {wait:g} s: {why}"))
+        self._fallback_until = t + wait
+
+    # ------------------------------------------------------------------ the plan
+    def _limit_steering(self, ctrl, q, terms, h, H):
+        """Held for h, tau_a does the work W = 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous zero,
+        whichever way it steers; held for H + 1 intervals (H the longest hold seen), (H + 1)^2 W.
+        Scale tau_a as a whole vector (still power continuous) so that
+        - W stays within what one sample's correction can remove (max_speed_change U_k): the held
+          steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample;
+        - where commands are held, (H + 1)^2 W stays within hold_tolerance U_k: a loop that holds
+          commands steers more gently (a delay alone does not count: the plan is made for it).
+        """
         tau_a = terms.tau_a
         if terms.switched_off or not ctrl.enabled:
             return terms.tau, 1.0
         work = 0.5 * h * h * float(tau_a.dot(ctrl.model.inverse_mass_times(q, tau_a)))
-        allowed = self.max_speed_change * 0.5 * terms.qq
-        if work <= allowed:
+        kinetic = 0.5 * terms.qq
+        s = 1.0
+        if work > self.max_speed_change * kinetic:
+            s = math.sqrt(self.max_speed_change * kinetic / work)
+        if H > 0:
+            held = work * (H + 1) ** 2
+            if held > self.hold_tolerance * kinetic:
+                s = min(s, math.sqrt(self.hold_tolerance * kinetic / held))
+        if s == 1.0:
             return terms.tau, 1.0
-        s = math.sqrt(allowed / work)
         tau = terms.tau - (1.0 - s) * tau_a
         if ctrl.torque_limit is not None:      # less tau_a may uncover more of -dU: limit again
             G = ctrl.model.gravity_torque(terms.q)     # the compensation in terms.tau (the law's state)
@@ -236,10 +474,11 @@ class SampledPassiveController:
                 tau = G + (tau - G) * (ctrl.torque_limit / peak)
         return tau, s
 
-    def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq):
-        """lambda for tau' = tau + lambda g qdot (qq = <qdot, qdot> = 2 U_k); returns (lambda, clipped)."""
+    def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq, K, D):
+        """lambda for tau' = tau + lambda g qdot (qq = <qdot, qdot> = 2 U_k), removing K of e and all of
+        the interval's own predicted error; returns (lambda, clipped)."""
         model = ctrl.model
-        lam_max = self.max_speed_change / h
+        lam_max = self.max_speed_change / (h * (D + 1))
         e = self.energy_error
         if not qq > 0.0:
             return 0.0, e != 0.0
@@ -254,7 +493,7 @@ class SampledPassiveController:
         dphi0 = _phi(ctrl, q + np.array(dq0)) - phi if _has_phi(ctrl) else 0.0
         a = hh2 * qq
         b = _dot(g_qdot.tolist(), dq0) + hh2 * _dot(tl, v) + 0.5 * h * dphi0
-        c = _dot(tl, dq0) + dphi0 + e                                 # solve e + f(lambda) = 0
+        c = _dot(tl, dq0) + dphi0 + K * e                             # solve K e + f(lambda) = 0
         if not b > 0.0:
             return 0.0, True
         disc = b * b - 4.0 * a * c
@@ -272,6 +511,13 @@ class SampledPassiveController:
                 hi = min(hi, float(np.min(np.maximum(l1, l2))))
         clipped = not (lo <= lam <= hi)
         return min(max(lam, lo), hi), clipped
+
+
+def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: list, s: float):
+    """The state s seconds on: q + s qdot + 1/2 s^2 qddot, qdot + s qddot."""
+    v, hs = qdot.tolist(), 0.5 * s * s
+    return (np.array([x + s * y + hs * a for x, y, a in zip(q.tolist(), v, qddot)]),
+            np.array([y + s * a for y, a in zip(v, qddot)]))
 
 
 def _has_phi(ctrl: PassiveController) -> bool:

@@ -247,7 +247,7 @@ def test_state_far_outside_joint_limits_is_refused(tmp_path):
         assert spin_until(ex, lambda: ctl.stats["refused"] == 1, 5)
         src.send(["joint1", "joint2"], [2.55, 0.5], [0.1, 0.1])      # within joint_limit_tolerance (0.1)
         assert spin_until(ex, lambda: len(src.commands) == 1, 5)
-    assert ctl.stats == {"commands": 1, "refused": 1}
+    assert ctl.stats == {"commands": 1, "refused": 1, "internal": 0}
 
 
 def test_no_state_means_no_command_and_one_report():

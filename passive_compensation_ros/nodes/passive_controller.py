@@ -20,7 +20,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..control import DEFAULT_W_MIN, PassiveController, all_finite
 from ..fields import ConstantField, PotentialField
-from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
+from ..sampled import DEFAULT_MAX_SPEED_CHANGE, DEFAULTS as SAMPLED, SampledPassiveController
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
@@ -48,12 +48,19 @@ ENERGY_FIELDS = (
     "steering",      # scale kept of tau_a by the steering bound (1 = all)
     "clipped",       # 1 if the correction was bounded (part deferred)
     "correcting",    # 1 if energy_correction.enabled
+    # the real-time loop as the mode sees it (passive_compensation_ros.sampled)
+    "fallback",      # 1 while the supervisor holds the plain law (the mode is off for now)
+    "delay",         # D: the longest age of an applied command seen [samples]; the plan removes 1/(D+1) of e
+    "hold",          # H: the most intervals a command was held after its first [samples]
+    "skipped",       # 1 if the interval that ended at this sample was left out of e as implausible
 )
 
 PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
                    "enabled")
 CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period",
-                   "energy_correction.midpoint")
+                   "energy_correction.midpoint", "energy_correction.hold_memory", "energy_correction.hold_tolerance",
+                   "energy_correction.assumed_delay", "energy_correction.fallback_error",
+                   "energy_correction.resume_after")
 
 
 class PassiveControllerNode(Node):
@@ -84,6 +91,18 @@ class PassiveControllerNode(Node):
                 "0 = learned from the joint_states stamps", constraints=">= 0")
         declare(self, "energy_correction.midpoint", True, "evaluate the law at the state predicted for the "
                 "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
+        declare(self, "energy_correction.hold_memory", SAMPLED["hold_memory"], "how long the longest command age "
+                "and hold seen (read off the reported effort) are remembered [s]", constraints="> 0")
+        declare(self, "energy_correction.hold_tolerance", SAMPLED["hold_tolerance"], "where commands are held, "
+                "the steering a held command carries does at most this fraction of the kinetic energy in work",
+                constraints="> 0")
+        declare(self, "energy_correction.assumed_delay", SAMPLED["assumed_delay"], "the delay and hold [samples] "
+                "assumed when the reported effort matches none of the commands (e.g. measured torque)",
+                constraints=">= 0, <= 1000")
+        declare(self, "energy_correction.fallback_error", SAMPLED["fallback_error"], "fall back to plain hold "
+                "when |e| exceeds this fraction of the largest energy seen", constraints="> 0")
+        declare(self, "energy_correction.resume_after", SAMPLED["resume_after"], "resume the mode after this "
+                "long without a fault [s] (doubled for each fallback after the first)", constraints="> 0")
         declare(self, "joint_limit_tolerance", 0.1, "states further than this outside the model's position "
                 "limits [rad or m] are refused (wrong calibration, joint map or model)", read_only=True,
                 constraints=">= 0")
@@ -124,7 +143,7 @@ class PassiveControllerNode(Node):
         self.last_stamp_ns = None
         self.last_state_wall = None
         self.silent = False
-        self.stats = {"commands": 0, "refused": 0}
+        self.stats = {"commands": 0, "refused": 0, "internal": 0}
         self.create_timer(self.state_timeout / 2, self._watch_state)
         self.get_logger().info(f"{self.model.describe()}; field {self.controller.field!r}, beta = "
                                f"{self.controller.beta:g}; commands in order {self.joints}")
@@ -155,8 +174,9 @@ class PassiveControllerNode(Node):
         period = p["energy_correction.period"]
         if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
             raise ValueError(f"energy_correction.period must be a finite number >= 0, got {period!r}")
-        return {"correct": p["energy_correction.enabled"], "midpoint": p["energy_correction.midpoint"],
-                "max_speed_change": p["energy_correction.max_speed_change"], "period": period or None}
+        out = {name.split(".", 1)[1]: v for name, v in p.items()}
+        out.update(correct=out.pop("enabled"), period=period or None)
+        return out
 
     @property
     def controller(self) -> PassiveController:
@@ -203,6 +223,19 @@ class PassiveControllerNode(Node):
         self.stats["refused"] += 1
         self.get_logger().error(f"refused joint_states: {problem}; no command published", throttle_duration_sec=1.0)
 
+    def _internal(self, problem: str):
+        self.stats["internal"] += 1
+        self.get_logger().error(f"internal error, not the input's: {problem}; no command published",
+                                throttle_duration_sec=1.0)
+
+    def _log_event(self, level: str, text: str):
+        if "left out" in text:           # one per bad interval: a rogue publisher makes many
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
+        elif level == "warning":         # fallbacks: one per transition
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
+
     def _on_state(self, msg: JointState):
         idx = self._indices(msg.name)
         if isinstance(idx, str):
@@ -240,9 +273,16 @@ class PassiveControllerNode(Node):
         s = self.sampled
         try:
             out = s.command(stamp * 1e-9, q, qdot, applied)
-        except (ValueError, FloatingPointError) as exc:
+        except ValueError as exc:
             return self._refuse(str(exc))
-        self.cmd.data = as_float64_array(out.tau if self.cmd_identity else out.tau[self.cmd_index])
+        except FloatingPointError as exc:
+            return self._internal(str(exc))
+        for level, text in out.events:
+            self._log_event(level, text)
+        tau = out.tau if self.cmd_identity else out.tau[self.cmd_index]
+        if not _finite(tau):             # the mode and the law check this; a last guard on the topic
+            return self._internal(f"non-finite command {tau.tolist()}")
+        self.cmd.data = as_float64_array(tau)
         self.cmd_pub.publish(self.cmd)
         self.stats["commands"] += 1
         if self.publish_energy:
@@ -256,7 +296,8 @@ class PassiveControllerNode(Node):
                             float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, at.w_norm,
                             float(out.law.switched_off), float(out.law.limited), float(ctrl.enabled),
                             out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
-                            float(s.correct)])
+                            float(s.correct), float(out.fallback), float(out.delay), float(out.hold),
+                            float(out.skipped is not None)])
         self.energy_pub.publish(self.energy)
 
     def _watch_state(self):

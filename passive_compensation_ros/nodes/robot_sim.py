@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .. import scenario
+from ..channel import CommandChannel
 from ..integration import RK4Integrator
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
                      declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
@@ -60,6 +61,15 @@ class RobotSim(Node):
                 read_only=True, constraints=">= 0")
         declare(self, "report_path", "", "write the run's statistics (steps, timeouts; realtime: commands on time, "
                 "state->command latency) as JSON here at the end; '' = none", read_only=True)
+        declare(self, "command_delay", 0, "lockstep: the answer to a state is first applied this many samples "
+                "later (a transport delay)", read_only=True, constraints=">= 0")
+        declare(self, "late_probability", 0.0, "lockstep: at a tick, the newest command is late with this "
+                "probability and the last applied one is held (seeded: late_seed)", read_only=True,
+                constraints=">= 0, < 1")
+        declare(self, "late_burst", 1, "lockstep: a late command holds the last one for 1..late_burst ticks "
+                "(uniform; a busy machine)", read_only=True, constraints=">= 1")
+        declare(self, "late_seed", 0, "lockstep: seed of the late-command draws (the same run every time)",
+                read_only=True)
         declare(self, "disturbance_topic.enabled", True, "accept external torques on the 'disturbance' topic")
         declare(self, "disturbance_topic.hold", 0.1, "a 'disturbance' message acts for this much sim time [s]",
                 constraints="> 0")
@@ -85,8 +95,13 @@ class RobotSim(Node):
         self.pulses = self._pulses_from_parameters()
         try:
             self.integrator = RK4Integrator(self.model, self.dt, value(self, "substeps"))
+            self.channel = CommandChannel(n, value(self, "command_delay"), value(self, "late_probability"),
+                                          value(self, "late_burst"), value(self, "late_seed"))
         except ValueError as exc:
-            raise ConfigError(str(exc)) from None
+            raise ConfigError(f"parameter {exc}") from None
+        if self.channel.active and self.mode != "lockstep":
+            raise ConfigError("parameters command_delay and late_probability reproduce a realtime loop's timing "
+                              "in lockstep; in realtime the machine's own timing applies (set them to 0)")
 
         self.k = 0                        # sample index: t_k = k / rate_hz
         self.applied = np.zeros(n)        # actuator torque over the step that ended at t_k
@@ -119,7 +134,10 @@ class RobotSim(Node):
         self._start_timer = self.create_timer(0.01, self._try_start)
         self.get_logger().info(
             f"{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz"
-            + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)")
+            + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)"
+            + (f"; commands {self.channel.delay} sample(s) late, held with probability "
+               f"{self.channel.late_probability:g} for up to {self.channel.late_burst} tick(s)"
+               if self.channel.active else ""))
 
     # ------------------------------------------------------------------ parameters
     def _pulses_from_parameters(self):
@@ -163,6 +181,9 @@ class RobotSim(Node):
             self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
                                       "ignored", throttle_duration_sec=1.0)
             return
+        if self.channel.active:
+            self.channel.offer(self.k, tau)
+            tau = self.channel.take(self.k)[0]
         self._step(tau)
 
     def _on_disturbance(self, msg: Float64MultiArray):
@@ -246,7 +267,9 @@ class RobotSim(Node):
         self._publish_state()
         if self.steps_total is not None and self.k >= self.steps_total:
             self.get_logger().info(f"duration {self.duration:g} s reached after {self.k} steps "
-                                   f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands)")
+                                   f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands"
+                                   + (f", {self.channel.stats['held']} held by command_delay/late_probability"
+                                      if self.channel.active else "") + ")")
             self.finished.set_result(True)
             if self.mode == "realtime":
                 self._tick_timer.cancel()
@@ -254,6 +277,8 @@ class RobotSim(Node):
 
     def report(self) -> dict:
         out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
+        if self.channel.active:
+            out.update(held=self.channel.stats["held"], overwritten=self.channel.stats["overwritten"])
         if self.mode == "realtime" and self.stats["steps"]:
             lat = np.array(self.latencies) * 1e3
             budget = np.array([b for b, _ in self.budgets])
