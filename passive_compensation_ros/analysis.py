@@ -57,6 +57,20 @@ def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
     return {"kinetic_drift": _rel_ptp(kinetic)}
 
 
+def energy_deviation(t, energy, external_work, pulses) -> dict:
+    """How far the energy the controller keeps (U_k, or U_k + U) strays from what it should be: its
+    start value plus the work the environment did on the robot (``external_work``, cumulative, one per
+    sample: a push changes the energy, the controller must not). max |E - E_0 - W_ext| / E_0:
+    {'deviation'} without pushes, else {'deviation_before_push', 'deviation_after_push'}."""
+    stray = np.abs(energy - energy[0] - external_work) / abs(energy[0])
+    if pulses:
+        t0 = min(p[0] for p in pulses)
+        t1 = max(p[0] + p[1] for p in pulses)
+        return {"deviation_before_push": float(stray[t < t0].max()),
+                "deviation_after_push": float(stray[t > t1 + 1e-9].max())}
+    return {"deviation": float(stray.max())}
+
+
 def series(run: Run) -> dict:
     """Time series from the recording, energies of the true arm from joint_states (the plant's model)."""
     t, q, qdot, effort, names = run.joint_states()

@@ -7,6 +7,10 @@ process, so it means something on a noisy shared machine.
   2  closed loop in lockstep, one process: sim + controller (+ recorder) vs the messaging ceiling
   3  real time across processes: robot_sim (realtime, 1 kHz) + passive_controller vs a bare echo
   4  energy accuracy vs rate: the Fig. 6 run (no push) in lockstep vs the continuous reference
+  5  energy under delay and jitter: Fig. 6 and Fig. 7 (20 s, 1 kHz) through robot_sim's lockstep
+     command_delay / late_probability / late_burst, the energy mode vs plain hold
+  6  real time under load: Fig. 6 across processes (robot_sim realtime + passive_controller) at
+     100 Hz, 500 Hz and 1 kHz while two busy loops keep both cores busy
 """
 
 from __future__ import annotations
@@ -326,11 +330,112 @@ def bench_energy(duration: float = 5.0):
     return rows
 
 
+# ---------------------------------------------------------------------- 5. delay and jitter
+DELAY_CASES = (("on time", {}), ("command_delay 1", {"command_delay": 1}), ("command_delay 2", {"command_delay": 2}),
+               ("late 0.2, burst 1", {"late_probability": 0.2, "late_burst": 1}),
+               ("late 0.2, burst 5", {"late_probability": 0.2, "late_burst": 5}),
+               ("late 0.2, burst 20", {"late_probability": 0.2, "late_burst": 20}))
+
+
+def bench_delays(duration: float = 20.0):
+    """Rows (case, scenario, metrics of the energy mode, of plain hold): the offline lockstep loop, which
+    equals robot_sim's lockstep with the same channel to rounding (test_robot_sim)."""
+    from .reference import scenario_sampled
+    rows = []
+    for case, channel in DELAY_CASES:
+        for name in ("fig6_lines", "fig7_potential"):
+            out = []
+            for corr in (True, False):
+                try:
+                    out.append(scenario_sampled(_config(name), 1000.0, correction=corr, duration=duration,
+                                                channel=channel)[0])
+                except ValueError as exc:          # the plant's state went non-finite
+                    out.append({"diverged": str(exc)})
+            rows.append((case, name, out[0], out[1]))
+    return rows
+
+
+def _delay_cell(m: dict, keys) -> str:
+    if "diverged" in m:
+        return "diverged"
+    return " / ".join(f"{m[k]:.1e}" for k in keys) + f", {m['final_misalignment_deg']:.2g} deg"
+
+
+# ---------------------------------------------------------------------- 6. real time under load
+def _busy_loops(n=2):
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def _realtime_fig6(rate: float, correction: bool, seconds: float, domain_id: int) -> dict:
+    """Fig. 6 (push at half time) in realtime: robot_sim and a recorder in this process, passive_controller
+    in its own; the true kinetic energy's deviation from E_0 + the push's work, from every recorded state."""
+    from rclpy.parameter import Parameter
+
+    from . import runs, scenario
+    from .nodes.common import isolated_graph, parameters_from_dict
+    from .nodes.mcap_recorder import McapRecorder
+    from .nodes.robot_sim import RobotSim
+    cfg = _config("fig6_lines")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    ctl = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
+                            "--params-file", cfg, "-p", f"energy_correction.enabled:={str(correction).lower()}"],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    push = (seconds / 2, 0.1, np.array([0.0, 2.0]))
+    sim_p = dict(scenario.load(cfg)["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds,
+                 wait_for_subscribers=2, **{"disturbance.start": [push[0]]})
+    try:
+        with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
+            bag = os.path.join(tmp, "run.mcap")
+            rec = McapRecorder(context=ctx, parameter_overrides=[
+                Parameter("path", value=bag), Parameter("topics", value=["joint_states"])])
+            sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p))
+            nodes += [rec, sim]
+            ex.add_node(rec)
+            ex.add_node(sim)
+            end = time.monotonic() + seconds * 3 + 60
+            while not sim.finished.done() and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+            stop = time.monotonic() + 0.5
+            while time.monotonic() < stop:
+                ex.spin_once(timeout_sec=0.01)
+            report = sim.report()
+            rec.close()
+            t, Q, V, _, _ = runs.load(bag).joint_states()
+    finally:
+        ctl.terminate()
+        ctl.wait(10)
+    plant = sim.model
+    start = int(np.argmax(t > 0)) - 1          # the handshake repeats the initial state
+    t, Q, V = t[start:], Q[start:], V[start:]
+    ek = np.array([plant.kinetic_energy(q, v) for q, v in zip(Q, V)])
+    k0, k1 = int(np.ceil(push[0] * rate - 1e-6)), int(np.ceil((push[0] + push[1]) * rate - 1e-6))
+    tau_e = np.zeros((len(t) - 1, plant.n))
+    tau_e[k0:k1] = push[2]
+    w = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", tau_e, np.diff(Q, axis=0)))])
+    stray = np.abs(ek - ek[0] - w) / ek[0]
+    return {"deviation_before_push": float(stray[t < push[0]].max()),
+            "deviation_after_push": float(stray[t > push[0] + push[1] + 1e-9].max()),
+            "states": len(t), "steps": report["steps"], "timeouts": report["timeouts"],
+            "on_time_fraction": report.get("on_time_fraction", float("nan"))}
+
+
+def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), load: int = 2):
+    """Fig. 6 in realtime at each rate, energy mode and plain hold, with ``load`` busy loops beside."""
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or 152)
+    busy = _busy_loops(load)
+    try:
+        return [dict(rate=rate, correction=corr, **_realtime_fig6(rate, corr, seconds, domain))
+                for rate in rates for corr in (True, False)]
+    finally:
+        for b in busy:
+            b.kill()
+
+
 # ---------------------------------------------------------------------- report
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="passive_compensation_ros.bench", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", default="1,2,3,4", help="sections to run, e.g. 1,2")
+    ap.add_argument("--only", default="1,2,3,4,5,6", help="sections to run, e.g. 1,2")
     ap.add_argument("--steps", type=int, default=5000, help="section 2: steps per measurement")
     ap.add_argument("--realtime-seconds", type=float, default=20.0, help="section 3: run length [s]")
     ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
@@ -379,6 +484,21 @@ def main(argv=None) -> int:
         for rate in (100.0, 1000.0, 10000.0):
             print(f"   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} {r[(rate, True, 'steps/s')]:8.0f}")
         print(f"   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): {r['free_motion_rk4']:.1e}", flush=True)
+    if 5 in only:
+        print("\n5. energy under delay and jitter (robot_sim lockstep timing), Fig. 6 and Fig. 7, 20 s at 1 kHz:")
+        print("   max |E - E_0 - W_push| / E_0 (Fig. 6: before / after the push; Fig. 7: U_k + U), final angle to w")
+        print(f"   {'case':20s} {'scenario':15s} {'energy mode':>34s} {'plain hold':>34s}")
+        for case, name, mode, plain in bench_delays():
+            keys = ("deviation_before_push", "deviation_after_push") if name == "fig6_lines" else ("deviation",)
+            print(f"   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} {_delay_cell(plain, keys):>34s}", flush=True)
+    if 6 in only:
+        print(f"\n6. real time under load: Fig. 6 for {a.realtime_seconds:g} s (push at half time) across processes, "
+              "two busy loops beside; max |E_k - E_0 - W_push| / E_0 before / after the push")
+        print(f"   {'rate':>6s} {'controller':12s} {'before':>9s} {'after':>9s} {'on time':>8s} {'timeouts':>8s}")
+        for r in bench_realtime_load(a.realtime_seconds):
+            print(f"   {r['rate']:6.0f} {'energy mode' if r['correction'] else 'plain hold':12s} "
+                  f"{r['deviation_before_push']:9.1e} {r['deviation_after_push']:9.1e} "
+                  f"{100 * r['on_time_fraction']:7.1f}% {r['timeouts']:8d}", flush=True)
     return 0
 
 

@@ -59,8 +59,8 @@ class CommandChannel:
 
     def take(self, k: int):
         # A hold lasts at most late_burst ticks: the tick after one applies the newest command.
-        if k < self._hold_until or (k > self._hold_until and self.late_probability > 0.0
-                                    and self._rng.random() < self.late_probability):
+        if k < self._hold_until or (k > self._hold_until and self._held_index is not None
+                                    and self.late_probability > 0.0 and self._rng.random() < self.late_probability):
             if k > self._hold_until:
                 self._hold_until = k + int(self._rng.integers(1, self.late_burst + 1))
             self.stats["held"] += 1

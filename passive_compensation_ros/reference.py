@@ -140,15 +140,21 @@ def scenario_reference(config: str, duration: float | None = None, samples_per_s
 
 
 def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: bool = True,
-                     duration: float | None = None):
+                     duration: float | None = None, channel: dict | None = None, push_at: float | None = None):
     """The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
     (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant, controller).
     ``correction``: the discrete-time power-continuous mode (passive_compensation_ros.sampled) or plain
-    hold. Energies are the true arm's, as in the recordings' metrics."""
+    hold. ``channel``: robot_sim's lockstep timing parameters ({'command_delay': 1, 'late_probability':
+    0.2, 'late_burst': 5, 'late_seed': 0}); ``push_at``: move the scenario's pushes to start there.
+    Energies are the true arm's, as in the recordings' metrics."""
     from . import analysis, scenario
+    from .channel import CommandChannel
     from .integration import simulate
     from .sampled import SampledPassiveController
     sim, ctl_p, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
+    if push_at is not None and pulses:
+        shift = push_at - min(p.start for p in pulses)
+        pulses = [Pulse(p.start + shift, p.duration, p.torque) for p in pulses]
     n = plant.n
     rate = float(rate_hz or sim.get("rate_hz", 1000.0))
 
@@ -160,7 +166,14 @@ def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: b
         return tau
 
     law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
-    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None)
+    ch = None
+    if channel:
+        c = dict(channel)
+        ch = CommandChannel(n, c.pop("command_delay", 0), c.pop("late_probability", 0.0), c.pop("late_burst", 1),
+                            c.pop("late_seed", 0))
+        if c:
+            raise ValueError(f"unknown channel parameter(s) {sorted(c)}")
+    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None, channel=ch)
     true = scenario.controller_from_params(ctl_p, plant)
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
@@ -172,5 +185,15 @@ def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: b
     if not ctrl.field.has_potential:
         m.update(analysis.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q])))
     m["max_abs_torque"] = float(np.abs(tau).max())
+    # The energy the paper keeps constant, as the largest deviation from its value at the start (or
+    # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
+    E = total if ctrl.field.has_potential else kinetic
+    # The push's work, exact under zero-order hold like the actuator's: tau_e . (q_k+1 - q_k).
+    w_ext = np.concatenate([[0.0], np.cumsum([tau_e(a) @ (q1 - q0) for a, q0, q1 in zip(t[:-1], Q[:-1], Q[1:])])]) \
+        if pulses else np.zeros_like(E)
+    m.update(analysis.energy_deviation(t, E, w_ext, [(p.start, p.duration) for p in pulses
+                                                     if p.start + p.duration < t[-1]]))
+    if ch is not None:
+        m.update(held=ch.stats["held"], overwritten=ch.stats["overwritten"])
     m["max_energy_error"] = law.max_energy_error if correction else 0.0
     return m, (t, Q, V, tau), plant, law

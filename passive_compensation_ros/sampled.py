@@ -60,16 +60,17 @@ several ticks the loop oscillates and grows (measured: kinetic energy 0.64 -> 11
   robot applies a command bit for bit; a match among the recent commands gives its age a, in
   samples, 0 = on time). D = the longest age seen within ``hold_memory`` seconds (``assumed_delay``
   where the efforts match nothing: a robot reporting measured torque).
-- The plan removes only K = 1 / (D + 1) of e per sample. With the correction energy of a command
-  applied over an interval ~ K e_j (j the sample it was made for), the loop is
-  e_k+1 = e_k - K e_k-a_k with 0 <= a_k <= D; it is asymptotically stable when
-  K (D + 1) < 3/2 + 1 / (2 (D + 1)) (the discrete 3/2 theorem: Yorke's for delay equations; Yu and
-  Cheng, discrete form, with a time-varying delay), and K (D + 1) = 1 keeps a margin for the
-  prediction's errors. D = 0 is today's deadbeat plan. |lambda| h (D + 1) <= max_speed_change too:
-  a command held for all D + 1 intervals still changes |qdot| by at most that fraction.
+- The plan removes only K = 1 / (D + 1) of e per sample. The correction energy of a command applied
+  over an interval is ~ K e_j (j the sample it was made for), so the loop is
+  e_k+1 = e_k - K e_k-a_k with 0 <= a_k <= D; that is asymptotically stable for any such delays if
+  K (D + 1) < 3/2 + 1 / (2 (D + 1)) (the discrete form of Yorke's 3/2 condition), and K (D + 1) = 1
+  leaves a margin for the prediction's errors. D = 0 is the deadbeat plan of a lockstep loop.
+  |lambda| h (D + 1) <= max_speed_change too: a command held for all D + 1 intervals still changes
+  |qdot| by at most that fraction.
 - The law (midpoint) and the correction's prediction are made for the interval the command will
   really be held over: it starts d h after the sample, d the median age at which commands were first
-  applied.
+  applied. With D > 0 the steering is scaled where it is strong (steering_tolerance): sampling errors
+  the plan takes out at 1/(D + 1) per sample build up to ~ (D + 1) times one sample's.
 - The account takes only intervals the states can explain: a stamp step of at least half the period
   (the period is the median of recent steps, never below MIN_PERIOD), positions that moved as the
   velocities say (within POSITION_TOLERANCE), an effort no larger than EFFORT_FACTOR times the
@@ -77,9 +78,12 @@ several ticks the loop oscillates and grows (measured: kinetic energy 0.64 -> 11
   with its numbers and left out of e.
 - A supervisor falls back to plain hold when e goes non-finite (an internal fault: the account is
   reset), when |e| exceeds ``fallback_error`` of the largest energy seen and grew over the last
-  GROWTH_WINDOW samples (the mode is not keeping its promise), or when five intervals within a second were left out (the account cannot be trusted);
-  it resumes, with a new account, after ``resume_after`` seconds without a trip (doubled on each trip
-  after the first, up to 64 times).
+  2 D + 3 samples (the mode is not keeping its promise), or when five intervals within a second were
+  left out (the account cannot be trusted). It resumes, with a new account, after ``resume_after``
+  seconds without a trip (doubled on each trip after the first, up to 64 times).
+- What the account cannot see: an effort that is not what was applied (an interface that echoes
+  the command while the drive applies it later). The mode is then no better than plain hold, and no
+  worse (test_sampled_realtime).
 """
 
 from __future__ import annotations
@@ -109,12 +113,12 @@ LEARNING_WINDOW = 31
 #: costs two: the step to it and the step back).
 MAX_SKIPPED_PER_SECOND = 5
 
-#: The supervisor trips on a large |e| only if it grew over this many samples (a large e being
-#: corrected, e.g. after a stall, is no fault).
-GROWTH_WINDOW = 50
+#: The supervisor trips on a large |e| only if it grew over the last 2 D + 3 samples (the plan takes
+#: out ~63 % of it in D + 1): a large e being corrected is no fault. The longest window kept:
+GROWTH_WINDOW = 64
 
 DEFAULTS = {"correct": True, "midpoint": True, "max_speed_change": DEFAULT_MAX_SPEED_CHANGE, "period": None,
-            "hold_memory": 10.0, "hold_tolerance": 1e-4, "assumed_delay": 2, "fallback_error": 0.01, "resume_after": 1.0}
+            "hold_memory": 10.0, "steering_tolerance": 1e-4, "assumed_delay": 2, "fallback_error": 0.01, "resume_after": 1.0}
 
 
 class SampledTerms:
@@ -186,8 +190,8 @@ class SampledPassiveController:
     period : the sample period h [s] if known, so that the very first command is corrected too;
         None = learned from the stamps (the median of recent steps), from the second sample on.
     hold_memory : how long [s] the longest command age seen is remembered (D).
-    hold_tolerance : the work the steering of a command held for D + 1 intervals may do, as a fraction
-        of the kinetic energy (it is then scaled down, to no less than 1 / (D + 1)).
+    steering_tolerance : with delay or held commands (D > 0), the steering is scaled so that (D + 1)
+        times its one-interval sampling work stays within this fraction of the kinetic energy.
     assumed_delay : D where the reported efforts identify none of the commands [samples].
     fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of the
         largest energy seen.
@@ -206,14 +210,14 @@ class SampledPassiveController:
         self._steps = deque(maxlen=LEARNING_WINDOW)         # recent accounted stamp steps [s]
         self._median_step = None
         self._first_ages = deque(maxlen=LEARNING_WINDOW)    # age at which each command was first applied
-        self._ages = deque()                                # (t, age, held) of late commands (age > 0)
+        self._max_age, self._max_held = _WindowMax(), _WindowMax()   # of late commands (age > 0)
         self._identified = deque(maxlen=100)                # recent intervals: effort matched a command?
         self._sent = deque(maxlen=COMMAND_MEMORY)           # (stamp of the state answered, tau as a list)
         self._peaks = deque(maxlen=COMMAND_MEMORY)          # max |tau_i| of each
         self._last_applied, self._first_age = None, 0
         self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
         self._scale = 0.0                                   # the largest energy seen [J]
-        self._e_hist = deque(maxlen=GROWTH_WINDOW)          # |e| of the recent samples
+        self._e_hist = deque([0.0], maxlen=GROWTH_WINDOW)   # |e| of the recent samples
         self._fallback_until = None                         # in fallback until this stamp [s]
         self._trips = 0
         self.stats = {"skipped": 0, "fallbacks": 0, "identified": 0, "unidentified": 0}
@@ -230,7 +234,7 @@ class SampledPassiveController:
         period = new["period"]
         if period is not None and not (MIN_PERIOD <= period < math.inf):
             raise ValueError(f"energy_correction.period must be a finite number >= {MIN_PERIOD:g} s, got {period!r}")
-        for name, lo in (("hold_memory", 0.0), ("hold_tolerance", 0.0), ("fallback_error", 0.0),
+        for name, lo in (("hold_memory", 0.0), ("steering_tolerance", 0.0), ("fallback_error", 0.0),
                          ("resume_after", 0.0)):
             v = new[name]
             if not (isinstance(v, (int, float)) and lo < v < math.inf):
@@ -251,17 +255,12 @@ class SampledPassiveController:
     def _learn_step(self, dt: float) -> None:
         steps = self._steps
         steps.append(dt)
-        if len(steps) >= 3:
-            self._median_step = sorted(steps)[len(steps) // 2]
+        self._median_step = sorted(steps)[len(steps) // 2]
 
     def hold(self, t: float) -> tuple[int, int]:
         """(D, H) within hold_memory before t: D the longest age [samples] of an applied command, H the
         most intervals a command was applied after its first (0: none was held)."""
-        ages = self._ages
-        while ages and ages[0][0] < t - self.hold_memory:
-            ages.popleft()
-        d = max((a for _, a, _ in ages), default=0)
-        held = max((n for _, _, n in ages), default=0)
+        d, held = self._max_age.value(t - self.hold_memory), self._max_held.value(t - self.hold_memory)
         ident = self._identified
         if len(ident) >= 10 and 2 * sum(ident) < len(ident):
             d = held = max(d, self.assumed_delay)      # the efforts do not tell: assume
@@ -286,9 +285,10 @@ class SampledPassiveController:
         events = []
         accounted, skipped = self._account(t, q, v, applied, events)
         phi = _phi(ctrl, q)
-        self._supervise(t, 0.5 * qq + abs(phi), events)
-        h = self.h
         D, H = self.hold(t)
+        self._supervise(t, 0.5 * qq + abs(phi), D, events)
+        self._e_hist.append(abs(self.energy_error))
+        h = self.h
         K = 1.0 / (D + 1)
         terms = law = None
         lam, clipped, steer = 0.0, False, 1.0
@@ -329,7 +329,7 @@ class SampledPassiveController:
             law = ctrl.evaluate(*_taylor(q, qdot, qddot, lead + 0.5 * h))
         else:
             law = ctrl.evaluate(q_s, qdot_s)
-        tau, steer = self._limit_steering(ctrl, q_s, law, h, H)
+        tau, steer = self._limit_steering(ctrl, q_s, law, h, D)
         lam, clipped = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
         if lam != 0.0:
             tau = tau + lam * g_qdot
@@ -406,21 +406,20 @@ class SampledPassiveController:
             self._first_ages.append(age)
             self._last_applied, self._first_age = j, age
         if age > 0:
-            # (age, intervals it was applied before this one: 0 unless it is being held)
-            self._ages.append((t, age, age - self._first_age))
+            self._max_age.add(t, age)
+            self._max_held.add(t, age - self._first_age)    # intervals it was applied before this one
 
     # ------------------------------------------------------------------ the supervisor
-    def _supervise(self, t: float, energy: float, events) -> None:
+    def _supervise(self, t: float, energy: float, D: int, events) -> None:
         self._scale = max(self._scale, energy)
         e = self.energy_error
-        self._e_hist.append(abs(e))
         if not math.isfinite(e):
             self._trip(t, f"internal: the energy error is {e}; the account is reset", events, reset=True)
         elif (not self.fallback and self.correct and abs(e) > self.fallback_error * self._scale + 1e-9
-              and len(self._e_hist) == self._e_hist.maxlen and abs(e) > self._e_hist[0]):
+              and abs(e) > self._e_hist[-min(len(self._e_hist), 2 * D + 3)]):
             self._trip(t, f"|e| = {abs(e):.3g} J, more than fallback_error = {self.fallback_error:g} of the "
-                          f"energy ({self._scale:.3g} J), grew over the last {self._e_hist.maxlen} samples: the "
-                          "loop is not what the plan assumes", events)
+                          f"energy ({self._scale:.3g} J), grew over the last {2 * D + 3} samples (the plan removes "
+                          f"1/{D + 1} of it per sample): the loop is not what the plan assumes", events)
         elif (self.correct and len(self._skipped_at) == MAX_SKIPPED_PER_SECOND
               and t - self._skipped_at[0] <= 1.0 and self._skipped_at[-1] == t):
             self._trip(t, f"{MAX_SKIPPED_PER_SECOND} intervals left out within 1 s: the states cannot be trusted",
@@ -443,14 +442,15 @@ class SampledPassiveController:
         self._fallback_until = t + wait
 
     # ------------------------------------------------------------------ the plan
-    def _limit_steering(self, ctrl, q, terms, h, H):
+    def _limit_steering(self, ctrl, q, terms, h, D):
         """Held for h, tau_a does the work W = 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous zero,
-        whichever way it steers; held for H + 1 intervals (H the longest hold seen), (H + 1)^2 W.
-        Scale tau_a as a whole vector (still power continuous) so that
+        whichever way it steers. Scale tau_a as a whole vector (still power continuous) so that
         - W stays within what one sample's correction can remove (max_speed_change U_k): the held
           steering turns the velocity by at most ~ sqrt(max_speed_change) rad per sample;
-        - where commands are held, (H + 1)^2 W stays within hold_tolerance U_k: a loop that holds
-          commands steers more gently (a delay alone does not count: the plan is made for it).
+        - in a loop with delay or held commands (D > 0), where the plan takes out only 1/(D + 1) of e
+          per sample so that sampling errors build up to ~ (D + 1) W, (D + 1) W stays within
+          steering_tolerance U_k: the loop steers more gently where the steering is strong (a field
+          turning fast, near |w| -> 0; a large misalignment) and not at all elsewhere.
         """
         tau_a = terms.tau_a
         if terms.switched_off or not ctrl.enabled:
@@ -460,10 +460,8 @@ class SampledPassiveController:
         s = 1.0
         if work > self.max_speed_change * kinetic:
             s = math.sqrt(self.max_speed_change * kinetic / work)
-        if H > 0:
-            held = work * (H + 1) ** 2
-            if held > self.hold_tolerance * kinetic:
-                s = min(s, math.sqrt(self.hold_tolerance * kinetic / held))
+        if D > 0 and (D + 1) * work > self.steering_tolerance * kinetic:
+            s = min(s, math.sqrt(self.steering_tolerance * kinetic / ((D + 1) * work)))
         if s == 1.0:
             return terms.tau, 1.0
         tau = terms.tau - (1.0 - s) * tau_a
@@ -511,6 +509,25 @@ class SampledPassiveController:
                 hi = min(hi, float(np.min(np.maximum(l1, l2))))
         clipped = not (lo <= lam <= hi)
         return min(max(lam, lo), hi), clipped
+
+
+class _WindowMax:
+    """The largest value added since a given time (a monotonic deque: O(1) per sample)."""
+
+    def __init__(self):
+        self._q = deque()                  # (t, value), values decreasing
+
+    def add(self, t: float, v: int) -> None:
+        q = self._q
+        while q and q[-1][1] <= v:
+            q.pop()
+        q.append((t, v))
+
+    def value(self, since: float) -> int:
+        q = self._q
+        while q and q[0][0] < since:
+            q.popleft()
+        return q[0][1] if q else 0
 
 
 def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: list, s: float):

@@ -354,3 +354,61 @@ def test_console_script_with_a_bad_params_file(tmp_path, text):
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and "[ERROR]" in r.stderr
     assert ("'beta' must be of type double" if text and "fast" in text else "params file") in r.stderr
+
+
+class WrappingSim(Node):
+    """A lockstep two-link plant whose state message for t = 0.2 s reports joint1 one turn on (an
+    encoder wrap): the node must leave that interval (and the one back) out of its energy account."""
+
+    def __init__(self, ctx, steps=400, wrap_at=200):
+        super().__init__("wrapping_sim", context=ctx)
+        from passive_compensation_ros import RK4Integrator
+        self.arm = RobotModel.two_link()
+        self.integ = RK4Integrator(self.arm, 1e-3)
+        self.q, self.v, self.k, self.steps, self.wrap_at = FIG6_Q0.copy(), FIG6_QDOT0.copy(), 0, steps, wrap_at
+        self.effort = [0.0, 0.0]
+        self.energy = [self.arm.kinetic_energy(self.q, self.v)]
+        self.pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+        self.create_subscription(Float64MultiArray, "effort_controller/commands", self._on_command, STATE_QOS)
+
+    def publish(self):
+        q = self.q + (np.array([2 * math.pi, 0.0]) if self.k == self.wrap_at else 0.0)
+        m = JointState(name=["joint1", "joint2"], position=q.tolist(), velocity=self.v.tolist(), effort=self.effort)
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(self.k * 1_000_000, 1_000_000_000)
+        self.pub.publish(m)
+
+    def _on_command(self, msg):
+        if self.k >= self.steps:
+            return
+        tau = np.array(msg.data)
+        assert np.all(np.isfinite(tau))
+        self.q, self.v = self.integ.step(self.q, self.v, tau)
+        self.effort = tau.tolist()
+        self.k += 1
+        self.energy.append(self.arm.kinetic_energy(self.q, self.v))
+        self.publish()
+
+
+def test_a_wrapped_state_is_left_out_of_the_account_and_said_on_the_energy_topic():
+    """Before: one state with q1 + 2 pi took the arm 0.64 -> 20 J through the realtime sim. Now the two
+    intervals it spoils are reported (skipped = 1 on the energy topic) and not accounted; the true
+    energy stays within the mode's usual 1e-7 (measured 2e-9 without the wrap)."""
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "passive_controller", **{"energy_correction.period": 1e-3}))   # the first one too
+        sim = WrappingSim(ctx)
+        col = Collector(ctx, {"passive_controller/energy": Float64MultiArray})
+        add(ex, nodes, ctl, sim, col)
+        assert spin_until(ex, lambda: sim.pub.get_subscription_count() >= 1 and
+                          ctl.cmd_pub.get_subscription_count() >= 1, 10)
+        sim.publish()
+        assert spin_until(ex, lambda: sim.k >= sim.steps, 30)
+        spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > sim.steps, 5)
+    e = np.array([m.data for m in col.msgs["passive_controller/energy"]])
+    assert e.shape[1] == len(ENERGY_FIELDS)
+    skipped = np.flatnonzero(e[:, F["skipped"]])
+    np.testing.assert_array_equal(e[skipped, F["t"]], [0.2, 0.201])
+    assert np.all(e[:, F["fallback"]] == 0) and np.all(np.isfinite(e[:, F["energy_error"]]))
+    assert np.abs(e[:, F["energy_error"]]).max() < 1e-7
+    k = np.array(sim.energy)
+    assert np.ptp(k) / k[0] < 1e-7

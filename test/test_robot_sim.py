@@ -9,22 +9,27 @@ from std_msgs.msg import Float64MultiArray
 
 from passive_compensation_ros import (ConstantField, PassiveController, RobotModel, SampledPassiveController,
                                       simulate)
+from passive_compensation_ros.channel import CommandChannel
 from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
 from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 
 
-@pytest.mark.parametrize("correction", [True, False])
-def test_lockstep_is_the_offline_sampled_loop(correction):
+TIMING = {"command_delay": 2, "late_probability": 0.2, "late_burst": 5, "late_seed": 7}
+
+
+@pytest.mark.parametrize("correction, timing", [(True, False), (False, False), (True, True)],
+                         ids=["energy_mode", "plain_hold", "energy_mode_late_commands"])
+def test_lockstep_is_the_offline_sampled_loop(correction, timing):
     """Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
-    (same RK4, same held torques, the same energy correction or plain hold) to rounding: CDR carries
-    doubles exactly."""
+    (same RK4, same held torques, the same energy correction or plain hold, the same delayed and held
+    commands) to rounding: CDR carries doubles exactly."""
     push = [Parameter("disturbance.start", value=[0.5]), Parameter("disturbance.duration", value=[0.1]),
             Parameter("disturbance.torque", value=[0.0, 2.0])]
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim",
-                                                                            duration=1.0) + push)
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "robot_sim", duration=1.0, **(TIMING if timing else {})) + push)
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
             "fig6_lines", "passive_controller") + [Parameter("energy_correction.enabled", value=correction)])
         col = Collector(ctx, {"joint_states": JointState})
@@ -38,7 +43,10 @@ def test_lockstep_is_the_offline_sampled_loop(correction):
     if correction:
         ctrl = SampledPassiveController(ctrl)      # the period learned from the stamps, like the node
     pulse = lambda t: np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
-    t, Q, V, T = simulate(arm, ctrl, states[0].position, states[0].velocity, 1.0, 1000.0, disturbance=pulse)
+    channel = CommandChannel(2, *(TIMING[k] for k in ("command_delay", "late_probability", "late_burst",
+                                                       "late_seed"))) if timing else None
+    t, Q, V, T = simulate(arm, ctrl, states[0].position, states[0].velocity, 1.0, 1000.0, disturbance=pulse,
+                          channel=channel)
     Qr = np.array([m.position for m in states])
     Vr = np.array([m.velocity for m in states])
     Er = np.array([m.effort for m in states])
@@ -51,6 +59,8 @@ def test_lockstep_is_the_offline_sampled_loop(correction):
     np.testing.assert_array_equal(Er[0], 0.0)
     # The push did act: the velocity jumps by about M^-1 tau_e * 0.1 s over the pulse.
     assert np.abs(Vr[600] - Vr[500]).max() > 0.2
+    if timing:
+        assert sim.report()["held"] == channel.stats["held"] > 100
 
 
 class FakeController(Node):
@@ -157,6 +167,11 @@ def test_bad_start_parameters_name_the_parameter():
             ([Parameter("rate_hz", value=0.0)], "'rate_hz' must be > 0"),
             ([Parameter("model.urdf", value="/nope.urdf")], "URDF not found"),
             ([Parameter("typo", value=1.0)], "unknown parameter.*typo"),
+            ([Parameter("command_delay", value=-1)], "command_delay must be >= 0"),
+            ([Parameter("late_probability", value=1.5)], "late_probability must be in"),
+            ([Parameter("late_burst", value=0)], "late_burst must be >= 1"),
+            ([Parameter("mode", value="realtime"), Parameter("command_delay", value=1)],
+             "in realtime the machine's own timing applies"),
         ]:
             with pytest.raises(ConfigError, match=msg):
                 RobotSim(context=ctx, parameter_overrides=overrides)

@@ -59,7 +59,8 @@ def test_energy_error_accounts_what_the_plant_received(arm):
 
 def test_the_correction_is_along_qdot_bounded_and_defers_at_rest(arm):
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
-    s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=0.05)
+    # fallback_error large: the supervisor would (rightly) fall back on an error this size out of nowhere.
+    s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=0.05, fallback_error=1e3)
     s.energy_error = -0.3                                  # a lot to give back
     out = s.command(0.0, FIG6_Q0, FIG6_QDOT0)
     extra = out.tau - out.law.tau                          # the law (at the midpoint) + the correction
@@ -92,7 +93,7 @@ def test_the_plan_never_gives_back_more_than_was_lost(arm):
 
 def test_torque_limit_bounds_the_corrected_command(arm):
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5, torque_limit=0.5)
-    s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=1.0)
+    s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=1.0, fallback_error=1e3)
     s.energy_error = -10.0
     out = s.command(0.0, FIG6_Q0, 3 * FIG6_QDOT0)
     assert np.abs(out.tau).max() <= 0.5 + 1e-12 and out.correction > 0

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import signal
 import sys
 from array import array
 
@@ -187,41 +188,61 @@ def ns_to_stamp(ns: int, stamp) -> None:
 
 
 # ---------------------------------------------------------------------- console scripts
+@contextlib.contextmanager
+def stop_signals():
+    """SIGINT and SIGTERM only set a flag (the yielded list gets the signal's name) while the block
+    runs: the loop that checks it ends, then everything is closed in order. rclpy's own handler
+    shuts the context down from the signal, under callbacks still running: 'publisher's context is
+    invalid', FATAL 'Exception in timers callback', 'Unable to convert call argument' on Ctrl-C."""
+    stop = []
+    handler = lambda signum, _frame: stop.append(signal.Signals(signum).name)  # noqa: E731
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
 def run(node_factory, args=None) -> int:
     """Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
-    A ConfigError prints one clear line and exits 2 (no traceback)."""
+    A ConfigError prints one clear line and exits 2 (no traceback); a stop signal exits 0."""
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    try:
-        rclpy.init(args=args if args is not None else sys.argv)
-    except _rclpy.RCLError as exc:     # e.g. a --params-file that is missing or not valid YAML
-        print(f"[ERROR] cannot start: {str(exc).replace('failed to initialize rcl: ', '')}", file=sys.stderr)
-        return 2
-    node = None
-    try:
+    from rclpy.signals import SignalHandlerOptions
+    with stop_signals() as stop:
         try:
-            node = node_factory()
-        except ConfigError as exc:
-            print(f"[ERROR] {exc}", file=sys.stderr)
+            rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+        except _rclpy.RCLError as exc:     # e.g. a --params-file that is missing or not valid YAML
+            print(f"[ERROR] cannot start: {str(exc).replace('failed to initialize rcl: ', '')}", file=sys.stderr)
             return 2
-        executor = make_executor()
-        executor.add_node(node)
-        freeze_heap()                 # for the life of the process
-        done = getattr(node, "finished", None)
-        # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
-        # EventsExecutor across processes here, and a short timeout keeps SIGINT/SIGTERM responsive.
-        while rclpy.ok() and not (done is not None and done.done()):
-            executor.spin_once(timeout_sec=0.1)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        node = None
+        try:
+            try:
+                node = node_factory()
+            except ConfigError as exc:
+                print(f"[ERROR] {exc}", file=sys.stderr)
+                return 2
+            executor = make_executor()
+            executor.add_node(node)
+            freeze_heap()                 # for the life of the process
+            done = getattr(node, "finished", None)
+            # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
+            # EventsExecutor across processes here, and a short timeout keeps the stop flag responsive.
+            while rclpy.ok() and not stop and not (done is not None and done.done()):
+                executor.spin_once(timeout_sec=0.1)
+            if stop and node is not None:
+                node.get_logger().info(f"{stop[0]}: stopping")
+            return 0
+        except ExternalShutdownException:
+            return 0
+        finally:
+            if node is not None:
+                close = getattr(node, "close", None)
+                if close is not None:
+                    close()
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
 
 
 def parameters_from_dict(params: dict) -> list:

@@ -58,7 +58,7 @@ ENERGY_FIELDS = (
 PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
                    "enabled")
 CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period",
-                   "energy_correction.midpoint", "energy_correction.hold_memory", "energy_correction.hold_tolerance",
+                   "energy_correction.midpoint", "energy_correction.hold_memory", "energy_correction.steering_tolerance",
                    "energy_correction.assumed_delay", "energy_correction.fallback_error",
                    "energy_correction.resume_after")
 
@@ -93,9 +93,9 @@ class PassiveControllerNode(Node):
                 "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
         declare(self, "energy_correction.hold_memory", SAMPLED["hold_memory"], "how long the longest command age "
                 "and hold seen (read off the reported effort) are remembered [s]", constraints="> 0")
-        declare(self, "energy_correction.hold_tolerance", SAMPLED["hold_tolerance"], "where commands are held, "
-                "the steering a held command carries does at most this fraction of the kinetic energy in work",
-                constraints="> 0")
+        declare(self, "energy_correction.steering_tolerance", SAMPLED["steering_tolerance"], "with delay or held "
+                "commands (D > 0): the steering is scaled so that (D + 1) times its one-sample work stays within "
+                "this fraction of the kinetic energy", constraints="> 0")
         declare(self, "energy_correction.assumed_delay", SAMPLED["assumed_delay"], "the delay and hold [samples] "
                 "assumed when the reported effort matches none of the commands (e.g. measured torque)",
                 constraints=">= 0, <= 1000")
