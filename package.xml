@@ -24,6 +24,10 @@
        README: no rosdep key is known to us for them, so they are not listed here). -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- Also for the tests, from PyPI (no rosdep key known to us): rosbags (an independent rosbag2
+       reader that cross-checks the recordings) and example-robot-data (the UR5 and Panda URDFs of the
+       benchmark): `pip install rosbags==0.11.9 example-robot-data==6.0.0`. Without them those tests
+       skip, saying so. -->
 
   <export>
     <build_type>ament_python</build_type>

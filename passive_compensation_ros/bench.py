@@ -378,7 +378,8 @@ def _realtime_fig6(rate: float, correction: bool, seconds: float, domain_id: int
     cfg = _config("fig6_lines")
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     ctl = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
-                            "--params-file", cfg, "-p", f"energy_correction.enabled:={str(correction).lower()}"],
+                            "--params-file", cfg, "-p", f"energy_correction.enabled:={str(correction).lower()}",
+                            "-p", f"energy_correction.period:={1.0 / rate}"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     push = (seconds / 2, 0.1, np.array([0.0, 2.0]))
     sim_p = dict(scenario.load(cfg)["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds,

@@ -4,6 +4,7 @@ import os
 import time
 
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from passive_compensation_ros import scenario
 from passive_compensation_ros.nodes.common import isolated_graph, parameters_from_dict
@@ -38,12 +39,16 @@ def scenario_parameters(name: str, node: str, **overrides):
     return parameters_from_dict(params)
 
 
+#: What a test listens with: reliable and keep-all, so that a test process the scheduler starves for a
+#: while (a busy machine) still gets every message, late, instead of the newest 10.
+KEEP_EVERY_MESSAGE = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
 class Collector(Node):
     """Subscribes to topics and keeps every message."""
 
     def __init__(self, ctx, topics: dict, name="collector"):
         super().__init__(name, context=ctx)
-        from passive_compensation_ros.nodes.common import STATE_QOS
         self.msgs = {t: [] for t in topics}
         for topic, mtype in topics.items():
-            self.create_subscription(mtype, topic, lambda m, t=topic: self.msgs[t].append(m), STATE_QOS)
+            self.create_subscription(mtype, topic, lambda m, t=topic: self.msgs[t].append(m), KEEP_EVERY_MESSAGE)

@@ -168,7 +168,10 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # The loop kept running with a fifth of each lost.
     for kind, (got, sent) in relay.counts.items():
         assert 0.15 < 1 - sent / got < 0.25, (kind, relay.counts)
-    assert sim.stats["steps"] == steps and sim.stats["timeouts"] <= 2   # slack: a stall of the machine
+    # A timeout (no command for command_timeout = 50 ms: 25 ticks) needs a stall of the relay's process;
+    # on a machine with both cores busy elsewhere a few happen (26 seen before the test collected with
+    # keep-all queues). Each is zero torque, accounted like any other interval: the checks below hold.
+    assert sim.stats["steps"] == steps and sim.stats["timeouts"] <= 0.02 * steps
 
     # Energy exchanged over each step, exact under zero-order hold: tau . (q_k+1 - q_k) (the issue-6 account).
     dq = np.diff(Q, axis=0)

@@ -28,6 +28,9 @@ from rosutil import add, ros_context, spin_until
 TOPICS = {"/joint_states": "sensor_msgs/msg/JointState", "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
           "/passive_controller/energy": "std_msgs/msg/Float64MultiArray", "/clock": "rosgraph_msgs/msg/Clock"}
 
+#: The independent reader is a test dependency from PyPI (no rosdep key): `pip install rosbags==0.11.9`.
+ROSBAGS = "rosbags (pip install rosbags==0.11.9) cross-checks the recordings"
+
 
 def test_message_definition_is_rosbag2s_concatenation():
     text = message_definition("sensor_msgs/msg/JointState")
@@ -47,7 +50,7 @@ def test_offered_qos_yaml_has_every_key_with_string_policies():
     assert d["liveliness"] == "system_default" and d["avoid_ros_namespace_conventions"] is False
     for k in ("deadline", "lifespan", "liveliness_lease_duration"):
         assert set(d[k]) == {"sec", "nsec"}
-    from rosbags.rosbag2.metadata import parse_qos
+    parse_qos = pytest.importorskip("rosbags.rosbag2.metadata", reason=ROSBAGS).parse_qos
     assert parse_qos(qos_yaml([STATE_QOS, QoSProfile(depth=1)]))
 
 
@@ -74,7 +77,7 @@ def test_recording_reads_back_with_mcap_ros2_and_rosbags(fig6_recording):
     q = np.array([m.position for m in js])
     v = np.array([m.velocity for m in js])
     # --- decoded independently by rosbags (its rosbag2 reader over the bare MCAP file)
-    from rosbags.rosbag2 import Reader
+    Reader = pytest.importorskip("rosbags.rosbag2", reason=ROSBAGS).Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
     with Reader(path) as rb:
