@@ -366,24 +366,28 @@ def _busy_loops(n=2):
     return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
 
 
-def _realtime_fig6(rate: float, correction: bool, seconds: float, domain_id: int) -> dict:
-    """Fig. 6 (push at half time) in realtime: robot_sim and a recorder in this process, passive_controller
-    in its own; the true kinetic energy's deviation from E_0 + the push's work, from every recorded state."""
+def _realtime_run_recorded(name: str, rate: float, correction: bool, seconds: float, domain_id: int) -> dict:
+    """A scenario in realtime (Fig. 6: its push moved to half time): robot_sim and a recorder in this
+    process, passive_controller in its own. The energy the controller keeps (U_k, or U_k + U) is taken
+    from every recorded state, against its start value plus the push's work."""
     from rclpy.parameter import Parameter
 
     from . import runs, scenario
     from .nodes.common import isolated_graph, parameters_from_dict
     from .nodes.mcap_recorder import McapRecorder
     from .nodes.robot_sim import RobotSim
-    cfg = _config("fig6_lines")
+    cfg = _config(name)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     ctl = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
                             "--params-file", cfg, "-p", f"energy_correction.enabled:={str(correction).lower()}",
                             "-p", f"energy_correction.period:={1.0 / rate}"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    push = (seconds / 2, 0.1, np.array([0.0, 2.0]))
-    sim_p = dict(scenario.load(cfg)["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds,
-                 wait_for_subscribers=2, **{"disturbance.start": [push[0]]})
+    params = scenario.load(cfg)
+    sim_p = dict(params["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds, wait_for_subscribers=2)
+    pulses = scenario.pulses_from_params(sim_p, 2)
+    if pulses:
+        sim_p["disturbance.start"] = [seconds / 2]
+        pulses = [(seconds / 2, pulses[0][1], pulses[0][2])]
     try:
         with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
             bag = os.path.join(tmp, "run.mcap")
@@ -405,28 +409,29 @@ def _realtime_fig6(rate: float, correction: bool, seconds: float, domain_id: int
     finally:
         ctl.terminate()
         ctl.wait(10)
-    plant = sim.model
     start = int(np.argmax(t > 0)) - 1          # the handshake repeats the initial state
     t, Q, V = t[start:], Q[start:], V[start:]
-    ek = np.array([plant.kinetic_energy(q, v) for q, v in zip(Q, V)])
-    k0, k1 = int(np.ceil(push[0] * rate - 1e-6)), int(np.ceil((push[0] + push[1]) * rate - 1e-6))
-    tau_e = np.zeros((len(t) - 1, plant.n))
-    tau_e[k0:k1] = push[2]
+    law = scenario.controller_from_params(params.get("passive_controller", {}), sim.model)
+    E = np.array([(lambda e: e.total if law.field.has_potential else e.kinetic)(law.energies(q, v))
+                  for q, v in zip(Q, V)])
+    tau_e = np.zeros((len(t) - 1, sim.model.n))
+    for s0, d, tau in pulses:
+        tau_e[int(np.ceil(s0 * rate - 1e-6)):int(np.ceil((s0 + d) * rate - 1e-6))] = tau
     w = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", tau_e, np.diff(Q, axis=0)))])
-    stray = np.abs(ek - ek[0] - w) / ek[0]
-    return {"deviation_before_push": float(stray[t < push[0]].max()),
-            "deviation_after_push": float(stray[t > push[0] + push[1] + 1e-9].max()),
-            "states": len(t), "steps": report["steps"], "timeouts": report["timeouts"],
-            "on_time_fraction": report.get("on_time_fraction", float("nan"))}
+    from .analysis import energy_deviation
+    out = energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses])
+    return dict(out, states=len(t), steps=report["steps"], timeouts=report["timeouts"],
+                on_time_fraction=report.get("on_time_fraction", float("nan")))
 
 
 def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), load: int = 2):
-    """Fig. 6 in realtime at each rate, energy mode and plain hold, with ``load`` busy loops beside."""
+    """Fig. 6 and Fig. 7 in realtime at each rate, energy mode and plain hold, ``load`` busy loops beside."""
     domain = int(os.environ.get("ROS_DOMAIN_ID") or 152)
     busy = _busy_loops(load)
     try:
-        return [dict(rate=rate, correction=corr, **_realtime_fig6(rate, corr, seconds, domain))
-                for rate in rates for corr in (True, False)]
+        return [dict(scenario=name, rate=rate, correction=corr,
+                     **_realtime_run_recorded(name, rate, corr, seconds, domain))
+                for name in ("fig6_lines", "fig7_potential") for rate in rates for corr in (True, False)]
     finally:
         for b in busy:
             b.kill()
@@ -493,13 +498,14 @@ def main(argv=None) -> int:
             keys = ("deviation_before_push", "deviation_after_push") if name == "fig6_lines" else ("deviation",)
             print(f"   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} {_delay_cell(plain, keys):>34s}", flush=True)
     if 6 in only:
-        print(f"\n6. real time under load: Fig. 6 for {a.realtime_seconds:g} s (push at half time) across processes, "
-              "two busy loops beside; max |E_k - E_0 - W_push| / E_0 before / after the push")
-        print(f"   {'rate':>6s} {'controller':12s} {'before':>9s} {'after':>9s} {'on time':>8s} {'timeouts':>8s}")
+        print(f"\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy loops beside; "
+              "max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. 7: U_k + U)")
+        print(f"   {'scenario':15s} {'rate':>6s} {'controller':12s} {'energy':>19s} {'on time':>8s} {'timeouts':>8s}")
         for r in bench_realtime_load(a.realtime_seconds):
-            print(f"   {r['rate']:6.0f} {'energy mode' if r['correction'] else 'plain hold':12s} "
-                  f"{r['deviation_before_push']:9.1e} {r['deviation_after_push']:9.1e} "
-                  f"{100 * r['on_time_fraction']:7.1f}% {r['timeouts']:8d}", flush=True)
+            dev = (f"{r['deviation_before_push']:.1e} / {r['deviation_after_push']:.1e}" if "deviation" not in r
+                   else f"{r['deviation']:.1e}")
+            print(f"   {r['scenario']:15s} {r['rate']:6.0f} {'energy mode' if r['correction'] else 'plain hold':12s} "
+                  f"{dev:>19s} {100 * r['on_time_fraction']:7.1f}% {r['timeouts']:8d}", flush=True)
     return 0
 
 
