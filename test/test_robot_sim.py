@@ -157,6 +157,42 @@ def test_disturbance_topic_acts_for_a_bounded_time():
     assert all(max(abs(x) for x in m.effort) == 0.0 for m in col.msgs["joint_states"])
 
 
+def _pushed(torque, **params):
+    """robot_sim in lockstep (zero-torque controller) that gets one 'disturbance' message at t = 10 ms."""
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[Parameter("duration", value=0.1)] + [
+            Parameter(k, value=v) for k, v in params.items()])
+        fake = FakeController(ctx, lambda k: [0.0, 0.0])
+        pub_node = Node("pusher", context=ctx)
+        pub = pub_node.create_publisher(Float64MultiArray, "disturbance", 10)
+        col = Collector(ctx, {"joint_states": JointState})
+        add(ex, nodes, sim, fake, pub_node, col)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
+        pub.publish(Float64MultiArray(data=torque))
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+        spin_until(ex, lambda: False, 0.2)
+    return sim, col.msgs["joint_states"]
+
+
+@pytest.mark.parametrize("torque", [[1e9, 0.0], [0.0, -1e300], [1001.0, 0.0]])
+def test_a_disturbance_beyond_max_disturbance_is_refused(torque):
+    """Before: one 1e9 N m message made the state NaN for good. max_disturbance defaults to
+    max_command (1000 N m): refused, counted, and the run goes on at rest."""
+    sim, states = _pushed(torque)
+    assert sim.failed is None and sim.stats["disturbances_refused"] == 1 and sim.k == 100
+    assert all(m.velocity.tolist() == [0.0, 0.0] for m in states)
+
+
+def test_a_state_that_goes_non_finite_stops_the_sim_and_says_why():
+    """If the sim's own state is not finite after a step (here: a 1e300 N m push the user allowed), it
+    stops stepping, publishes nothing more, and the run ends as failed (the console script exits 1)."""
+    sim, states = _pushed([1e300, 1e300], max_disturbance=1e301)
+    assert sim.failed and "non-finite" in sim.failed and sim.finished.result() is False
+    assert sim.k < 100 and all(np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.velocity))
+                               for m in states)
+    assert sim.report()["failed"] == sim.failed
+
+
 def test_bad_start_parameters_name_the_parameter():
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [
@@ -167,11 +203,17 @@ def test_bad_start_parameters_name_the_parameter():
             ([Parameter("rate_hz", value=0.0)], "'rate_hz' must be > 0"),
             ([Parameter("model.urdf", value="/nope.urdf")], "URDF not found"),
             ([Parameter("typo", value=1.0)], "unknown parameter.*typo"),
-            ([Parameter("command_delay", value=-1)], "command_delay must be >= 0"),
-            ([Parameter("late_probability", value=1.5)], "late_probability must be in"),
-            ([Parameter("late_burst", value=0)], "late_burst must be >= 1"),
+            ([Parameter("command_delay", value=-1)], "'command_delay' must be >= 0"),
+            ([Parameter("late_probability", value=1.5)], "'late_probability' must be >= 0, < 1"),
+            ([Parameter("late_burst", value=0)], "'late_burst' must be >= 1"),
             ([Parameter("mode", value="realtime"), Parameter("command_delay", value=1)],
              "in realtime the machine's own timing applies"),
+            ([Parameter("max_command", value=-1.0)], "'max_command' must be > 0, got -1"),
+            ([Parameter("command_timeout", value=float("nan"))], "'command_timeout' must be finite"),
+            ([Parameter("duration", value=-5.0)], "'duration' must be >= 0"),
+            ([Parameter("disturbance_topic.hold", value=-1.0)], "'disturbance_topic.hold' must be > 0"),
+            ([Parameter("disturbance.start", value=[1.0]), Parameter("disturbance.duration", value=[0.1]),
+              Parameter("disturbance.torque", value=[0.0, 5000.0])], "exceeds max_disturbance = 1000"),
         ]:
             with pytest.raises(ConfigError, match=msg):
                 RobotSim(context=ctx, parameter_overrides=overrides)

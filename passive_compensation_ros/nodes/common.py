@@ -6,14 +6,17 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import math
+import operator
 import os
+import re
 import signal
 import sys
 from array import array
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
@@ -124,6 +127,52 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
                           f"{got.value if got is not None else ''!r}") from None
 
 
+_BOUND = re.compile(r"^(>=|<=|>|<)\s*([-+]?[0-9.]+(?:e[-+]?[0-9]+)?)$")
+_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+
+
+def range_problem(name: str, constraints: str, v) -> str | None:
+    """Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1': the text declared with the parameter,
+    so what `ros2 param describe` shows is what is enforced), or None. Numbers must be finite; for an
+    array every element is checked."""
+    items = v if isinstance(v, (list, tuple)) else [v]
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            continue
+        if not math.isfinite(x):
+            return f"parameter '{name}' must be finite, got {x}"
+        for part in filter(None, (c.strip() for c in constraints.split(","))):
+            m = _BOUND.match(part)
+            if m and not _OPS[m.group(1)](x, float(m.group(2))):
+                return f"parameter '{name}' must be {constraints}, got {x:g}"
+    return None
+
+
+def enforce_declared_ranges(node) -> None:
+    """Check every declared parameter against its constraints now (start-up: ConfigError) and on every
+    later set (refused with the reason, before the node's own callback sees it). The last thing a
+    node's constructor does with its parameters."""
+    def problems(params):
+        for p in params:
+            if node.has_parameter(p.name):
+                why = range_problem(p.name, node.describe_parameter(p.name).additional_constraints, p.value)
+                if why:
+                    return why
+        return None
+
+    why = problems([node.get_parameter(n) for n in node._parameters])
+    if why:
+        raise ConfigError(why)
+
+    def on_set(params):
+        why = problems(params)
+        return SetParametersResult(successful=why is None, reason=why or "")
+
+    # rclpy runs the last registered callback first: call this after the node has added its own, so
+    # that a value out of range never reaches it.
+    node.add_on_set_parameters_callback(on_set)
+
+
 def value(node, name: str):
     """A parameter's value, arrays as lists."""
     v = node.get_parameter(name).value
@@ -232,7 +281,7 @@ def run(node_factory, args=None) -> int:
                 executor.spin_once(timeout_sec=0.1)
             if stop and node is not None:
                 node.get_logger().info(f"{stop[0]}: stopping")
-            return 0
+            return 1 if getattr(node, "failed", None) else 0
         except ExternalShutdownException:
             return 0
         finally:

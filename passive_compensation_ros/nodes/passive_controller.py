@@ -22,6 +22,7 @@ from ..control import DEFAULT_W_MIN, PassiveController, all_finite
 from ..fields import ConstantField, PotentialField
 from ..sampled import DEFAULT_MAX_SPEED_CHANGE, DEFAULTS as SAMPLED, SampledPassiveController
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
+                     enforce_declared_ranges,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
@@ -128,6 +129,7 @@ class PassiveControllerNode(Node):
         except ValueError as exc:
             raise ConfigError(f"parameter {exc}") from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        enforce_declared_ranges(self)
 
         self.publish_energy = value(self, "publish_energy")
         self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)

@@ -26,8 +26,10 @@ from std_msgs.msg import Float64MultiArray
 
 from .. import scenario
 from ..channel import CommandChannel
+from ..control import all_finite
 from ..integration import RK4Integrator
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
+                     enforce_declared_ranges,
                      declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
 
 
@@ -50,6 +52,8 @@ class RobotSim(Node):
                 "zero torque", read_only=True, constraints="> 0")
         declare(self, "max_command", 1000.0, "commands with any |tau_i| above this [N m] are refused (zero torque "
                 "applied)", read_only=True, constraints="> 0")
+        declare(self, "max_disturbance", 0.0, "external torques (scripted or on 'disturbance') with any |tau_i| "
+                "above this [N m] are refused; 0 = max_command", read_only=True, constraints=">= 0")
         declare(self, "disturbance.start", [], "scripted pulses: start times [s]", read_only=True, array_of=float)
         declare(self, "disturbance.duration", [], "scripted pulses: durations [s]", read_only=True, array_of=float)
         declare(self, "disturbance.torque", [], "scripted pulses: n torques per pulse, concatenated [N m]",
@@ -75,6 +79,7 @@ class RobotSim(Node):
                 constraints="> 0")
         check_no_unknown_parameters(self)
 
+        enforce_declared_ranges(self)
         self.model = model_from_parameters(self)
         n = self.n = self.model.n
         try:
@@ -92,6 +97,7 @@ class RobotSim(Node):
         self.duration = value(self, "duration")
         self.steps_total = int(round(self.duration * self.rate_hz)) if self.duration > 0 else None
         self.max_command = value(self, "max_command")
+        self.max_disturbance = value(self, "max_disturbance") or self.max_command
         self.pulses = self._pulses_from_parameters()
         try:
             self.integrator = RK4Integrator(self.model, self.dt, value(self, "substeps"))
@@ -110,7 +116,8 @@ class RobotSim(Node):
         self.topic_disturbance_until = -1  # sample index until which it acts (exclusive)
         self.waiting_since = None         # lockstep: wall time the pending state was published
         self.finished = Future()
-        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0}
+        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0, "disturbances_refused": 0}
+        self.failed = None                # why the sim stopped before its duration (its own state went bad)
         # realtime: was the last state answered before the next tick, and how fast (wall)
         self.state_wall = None
         self.answered = True
@@ -147,6 +154,10 @@ class RobotSim(Node):
             pulses = scenario.pulses_from_params(params, self.n)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
+        for i, (_, _, tau) in enumerate(pulses):
+            if np.abs(tau).max() > self.max_disturbance:
+                raise ConfigError(f"disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = "
+                                  f"{self.max_disturbance:g} N m")
         # Active on the steps whose start t_k lies in [start, start + duration): sample indices.
         return [(int(np.ceil(s * self.rate_hz - 1e-6)), int(np.ceil((s + d) * self.rate_hz - 1e-6)), tau)
                 for s, d, tau in pulses]
@@ -193,7 +204,10 @@ class RobotSim(Node):
             return
         try:
             tau = finite_array("disturbance", msg.data, self.n)
+            if np.abs(tau).max() > self.max_disturbance:
+                raise ValueError(f"disturbance {tau.tolist()} exceeds max_disturbance = {self.max_disturbance:g} N m")
         except ValueError as exc:
+            self.stats["disturbances_refused"] += 1
             self.get_logger().error(f"refused: {exc}", throttle_duration_sec=1.0)
             return
         self.topic_disturbance = tau
@@ -260,7 +274,12 @@ class RobotSim(Node):
             return
         self.waiting_since = None
         tau_e = self.external_torque(self.k)
-        self.q, self.qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
+        q, qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
+        if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
+            return self._fail(f"the state went non-finite over the step from t = {self.k * self.dt:.6f} s (q = "
+                              f"{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = "
+                              f"{None if tau_e is None else tau_e.tolist()}); nothing more is published")
+        self.q, self.qdot = q, qdot
         self.applied = tau
         self.k += 1
         self.stats["steps"] += 1
@@ -275,8 +294,19 @@ class RobotSim(Node):
                 self._tick_timer.cancel()
             self._write_report()
 
+    def _fail(self, why: str):
+        """Stop stepping for good, say why once, and finish (the console script then exits 1)."""
+        self.failed = why
+        self.get_logger().error(f"stopped: {why}")
+        if self.mode == "realtime":
+            self._tick_timer.cancel()
+        self.finished.set_result(False)
+        self._write_report()
+
     def report(self) -> dict:
         out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
+        if self.failed:
+            out["failed"] = self.failed
         if self.channel.active:
             out.update(held=self.channel.stats["held"], overwritten=self.channel.stats["overwritten"])
         if self.mode == "realtime" and self.stats["steps"]:

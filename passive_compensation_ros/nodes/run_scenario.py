@@ -96,9 +96,11 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
                         ("/joint_states", "/effort_controller/commands", "/passive_controller/energy"))
                     and {"passive_controller", "robot_sim"} <= rec.parameters_recorded)
 
-        if not _spin_until(executor, complete, 10):
+        if not sim.failed and not _spin_until(executor, complete, 10):
             say("  warning: the recording may lack the last messages or the parameters")
         rec.close()
+    if sim.failed:
+        raise RunFailed(f"robot_sim {sim.failed}; the recording up to then is {bag_path}")
 
     run_ = runs.load(bag_path)
     s = analysis.series(run_)
@@ -119,6 +121,10 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
 
 
 
+class RunFailed(RuntimeError):
+    """The run could not go on (the sim's state went bad, the loop did not close); exit status 1."""
+
+
 def _spin_loop(executor, sim, say, name, sim_p, t_wall):
     """Spin until the sim's duration is reached, with a progress line every 2 s."""
     last_report = t_wall
@@ -131,7 +137,7 @@ def _spin_loop(executor, sim, say, name, sim_p, t_wall):
             say(f"  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p['duration']:g} s "
                 f"({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real time)")
         if sim.stats["timeouts"] > 10:
-            raise RuntimeError("the loop is not closing (more than 10 lockstep timeouts)")
+            raise RunFailed("the loop is not closing (more than 10 lockstep timeouts)")
 
 
 def main(argv=None) -> int:
@@ -161,6 +167,9 @@ def main(argv=None) -> int:
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
             print(f"[ERROR] {exc}", file=sys.stderr)
             return 2
+        except RunFailed as exc:
+            print(f"[ERROR] {exc}", file=sys.stderr)
+            return 1
     return 0
 
 
