@@ -68,17 +68,21 @@ class PassiveControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__("passive_controller", **kwargs)
         declare_model_parameters(self)
-        declare(self, "beta", 1.5, "convergence gain of eq. (12); Theorem 2 needs beta > beta_0 (eq. 13)",
-                constraints="> 0")
+        # Ranges a physical system can mean: beyond them the law is numerically off or every state refused.
+        declare(self, "beta", 1.5, "convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)",
+                constraints="> 0, <= 1e4")
         declare(self, "field.type", "constant", "'constant' (eq. 12 with w = field.w) or 'potential' (eq. 14, "
                 "w = g^-1 dU)")
-        declare(self, "field.w", [1.0, -2.0], "constant field w, one entry per joint, nonzero", array_of=float)
-        declare(self, "potential.target", [0.0, 1.0], "task-space minimum of U [m] (tip x, y)", array_of=float)
-        declare(self, "potential.mu", 1.0, "Hessian of U at the minimum = mu g (Section V)", constraints="> 0")
+        declare(self, "field.w", [1.0, -2.0], "constant field w, one entry per joint, nonzero [rad/s]",
+                array_of=float, constraints=">= -1e3, <= 1e3")
+        declare(self, "potential.target", [0.0, 1.0], "task-space minimum of U [m] (tip x, y)", array_of=float,
+                constraints=">= -1e3, <= 1e3")
+        declare(self, "potential.mu", 1.0, "Hessian of U at the minimum = mu g (Section V) [1/s^2]",
+                constraints="> 0, <= 1e6")
         declare(self, "w_min", DEFAULT_W_MIN, "|w| below which tau_a is switched off (paper footnote 1)",
-                constraints=">= 0")
+                constraints=">= 0, <= 1e3")
         declare(self, "torque_limit", 0.0, "max |tau_i| [N m], 0 = off; scales the whole vector (keeps power "
-                "continuity)", constraints=">= 0")
+                "continuity)", constraints=">= 0, <= 1e6")
         declare(self, "enabled", True, "false: tau_a off, only -dU (and gravity compensation) commanded")
         declare(self, "joints", [], "command order (the effort controller's joints); [] = the model's joints",
                 read_only=True, array_of=str)
@@ -132,6 +136,7 @@ class PassiveControllerNode(Node):
         enforce_declared_ranges(self)
 
         self.publish_energy = value(self, "publish_energy")
+        self.beta0_seen, self.beta_warned = 0.0, False
         self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
         self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
         self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
@@ -202,6 +207,9 @@ class PassiveControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.sampled.controller = ctrl
         self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
+        if "beta" in changes:
+            self.beta_warned = False              # a new beta is judged again
+            self._check_beta(ctrl.beta, math.nan)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ the loop
@@ -290,10 +298,21 @@ class PassiveControllerNode(Node):
         if self.publish_energy:
             self._publish_energy(s, stamp, q, qdot, out)
 
+    def _check_beta(self, beta: float, beta0: float) -> None:
+        """Theorem 2 needs beta > beta_0(q) along the motion: say so once when beta is below the largest
+        beta_0 seen (the law stays passive; p may then grow)."""
+        if math.isfinite(beta0):
+            self.beta0_seen = max(self.beta0_seen, beta0)
+        if beta < self.beta0_seen and not self.beta_warned:
+            self.beta_warned = True
+            self.get_logger().warning(f"beta = {beta:g} is below beta_0 = {self.beta0_seen:.3g} seen along the motion "
+                                      "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed")
+
     def _publish_energy(self, s, stamp_ns, q, qdot, out):
         ctrl, at = s.controller, out.state          # the sample's own state (the law may be at the midpoint)
         e = ctrl.energies(q, qdot, at)
         beta0 = ctrl.beta0(q, at)
+        self._check_beta(ctrl.beta, beta0)
         self.energy.data = array("d", [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
                             float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, at.w_norm,
                             float(out.law.switched_off), float(out.law.limited), float(ctrl.enabled),
