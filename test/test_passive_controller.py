@@ -127,6 +127,8 @@ def test_live_parameter_changes_through_the_service():
         k = len(col.msgs["passive_controller/energy"])
         assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
         assert col.msgs["passive_controller/energy"][-1].data[F["beta"]] == 0.8
+        # 0.8 < beta_0 = 1.21 (its sup for this field): Theorem 2 no longer applies, said once.
+        assert ctl.beta_warned and ctl.beta0_seen > 0.8
         (r,) = set_params(ex, setter, [Parameter("field.w", value=[2.0, -1.0])])
         assert r.successful and ctl.controller.field.vector.tolist() == [2.0, -1.0]
         (r,) = set_params(ex, setter, [Parameter("field.type", value="potential")])
@@ -134,12 +136,17 @@ def test_live_parameter_changes_through_the_service():
 
         # Refused, with a reason a person understands; the node keeps running on its last good values.
         refused = {
-            "beta": (Parameter("beta", value=0.0), "beta must be a finite number > 0"),
-            "beta_nan": (Parameter("beta", value=float("nan")), "beta must be finite"),
+            "beta": (Parameter("beta", value=0.0), "'beta' must be > 0, <= 1e4, got 0"),
+            "beta_nan": (Parameter("beta", value=float("nan")), "'beta' must be finite"),
+            # Huge finite values used to be accepted and quietly switch the law off or refuse every state.
+            "beta_huge": (Parameter("beta", value=1e308), "'beta' must be > 0, <= 1e4"),
+            "w_min_huge": (Parameter("w_min", value=1e308), "'w_min' must be >= 0, <= 1e3"),
+            "w_huge": (Parameter("field.w", value=[1e154, 1e154]), "'field.w' must be >= -1e3, <= 1e3"),
+            "mu_huge": (Parameter("potential.mu", value=1e308), "'potential.mu' must be > 0, <= 1e6"),
             "w_zero": (Parameter("field.w", value=[0.0, 0.0]), "field.w must be nonzero"),
             "type": (Parameter("field.type", value="spline"), "field.type must be 'constant' or 'potential'"),
             "target": (Parameter("potential.target", value=[5.0, 0.0]), "out of the arm's reach"),
-            "mu": (Parameter("potential.mu", value=-1.0), "potential.mu must be a finite number > 0"),
+            "mu": (Parameter("potential.mu", value=-1.0), "'potential.mu' must be > 0"),
             "model": (Parameter("model.link_masses", value=[2.0, 2.0]), "read-only"),
             "wrongtype": (Parameter("beta", value="fast"), "type"),
         }
@@ -164,8 +171,10 @@ def test_live_parameter_changes_through_the_service():
         assert np.abs(sim.applied).max() < 1e-6
 
         refused = {
-            "speed": (Parameter("energy_correction.max_speed_change", value=0.0), "(0, 1]"),
-            "speed2": (Parameter("energy_correction.max_speed_change", value=1.5), "(0, 1]"),
+            "speed": (Parameter("energy_correction.max_speed_change", value=0.0), "must be > 0, <= 1"),
+            "speed2": (Parameter("energy_correction.max_speed_change", value=1.5), "must be > 0, <= 1"),
+            "delay": (Parameter("energy_correction.assumed_delay", value=-1), "must be >= 0, <= 1000"),
+            "fallback": (Parameter("energy_correction.fallback_error", value=0.0), "must be > 0"),
             "period": (Parameter("energy_correction.period", value=-1.0), ">= 0"),
         }
         for key, (param, reason) in refused.items():

@@ -135,7 +135,7 @@ def range_problem(name: str, constraints: str, v) -> str | None:
     """Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1': the text declared with the parameter,
     so what `ros2 param describe` shows is what is enforced), or None. Numbers must be finite; for an
     array every element is checked."""
-    items = v if isinstance(v, (list, tuple)) else [v]
+    items = [v] if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") else list(v)
     for x in items:
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             continue
