@@ -127,8 +127,9 @@ def test_live_parameter_changes_through_the_service():
         k = len(col.msgs["passive_controller/energy"])
         assert spin_until(ex, lambda: len(col.msgs["passive_controller/energy"]) > k + 5, 10)
         assert col.msgs["passive_controller/energy"][-1].data[F["beta"]] == 0.8
-        # 0.8 < beta_0 = 1.21 (its sup for this field): Theorem 2 no longer applies, said once.
-        assert ctl.beta_warned and ctl.beta0_seen > 0.8
+        # 0.8 < sup beta_0 = 1.21 for this field: once the motion shows a beta_0 above it, Theorem 2 no longer
+        # applies, said once.
+        assert spin_until(ex, lambda: ctl.beta_warned, 10) and ctl.beta0_seen > 0.8
         (r,) = set_params(ex, setter, [Parameter("field.w", value=[2.0, -1.0])])
         assert r.successful and ctl.controller.field.vector.tolist() == [2.0, -1.0]
         (r,) = set_params(ex, setter, [Parameter("field.type", value="potential")])
