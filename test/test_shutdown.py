@@ -79,3 +79,38 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
                         p.kill()
                         p.communicate()
     assert not failures, failures
+
+
+def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
+    """SIGTERM or SIGINT to run_scenario at 10 random moments of its loop: each time it exits 0 without a
+    traceback and leaves an MCAP file that the official reader opens whole (summary and end magic) and
+    rosbags reads. Before: SIGTERM left "File end magic is invalid"; SIGINT a traceback and -2."""
+    from mcap.reader import make_reader
+    rosbags = pytest.importorskip("rosbags.rosbag2", reason="rosbags (pip install rosbags==0.11.9) cross-checks")
+    rng = random.Random("run_scenario-stop")
+    base = int(os.environ["ROS_DOMAIN_ID"])
+    for batch in range(5):
+        runs = []
+        for j in range(2):
+            i = 2 * batch + j
+            out = tmp_path / f"run{i}"
+            env = dict(os.environ, PYTHONUNBUFFERED="1")
+            p = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.run_scenario", FIG6,
+                                  "--out", str(out), "--no-figures", "--domain-id", str((base + 50 + i) % 100 + 1)],
+                                 env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)
+            runs.append((i, out, p, rng.choice([signal.SIGTERM, signal.SIGINT]), rng.uniform(0.0, 2.0)))
+        for i, out, p, sig, delay in runs:
+            _wait_running(p, "t = ")                # the first progress line: the loop is running
+            time.sleep(delay)
+            p.send_signal(sig)
+            text, _ = p.communicate(timeout=30)
+            assert p.returncode == 0 and "Traceback" not in text, (i, sig.name, p.returncode, text[-2000:])
+            assert "stopped" in text and "is complete" in text, text[-1000:]
+            path = out / "run.mcap"
+            with open(path, "rb") as f:
+                reader = make_reader(f)
+                summary = reader.get_summary()          # raises on a file without its end
+                assert summary is not None and summary.statistics.message_count > 0
+            with rosbags.Reader(path) as bag:
+                assert bag.message_count == summary.statistics.message_count

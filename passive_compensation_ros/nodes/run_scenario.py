@@ -19,7 +19,7 @@ import yaml
 from rclpy.parameter import Parameter
 
 from .. import analysis, runs, scenario
-from .common import ConfigError, frozen_heap, isolated_graph, parameters_from_dict
+from .common import ConfigError, frozen_heap, isolated_graph, parameters_from_dict, stop_signals
 
 
 def _spin_until(executor, predicate, timeout):
@@ -33,8 +33,11 @@ def _spin_until(executor, predicate, timeout):
 
 def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, duration: float | None = None,
         domain_id: int | None = None, figures: bool = True, quiet: bool = False,
-        overrides: dict | None = None) -> dict:
-    """Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML."""
+        overrides: dict | None = None, stop: list | None = None) -> dict:
+    """Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a
+    list that a signal handler appends to (common.stop_signals): the loop then ends early and the
+    recording is closed as a complete file, with no metrics or figures ({'stopped': ...})."""
+    stop = [] if stop is None else stop
     from .mcap_recorder import McapRecorder
     from .passive_controller import PassiveControllerNode
     from .robot_sim import RobotSim
@@ -74,10 +77,13 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         nodes += [ctl, rec]
         for n in nodes:
             executor.add_node(n)
-        if not _spin_until(executor, lambda: rec.ready(["effort_controller/commands", "passive_controller/energy"]),
-                           20):
-            raise RuntimeError("the recorder did not match the controller's topics within 20 s"
-                               + (f": {rec.problems}" if rec.problems else ""))
+        if not _spin_until(executor, lambda: stop or rec.ready(["effort_controller/commands",
+                                                                 "passive_controller/energy"]), 20):
+            raise RunFailed("the recorder did not match the controller's topics within 20 s"
+                            + (f": {rec.problems}" if rec.problems else ""))
+        if stop:
+            say(f"{name}: {stop[0]} before the run started; {bag_path} is complete and empty")
+            return {"stopped": stop[0], "t": 0.0, "path": bag_path}
         # The recorder subscribes to joint_states and /clock, and its sim-time clock to /clock too.
         sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
             Parameter("wait_for_subscribers", value=2), Parameter("wait_for_clock_subscribers", value=2)])
@@ -85,7 +91,7 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         executor.add_node(sim)
         t_wall = time.monotonic()
         with frozen_heap():
-            _spin_loop(executor, sim, say, name, sim_p, t_wall)
+            _spin_loop(executor, sim, say, name, sim_p, t_wall, stop)
         wall = time.monotonic() - t_wall
         # Let the recorder take the last messages (the final state and its answer) and the nodes'
         # parameters, then finalise the file.
@@ -96,9 +102,15 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
                         ("/joint_states", "/effort_controller/commands", "/passive_controller/energy"))
                     and {"passive_controller", "robot_sim"} <= rec.parameters_recorded)
 
-        if not sim.failed and not _spin_until(executor, complete, 10):
+        if stop:
+            _spin_until(executor, lambda: False, 0.2)      # the messages on their way, then close
+        elif not sim.failed and not _spin_until(executor, complete, 10):
             say("  warning: the recording may lack the last messages or the parameters")
         rec.close()
+    if stop:
+        say(f"{name}: {stop[0]} at t = {sim.k / sim.rate_hz:.3f} s: stopped; {bag_path} is complete "
+            f"({rec.bag.count} messages)")
+        return {"stopped": stop[0], "t": sim.k / sim.rate_hz, "path": bag_path}
     if sim.failed:
         raise RunFailed(f"robot_sim {sim.failed}; the recording up to then is {bag_path}")
 
@@ -125,11 +137,11 @@ class RunFailed(RuntimeError):
     """The run could not go on (the sim's state went bad, the loop did not close); exit status 1."""
 
 
-def _spin_loop(executor, sim, say, name, sim_p, t_wall):
-    """Spin until the sim's duration is reached, with a progress line every 2 s."""
+def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
+    """Spin until the sim's duration is reached (or a stop signal), with a progress line every 2 s."""
     last_report = t_wall
     total = sim.steps_total
-    while not sim.finished.done():
+    while not sim.finished.done() and not stop:
         executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
         if now - last_report > 2.0:
@@ -161,9 +173,16 @@ def main(argv=None) -> int:
         overrides.setdefault(node, {})[name] = yaml.safe_load(text)
     if a.out and len(a.config) > 1:
         ap.error("--out takes one scenario")
+    with stop_signals() as stop:           # SIGINT/SIGTERM: finish the file, exit 0
+        return _run_all(a, overrides, stop)
+
+
+def _run_all(a, overrides, stop) -> int:
     for cfg in a.config:
+        if stop:
+            break
         try:
-            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides)
+            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides, stop=stop)
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
             print(f"[ERROR] {exc}", file=sys.stderr)
             return 2
