@@ -38,6 +38,10 @@ def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
         (base.replace("beta: 1.5", "beta: fast"), "'beta' must be of type double"),
         (base.replace("beta: 1.5", "betta: 1.5"), "unknown parameter(s) for node 'passive_controller': betta"),
         (base.replace("rate_hz: 1000.0", "rate_hz: 1000.0\n    model:\n      urdf: /nope.urdf"), "URDF not found"),
+        # Before: ignored, and the run used beta = 1.5 instead of the file's 3.0.
+        (base.replace("passive_controller:", "passive_controler:").replace("beta: 1.5", "beta: 3.0"),
+         "node section 'passive_controler' is not a node of the run (robot_sim, passive_controller); did you "
+         "mean 'passive_controller'?"),
     ]:
         path = tmp_path / "s.yaml"
         path.write_text(bad)
@@ -55,3 +59,15 @@ def test_malformed_urdf_is_a_clear_error(tmp_path, capfd):
     assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures", "--duration", "0.1"]) == 2
     err = capfd.readouterr().err
     assert "cannot parse URDF" in err and "Traceback" not in err, err
+
+
+def test_a_wildcard_section_applies_to_every_node_as_in_ros(tmp_path):
+    """'/**:' is how a ROS params file addresses every node (also namespaced ones): both nodes get it."""
+    text = (ROOT / "config" / "fig6_lines.yaml").read_text() + \
+        "/**:\n  ros__parameters:\n    model:\n      link_masses: [2.0, 2.0]\n"
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    params = scenario.load(path)
+    run_scenario._check_sections(str(path), params)
+    assert params["robot_sim"]["model.link_masses"] == params["passive_controller"]["model.link_masses"] == [2.0, 2.0]
+    assert params["robot_sim"]["rate_hz"] == 1000.0 and params["passive_controller"]["beta"] == 1.5

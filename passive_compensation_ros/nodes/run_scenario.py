@@ -9,6 +9,7 @@ figures and metrics.json, and prints a metrics summary.
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import os
 import random
@@ -43,6 +44,7 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
     from .robot_sim import RobotSim
 
     params = scenario.load(config)
+    _check_sections(config, params)
     for node, values in (overrides or {}).items():
         if node not in ("robot_sim", "passive_controller"):
             raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
@@ -131,6 +133,23 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
     say(analysis.format_metrics(m))
     return m
 
+
+
+RUN_NODES = ("robot_sim", "passive_controller")
+
+
+def _check_sections(config: str, params: dict) -> None:
+    """Every node section of the file must be one the run starts ('/**' applies to all of them, as
+    in ROS): a misspelled one would otherwise be ignored and the run use the defaults."""
+    wildcard = params.pop("**", None)
+    for node in params:
+        if node not in RUN_NODES:
+            near = difflib.get_close_matches(node, RUN_NODES, n=1)
+            raise ConfigError(f"{config}: node section '{node}' is not a node of the run ({', '.join(RUN_NODES)})"
+                              + (f"; did you mean '{near[0]}'?" if near else ""))
+    if wildcard:
+        for node in RUN_NODES:
+            params[node] = dict(wildcard, **params.get(node, {}))
 
 
 class RunFailed(RuntimeError):
