@@ -228,6 +228,8 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
             (["joint1", "joint2"], [0.0], [0.0, 0.0]),                 # lengths disagree
             (["joint1", "elbow"], [0.0, 0.0], [0.0, 0.0]),             # unknown / missing joint
             (["joint1"], [0.0], [0.0]),
+            # More names than any robot has: refused at once, nothing cached (MAX_JOINT_NAMES = 10 000).
+            (["joint1", "joint2"] + [f"j{i}" for i in range(20_000)], [0.0] * 20_002, [0.0] * 20_002),
         ]
         for names, pos, vel in bad:
             src.send(names, pos, vel)
@@ -240,6 +242,7 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
         src.send(["joint1", "joint2"], list(q), list(v))
         spin_until(ex, lambda: ctl.stats["refused"] > len(bad), 5)
     assert ctl.stats["refused"] == len(bad) + 1
+    assert len(ctl._name_map[0]) <= 3                 # the 20 002-name layout was never cached
     assert len(src.commands) == 1
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 

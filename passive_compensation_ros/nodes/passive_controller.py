@@ -56,6 +56,9 @@ ENERGY_FIELDS = (
     "skipped",       # 1 if the interval that ended at this sample was left out of e as implausible
 )
 
+#: A JointState with more names than this is refused at once (no robot has that many joints).
+MAX_JOINT_NAMES = 10_000
+
 PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
                    "enabled")
 CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period",
@@ -231,7 +234,8 @@ class PassiveControllerNode(Node):
 
     def _refuse(self, problem: str):
         self.stats["refused"] += 1
-        self.get_logger().error(f"refused joint_states: {problem}; no command published", throttle_duration_sec=1.0)
+        self.get_logger().error(f"refused joint_states: {_short(problem)}; no command published",
+                                throttle_duration_sec=1.0)
 
     def _internal(self, problem: str):
         self.stats["internal"] += 1
@@ -247,6 +251,9 @@ class PassiveControllerNode(Node):
             self.get_logger().info(text)
 
     def _on_state(self, msg: JointState):
+        if len(msg.name) > MAX_JOINT_NAMES:
+            # Refused before anything is looked at or kept (a 1e6-name message was ~290 MB cached).
+            return self._refuse(f"joint_states has {len(msg.name)} names (more than {MAX_JOINT_NAMES})")
         idx = self._indices(msg.name)
         if isinstance(idx, str):
             return self._refuse(idx)
@@ -327,6 +334,12 @@ class PassiveControllerNode(Node):
             self.silent = True
             self.get_logger().warning(f"no joint_states for {self.state_timeout:g} s: not commanding until they "
                                       "resume")
+
+
+def _short(text: str, limit: int = 500) -> str:
+    """A log line stays a line: a refused message's contents are cut (a 1e6-name message was echoed
+    into one 10.9 MB line)."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text) - limit} more characters)"
 
 
 def _take(values, idx) -> np.ndarray:
