@@ -199,8 +199,7 @@ class Recording:
     corrupt one yields what precedes the damage: ``complete`` False and ``problem`` the reason."""
 
     def __init__(self, path: str):
-        from mcap.exceptions import McapError
-        from mcap.records import Channel, Message, Metadata, Schema
+        from mcap.records import Chunk
         from mcap.stream_reader import StreamReader
 
         if not os.path.isfile(path):
@@ -212,23 +211,57 @@ class Recording:
         self.metadata = {}      # name -> dict
         self.complete = False
         self.problem = ""
+        self.skipped = []       # (chunk start time [ns], end time [ns], why) of chunks that did not decode
+        self.expected = None    # the message count the file's statistics give, if they could be read
         try:
             with open(path, "rb") as f:
-                for record in StreamReader(f, skip_magic=False).records:
-                    if isinstance(record, Message):
-                        self.messages.append(record)
-                    elif isinstance(record, Schema):
-                        self.schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        self.channels[record.id] = record
-                    elif isinstance(record, Metadata):
-                        self.metadata[record.name] = dict(record.metadata)
-            self.complete = True
-        except (McapError, EOFError, ValueError, KeyError, OSError, struct.error) as exc:
+                size = os.fstat(f.fileno()).st_size
+                # record_size_limit: a flipped length field must not ask for more bytes than the file has.
+                for record in StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True,
+                                           record_size_limit=size).records:
+                    if isinstance(record, Chunk):
+                        self._chunk(record)
+                    else:
+                        self._record(record)
+            self.complete = not self.skipped
+            if self.skipped:
+                self.problem = f"{len(self.skipped)} corrupt chunk(s) skipped: {self.skipped[0][2]}"
+        except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes the reader raise
+            # (McapError, EOFError, struct.error, zstd/lz4 errors, MemoryError, OverflowError, ...): the
+            # records before the damage are kept, and the file is reported incomplete, never a crash.
             self.problem = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
         # A chunk that was only partly written is dropped whole by the reader: messages are in
         # completed chunks only. Keep log-time order (chunks are, records inside may not be).
         self.messages.sort(key=lambda m: m.log_time)
+
+    @property
+    def lost(self) -> int | None:
+        """Messages the file says it holds but that could not be read (None: the count is unknown)."""
+        return None if self.expected is None else max(0, self.expected - len(self.messages))
+
+    def _chunk(self, chunk) -> None:
+        from mcap.stream_reader import breakup_chunk
+        try:
+            records = list(breakup_chunk(chunk, validate_crc=True))
+        except Exception as exc:  # noqa: BLE001 - a corrupt chunk: skip it, say so, read on
+            self.skipped.append((chunk.message_start_time, chunk.message_end_time,
+                                 f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__))
+            return
+        for r in records:
+            self._record(r)
+
+    def _record(self, record) -> None:
+        from mcap.records import Channel, Message, Metadata, Schema, Statistics
+        if isinstance(record, Message):
+            self.messages.append(record)
+        elif isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Metadata):
+            self.metadata[record.name] = dict(record.metadata)
+        elif isinstance(record, Statistics):
+            self.expected = record.message_count
 
     def topic(self, channel_id: int) -> str:
         return self.channels[channel_id].topic

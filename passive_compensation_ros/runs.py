@@ -73,16 +73,27 @@ def load(path: str) -> Run:
     decoders = {}
     for cid, ch in rec.channels.items():
         run.types[ch.topic] = rec.type_name(cid)
+    bad = 0
     for m in rec.messages:
-        dec = decoders.get(m.channel_id)
-        if dec is None:
-            ch = rec.channels[m.channel_id]
-            dec = decoders[m.channel_id] = factory.decoder_for(ch.message_encoding, rec.schemas[ch.schema_id])
-        run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
+        # A damaged file may hold a message of an unknown channel, a schema that does not parse, or bytes
+        # that do not decode: each such message is counted and left out, never a crash.
+        try:
+            dec = decoders.get(m.channel_id)
+            if dec is None:
+                ch = rec.channels[m.channel_id]
+                dec = decoders[m.channel_id] = factory.decoder_for(ch.message_encoding, rec.schemas[ch.schema_id])
+            if dec is None:
+                raise LookupError("no decoder")
+            run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
+        except Exception:  # noqa: BLE001 - whatever the decoder raises on bytes it cannot read
+            bad += 1
+    if bad:
+        run.complete = False
+        run.problem = (run.problem + "; " if run.problem else "") + f"{bad} message(s) could not be decoded"
     for name, data in rec.metadata.items():
         if name.startswith("parameters/"):
             run.parameters[name.split("/", 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
     if not rec.complete:
         warnings.warn(f"{path}: recording is truncated or corrupt ({run.problem}); using the "
-                      f"{len(rec.messages)} messages before it", TruncatedRecording)
+                      f"{len(rec.messages) - bad} readable messages", TruncatedRecording)
     return run

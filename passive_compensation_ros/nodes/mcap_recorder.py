@@ -10,6 +10,8 @@ log_time (= publish_time) is the node's clock: with ``use_sim_time: true`` the s
 from __future__ import annotations
 
 import importlib
+import os
+import re
 
 import yaml
 from rclpy.clock import Clock, ClockType
@@ -18,16 +20,35 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..recording import BagWriter
+from ..recording import BagWriter, share_directories
 from .common import ConfigError, check_no_unknown_parameters, declare, run, value
 
 DEFAULT_TOPICS = ["joint_states", "effort_controller/commands", "passive_controller/energy", "disturbance",
                   "/clock", "/parameter_events"]
 
 
+_MSG_TYPE = re.compile(r"^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$")
+
+
 def message_class(type_name: str):
-    pkg, _, name = type_name.partition("/msg/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    """The Python class of an installed ROS message type 'pkg/msg/Type'; LookupError otherwise.
+
+    A recording's schema name decides nothing about what code runs: the name must be of ROS's form,
+    and ``pkg`` an installed interface package (its share/pkg/msg/Type.msg exists where rosidl put it:
+    AMENT_PREFIX_PATH or this interpreter's prefix) before ``pkg.msg`` is imported."""
+    m = _MSG_TYPE.match(type_name or "")
+    if m is None:
+        raise LookupError(f"'{type_name}' is not a ROS message type name (pkg/msg/Type)")
+    pkg, name = m.groups()
+    if not any(os.path.isfile(os.path.join(share, pkg, "msg", f"{name}.msg")) for share in share_directories()):
+        raise LookupError(f"{type_name} is not an installed message type")
+    try:
+        cls = getattr(importlib.import_module(f"{pkg}.msg"), name, None)
+    except ImportError as exc:
+        raise LookupError(f"{type_name}: its Python module does not import ({exc})") from None
+    if not (isinstance(cls, type) and hasattr(cls, "get_fields_and_field_types")):
+        raise LookupError(f"{type_name} is not a generated message class")
+    return cls
 
 
 class McapRecorder(Node):
@@ -73,7 +94,7 @@ class McapRecorder(Node):
                 offered = [i.qos_profile for i in infos]
                 type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
                 cid = self.bag.channel(topic, type_name, offered, type_hash)
-            except (ImportError, AttributeError, FileNotFoundError) as exc:
+            except (LookupError, FileNotFoundError) as exc:
                 self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
                 self.problems[topic] = f"{type_name}: {exc}"
                 self.subscribed[topic] = None

@@ -64,8 +64,9 @@ class McapReplay(Node):
         except FileNotFoundError as exc:
             raise ConfigError(str(exc)) from None
         if not rec.complete:
-            self.get_logger().warning(f"{rec.path} is truncated or corrupt ({rec.problem}): replaying the "
-                                      f"{len(rec.messages)} messages before the damage")
+            lost = f", {rec.lost} message(s) lost" if rec.lost else ""
+            self.get_logger().warning(f"{rec.path} is truncated or corrupt ({rec.problem}{lost}): replaying the "
+                                      f"{len(rec.messages)} readable messages")
         remap = {}
         for rule in value(self, "remap"):
             src, sep, dst = rule.partition(":=")
@@ -84,8 +85,8 @@ class McapReplay(Node):
                 continue
             try:
                 cls = message_class(rec.type_name(cid))
-            except (ImportError, AttributeError) as exc:
-                self.get_logger().warning(f"not replaying {topic}: type {rec.type_name(cid)} unknown ({exc})")
+            except LookupError as exc:
+                self.get_logger().warning(f"not replaying {topic!r}: {exc}")
                 continue
             self.publishers_by_channel[cid] = self.create_publisher(cls, remap.get(topic, topic),
                                                                     _offered_qos(ch.metadata))
