@@ -194,6 +194,33 @@ class BagWriter:
             self._file.close()
 
 
+def recover(src: str, dst: str) -> tuple[int, str]:
+    """Rewrite what is readable of ``src`` (a recording cut short by SIGKILL or a full disk, or a
+    damaged one) into ``dst``, a complete MCAP file (summary, statistics, end magic) that the official
+    reader and rosbags open: schemas, channels, metadata and every readable message, in log-time order.
+    Returns (messages written, what was wrong with ``src``, '' if nothing)."""
+    rec = Recording(src)
+    if os.path.abspath(src) == os.path.abspath(dst):
+        raise ValueError("recover writes a new file: give another output path")
+    with open(dst, "wb") as f:
+        writer = Writer(f, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library=f"passive_compensation_ros {__version__} (mcap-python, recovered)")
+        schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in rec.schemas.items()}
+        channel_ids = {}
+        for cid, ch in rec.channels.items():
+            channel_ids[cid] = writer.register_channel(ch.topic, ch.message_encoding, schema_ids.get(ch.schema_id, 0),
+                                                       dict(ch.metadata))
+        n = 0
+        for m in rec.messages:
+            if m.channel_id in channel_ids:
+                writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+                n += 1
+        for name, data in rec.metadata.items():
+            writer.add_metadata(name, data)
+        writer.finish()
+    return n, rec.problem
+
+
 class Recording:
     """Every record of an MCAP file, read front to back, so that a truncated file (hard kill) or a
     corrupt one yields what precedes the damage: ``complete`` False and ``problem`` the reason."""

@@ -165,6 +165,52 @@ def test_recorder_survives_kill(sig, tmp_path):
             assert make_reader(f).get_summary().statistics.message_count == len(k)
     else:
         assert not r.complete                            # no summary, but the chunks are there
+        # ... and `mcap_replay --recover` rewrites them as a complete file both readers open whole.
+        fixed = tmp_path / "fixed.mcap"
+        out = subprocess.run(_script("mcap_replay") + ["--recover", str(path), str(fixed)], capture_output=True,
+                             text=True, timeout=60)
+        assert out.returncode == 0 and f"{len(k)} messages recovered" in out.stdout, out.stdout + out.stderr
+        with open(fixed, "rb") as f:
+            assert make_reader(f).get_summary().statistics.message_count == len(k)
+        Reader = pytest.importorskip("rosbags.rosbag2", reason=ROSBAGS).Reader
+        with Reader(fixed) as bag:
+            assert bag.message_count == len(k)
+
+
+def test_a_full_disk_stops_the_recording_says_so_and_leaves_a_recoverable_file(tmp_path):
+    """Before: the recorder died with '[FATAL] ... [Errno 28] No space left on device' and two chained
+    tracebacks naming neither the file nor what was kept. The disk here is full after 64 KiB."""
+    import errno
+    from passive_compensation_ros.recording import recover
+    path = tmp_path / "full.mcap"
+    with ros_context() as (ctx, ex, nodes):
+        rec = McapRecorder(context=ctx, parameter_overrides=[
+            Parameter("path", value=str(path)), Parameter("chunk_size", value=4096),
+            Parameter("topics", value=["joint_states"])])
+        sink, room = rec.bag._file, [64 * 1024]
+        write = sink.write
+
+        def full(data):
+            if len(data) > room[0]:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            room[0] -= len(data)
+            return write(data)
+
+        sink.write = full
+        flood = Flood(ctx)
+        add(ex, nodes, rec, flood)
+        assert spin_until(ex, lambda: rec.ready(["joint_states"]), 30)
+        for _ in range(100):
+            flood.send(50)
+            spin_until(ex, lambda: False, 0.01)
+        assert rec.failed and str(path) in rec.failed and "No space left on device" in rec.failed
+        kept = rec.bag.count
+        assert 0 < kept < flood.k and all(s is None for s in rec.subscribed.values())
+    n, problem = recover(str(path), str(tmp_path / "fixed.mcap"))
+    # The write that failed may have come after the chunk holding its message was on disk: kept + 1.
+    assert problem and 0 < n <= kept + 1
+    with open(tmp_path / "fixed.mcap", "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count == n
 
 
 def JointState_position0(data: bytes) -> int:

@@ -68,6 +68,7 @@ class McapRecorder(Node):
                                  compression=value(self, "compression"))
         except (OSError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
+        self.failed = None        # why writing stopped (a full disk), else None
         self.wanted = {self.resolve_topic_name(t): t for t in value(self, "topics")}
         self.subscribed = {}
         self.problems = {}        # topic -> why it cannot be recorded
@@ -81,6 +82,8 @@ class McapRecorder(Node):
 
     # ------------------------------------------------------------------ topics
     def _discover(self):
+        if self.failed or self.bag.closed:
+            return
         types = dict(self.get_topic_names_and_types())
         for topic in self.wanted:
             if topic in self.subscribed or topic not in types:
@@ -94,7 +97,14 @@ class McapRecorder(Node):
                 offered = [i.qos_profile for i in infos]
                 type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
                 cid = self.bag.channel(topic, type_name, offered, type_hash)
-            except (LookupError, FileNotFoundError) as exc:
+            except OSError as exc:
+                if isinstance(exc, FileNotFoundError):      # no .msg definition found: not recordable
+                    self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
+                    self.problems[topic] = f"{type_name}: {exc}"
+                    self.subscribed[topic] = None
+                    continue
+                return self._write_failed(exc)
+            except LookupError as exc:
                 self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
                 self.problems[topic] = f"{type_name}: {exc}"
                 self.subscribed[topic] = None
@@ -117,10 +127,26 @@ class McapRecorder(Node):
 
     def _on_message(self, cid, data):
         # publish_time = log_time: the EventsExecutor does not pass the DDS source timestamp to Python.
-        if self.bag.closed:
+        if self.bag.closed or self.failed:
             return
         now = self.get_clock().now().nanoseconds
-        self.bag.write(cid, data, now, now)
+        try:
+            self.bag.write(cid, data, now, now)
+        except OSError as exc:
+            self._write_failed(exc)
+
+    def _write_failed(self, exc: OSError):
+        """A full disk (or any write error): stop recording, keep the process and the file, say which file,
+        what was kept and how to make it complete."""
+        self.failed = f"cannot write {self.bag.path}: {exc.strerror or exc}"
+        for sub in self.subscribed.values():
+            if sub is not None:
+                self.destroy_subscription(sub)
+        self.subscribed = {t: None for t in self.subscribed}
+        self.get_logger().error(
+            f"{self.failed} after {self.bag.count} messages; recording stopped. The completed chunks are "
+            f"readable; a complete file from them: mcap_replay --recover {self.bag.path} "
+            f"{os.path.splitext(self.bag.path)[0]}.recovered.mcap")
 
     def ready(self, topics) -> bool:
         """True once each of ``topics`` is subscribed and matched with its publishers."""
@@ -149,14 +175,24 @@ class McapRecorder(Node):
     def _got_values(self, node_name, names, fut):
         values = {n: yaml.safe_dump(_plain(parameter_value_to_python(v)), default_flow_style=True).strip()
                   for n, v in zip(names, fut.result().values)}
-        if not self.bag.closed:
-            self.bag.metadata(f"parameters/{node_name}", values)
+        if not self.bag.closed and not self.failed:
+            try:
+                self.bag.metadata(f"parameters/{node_name}", values)
+            except OSError as exc:
+                self._write_failed(exc)
         self.parameters_recorded.add(node_name)
         self.param_pending.pop(node_name, None)
 
     def close(self):
-        if not self.bag.closed:
+        if self.bag.closed:
+            return
+        try:
             self.bag.close()
+        except OSError as exc:
+            if not self.failed:
+                self._write_failed(exc)
+            return
+        if not self.failed:
             self.get_logger().info(f"closed {self.bag.path}: {self.bag.count} messages")
 
 

@@ -9,6 +9,7 @@ file replays what is readable, after a warning.
 
 from __future__ import annotations
 
+import sys
 import time
 
 import yaml
@@ -135,7 +136,30 @@ class McapReplay(Node):
                 self.finished.set_result(True)
 
 
+RECOVER_USAGE = "usage: mcap_replay --recover IN.mcap OUT.mcap"
+
+
+def recover_main(argv) -> int:
+    """``mcap_replay --recover IN OUT``: write the readable part of IN as a complete file OUT (no ROS)."""
+    from ..recording import recover
+    if len(argv) != 2:
+        print(RECOVER_USAGE, file=sys.stderr)
+        return 2
+    src, dst = argv
+    try:
+        n, problem = recover(src, dst)
+    except (OSError, ValueError) as exc:
+        print(f"[ERROR] {exc}", file=sys.stderr)
+        return 2
+    print(f"{dst}: {n} messages recovered from {src}" + (f" ({problem})" if problem else " (it was complete)"))
+    return 0
+
+
 def main(args=None):
+    argv = sys.argv[1:] if args is None else list(args)
+    if "--recover" in argv:
+        i = argv.index("--recover")
+        raise SystemExit(recover_main(argv[i + 1:]))
     raise SystemExit(run(McapReplay, args))
 
 
