@@ -24,6 +24,8 @@ import pinocchio as pin
 
 GRAVITY = np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0])
 _NO_GRAVITY = np.zeros(6)
+#: The torque bound [N m] of a model without URDF effort limits (the built-in benchmark arm).
+DEFAULT_TORQUE_LIMIT = 50.0
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,16 @@ class RobotModel:
         self.lower_limits = np.where(lo > -1e300, lo, -np.inf)
         self.upper_limits = np.where(hi < 1e300, hi, np.inf)
         self.has_position_limits = bool(np.isfinite(self.lower_limits).any() or np.isfinite(self.upper_limits).any())
+        eff = np.asarray(model.effortLimit)
+        self.effort_limits = np.where((eff > 0) & (eff < 1e300), eff, np.inf)
+
+    @property
+    def default_torque_limit(self) -> float:
+        """The controller's torque bound when none is given [N m]: the smallest effort limit of the URDF,
+        else DEFAULT_TORQUE_LIMIT (the benchmark arm: about 4x the largest torque of the paper's
+        scenarios at 1 kHz, 12 N m, and above plain hold's 44 N m at 100 Hz)."""
+        finite = self.effort_limits[np.isfinite(self.effort_limits)]
+        return float(finite.min()) if finite.size else DEFAULT_TORQUE_LIMIT
 
     # ------------------------------------------------------------------ construction
     @classmethod

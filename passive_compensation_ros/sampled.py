@@ -499,14 +499,12 @@ class SampledPassiveController:
         lo, hi = -lam_max, lam_max
         if ctrl.torque_limit is not None:
             # |tau_i + lambda (g qdot)_i| <= max(limit, |tau_i|): the correction never adds to an excess.
-            bound = np.maximum(ctrl.torque_limit, np.abs(tau))
-            nz = g_qdot != 0.0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                l1 = (-bound[nz] - tau[nz]) / g_qdot[nz]
-                l2 = (bound[nz] - tau[nz]) / g_qdot[nz]
-            if l1.size:
-                lo = max(lo, float(np.max(np.minimum(l1, l2))))
-                hi = min(hi, float(np.min(np.maximum(l1, l2))))
+            limit = ctrl.torque_limit
+            for t_i, g_i in zip(tl, g_qdot.tolist()):
+                if g_i != 0.0:
+                    bound = max(limit, abs(t_i))
+                    l1, l2 = (-bound - t_i) / g_i, (bound - t_i) / g_i
+                    lo, hi = max(lo, min(l1, l2)), min(hi, max(l1, l2))
         clipped = not (lo <= lam <= hi)
         return min(max(lam, lo), hi), clipped
 

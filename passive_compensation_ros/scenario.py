@@ -98,7 +98,8 @@ def controller_from_params(p: dict, model=None):
     else:
         fld = ConstantField(p.get("field.w", [1.0, -2.0]))
     return PassiveController(model or own, fld, p.get("beta", 1.5), w_min=p.get("w_min", DEFAULT_W_MIN),
-                             torque_limit=p.get("torque_limit", 0.0) or None, enabled=p.get("enabled", True))
+                             torque_limit=p.get("torque_limit", 0.0) or own.default_torque_limit,
+                             enabled=p.get("enabled", True))
 
 
 def pulses_from_params(p: dict, n: int):

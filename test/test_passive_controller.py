@@ -425,3 +425,20 @@ def test_a_wrapped_state_is_left_out_of_the_account_and_said_on_the_energy_topic
     assert np.abs(e[:, F["energy_error"]]).max() < 1e-7
     k = np.array(sim.energy)
     assert np.ptp(k) / k[0] < 1e-7
+
+
+def test_the_torque_is_bounded_by_default():
+    """Before: no bound by default, and a state with qdot = 1e5 gave a command of 9.7e8 N m. Now the
+    model's bound applies unless torque_limit is set: the built-in arm's stated 50 N m (its URDF says the
+    same), the smallest effort limit of another URDF."""
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx)
+        src = StatePublisher(ctx)
+        add(ex, nodes, ctl, src)
+        assert ctl.controller.torque_limit == 50.0
+        assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0 and
+                          ctl.cmd_pub.get_subscription_count() > 0, 10)
+        src.send(["joint1", "joint2"], list(FIG6_Q0), [1e5, -2e5])
+        assert spin_until(ex, lambda: len(src.commands) == 1, 5)
+    assert np.all(np.isfinite(src.commands[0])) and np.abs(src.commands[0]).max() <= 50.0 + 1e-9
+    assert RobotModel.from_urdf(str(ROOT / "urdf" / "two_link.urdf")).default_torque_limit == 50.0

@@ -82,19 +82,65 @@ class FakeController(Node):
 def test_bad_commands_are_refused_and_never_integrated(bad):
     with ros_context() as (ctx, ex, nodes):
         sim = RobotSim(context=ctx, parameter_overrides=[
-            Parameter("duration", value=0.05), Parameter("initial.qdot", value=[0.5, -0.3])])
+            Parameter("duration", value=0.05), Parameter("initial.qdot", value=[0.5, -0.3]),
+            Parameter("lockstep_timeout", value=0.05)])
         # Every other command is bad; the good ones are a small constant torque.
         fake = FakeController(ctx, lambda k: bad if k % 2 else [0.1, -0.1])
         col = Collector(ctx, {"joint_states": JointState})
         add(ex, nodes, sim, fake, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
         spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 51, 5)
-    assert sim.stats["rejected"] == 25 and sim.stats["steps"] == 50
+    # A refused command does not step the sim: the state waits for a good answer, here none comes, so
+    # lockstep_timeout steps it with zero torque. Valid ones are applied as sent.
+    assert sim.stats["rejected"] == 25 and sim.stats["timeouts"] == 25 and sim.stats["steps"] == 50
     eff = np.array([m.effort for m in col.msgs["joint_states"][1:]])
     assert np.all(np.isfinite([m.position + m.velocity for m in col.msgs["joint_states"]]))
-    # Refused commands are applied as zero torque, valid ones as sent.
     np.testing.assert_array_equal(eff[0::2], 0.0)
     np.testing.assert_array_equal(eff[1::2], np.tile([0.1, -0.1], (25, 1)))
+
+
+class Rogue(Node):
+    """Another commander on the sim's topic: a plausible torque, or a malformed one, at a fast rate."""
+
+    def __init__(self, ctx, data):
+        super().__init__("rogue", context=ctx)
+        self.pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+        self.msg = Float64MultiArray(data=data)
+        self.sent = 0
+        self.create_timer(0.0004, self._send)
+
+    def _send(self):
+        self.pub.publish(self.msg)
+        self.sent += 1
+
+
+@pytest.mark.parametrize("data", [[0.9, -0.9], [float("nan"), 0.0], [1.0]], ids=["plausible", "nan", "short"])
+def test_a_second_commander_never_reaches_the_plant(data):
+    """Before: in lockstep every rogue message stepped the sim (a plausible torque applied on 1 567 of
+    8 000 steps, silently); a malformed one was a zero-torque step. passive_controller's commands name the
+    state they answer, so the sim applies only those: the run is the offline loop to rounding, as
+    without the rogue, and the rogue's messages are counted and reported."""
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim", duration=0.5))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                         "passive_controller"))
+        col = Collector(ctx, {"joint_states": JointState})
+        add(ex, nodes, ctl, col)
+        assert spin_until(ex, lambda: ctl.cmd_pub.get_subscription_count() >= 0, 1)
+        add(ex, nodes, sim)
+        assert spin_until(ex, lambda: sim.k >= 10, 30)            # the controller's answers came first
+        rogue = Rogue(ctx, data)
+        add(ex, nodes, rogue)
+        assert spin_until(ex, lambda: sim.finished.done(), 60)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 501, 5)
+    assert rogue.sent > 100 and sim.stats["foreign"] + sim.stats["rejected"] > 50, (rogue.sent, sim.stats)
+    assert sim.stats["commanders"] == 2 and sim.stats["timeouts"] == 0
+    states = col.msgs["joint_states"]
+    arm = RobotModel.two_link()
+    law = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5))
+    t, Q, V, T = simulate(arm, law, states[0].position, states[0].velocity, 0.5, 1000.0)
+    np.testing.assert_allclose(np.array([m.position for m in states]), Q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array([m.effort for m in states])[1:], T[:-1], rtol=0, atol=1e-12)
 
 
 def test_lockstep_timeout_steps_with_zero_torque():
@@ -217,3 +263,21 @@ def test_bad_start_parameters_name_the_parameter():
         ]:
             with pytest.raises(ConfigError, match=msg):
                 RobotSim(context=ctx, parameter_overrides=overrides)
+
+
+def test_a_second_commander_is_ignored_in_realtime():
+    """Before: in realtime a plausible rogue torque was applied on 1 061 steps, silently."""
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
+            "fig6_lines", "robot_sim", mode="realtime", rate_hz=200.0, duration=1.0))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                         "passive_controller"))
+        col = Collector(ctx, {"joint_states": JointState})
+        add(ex, nodes, sim, ctl, col)
+        assert spin_until(ex, lambda: sim.k >= 10, 30)
+        rogue = Rogue(ctx, [0.9, -0.9])
+        add(ex, nodes, rogue)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 201, 5)
+    assert rogue.sent > 100 and sim.stats["foreign"] > 50, (rogue.sent, sim.stats)
+    assert not any(list(m.effort) == [0.9, -0.9] for m in col.msgs["joint_states"])

@@ -11,7 +11,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-10000" upper="10000" effort="1000" velocity="1000"/>
+    <limit lower="-10000" upper="10000" effort="50" velocity="1000"/>
   </joint>
   <link name="link1">
     <inertial>
@@ -29,7 +29,7 @@
     <child link="link2"/>
     <origin xyz="1.0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-10000" upper="10000" effort="1000" velocity="1000"/>
+    <limit lower="-10000" upper="10000" effort="50" velocity="1000"/>
   </joint>
   <link name="link2">
     <inertial>

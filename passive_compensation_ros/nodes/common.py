@@ -228,6 +228,29 @@ def as_float64_array(x: np.ndarray) -> array:
     return out
 
 
+#: A command names the state it answers in its layout label: "joints:joint1,joint2;answers:<stamp ns>".
+ANSWERS = ";answers:"
+
+
+def command_label(joints, stamp_ns: int) -> str:
+    return "joints:" + ",".join(joints) + f"{ANSWERS}{stamp_ns}"
+
+
+def answered_stamp(msg) -> int | None:
+    """The stamp [ns] of the state a command answers, from its layout label; None if it says none."""
+    dims = msg.layout.dim
+    if not dims:
+        return None
+    label = dims[0].label
+    i = label.rfind(ANSWERS)
+    if i < 0:
+        return None
+    try:
+        return int(label[i + len(ANSWERS):])
+    except ValueError:
+        return None
+
+
 def stamp_to_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 

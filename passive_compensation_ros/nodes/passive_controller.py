@@ -21,7 +21,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from ..control import DEFAULT_W_MIN, PassiveController, all_finite
 from ..fields import ConstantField, PotentialField
 from ..sampled import DEFAULT_MAX_SPEED_CHANGE, DEFAULTS as SAMPLED, SampledPassiveController
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, command_label,
+                     declare,
                      enforce_declared_ranges,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
@@ -84,8 +85,9 @@ class PassiveControllerNode(Node):
                 constraints="> 0, <= 1e6")
         declare(self, "w_min", DEFAULT_W_MIN, "|w| below which tau_a is switched off (paper footnote 1)",
                 constraints=">= 0, <= 1e3")
-        declare(self, "torque_limit", 0.0, "max |tau_i| [N m], 0 = off; scales the whole vector (keeps power "
-                "continuity)", constraints=">= 0, <= 1e6")
+        declare(self, "torque_limit", 0.0, "max |tau_i| [N m]; 0 = the model's: its smallest URDF effort limit, "
+                "or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)",
+                constraints=">= 0, <= 1e6")
         declare(self, "enabled", True, "false: tau_a off, only -dU (and gravity compensation) commanded")
         declare(self, "joints", [], "command order (the effort controller's joints); [] = the model's joints",
                 read_only=True, array_of=str)
@@ -144,8 +146,9 @@ class PassiveControllerNode(Node):
         self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
         self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
         self.cmd = Float64MultiArray()
-        self.cmd.layout.dim = [MultiArrayDimension(label="joints:" + ",".join(self.joints), size=len(self.joints),
+        self.cmd.layout.dim = [MultiArrayDimension(label=command_label(self.joints, 0), size=len(self.joints),
                                                    stride=len(self.joints))]
+        self.cmd_dim = self.cmd.layout.dim[0]
         self.energy = Float64MultiArray()
         self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=len(ENERGY_FIELDS),
                                                       stride=len(ENERGY_FIELDS))]
@@ -156,7 +159,9 @@ class PassiveControllerNode(Node):
         self.stats = {"commands": 0, "refused": 0, "internal": 0}
         self.create_timer(self.state_timeout / 2, self._watch_state)
         self.get_logger().info(f"{self.model.describe()}; field {self.controller.field!r}, beta = "
-                               f"{self.controller.beta:g}; commands in order {self.joints}")
+                               f"{self.controller.beta:g}, torque limit {self.controller.torque_limit:g} N m"
+                               + (" (the model's; raise it with torque_limit)" if not value(self, "torque_limit")
+                                  else "") + f"; commands in order {self.joints}")
 
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:
@@ -177,7 +182,8 @@ class PassiveControllerNode(Node):
                 field = potential
         # Every ValueError of the core names the parameter it is about (field.w, beta, ...).
         return PassiveController(self.model, field, p["beta"], w_min=p["w_min"],
-                                 torque_limit=p["torque_limit"] or None, enabled=p["enabled"])
+                                 torque_limit=p["torque_limit"] or self.model.default_torque_limit,
+                                 enabled=p["enabled"])
 
     def _correction_settings(self, changes: dict) -> dict:
         p = {name: changes[name] if name in changes else value(self, name) for name in CORRECTION_LIVE}
@@ -300,6 +306,7 @@ class PassiveControllerNode(Node):
         if not _finite(tau):             # the mode and the law check this; a last guard on the topic
             return self._internal(f"non-finite command {tau.tolist()}")
         self.cmd.data = as_float64_array(tau)
+        self.cmd_dim.label = command_label(self.joints, stamp)     # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
         self.stats["commands"] += 1
         if self.publish_energy:

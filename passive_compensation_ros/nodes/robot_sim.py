@@ -28,7 +28,8 @@ from .. import scenario
 from ..channel import CommandChannel
 from ..control import all_finite
 from ..integration import RK4Integrator
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, declare,
+from .common import (COMMAND_QOS, STATE_QOS, ConfigError, answered_stamp, as_float64_array,
+                     check_no_unknown_parameters, declare,
                      enforce_declared_ranges,
                      declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
 
@@ -116,7 +117,11 @@ class RobotSim(Node):
         self.topic_disturbance_until = -1  # sample index until which it acts (exclusive)
         self.waiting_since = None         # lockstep: wall time the pending state was published
         self.finished = Future()
-        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0, "disturbances_refused": 0}
+        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0, "disturbances_refused": 0, "foreign": 0,
+                      "commanders": 0}
+        self.tagged = None                # commands carry the stamp of the state they answer (decided by the first)
+        self.latest_answer = -1           # realtime: the stamp the newest applied command answered [ns]
+        self._commanders = []
         self.failed = None                # why the sim stopped before its duration (its own state went bad)
         # realtime: was the last state answered before the next tick, and how fast (wall)
         self.state_wall = None
@@ -139,6 +144,7 @@ class RobotSim(Node):
         else:
             self.command_timeout = value(self, "command_timeout")
         self._start_timer = self.create_timer(0.01, self._try_start)
+        self.create_timer(0.5, self._watch_commanders)
         self.get_logger().info(
             f"{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz"
             + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)"
@@ -174,14 +180,28 @@ class RobotSim(Node):
         return np.array(values), None
 
     def _on_command(self, msg: Float64MultiArray):
+        answers = answered_stamp(msg)
+        if not self._from_the_commander(answers):
+            self.stats["foreign"] += 1
+            self.get_logger().warning("command ignored: it answers no state this sim published (another "
+                                      "commander on the topic?)", throttle_duration_sec=1.0)
+            return
         tau, problem = self._check_command(msg.data)
         if problem is not None:
+            # Refused, and it costs the loop nothing: no step, the last good command stays (a rogue's
+            # malformed message used to be applied as a zero-torque step).
             self.stats["rejected"] += 1
-            self.get_logger().error(f"refused: {problem}; applying zero torque", throttle_duration_sec=1.0)
-            tau = np.zeros(self.n)
+            self.get_logger().error(f"refused: {problem}; ignored", throttle_duration_sec=1.0)
+            return
+        if self.tagged is None:
+            self.tagged = answers is not None      # the first good command decides the protocol
+            if self.tagged:
+                self.get_logger().info("commands carry the stamp of the state they answer: others are ignored")
         if self.mode == "realtime":
             now = time.monotonic()
             self.latest = (tau, now)     # before the start: the handshake (_try_start)
+            if answers is not None:
+                self.latest_answer = answers
             if not self.answered and self.state_wall is not None:
                 self.answered = True
                 self.latencies.append(now - self.state_wall)
@@ -189,6 +209,7 @@ class RobotSim(Node):
         if self.finished.done():
             return      # the answer to the final state
         if self.waiting_since is None:
+            self.stats["foreign"] += 1
             self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
                                       "ignored", throttle_duration_sec=1.0)
             return
@@ -196,6 +217,36 @@ class RobotSim(Node):
             self.channel.offer(self.k, tau)
             tau = self.channel.take(self.k)[0]
         self._step(tau)
+
+    def _from_the_commander(self, answers) -> bool:
+        """Is this command an answer of the loop's controller? Once the first good command carried the
+        stamp of the state it answers (passive_controller does), only such answers count: in lockstep to
+        the pending state, in realtime to a state published since the last one applied. rclpy gives a
+        subscriber no publisher identity per message, so the stamp is what tells a rogue apart."""
+        if not self.tagged:           # undecided, or a controller that does not say (any ros2_control one)
+            return True
+        if answers is None:
+            return False
+        if self.mode == "lockstep":
+            return self.waiting_since is not None and answers == self._stamp_ns(self.k)
+        return self.latest_answer <= answers <= self._stamp_ns(self.k)
+
+    def _stamp_ns(self, k: int) -> int:
+        return round(k * 1e9 / self.rate_hz)
+
+    def _watch_commanders(self):
+        """More than one publisher on the command topic is worth saying (once per change), by node and GID."""
+        infos = self.cmd_sub.get_publisher_count() > 1 and self.get_publishers_info_by_topic(
+            self.cmd_sub.topic_name)
+        pubs = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name} ({i.endpoint_gid})" for i in infos or ()})
+        self.stats["commanders"] = max(self.stats["commanders"], len(pubs) or self.cmd_sub.get_publisher_count())
+        if pubs != self._commanders:
+            self._commanders = pubs
+            if len(pubs) > 1:
+                how = ("only answers to its own states are applied" if self.tagged else
+                       "their commands cannot be told apart: run one controller per sim")
+                self.get_logger().warning(f"{len(pubs)} publishers on {self.cmd_sub.topic_name}: "
+                                          f"{', '.join(pubs)}; {how}")
 
     def _on_disturbance(self, msg: Float64MultiArray):
         if not value(self, "disturbance_topic.enabled"):
@@ -292,6 +343,7 @@ class RobotSim(Node):
             self.finished.set_result(True)
             if self.mode == "realtime":
                 self._tick_timer.cancel()
+            self._watch_commanders()
             self._write_report()
 
     def _fail(self, why: str):
