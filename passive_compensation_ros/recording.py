@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import re
-import struct
 import sys
 
 from mcap.writer import CompressionType, Writer

@@ -310,6 +310,9 @@ def test_bad_start_parameters_name_the_parameter(tmp_path):
             ([Parameter("joints", value=["joint1", "wrist"])], "'joints'"),
             ([Parameter("beta", value=[1.0])], "'beta' must be of type double"),
             ([Parameter("fiel.w", value=[1.0, 2.0])], "unknown parameter.*fiel.w"),
+            # Before: "parameter max_gap must be > 0", an internal name.
+            ([Parameter("state_timeout", value=-1.0)], "state_timeout must be > 0"),
+            ([Parameter("beta", value=1e308)], "'beta' must be > 0, <= 1e4"),
         ]:
             with pytest.raises(ConfigError, match=msg):
                 PassiveControllerNode(context=ctx, parameter_overrides=overrides)

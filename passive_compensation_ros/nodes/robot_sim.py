@@ -180,6 +180,8 @@ class RobotSim(Node):
         return np.array(values), None
 
     def _on_command(self, msg: Float64MultiArray):
+        if self.finished.done():
+            return      # the answer to the final state, or the run has stopped
         answers = answered_stamp(msg)
         if not self._from_the_commander(answers):
             self.stats["foreign"] += 1
@@ -206,8 +208,6 @@ class RobotSim(Node):
                 self.answered = True
                 self.latencies.append(now - self.state_wall)
             return
-        if self.finished.done():
-            return      # the answer to the final state
         if self.waiting_since is None:
             self.stats["foreign"] += 1
             self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
