@@ -52,3 +52,15 @@ class Collector(Node):
         self.msgs = {t: [] for t in topics}
         for topic, mtype in topics.items():
             self.create_subscription(mtype, topic, lambda m, t=topic: self.msgs[t].append(m), KEEP_EVERY_MESSAGE)
+
+
+def realtime_fig6(ctx, rate_hz=200.0, duration=1.0):
+    """robot_sim (realtime) + passive_controller on Fig. 6, and a collector of joint_states."""
+    from sensor_msgs.msg import JointState
+    from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+    from passive_compensation_ros.nodes.robot_sim import RobotSim
+    sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
+        "fig6_lines", "robot_sim", mode="realtime", rate_hz=rate_hz, duration=duration))
+    ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
+                                                                                     "passive_controller"))
+    return sim, ctl, Collector(ctx, {"joint_states": JointState})

@@ -20,7 +20,7 @@ from passive_compensation_ros import ConstantField, PassiveController, RobotMode
 from passive_compensation_ros.nodes.common import STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
-from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
+from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
 
 F = {name: i for i, name in enumerate(ENERGY_FIELDS)}
 
@@ -282,11 +282,7 @@ def test_no_state_means_no_command_and_one_report():
 def test_realtime_closed_loop():
     """robot_sim on its wall-clock timer (200 Hz) with the controller: the loop closes."""
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "robot_sim", mode="realtime", rate_hz=200.0, duration=1.0))
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
-                                                                                         "passive_controller"))
-        col = Collector(ctx, {"joint_states": JointState})
+        sim, ctl, col = realtime_fig6(ctx)
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
     eff = np.array([m.effort for m in col.msgs["joint_states"]])

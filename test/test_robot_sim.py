@@ -13,7 +13,7 @@ from passive_compensation_ros.channel import CommandChannel
 from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
-from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
+from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
 
 
 TIMING = {"command_delay": 2, "late_probability": 0.2, "late_burst": 5, "late_seed": 7}
@@ -177,36 +177,10 @@ def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
     np.testing.assert_array_equal(sim.applied, 0.0)   # no controller: zero torque
 
 
-def test_disturbance_topic_acts_for_a_bounded_time():
-    with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[
-            Parameter("duration", value=0.3), Parameter("disturbance_topic.hold", value=0.05)])
-        fake = FakeController(ctx, lambda k: [0.0, 0.0])
-        pub_node = Node("pusher", context=ctx)
-        pub = pub_node.create_publisher(Float64MultiArray, "disturbance", 10)
-        col = Collector(ctx, {"joint_states": JointState})
-        add(ex, nodes, sim, fake, pub_node, col)
-        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
-        pub.publish(Float64MultiArray(data=[1.0, 0.0]))
-        assert spin_until(ex, lambda: sim.finished.done(), 30)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 301, 5)
-    arm = RobotModel.two_link()
-    ek = np.array([arm.kinetic_energy(np.array(m.position), np.array(m.velocity)) for m in col.msgs["joint_states"]])
-    start = sim.topic_disturbance_until - 50
-    # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free motion:
-    # kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
-    assert np.all(ek[: start + 1] == 0.0)
-    assert np.all(np.diff(ek[start: start + 51]) > 0)
-    after = ek[start + 50:]
-    assert after[0] > 1e-4 and np.ptp(after) < 1e-10 * after[0]
-    # effort excludes the external torque (contract): the actuator applied zero throughout.
-    assert all(max(abs(x) for x in m.effort) == 0.0 for m in col.msgs["joint_states"])
-
-
-def _pushed(torque, **params):
+def _pushed(torque, duration=0.1, **params):
     """robot_sim in lockstep (zero-torque controller) that gets one 'disturbance' message at t = 10 ms."""
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[Parameter("duration", value=0.1)] + [
+        sim = RobotSim(context=ctx, parameter_overrides=[Parameter("duration", value=duration)] + [
             Parameter(k, value=v) for k, v in params.items()])
         fake = FakeController(ctx, lambda k: [0.0, 0.0])
         pub_node = Node("pusher", context=ctx)
@@ -216,8 +190,23 @@ def _pushed(torque, **params):
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
         pub.publish(Float64MultiArray(data=torque))
         assert spin_until(ex, lambda: sim.finished.done(), 30)
-        spin_until(ex, lambda: False, 0.2)
+        spin_until(ex, lambda: len(col.msgs["joint_states"]) > round(duration * 1000), 5)
     return sim, col.msgs["joint_states"]
+
+
+def test_disturbance_topic_acts_for_a_bounded_time():
+    sim, states = _pushed([1.0, 0.0], duration=0.3, **{"disturbance_topic.hold": 0.05})
+    arm = RobotModel.two_link()
+    ek = np.array([arm.kinetic_energy(np.array(m.position), np.array(m.velocity)) for m in states])
+    start = sim.topic_disturbance_until - 50
+    # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free motion:
+    # kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
+    assert np.all(ek[: start + 1] == 0.0)
+    assert np.all(np.diff(ek[start: start + 51]) > 0)
+    after = ek[start + 50:]
+    assert after[0] > 1e-4 and np.ptp(after) < 1e-10 * after[0]
+    # effort excludes the external torque (contract): the actuator applied zero throughout.
+    assert all(max(abs(x) for x in m.effort) == 0.0 for m in states)
 
 
 @pytest.mark.parametrize("torque", [[1e9, 0.0], [0.0, -1e300], [1001.0, 0.0]])
@@ -268,11 +257,7 @@ def test_bad_start_parameters_name_the_parameter():
 def test_a_second_commander_is_ignored_in_realtime():
     """Before: in realtime a plausible rogue torque was applied on 1 061 steps, silently."""
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "robot_sim", mode="realtime", rate_hz=200.0, duration=1.0))
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
-                                                                                         "passive_controller"))
-        col = Collector(ctx, {"joint_states": JointState})
+        sim, ctl, col = realtime_fig6(ctx)
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.k >= 10, 30)
         rogue = Rogue(ctx, [0.9, -0.9])
