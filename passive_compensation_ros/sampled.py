@@ -294,7 +294,7 @@ class SampledPassiveController:
         lam, clipped, steer = 0.0, False, 1.0
         if self.correct and not self.fallback and h is not None:
             try:
-                law, tau, lam, clipped, steer = self._plan(ctrl, q, qdot, metric, phi, h, D, H, K, accounted)
+                law, tau, lam, clipped, steer = self._plan(ctrl, q, qdot, metric, phi, h, D, K, accounted)
             except (FloatingPointError, ValueError) as exc:     # internal: the state itself was checked
                 self._trip(t, f"internal: the plan failed ({exc}); the account is reset", events, reset=True)
                 law = None
@@ -308,7 +308,7 @@ class SampledPassiveController:
         return SampledTerms(tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
                             skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events)
 
-    def _plan(self, ctrl, q, qdot, metric, phi, h, D, H, K, accounted):
+    def _plan(self, ctrl, q, qdot, metric, phi, h, D, K, accounted):
         """The law and the correction for the interval the command will be held over: it starts d h
         after the sample (d the median first-application age, at most D)."""
         prev = self._prev
