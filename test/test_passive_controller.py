@@ -441,3 +441,15 @@ def test_the_torque_is_bounded_by_default():
         assert spin_until(ex, lambda: len(src.commands) == 1, 5)
     assert np.all(np.isfinite(src.commands[0])) and np.abs(src.commands[0]).max() <= 50.0 + 1e-9
     assert RobotModel.from_urdf(str(ROOT / "urdf" / "two_link.urdf")).default_torque_limit == 50.0
+
+
+def test_the_energy_topic_follows_the_node_name():
+    """The contract's `passive_controller/energy` is the node's ~/energy: renamed (-r __node:=arm_ctl)
+    or namespaced, it moves with the node (before: always /passive_controller/energy)."""
+    with ros_context() as (ctx, ex, nodes):
+        plain = PassiveControllerNode(context=ctx)
+        renamed = PassiveControllerNode(context=ctx, cli_args=["--ros-args", "-r", "__node:=arm_ctl",
+                                                               "-r", "__ns:=/left"])
+        nodes += [plain, renamed]
+        assert plain.energy_pub.topic_name == "/passive_controller/energy"
+        assert renamed.energy_pub.topic_name == "/left/arm_ctl/energy"

@@ -143,7 +143,7 @@ class PassiveControllerNode(Node):
         self.publish_energy = value(self, "publish_energy")
         self.beta0_seen, self.beta_warned = 0.0, False
         self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
-        self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
+        self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)   # /<node name>/energy
         self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
         self.cmd = Float64MultiArray()
         self.cmd.layout.dim = [MultiArrayDimension(label=command_label(self.joints, 0), size=len(self.joints),
