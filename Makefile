@@ -20,12 +20,12 @@ $(STAMP):
 	touch $@
 
 demo: setup
-	$(VENV)/bin/run_scenario config/fig6_lines.yaml
+	$(VENV)/bin/run_scenario --force config/fig6_lines.yaml
 
 # All three paper scenarios; figures and metrics are copied into docs/ for the README.
 figures: setup
 	for s in fig6_lines fig7_potential fig8_mismatch; do \
-	  $(VENV)/bin/run_scenario config/$$s.yaml || exit 1; \
+	  $(VENV)/bin/run_scenario --force config/$$s.yaml || exit 1; \
 	  mkdir -p docs/$$s && cp runs/$$s/*.png runs/$$s/metrics.json docs/$$s/; \
 	done
 

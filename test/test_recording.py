@@ -216,3 +216,15 @@ def test_a_full_disk_stops_the_recording_says_so_and_leaves_a_recoverable_file(t
 def JointState_position0(data: bytes) -> int:
     from rclpy.serialization import deserialize_message
     return int(deserialize_message(data, JointState).position[0])
+
+
+def test_the_recorder_without_a_path_writes_under_runs(tmp_path, monkeypatch):
+    """Before: ./run.mcap in whatever folder it was started in (the repository root, not ignored by git)."""
+    monkeypatch.chdir(tmp_path)
+    with ros_context() as (ctx, ex, nodes):
+        rec = McapRecorder(context=ctx)
+        nodes.append(rec)
+        other = McapRecorder(context=ctx)          # the same second: a new name, never the first's file
+        nodes.append(other)
+        assert rec.bag.path.startswith(os.path.join("runs", "recording-")) and rec.bag.path.endswith(".mcap")
+        assert other.bag.path != rec.bag.path

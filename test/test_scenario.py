@@ -71,3 +71,28 @@ def test_a_wildcard_section_applies_to_every_node_as_in_ros(tmp_path):
     run_scenario._check_sections(str(path), params)
     assert params["robot_sim"]["model.link_masses"] == params["passive_controller"]["model.link_masses"] == [2.0, 2.0]
     assert params["robot_sim"]["rate_hz"] == 1000.0 and params["passive_controller"]["beta"] == 1.5
+
+
+@pytest.mark.parametrize("args, reason", [
+    (["--rate-hz", "-5"], "--rate-hz: must be a finite number > 0, got -5"),    # before: blamed energy_correction.period
+    (["--duration", "nan"], "--duration: must be a finite number > 0, got nan"),
+    (["--rate", "100"], "unrecognized arguments: --rate"),                       # before: taken as --rate-hz
+])
+def test_command_line_values_are_checked_as_themselves(tmp_path, capsys, args, reason):
+    with pytest.raises(SystemExit) as exc:
+        run_scenario.main([str(ROOT / "config" / "fig6_lines.yaml"), "--out", str(tmp_path / "o"), *args])
+    assert exc.value.code == 2 and reason in capsys.readouterr().err
+
+
+def test_a_second_run_does_not_overwrite_the_first(tmp_path, capfd):
+    """Before: a second run replaced runs/<scenario>/ without a word. Now it goes to <folder>-2 and says
+    so; --force overwrites."""
+    cfg, out = str(ROOT / "config" / "fig6_lines.yaml"), tmp_path / "fig6"
+    base = [cfg, "--out", str(out), "--duration", "0.05", "--no-figures"]
+    assert run_scenario.main(base) == 0
+    first = (out / "run.mcap").stat().st_mtime_ns
+    assert run_scenario.main(base) == 0
+    assert f"{out} holds a run already: writing {out}-2" in capfd.readouterr().out
+    assert (out / "run.mcap").stat().st_mtime_ns == first and (tmp_path / "fig6-2" / "run.mcap").exists()
+    assert run_scenario.main(base + ["--force"]) == 0
+    assert (out / "run.mcap").stat().st_mtime_ns != first and not (tmp_path / "fig6-3").exists()

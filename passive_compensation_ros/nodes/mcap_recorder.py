@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import os
 import re
+import time
 
 import yaml
 from rclpy.clock import Clock, ClockType
@@ -51,10 +52,20 @@ def message_class(type_name: str):
     return cls
 
 
+def default_path(directory: str = "runs") -> str:
+    """runs/recording-YYYYmmdd-HHMMSS.mcap, with -2, -3, ... if that exists already."""
+    stem = os.path.join(directory, time.strftime("recording-%Y%m%d-%H%M%S"))
+    path, i = f"{stem}.mcap", 2
+    while os.path.exists(path):
+        path, i = f"{stem}-{i}.mcap", i + 1
+    return path
+
+
 class McapRecorder(Node):
     def __init__(self, **kwargs):
         super().__init__("mcap_recorder", **kwargs)
-        declare(self, "path", "run.mcap", "output MCAP file", read_only=True)
+        declare(self, "path", "", "output MCAP file; '' = runs/recording-<date>-<time>.mcap (an existing file is "
+                "never overwritten by the default)", read_only=True)
         declare(self, "topics", list(DEFAULT_TOPICS), "topics to record (relative names resolve in the node's "
                 "namespace)", read_only=True, array_of=str)
         declare(self, "compression", "zstd", "chunk compression: zstd, lz4 or none", read_only=True)
@@ -63,8 +74,9 @@ class McapRecorder(Node):
         declare(self, "record_parameters_of", ["robot_sim", "passive_controller"], "nodes whose parameters are "
                 "stored as metadata", read_only=True, array_of=str)
         check_no_unknown_parameters(self)
+        path = value(self, "path") or default_path()
         try:
-            self.bag = BagWriter(value(self, "path"), chunk_size=value(self, "chunk_size"),
+            self.bag = BagWriter(path, chunk_size=value(self, "chunk_size"),
                                  compression=value(self, "compression"))
         except (OSError, ValueError) as exc:
             raise ConfigError(str(exc)) from None

@@ -2,7 +2,7 @@
 lockstep (as fast as the loop allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the
 figures and metrics.json, and prints a metrics summary.
 
-  run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--rate-hz 1000] [--duration 20]
+  run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000] [--duration 20]
                [--set passive_controller:energy_correction.enabled=false]
 """
 
@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
+import math
 import os
 import random
 import sys
@@ -171,13 +172,35 @@ def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
             raise RunFailed("the loop is not closing (more than 10 lockstep timeouts)")
 
 
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return v
+
+
+def free_folder(path: str) -> str:
+    """``path`` if it holds no run yet, else the first of path-2, path-3, ... that does not exist."""
+    if not os.path.exists(os.path.join(path, "run.mcap")):
+        return path
+    i = 2
+    while os.path.exists(f"{path}-{i}"):
+        i += 1
+    return f"{path}-{i}"
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="run_scenario", description=__doc__,
+    ap = argparse.ArgumentParser(prog="run_scenario", description=__doc__, allow_abbrev=False,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("config", nargs="+", help="scenario YAML file(s), e.g. config/fig6_lines.yaml")
     ap.add_argument("--out", help="output folder (default runs/<scenario>; one scenario only)")
-    ap.add_argument("--rate-hz", type=float, help="override robot_sim.rate_hz")
-    ap.add_argument("--duration", type=float, help="override robot_sim.duration [s]")
+    ap.add_argument("--force", action="store_true", help="overwrite the output folder's run (default: a new "
+                    "numbered folder next to it)")
+    ap.add_argument("--rate-hz", type=_positive, help="override robot_sim.rate_hz")
+    ap.add_argument("--duration", type=_positive, help="override robot_sim.duration [s]")
     ap.add_argument("--domain-id", type=int, help="ROS domain id of the run (default: ROS_DOMAIN_ID or random)")
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME=VALUE",
                     help="override a parameter, e.g. passive_controller:energy_correction.enabled=false")
@@ -200,8 +223,14 @@ def _run_all(a, overrides, stop) -> int:
     for cfg in a.config:
         if stop:
             break
+        out = a.out or os.path.join("runs", os.path.splitext(os.path.basename(cfg))[0])
+        if not a.force:
+            free = free_folder(out)
+            if free != out:
+                print(f"{out} holds a run already: writing {free} (--force overwrites)", flush=True)
+                out = free
         try:
-            run(cfg, a.out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides, stop=stop)
+            run(cfg, out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides, stop=stop)
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
             print(f"[ERROR] {exc}", file=sys.stderr)
             return 2
