@@ -228,3 +228,13 @@ def test_the_recorder_without_a_path_writes_under_runs(tmp_path, monkeypatch):
         nodes.append(other)
         assert rec.bag.path.startswith(os.path.join("runs", "recording-")) and rec.bag.path.endswith(".mcap")
         assert other.bag.path != rec.bag.path
+
+
+def test_an_empty_list_on_the_command_line_empties_an_array_parameter(tmp_path):
+    """`-p record_parameters_of:=[]` arrives untyped: it used to crash the recorder at start-up
+    (ParameterUninitializedException, a traceback); it is the empty list."""
+    with ros_context() as (ctx, ex, nodes):
+        rec = McapRecorder(context=ctx, cli_args=["--ros-args", "-p", f"path:={tmp_path / 'e.mcap'}",
+                                                  "-p", "record_parameters_of:=[]"])
+        nodes.append(rec)
+        assert rec.param_clients == {}

@@ -107,8 +107,15 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
         elif ptype == Parameter.Type.DOUBLE_ARRAY and ov.type_ == Parameter.Type.INTEGER_ARRAY:
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value])
+    # `-p name:=[]` (or `name: []` in YAML) arrives untyped (NOT_SET) or as an empty byte array: for an
+    # array parameter that is the empty list, whatever its default.
+    empty_override = ov is not None and (ov.type_ == Parameter.Type.NOT_SET or
+                                         (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, "tolist"))
+                                         and len(ov.value) == 0)
+    if array_of is not None and empty_override:
+        overrides[name] = Parameter(name, value=[])
     try:
-        if array_of is not None and not default:
+        if array_of is not None and (not default or empty_override):
             # rclpy cannot hold a typed empty array ([] is a BYTE_ARRAY) and a type-only declaration
             # stays uninitialized, which breaks the get_parameters service (`ros2 param dump`). So an
             # empty-by-default array is dynamically typed, and value() checks its element type.
