@@ -384,7 +384,7 @@ def _realtime_run_recorded(name: str, rate: float, correction: bool, seconds: fl
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     params = scenario.load(cfg)
     sim_p = dict(params["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds, wait_for_subscribers=2)
-    pulses = scenario.pulses_from_params(sim_p, 2)
+    pulses = scenario.pulses_from_params(sim_p, scenario.model_from_params(sim_p).n)
     if pulses:
         sim_p["disturbance.start"] = [seconds / 2]
         pulses = [(seconds / 2, pulses[0][1], pulses[0][2])]
@@ -415,8 +415,8 @@ def _realtime_run_recorded(name: str, rate: float, correction: bool, seconds: fl
     E = np.array([(lambda e: e.total if law.field.has_potential else e.kinetic)(law.energies(q, v))
                   for q, v in zip(Q, V)])
     tau_e = np.zeros((len(t) - 1, sim.model.n))
-    for s0, d, tau in pulses:
-        tau_e[int(np.ceil(s0 * rate - 1e-6)):int(np.ceil((s0 + d) * rate - 1e-6))] = tau
+    for k0, k1, tau in scenario.pulse_steps(pulses, rate):
+        tau_e[k0:k1] = tau
     w = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", tau_e, np.diff(Q, axis=0)))])
     from .analysis import energy_deviation
     out = energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses])

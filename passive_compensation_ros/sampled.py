@@ -142,7 +142,8 @@ class SampledTerms:
         self.delay = delay                # D: the longest age of an applied command seen [samples]
         self.hold = hold                  # H: the most intervals a command was held after its first
         self.gain = gain                  # K = 1 / (D + 1): the part of e the plan removes per sample
-        self.events = events              # (level, text) for the log: 'warning' or 'info'
+        self.events = events              # (kind, text) for the log: 'skipped' (one per bad interval),
+                                          # 'warning' (a fallback) or 'info' (resumed)
         self._terms, self._at = terms, at    # at = (controller, its metric_terms at the sample)
 
     @property
@@ -212,6 +213,7 @@ class SampledPassiveController:
         self._first_ages = deque(maxlen=LEARNING_WINDOW)    # age at which each command was first applied
         self._max_age, self._max_held = _WindowMax(), _WindowMax()   # of late commands (age > 0)
         self._identified = deque(maxlen=100)                # recent intervals: effort matched a command?
+        self._n_identified = 0                              # how many of those did
         self._sent = deque(maxlen=COMMAND_MEMORY)           # (stamp of the state answered, tau as a list)
         self._peaks = deque(maxlen=COMMAND_MEMORY)          # max |tau_i| of each
         self._last_applied, self._first_age = None, 0
@@ -262,7 +264,7 @@ class SampledPassiveController:
         most intervals a command was applied after its first (0: none was held)."""
         d, held = self._max_age.value(t - self.hold_memory), self._max_held.value(t - self.hold_memory)
         ident = self._identified
-        if len(ident) >= 10 and 2 * sum(ident) < len(ident):
+        if len(ident) >= 10 and 2 * self._n_identified < len(ident):
             d = held = max(d, self.assumed_delay)      # the efforts do not tell: assume
         return d, held
 
@@ -353,7 +355,7 @@ class SampledPassiveController:
         if why is not None:
             self.stats["skipped"] += 1
             self._skipped_at.append(t)
-            events.append(("warning", f"interval [{prev.t:.6f}, {t:.6f}] s left out of the energy account: {why}"))
+            events.append(("skipped", f"interval [{prev.t:.6f}, {t:.6f}] s left out of the energy account: {why}"))
             return False, why
         dE = float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
         if not math.isfinite(dE):
@@ -395,11 +397,14 @@ class SampledPassiveController:
         else:
             tl = applied.tolist()
             j = next((tj for tj, s in reversed(self._sent) if s == tl), None)
+        ident = self._identified
+        if len(ident) == ident.maxlen:
+            self._n_identified -= ident[0]
+        ident.append(j is not None)
+        self._n_identified += j is not None
         if j is None:
-            self._identified.append(False)
             self.stats["unidentified"] += 1
             return
-        self._identified.append(True)
         self.stats["identified"] += 1
         age = max(0, round((t - j) / h) - 1) if h else 0
         if j != self._last_applied:

@@ -121,3 +121,10 @@ def pulses_from_params(p: dict, n: int):
                              "must be finite")
         pulses.append((float(s), float(d), tau))
     return pulses
+
+
+def pulse_steps(pulses, rate_hz: float):
+    """[(k0, k1, torque)]: a pulse acts on the steps k0 <= k < k1 whose start t_k = k / rate_hz lies in
+    [start, start + duration) (robot_sim's rule; 1e-6 of a step forgives rounding in the YAML)."""
+    import numpy as np
+    return [(int(np.ceil(s * rate_hz - 1e-6)), int(np.ceil((s + d) * rate_hz - 1e-6)), tau) for s, d, tau in pulses]

@@ -300,14 +300,14 @@ def test_realtime_closed_loop():
 def test_bad_start_parameters_name_the_parameter(tmp_path):
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [
-            ([Parameter("beta", value=-1.0)], "beta must be a finite number > 0"),
+            ([Parameter("beta", value=-1.0)], "'beta' must be > 0"),
             ([Parameter("field.w", value=[1.0])], "field.w has 1 entries but the model has 2"),
             ([Parameter("field.type", value="x")], "field.type must be"),
             ([Parameter("joints", value=["joint1", "wrist"])], "'joints'"),
             ([Parameter("beta", value=[1.0])], "'beta' must be of type double"),
             ([Parameter("fiel.w", value=[1.0, 2.0])], "unknown parameter.*fiel.w"),
             # Before: "parameter max_gap must be > 0", an internal name.
-            ([Parameter("state_timeout", value=-1.0)], "state_timeout must be > 0"),
+            ([Parameter("state_timeout", value=-1.0)], "'state_timeout' must be > 0"),
             ([Parameter("beta", value=1e308)], "'beta' must be > 0, <= 1e4"),
         ]:
             with pytest.raises(ConfigError, match=msg):

@@ -155,29 +155,36 @@ def range_problem(name: str, constraints: str, v) -> str | None:
     return None
 
 
-def enforce_declared_ranges(node) -> None:
-    """Check every declared parameter against its constraints now (start-up: ConfigError) and on every
-    later set (refused with the reason, before the node's own callback sees it). The last thing a
-    node's constructor does with its parameters."""
-    def problems(params):
-        for p in params:
-            if node.has_parameter(p.name):
-                why = range_problem(p.name, node.describe_parameter(p.name).additional_constraints, p.value)
-                if why:
-                    return why
-        return None
+def _range_problems(node, params) -> str | None:
+    for p in params:
+        if node.has_parameter(p.name):
+            why = range_problem(p.name, node.describe_parameter(p.name).additional_constraints, p.value)
+            if why:
+                return why
+    return None
 
-    why = problems([node.get_parameter(n) for n in node._parameters])
+
+def check_declared_ranges(node) -> None:
+    """Every declared parameter within its constraints at start-up, else a ConfigError naming it."""
+    why = _range_problems(node, [node.get_parameter(n) for n in node._parameters])
     if why:
         raise ConfigError(why)
 
+
+def guard_declared_ranges(node) -> None:
+    """Refuse every later set outside the constraints, with the reason, before the node's own callback
+    sees it: rclpy runs the last registered callback first, so call this after the node added its own."""
     def on_set(params):
-        why = problems(params)
+        why = _range_problems(node, params)
         return SetParametersResult(successful=why is None, reason=why or "")
 
-    # rclpy runs the last registered callback first: call this after the node has added its own, so
-    # that a value out of range never reaches it.
     node.add_on_set_parameters_callback(on_set)
+
+
+def enforce_declared_ranges(node) -> None:
+    """check_declared_ranges and guard_declared_ranges, for a node without a callback of its own."""
+    check_declared_ranges(node)
+    guard_declared_ranges(node)
 
 
 def value(node, name: str):
@@ -239,8 +246,9 @@ def as_float64_array(x: np.ndarray) -> array:
 ANSWERS = ";answers:"
 
 
-def command_label(joints, stamp_ns: int) -> str:
-    return "joints:" + ",".join(joints) + f"{ANSWERS}{stamp_ns}"
+def command_label(joints) -> str:
+    """The label of a command up to the answered stamp (append str(stamp_ns))."""
+    return "joints:" + ",".join(joints) + ANSWERS
 
 
 def answered_stamp(msg) -> int | None:

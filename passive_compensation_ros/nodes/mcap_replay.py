@@ -19,7 +19,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from ..recording import Recording
-from .common import ConfigError, check_no_unknown_parameters, declare, ns_to_stamp, run, value
+from .common import ConfigError, check_no_unknown_parameters, declare, enforce_declared_ranges, ns_to_stamp, run, value
 from .mcap_recorder import message_class
 
 
@@ -57,9 +57,8 @@ class McapReplay(Node):
         declare(self, "start_delay", 0.5, "wall seconds to wait for subscribers before the first message",
                 read_only=True, constraints=">= 0")
         check_no_unknown_parameters(self)
+        enforce_declared_ranges(self)
         self.rate = value(self, "rate")
-        if not self.rate > 0:
-            raise ConfigError(f"parameter 'rate' must be > 0, got {self.rate}")
         try:
             rec = Recording(value(self, "path"))
         except FileNotFoundError as exc:

@@ -23,7 +23,7 @@ from ..fields import ConstantField, PotentialField
 from ..sampled import DEFAULT_MAX_SPEED_CHANGE, DEFAULTS as SAMPLED, SampledPassiveController
 from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, command_label,
                      declare,
-                     enforce_declared_ranges,
+                     check_declared_ranges, guard_declared_ranges,
                      declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
@@ -118,6 +118,7 @@ class PassiveControllerNode(Node):
                 constraints=">= 0")
         declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
         check_no_unknown_parameters(self)
+        check_declared_ranges(self)
 
         self.model = model_from_parameters(self)
         self.joints = value(self, "joints") or list(self.model.joint_names)
@@ -130,15 +131,13 @@ class PassiveControllerNode(Node):
         self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
         self.state_timeout = value(self, "state_timeout")
         self.limit_tolerance = value(self, "joint_limit_tolerance")
-        if not self.limit_tolerance >= 0:
-            raise ConfigError(f"parameter 'joint_limit_tolerance' must be >= 0, got {self.limit_tolerance}")
         try:
             self.sampled = SampledPassiveController(self._build({}), max_gap=self.state_timeout,
                                                     **self._correction_settings({}))
         except ValueError as exc:
             raise ConfigError(f"parameter {exc}") from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        enforce_declared_ranges(self)
+        guard_declared_ranges(self)
 
         self.publish_energy = value(self, "publish_energy")
         self.beta0_seen, self.beta_warned = 0.0, False
@@ -146,9 +145,9 @@ class PassiveControllerNode(Node):
         self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)   # /<node name>/energy
         self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
         self.cmd = Float64MultiArray()
-        self.cmd.layout.dim = [MultiArrayDimension(label=command_label(self.joints, 0), size=len(self.joints),
+        self.cmd.layout.dim = [MultiArrayDimension(label=command_label(self.joints) + "0", size=len(self.joints),
                                                    stride=len(self.joints))]
-        self.cmd_dim = self.cmd.layout.dim[0]
+        self.cmd_dim, self.cmd_label = self.cmd.layout.dim[0], command_label(self.joints)
         self.energy = Float64MultiArray()
         self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=len(ENERGY_FIELDS),
                                                       stride=len(ENERGY_FIELDS))]
@@ -248,10 +247,10 @@ class PassiveControllerNode(Node):
         self.get_logger().error(f"internal error, not the input's: {problem}; no command published",
                                 throttle_duration_sec=1.0)
 
-    def _log_event(self, level: str, text: str):
-        if "left out" in text:           # one per bad interval: a rogue publisher makes many
+    def _log_event(self, kind: str, text: str):
+        if kind == "skipped":            # one per bad interval: a rogue publisher makes many
             self.get_logger().warning(text, throttle_duration_sec=1.0)
-        elif level == "warning":         # fallbacks: one per transition
+        elif kind == "warning":          # fallbacks: one per transition
             self.get_logger().warning(text)
         else:
             self.get_logger().info(text)
@@ -306,7 +305,7 @@ class PassiveControllerNode(Node):
         if not _finite(tau):             # the mode and the law check this; a last guard on the topic
             return self._internal(f"non-finite command {tau.tolist()}")
         self.cmd.data = as_float64_array(tau)
-        self.cmd_dim.label = command_label(self.joints, stamp)     # the state it answers: robot_sim checks
+        self.cmd_dim.label = self.cmd_label + str(stamp)     # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
         self.stats["commands"] += 1
         if self.publish_energy:

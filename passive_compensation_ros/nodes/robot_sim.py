@@ -89,8 +89,6 @@ class RobotSim(Node):
         except ValueError as exc:
             raise ConfigError(f"parameter {exc}") from None
         self.rate_hz = value(self, "rate_hz")
-        if not self.rate_hz > 0:
-            raise ConfigError(f"parameter 'rate_hz' must be > 0, got {self.rate_hz}")
         self.dt = 1.0 / self.rate_hz
         self.mode = value(self, "mode")
         if self.mode not in ("lockstep", "realtime"):
@@ -164,9 +162,7 @@ class RobotSim(Node):
             if np.abs(tau).max() > self.max_disturbance:
                 raise ConfigError(f"disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = "
                                   f"{self.max_disturbance:g} N m")
-        # Active on the steps whose start t_k lies in [start, start + duration): sample indices.
-        return [(int(np.ceil(s * self.rate_hz - 1e-6)), int(np.ceil((s + d) * self.rate_hz - 1e-6)), tau)
-                for s, d, tau in pulses]
+        return scenario.pulse_steps(pulses, self.rate_hz)
 
     # ------------------------------------------------------------------ inputs
     def _check_command(self, data):
