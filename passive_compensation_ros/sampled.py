@@ -81,6 +81,9 @@ several ticks the loop oscillates and grows (measured: kinetic energy 0.64 -> 11
   2 D + 3 samples (the mode is not keeping its promise), or when five intervals within a second were
   left out (the account cannot be trusted). It resumes, with a new account, after ``resume_after``
   seconds without a trip (doubled on each trip after the first, up to 64 times).
+- Lost states: the effort a state reports covers only the interval that ends at it. Over a gap the
+  intervals before held the last command or an older one, which only the lost states could tell;
+  the account takes the last one and adds the most that choice can miss to ``uncertainty`` [J].
 - What the account cannot see: an effort that is not what was applied (an interface that echoes
   the command while the drive applies it later). The mode is then no better than plain hold, and no
   worse (test_sampled_realtime).
@@ -207,6 +210,7 @@ class SampledPassiveController:
         self.configure(**dict(DEFAULTS, **settings))
         self.energy_error = 0.0
         self.max_energy_error = 0.0   # the most the robot ever held beyond the continuous law [J]
+        self.uncertainty = 0.0        # the most energy the account may have missed since it began [J]
         self._prev: _Sample | None = None
         self._steps = deque(maxlen=LEARNING_WINDOW)         # recent accounted stamp steps [s]
         self._median_step = None
@@ -367,8 +371,33 @@ class SampledPassiveController:
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
         self._learn_step(dt)
-        self._identify(t, tau if applied is not None else None)
+        j_before = self._last_applied
+        j = self._identify(t, tau if applied is not None else None)
+        if applied is not None and j_before is not None and j != j_before:
+            self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot, v, j_before, j)
         return True, None
+
+    def _gap_uncertainty(self, dt, tau, a, b, j_before, j) -> float:
+        """The most energy the account may have missed over a gap (states lost: dt spans m > 1
+        intervals). The effort covers the last interval only; each of the m - 1 before it held one of
+        the commands c from the one applied before the gap (j_before) to the last one's (j; any later
+        one if the effort matched none), which the lost states would have told. Taking tau for them misses (c - tau) . Delta q_i, with Delta q_i
+        = h qdot_i (qdot_i interpolated between the endpoint velocities a, b) up to |b - a| h per
+        joint (the velocity's change over the gap bounds its departure from the interpolation)."""
+        h = self.h
+        m = round(dt / h) if h else 1
+        cands = [c for tj, c in self._sent if j_before <= tj and (j is None or tj < j)]
+        if m <= 1 or not cands:
+            return 0.0
+        tl = tau.tolist()
+        dv = [abs(y - x) for x, y in zip(a, b)]
+        total = 0.0
+        for i in range(m - 1):
+            f = (i + 0.5) / m
+            vi = [x + f * (y - x) for x, y in zip(a, b)]
+            total += h * max(abs(sum((ci - ti) * wi for ci, ti, wi in zip(c, tl, vi)))
+                             + sum(abs(ci - ti) * di for ci, ti, di in zip(c, tl, dv)) for c in cands)
+        return total
 
     def _implausible(self, dt, q, v, prev, tau):
         """Why the interval cannot be what the states say, or None."""
@@ -390,7 +419,7 @@ class SampledPassiveController:
 
     def _identify(self, t: float, applied):
         """Which recent command the robot applied over the interval that ended at t, and how old it was
-        (applied None: our last command, on time)."""
+        (applied None: our last command, on time); returns the stamp it answered, None if none matched."""
         h = self.h
         if applied is None:
             j = self._sent[-1][0] if self._sent else None
@@ -404,7 +433,7 @@ class SampledPassiveController:
         self._n_identified += j is not None
         if j is None:
             self.stats["unidentified"] += 1
-            return
+            return None
         self.stats["identified"] += 1
         age = max(0, round((t - j) / h) - 1) if h else 0
         if j != self._last_applied:
@@ -413,6 +442,7 @@ class SampledPassiveController:
         if age > 0:
             self._max_age.add(t, age)
             self._max_held.add(t, age - self._first_age)    # intervals it was applied before this one
+        return j
 
     # ------------------------------------------------------------------ the supervisor
     def _supervise(self, t: float, energy: float, D: int, events) -> None:
@@ -431,14 +461,14 @@ class SampledPassiveController:
                        events)
         elif self.fallback and t >= self._fallback_until:
             self._fallback_until = None
-            self.energy_error = 0.0
+            self.energy_error = self.uncertainty = 0.0
             if self.correct:
                 events.append(("info", "energy mode resumed with a new account (plain hold's energy is not "
                                        "given back or taken out)"))
 
     def _trip(self, t: float, why: str, events, reset: bool = False) -> None:
         if reset:
-            self.energy_error = 0.0
+            self.energy_error = self.uncertainty = 0.0
         wait = self.resume_after * 2.0 ** min(self._trips, 6)
         if not self.fallback:
             self._trips += 1

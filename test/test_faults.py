@@ -199,13 +199,16 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # transient ...
     assert np.max(excess) < bound
     # ... and between losses the controller has given no net energy: back to ~1e-9 e0 (one interval's
-    # prediction error, ~h^3) unless the account itself missed something. It can, once: a command that came
-    # late (applied a step after its state) followed by lost states. The effort of the next state it gets
-    # covers only the last step, so (tau_late - tau_before) . dq of the first step is not seen: 1.6e-6 e0 in
-    # the one such event measured on an idle machine; with both cores busy elsewhere more commands come
-    # late, and up to 1.7e-5 e0 was missed so. Over the last second (no push) the median, bound 1e-4 e0
-    # (10x below the transient bound, 50x below plain hold); the last sample may still carry a loss's
-    # excess the run ended before correcting.
-    assert np.median(np.abs(w_ctl[t > duration - 1.0])) < 1e-4 * e0, ctl.sampled.stats
+    # prediction error, ~h^3) unless the account itself missed something. It can, over a gap of lost states:
+    # the effort of the state after the gap covers only its last interval, and the intervals before held that
+    # command or, if it came late, an older one. The account takes the last one and adds the most the choice
+    # can miss to `uncertainty`; what it missed must lie within that. Measured: missed 3e-9 .. 9e-6 e0 with two
+    # cores busy elsewhere, 9.2e-5 e0 once in CI, against an uncertainty of ~1.25e-3 e0. Over the last second
+    # (no push) the median, so that the last loss's excess, not yet corrected, does not count; 1e-6 e0 for the
+    # prediction error.
+    missed = np.median(np.abs(w_ctl[t > duration - 1.0]))
+    assert missed < ctl.sampled.uncertainty + 1e-6 * e0, (missed / e0, ctl.sampled.uncertainty / e0)
+    # The uncertainty is a bound worth having: below what plain hold puts in over the same run (5.4e-3 e0).
+    assert ctl.sampled.uncertainty < 5e-3 * e0, ctl.sampled.stats
     # Energy is not drained either (tau_a is workless).
     assert np.min(w_ctl) > -bound

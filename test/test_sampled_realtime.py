@@ -218,3 +218,32 @@ def test_an_effort_that_echoes_the_command_blinds_the_account_but_is_no_worse_th
     e0 = ek_plain[0]
     assert np.max(np.abs(ek_mode - e0)) <= np.max(np.abs(ek_plain - e0))
     assert np.all(np.abs(sent) < 2)              # 1.3 N m nominal: the correction never ran away
+
+
+@pytest.mark.parametrize("late", [False, True], ids=["on time", "late before each gap"])
+def test_what_a_gap_of_lost_states_may_hide_is_within_the_reported_uncertainty(late):
+    """Fig. 6 at 1 kHz for 2 s in lockstep, every fifth state lost (the controller never sees it). The
+    effort after the gap covers its last interval only; the first one held the gap's command (on time)
+    or, late, the one before it. The true energy error, summed from what was applied (a constant field,
+    no gravity: Phi = 0), equals the account to rounding when on time; late, the account misses
+    (c_old - c) . Delta q per gap, and that stays within ``uncertainty``, which is also not wildly
+    loose (measured: 0.97 of it missed, 4.0e-4 e0 over 400 gaps; on time 1e-18 e0)."""
+    arm = RobotModel.two_link()
+    s = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5), period=1e-3)
+    integ = RK4Integrator(arm, 1e-3)
+    q, v = FIG6_Q0.copy(), FIG6_QDOT0.copy()
+    cmd, old, effort, e_true = np.zeros(2), np.zeros(2), None, 0.0
+    for k in range(2000):                                 # the account ends at state 1999 (received)
+        if k % 5 != 1:                                    # state k reaches the controller
+            old, cmd = cmd, s.command(k * 1e-3, q, v, effort).tau
+        applied = old if (late and k % 5 == 0 and k > 0) else cmd
+        q1, v = integ.step(q, v, applied)
+        e_true += float(applied @ (q1 - q)) if k < 1999 else 0.0
+        q, effort = q1, applied
+    missed = abs(e_true - s.energy_error)
+    e0 = arm.kinetic_energy(FIG6_Q0, FIG6_QDOT0)
+    assert s.uncertainty > 0.0
+    if not late:
+        assert missed < 1e-12 * e0                        # float rounding of 2000 sums (1e-18 measured)
+    else:
+        assert 0.1 * s.uncertainty < missed <= s.uncertainty, (missed, s.uncertainty)

@@ -55,6 +55,7 @@ ENERGY_FIELDS = (
     "delay",         # D: the longest age of an applied command seen [samples]; the plan removes 1/(D+1) of e
     "hold",          # H: the most intervals a command was held after its first [samples]
     "skipped",       # 1 if the interval that ended at this sample was left out of e as implausible
+    "uncertainty",   # the most energy e may have missed over gaps of lost states since it began [J]
 )
 
 #: A JointState with more names than this is refused at once (no robot has that many joints).
@@ -331,7 +332,7 @@ class PassiveControllerNode(Node):
                             float(out.law.switched_off), float(out.law.limited), float(ctrl.enabled),
                             out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
                             float(s.correct), float(out.fallback), float(out.delay), float(out.hold),
-                            float(out.skipped is not None)])
+                            float(out.skipped is not None), s.uncertainty])
         self.energy_pub.publish(self.energy)
 
     def _watch_state(self):
