@@ -1,35 +1,36 @@
-import os
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
-package_name = "passive_compensation_ros"
+package_name = 'passive_compensation_ros'
 
 setup(
     name=package_name,
-    version="0.1.0",
-    packages=find_packages(exclude=["test"]),
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
     data_files=[
-        ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
-        (f"share/{package_name}", ["package.xml"]),
-        (os.path.join("share", package_name, "config"), glob("config/*.yaml")),
-        (os.path.join("share", package_name, "urdf"), glob("urdf/*.urdf")),
+        ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
+        (f'share/{package_name}', ['package.xml']),
+        (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
+        (os.path.join('share', package_name, 'urdf'), glob('urdf/*.urdf')),
     ],
-    install_requires=["setuptools"],
+    install_requires=['setuptools'],
     zip_safe=True,
-    maintainer="passive_compensation_ros maintainers",
-    maintainer_email="maintainers@passive-compensation-ros.invalid",
-    description="Passive compensation of nonlinear robot dynamics (Duindam et al. 2004) for ROS 2 Jazzy",
-    license="Apache-2.0",
-    tests_require=["pytest"],
+    maintainer='passive_compensation_ros maintainers',
+    maintainer_email='maintainers@passive-compensation-ros.invalid',
+    description='Passive compensation of nonlinear robot dynamics (Duindam et al. 2004) for ROS '
+    '2 Jazzy',
+    license='Apache-2.0',
+    tests_require=['pytest'],
     entry_points={
-        "console_scripts": [
-            "robot_sim = passive_compensation_ros.nodes.robot_sim:main",
-            "passive_controller = passive_compensation_ros.nodes.passive_controller:main",
-            "mcap_recorder = passive_compensation_ros.nodes.mcap_recorder:main",
-            "mcap_replay = passive_compensation_ros.nodes.mcap_replay:main",
-            "run_scenario = passive_compensation_ros.nodes.run_scenario:main",
-            "plot_run = passive_compensation_ros.plot_run:main",
+        'console_scripts': [
+            'robot_sim = passive_compensation_ros.nodes.robot_sim:main',
+            'passive_controller = passive_compensation_ros.nodes.passive_controller:main',
+            'mcap_recorder = passive_compensation_ros.nodes.mcap_recorder:main',
+            'mcap_replay = passive_compensation_ros.nodes.mcap_replay:main',
+            'run_scenario = passive_compensation_ros.nodes.run_scenario:main',
+            'plot_run = passive_compensation_ros.plot_run:main',
         ],
     },
 )

@@ -1,5 +1,9 @@
-"""passive_compensation_ros: Duindam, Stramigioli & Scherpen's passive curve-tracking controller
-(IEEE T-RA 2004) for ROS 2. This package root is ROS-free: it imports numpy and Pinocchio only."""
+"""
+passive_compensation_ros.
+
+Duindam, Stramigioli & Scherpen's passive curve-tracking controller (IEEE T-RA 2004) for ROS 2.
+This package root is ROS-free: it imports numpy and Pinocchio only.
+"""
 
 from .control import ControlTerms, Energies, PassiveController
 from .fields import ConstantField, CurveField, PotentialField
@@ -7,6 +11,17 @@ from .integration import RK4Integrator, simulate
 from .model import RobotModel
 from .sampled import SampledPassiveController, SampledTerms
 
-__all__ = ["RobotModel", "ConstantField", "CurveField", "PotentialField", "PassiveController",
-           "ControlTerms", "Energies", "RK4Integrator", "simulate", "SampledPassiveController", "SampledTerms"]
-__version__ = "0.1.0"
+__all__ = [
+    'RobotModel',
+    'ConstantField',
+    'CurveField',
+    'PotentialField',
+    'PassiveController',
+    'ControlTerms',
+    'Energies',
+    'RK4Integrator',
+    'simulate',
+    'SampledPassiveController',
+    'SampledTerms',
+]
+__version__ = '0.1.0'

@@ -1,5 +1,9 @@
-"""Metrics and figures of a recorded run (ROS-free). The figures follow the paper's Fig. 6-8: the tip
-path in the x-y plane with arm snapshots (upper panel) and the energies over time (lower panel)."""
+"""
+Metrics and figures of a recorded run (ROS-free).
+
+The figures follow the paper's Fig. 6-8: the tip path in the x-y plane with arm snapshots (upper
+panel) and the energies over time (lower panel).
+"""
 
 from __future__ import annotations
 
@@ -19,11 +23,15 @@ def _push_mask(t, pulses):
 
 def _rel_ptp(x):
     x = x[np.isfinite(x)]
-    return float(np.ptp(x) / abs(x[0])) if x.size and x[0] != 0 else float("nan")
+    return float(np.ptp(x) / abs(x[0])) if x.size and x[0] != 0 else float('nan')
 
 
 def tip_direction_deg(tip):
-    """atan2(y, x) modulo 180 deg: a line through the origin has one direction whichever side the tip is."""
+    """
+    atan2(y, x) modulo 180 deg.
+
+    a line through the origin has one direction whichever side the tip is.
+    """
     d = np.degrees(np.mod(np.arctan2(tip[:, 1], tip[:, 0]), math.pi))
     # Unwrap across 0/180 so that a line near the x axis does not look like a 180 deg spread.
     if d.size and np.ptp(d) > 90:
@@ -32,134 +40,186 @@ def tip_direction_deg(tip):
 
 
 def tip_direction_spreads(t, tip, windows=((5, 10), (18, 20))) -> dict:
-    """Spread [deg] of the tip's direction from the origin in each time window: ~0 on a straight line
-    through the origin (Fig. 6)."""
+    """
+    Spread [deg] of the tip's direction from the origin in each time window.
+
+    ~0 on a straight line through the origin (Fig. 6).
+    """
     d = tip_direction_deg(tip)
     out = {}
     for a, b in windows:
         m = (t >= a) & (t <= b)
         if m.any():
-            out[f"tip_direction_spread_deg_{a}_{b}"] = float(np.ptp(d[m]))
+            out[f'tip_direction_spread_deg_{a}_{b}'] = float(np.ptp(d[m]))
     return out
 
 
 def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
-    """The energy the paper promises constant, as relative peak-to-peak drift: U_k + U for a potential
-    field, else U_k; with pushes, U_k before the first and after the last, and the change they made."""
+    """
+    The energy the paper promises constant, as relative peak-to-peak drift.
+
+    U_k + U for a potential field, else U_k; with pushes, U_k before the first and after the
+    last, and the change they made.
+    """
     if pulses:
         t0 = min(p[0] for p in pulses)
         t1 = max(p[0] + p[1] for p in pulses)
         before, after = kinetic[t < t0], kinetic[t > t1 + 1e-9]
-        return {"kinetic_drift_before_push": _rel_ptp(before), "kinetic_drift_after_push": _rel_ptp(after),
-                "kinetic_change_by_push": float(after[0] - before[-1])}
+        return {
+            'kinetic_drift_before_push': _rel_ptp(before),
+            'kinetic_drift_after_push': _rel_ptp(after),
+            'kinetic_change_by_push': float(after[0] - before[-1]),
+        }
     if potential:
-        return {"total_energy_drift": _rel_ptp(total)}
-    return {"kinetic_drift": _rel_ptp(kinetic)}
+        return {'total_energy_drift': _rel_ptp(total)}
+    return {'kinetic_drift': _rel_ptp(kinetic)}
 
 
 def energy_deviation(t, energy, external_work, pulses) -> dict:
-    """How far the energy the controller keeps (U_k, or U_k + U) strays from what it should be: its
-    start value plus the work the environment did on the robot (``external_work``, cumulative, one per
-    sample: a push changes the energy, the controller must not). max |E - E_0 - W_ext| / E_0:
-    {'deviation'} without pushes, else {'deviation_before_push', 'deviation_after_push'}."""
+    """
+    How far the energy the controller keeps (U_k, or U_k + U) strays from what it should be.
+
+    its start value plus the work the environment did on the robot (``external_work``,
+    cumulative, one per sample: a push changes the energy, the controller must not). max |E -
+    E_0 - W_ext| / E_0: {'deviation'} without pushes, else {'deviation_before_push',
+    'deviation_after_push'}.
+    """
     stray = np.abs(energy - energy[0] - external_work) / abs(energy[0])
     if pulses:
         t0 = min(p[0] for p in pulses)
         t1 = max(p[0] + p[1] for p in pulses)
-        return {"deviation_before_push": float(stray[t < t0].max()),
-                "deviation_after_push": float(stray[t > t1 + 1e-9].max())}
-    return {"deviation": float(stray.max())}
+        return {
+            'deviation_before_push': float(stray[t < t0].max()),
+            'deviation_after_push': float(stray[t > t1 + 1e-9].max()),
+        }
+    return {'deviation': float(stray.max())}
 
 
 def series(run: Run) -> dict:
     """Time series from the recording, energies of the true arm from joint_states (the plant's model)."""
     t, q, qdot, effort, names = run.joint_states()
     plant = run.plant_model()
-    true_ctrl = run.controller(model=plant)    # the field, evaluated in the true metric
+    true_ctrl = run.controller(model=plant)  # the field, evaluated in the true metric
     e = [true_ctrl.energies(a, b) for a, b in zip(q, qdot)]
     tip = np.array([plant.tip_position(a)[:2] for a in q])
-    own = run.controller()                     # the controller's own view (its model) for the angle
+    own = run.controller()  # the controller's own view (its model) for the angle
     angle = np.array([own.angle(a, b) for a, b in zip(q, qdot)])
     return {
-        "t": t, "q": q, "qdot": qdot, "effort": effort, "names": names, "tip": tip,
-        "kinetic": np.array([x.kinetic for x in e]),
-        "kinetic_w": np.array([x.kinetic_w for x in e]),
-        "kinetic_p": np.array([x.kinetic_p for x in e]),
-        "potential": np.array([x.potential for x in e]),
-        "total": np.array([x.total for x in e]),
-        "angle": angle,
-        "energy_topic": run.energy(),
+        't': t,
+        'q': q,
+        'qdot': qdot,
+        'effort': effort,
+        'names': names,
+        'tip': tip,
+        'kinetic': np.array([x.kinetic for x in e]),
+        'kinetic_w': np.array([x.kinetic_w for x in e]),
+        'kinetic_p': np.array([x.kinetic_p for x in e]),
+        'potential': np.array([x.potential for x in e]),
+        'total': np.array([x.total for x in e]),
+        'angle': angle,
+        'energy_topic': run.energy(),
     }
 
 
 def metrics(run: Run, s: dict | None = None) -> dict:
     s = s or series(run)
-    t = s["t"]
-    pulses = [p for p in run.pulses() if t.size and p[0] + p[1] < t[-1]]   # pulses that ended in the run
+    t = s['t']
+    pulses = [
+        p for p in run.pulses() if t.size and p[0] + p[1] < t[-1]
+    ]  # pulses that ended in the run
     push = _push_mask(t, pulses)
-    out = {"samples": int(t.size), "duration_s": float(t[-1] - t[0]) if t.size else 0.0,
-           "recording_complete": run.complete}
-    potential = bool(np.any(s["potential"] != 0))
-    out.update(energy_drift(t, s["kinetic"], s["total"], potential, pulses))
-    kp = s["kinetic_p"]
+    out = {
+        'samples': int(t.size),
+        'duration_s': float(t[-1] - t[0]) if t.size else 0.0,
+        'recording_complete': run.complete,
+    }
+    potential = bool(np.any(s['potential'] != 0))
+    out.update(energy_drift(t, s['kinetic'], s['total'], potential, pulses))
+    kp = s['kinetic_p']
     dk = np.diff(kp)
     ok = np.isfinite(dk) & ~push[1:]
-    out["max_increase_p_energy"] = float(dk[ok].max()) if ok.any() else float("nan")
-    out["final_angle_deg"] = float(np.degrees(s["angle"][-1]))
-    out["final_angle_towards"] = "0" if s["angle"][-1] < math.pi / 2 else "pi"
-    if not potential:   # constant w = [1, -2]: straight tip lines through the origin
-        out.update(tip_direction_spreads(t, s["tip"]))
-    out["max_abs_torque"] = float(np.abs(s["effort"]).max()) if s["effort"].size else 0.0
-    et = s["energy_topic"]
+    out['max_increase_p_energy'] = float(dk[ok].max()) if ok.any() else float('nan')
+    out['final_angle_deg'] = float(np.degrees(s['angle'][-1]))
+    out['final_angle_towards'] = '0' if s['angle'][-1] < math.pi / 2 else 'pi'
+    if not potential:  # constant w = [1, -2]: straight tip lines through the origin
+        out.update(tip_direction_spreads(t, s['tip']))
+    out['max_abs_torque'] = float(np.abs(s['effort']).max()) if s['effort'].size else 0.0
+    et = s['energy_topic']
     if et:
-        b0 = et["beta0"][np.isfinite(et["beta0"])]
-        out["beta0_min"] = float(b0.min()) if b0.size else float("nan")
-        out["beta0_max"] = float(b0.max()) if b0.size else float("nan")
-        out["fraction_beta_above_beta0"] = float(np.mean(et["beta"] > et["beta0"]))
-        out["switch_off_samples"] = int(np.sum(et["switched_off"] > 0))
-        out["max_abs_power_a"] = float(np.abs(et["power_a"]).max())
+        b0 = et['beta0'][np.isfinite(et['beta0'])]
+        out['beta0_min'] = float(b0.min()) if b0.size else float('nan')
+        out['beta0_max'] = float(b0.max()) if b0.size else float('nan')
+        out['fraction_beta_above_beta0'] = float(np.mean(et['beta'] > et['beta0']))
+        out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
+        out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
     return out
 
 
-def plot(run: Run, out_dir: str, title: str = "", s: dict | None = None):
+def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
     """Write tip_path.png and energies.png into out_dir; returns (paths, figures) for inspection."""
     import os
 
     import matplotlib
-    matplotlib.use("Agg")
+
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     s = s or series(run)
     os.makedirs(out_dir, exist_ok=True)
     plant = run.plant_model()
-    t, tip = s["t"], s["tip"]
+    t, tip = s['t'], s['tip']
     push = _push_mask(t, run.pulses())
 
     fig1, ax = plt.subplots(figsize=(6.4, 6.0))
-    ax.plot(tip[:, 0], tip[:, 1], "-", lw=0.8, color="tab:blue", label="tip path")
+    ax.plot(tip[:, 0], tip[:, 1], '-', lw=0.8, color='tab:blue', label='tip path')
     if push.any():
-        ax.plot(tip[push, 0], tip[push, 1], "-", lw=2.0, color="tab:red", label="during the push")
+        ax.plot(tip[push, 0], tip[push, 1], '-', lw=2.0, color='tab:red', label='during the push')
     snaps = np.linspace(0, len(t) - 1, 9).astype(int)
     for i in snaps:
-        pts = plant.link_positions(s["q"][i])
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.35", lw=1.5, ms=3, alpha=0.35 + 0.65 * i / max(1, len(t) - 1))
-    ax.plot([0], [0], "ks", ms=6)
-    ax.plot(tip[0, 0], tip[0, 1], "g^", ms=8, label=f"start t = {t[0]:g} s")
-    ax.set_aspect("equal")
-    p1 = _finish(fig1, ax, "x [m]", "y [m]", f"{title} — tip path (arm every {t[-1] / 8:.1f} s)",
-                 os.path.join(out_dir, "tip_path.png"))
+        pts = plant.link_positions(s['q'][i])
+        ax.plot(
+            pts[:, 0],
+            pts[:, 1],
+            '-o',
+            color='0.35',
+            lw=1.5,
+            ms=3,
+            alpha=0.35 + 0.65 * i / max(1, len(t) - 1),
+        )
+    ax.plot([0], [0], 'ks', ms=6)
+    ax.plot(tip[0, 0], tip[0, 1], 'g^', ms=8, label=f'start t = {t[0]:g} s')
+    ax.set_aspect('equal')
+    p1 = _finish(
+        fig1,
+        ax,
+        'x [m]',
+        'y [m]',
+        f'{title} — tip path (arm every {t[-1] / 8:.1f} s)',
+        os.path.join(out_dir, 'tip_path.png'),
+    )
 
     fig2, ax2 = plt.subplots(figsize=(8.0, 4.0))
-    ax2.plot(t, s["kinetic"], label="kinetic $U_k$", color="k")
-    ax2.plot(t, s["kinetic_w"], label="kinetic along w", color="tab:blue")
-    ax2.plot(t, s["kinetic_p"], label=r"kinetic in p, $\frac{1}{2}\langle p,p\rangle$", color="tab:orange")
-    if np.any(s["potential"] != 0):
-        ax2.plot(t, s["potential"], label="potential U", color="tab:green")
-        ax2.plot(t, s["total"], label="total $U_k + U$", color="tab:red", ls="--")
+    ax2.plot(t, s['kinetic'], label='kinetic $U_k$', color='k')
+    ax2.plot(t, s['kinetic_w'], label='kinetic along w', color='tab:blue')
+    ax2.plot(
+        t,
+        s['kinetic_p'],
+        label=r'kinetic in p, $\frac{1}{2}\langle p,p\rangle$',
+        color='tab:orange',
+    )
+    if np.any(s['potential'] != 0):
+        ax2.plot(t, s['potential'], label='potential U', color='tab:green')
+        ax2.plot(t, s['total'], label='total $U_k + U$', color='tab:red', ls='--')
     for start, dur in run.pulses():
-        ax2.axvspan(start, start + dur, color="tab:red", alpha=0.2, label="disturbance")
-    p2 = _finish(fig2, ax2, "t [s]", "energy [J]", f"{title} — energies (true arm model)",
-                 os.path.join(out_dir, "energies.png"))
+        ax2.axvspan(start, start + dur, color='tab:red', alpha=0.2, label='disturbance')
+    p2 = _finish(
+        fig2,
+        ax2,
+        't [s]',
+        'energy [J]',
+        f'{title} — energies (true arm model)',
+        os.path.join(out_dir, 'energies.png'),
+    )
     return [p1, p2], (fig1, fig2)
 
 
@@ -167,8 +227,8 @@ def _finish(fig, ax, xlabel, ylabel, title, path):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(title.strip(" —"))
+    ax.legend(loc='best', fontsize=8)
+    ax.set_title(title.strip(' —'))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
@@ -178,7 +238,11 @@ def format_metrics(m: dict) -> str:
     lines = []
     for k, v in m.items():
         if isinstance(v, float):
-            lines.append(f"  {k:34s} {v:.3e}" if (abs(v) < 1e-2 or abs(v) >= 1e4) and v != 0 else f"  {k:34s} {v:.4f}")
+            lines.append(
+                f'  {k:34s} {v:.3e}'
+                if (abs(v) < 1e-2 or abs(v) >= 1e4) and v != 0
+                else f'  {k:34s} {v:.4f}'
+            )
         else:
-            lines.append(f"  {k:34s} {v}")
-    return "\n".join(lines)
+            lines.append(f'  {k:34s} {v}')
+    return '\n'.join(lines)

@@ -1,5 +1,8 @@
-"""Benchmarks (issue 7): every figure is a ratio against a baseline run side by side in the same
-process, so it means something on a noisy shared machine.
+"""
+Benchmarks (issue 7).
+
+every figure is a ratio against a baseline run side by side in the same process, so it means
+something on a noisy shared machine.
 
   python -m passive_compensation_ros.bench [--only 1,2,3,4] [--steps N] [--realtime-seconds S]
 
@@ -31,12 +34,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def _config(name):
     from . import scenario
-    return scenario.share_path(os.path.join("config", f"{name}.yaml"))
+
+    return scenario.share_path(os.path.join('config', f'{name}.yaml'))
 
 
 def machine() -> str:
-    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
-            f"{platform.python_version()}, {platform.system()} {platform.release()}")
+    return (
+        f'{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python '
+        f'{platform.python_version()}, {platform.system()} {platform.release()}'
+    )
 
 
 # ---------------------------------------------------------------------- 1. control law
@@ -44,25 +50,29 @@ def _robots():
     import pinocchio as pin
 
     from .model import RobotModel
-    out = [("two-link arm", RobotModel.two_link()),
-           ("planar 4-link", RobotModel.planar([0.5] * 4, [1.0] * 4))]
+
+    out = [
+        ('two-link arm', RobotModel.two_link()),
+        ('planar 4-link', RobotModel.planar([0.5] * 4, [1.0] * 4)),
+    ]
     import site
+
     robots = None
     for sp in site.getsitepackages() + [site.getusersitepackages()]:
-        d = os.path.join(sp, "cmeel.prefix", "share", "example-robot-data", "robots")
+        d = os.path.join(sp, 'cmeel.prefix', 'share', 'example-robot-data', 'robots')
         if os.path.isdir(d):
             robots = d
             break
     if robots:
-        ur5 = os.path.join(robots, "ur_description", "urdf", "ur5_robot.urdf")
-        panda = os.path.join(robots, "panda_description", "urdf", "panda.urdf")
+        ur5 = os.path.join(robots, 'ur_description', 'urdf', 'ur5_robot.urdf')
+        panda = os.path.join(robots, 'panda_description', 'urdf', 'panda.urdf')
         if os.path.exists(ur5):
-            out.append(("UR5 (URDF)", RobotModel.from_urdf(ur5)))
+            out.append(('UR5 (URDF)', RobotModel.from_urdf(ur5)))
         if os.path.exists(panda):
             full = pin.buildModelFromUrdf(panda)
-            fingers = [full.getJointId(n) for n in full.names if "finger" in n]
+            fingers = [full.getJointId(n) for n in full.names if 'finger' in n]
             arm = pin.buildReducedModel(full, fingers, pin.neutral(full))
-            out.append(("Panda (URDF, fingers locked)", RobotModel(arm, source="panda.urdf")))
+            out.append(('Panda (URDF, fingers locked)', RobotModel(arm, source='panda.urdf')))
     return out
 
 
@@ -87,6 +97,7 @@ def _time_pair(f, g, states, repeat):
 def bench_control_law(repeat: int = 20):
     from .control import PassiveController
     from .fields import ConstantField, PotentialField
+
     rng = np.random.default_rng(7)
     rows = []
     for name, model in _robots():
@@ -105,15 +116,22 @@ def bench_control_law(repeat: int = 20):
         states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
         w = np.ones(n)
         w[1::2] = -2.0
-        for field_name, field in (("constant", ConstantField(w)), ("potential", pot)):
+        for field_name, field in (('constant', ConstantField(w)), ('potential', pot)):
             ctrl = PassiveController(model, field, 1.5)
             for q, v in states[:5]:
                 ctrl.torque(q, v), impedance(q, v)
             tc, ti = _time_pair(ctrl.torque, impedance, states, repeat)
-            rows.append({"robot": name, "dof": n, "field": field_name,
-                         "median_us": float(np.median(tc)), "p99_us": float(np.percentile(tc, 99)),
-                         "impedance_median_us": float(np.median(ti)),
-                         "ratio": float(np.median(tc) / np.median(ti))})
+            rows.append(
+                {
+                    'robot': name,
+                    'dof': n,
+                    'field': field_name,
+                    'median_us': float(np.median(tc)),
+                    'p99_us': float(np.percentile(tc, 99)),
+                    'impedance_median_us': float(np.median(ti)),
+                    'ratio': float(np.median(tc) / np.median(ti)),
+                }
+            )
     return rows
 
 
@@ -131,19 +149,22 @@ def _ceiling_nodes(ctx, n, energy_fields):
         """robot_sim's topics with an empty step: each command answered by the next state + /clock."""
 
         def __init__(self):
-            super().__init__("robot_sim", context=ctx)
-            self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
-            self.clock_pub = self.create_publisher(Clock, "/clock", 10)
-            self.cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.on_cmd,
-                                                    COMMAND_QOS)
+            super().__init__('robot_sim', context=ctx)
+            self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+            self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+            self.cmd_sub = self.create_subscription(
+                Float64MultiArray, 'effort_controller/commands', self.on_cmd, COMMAND_QOS
+            )
             self.msg = JointState()
-            self.msg.name = [f"joint{i + 1}" for i in range(n)]
+            self.msg.name = [f'joint{i + 1}' for i in range(n)]
             self.clock = Clock()
             self.k = 0
 
         def on_cmd(self, msg):
             self.k += 1
-            self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.k * 1_000_000, 1_000_000_000)
+            self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(
+                self.k * 1_000_000, 1_000_000_000
+            )
             self.msg.position = self.msg.velocity = self.msg.effort = msg.data
             self.clock.clock = self.msg.header.stamp
             self.clock_pub.publish(self.clock)
@@ -153,17 +174,28 @@ def _ceiling_nodes(ctx, n, energy_fields):
         """passive_controller's topics with an empty law: each state answered by a command + energy."""
 
         def __init__(self):
-            super().__init__("passive_controller", context=ctx)
-            self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
-            self.energy_pub = self.create_publisher(Float64MultiArray, "passive_controller/energy", 10)
-            self.create_subscription(JointState, "joint_states", self.on_state, STATE_QOS)
-            # The same messages as passive_controller's: the layouts carry the field and joint names.
+            super().__init__('passive_controller', context=ctx)
+            self.cmd_pub = self.create_publisher(
+                Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+            )
+            self.energy_pub = self.create_publisher(
+                Float64MultiArray, 'passive_controller/energy', 10
+            )
+            self.create_subscription(JointState, 'joint_states', self.on_state, STATE_QOS)
+            # The same messages as passive_controller's: the layouts carry the field and joint
+            # names.
             self.cmd = Float64MultiArray()
-            self.cmd.layout.dim = [MultiArrayDimension(label="joints:" + ",".join(f"joint{i + 1}" for i in range(n)),
-                                                       size=n, stride=n)]
+            self.cmd.layout.dim = [
+                MultiArrayDimension(
+                    label='joints:' + ','.join(f'joint{i + 1}' for i in range(n)), size=n, stride=n
+                )
+            ]
             self.energy = Float64MultiArray()
-            self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=energy_fields,
-                                                          stride=energy_fields)]
+            self.energy.layout.dim = [
+                MultiArrayDimension(
+                    label=','.join(ENERGY_FIELDS), size=energy_fields, stride=energy_fields
+                )
+            ]
             self.energy.data = [0.0] * energy_fields
 
         def on_state(self, msg):
@@ -174,8 +206,14 @@ def _ceiling_nodes(ctx, n, energy_fields):
     return EchoSim(), EchoController()
 
 
-def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller: dict | None = None) -> float:
-    """Lockstep steps per second: kind 'ceiling' (empty callbacks) or 'closed' (robot_sim + passive_controller)."""
+def _loop_rate(
+    kind: str, steps: int, recorder: bool, domain_id: int, controller: dict | None = None
+) -> float:
+    """
+    Lockstep steps per second.
+
+    kind 'ceiling' (empty callbacks) or 'closed' (robot_sim + passive_controller).
+    """
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
 
@@ -183,38 +221,68 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller
     from .nodes.common import frozen_heap, isolated_graph, parameters_from_dict
     from .nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
     from .nodes.robot_sim import RobotSim
-    params = scenario.load(_config("fig6_lines"))
+
+    params = scenario.load(_config('fig6_lines'))
     with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
-        if kind == "ceiling":
+        if kind == 'ceiling':
             sim, ctl = _ceiling_nodes(ctx, 2, len(ENERGY_FIELDS))
         else:
-            ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(
-                dict(params["passive_controller"], **{"energy_correction.period": 1e-3}, **(controller or {}))))
-            sim_p = {k: v for k, v in params["robot_sim"].items() if not k.startswith("disturbance.")}
-            sim_p["duration"] = 0.0      # no push: the loop's steady cost
-            sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
-                Parameter("wait_for_subscribers", value=2 if recorder else 1),
-                Parameter("wait_for_clock_subscribers", value=2 if recorder else 0)])
+            ctl = PassiveControllerNode(
+                context=ctx,
+                parameter_overrides=parameters_from_dict(
+                    dict(
+                        params['passive_controller'],
+                        **{'energy_correction.period': 1e-3},
+                        **(controller or {}),
+                    )
+                ),
+            )
+            sim_p = {
+                k: v for k, v in params['robot_sim'].items() if not k.startswith('disturbance.')
+            }
+            sim_p['duration'] = 0.0  # no push: the loop's steady cost
+            sim = RobotSim(
+                context=ctx,
+                parameter_overrides=parameters_from_dict(sim_p)
+                + [
+                    Parameter('wait_for_subscribers', value=2 if recorder else 1),
+                    Parameter('wait_for_clock_subscribers', value=2 if recorder else 0),
+                ],
+            )
         nodes += [ctl, sim]
         if recorder:
             from .nodes.mcap_recorder import McapRecorder
-            rec = McapRecorder(context=ctx, parameter_overrides=[
-                Parameter("path", value=os.path.join(tmp, "bench.mcap")), Parameter("use_sim_time", value=True)])
+
+            rec = McapRecorder(
+                context=ctx,
+                parameter_overrides=[
+                    Parameter('path', value=os.path.join(tmp, 'bench.mcap')),
+                    Parameter('use_sim_time', value=True),
+                ],
+            )
             nodes.append(rec)
         for nd in nodes:
             ex.add_node(nd)
         end = time.monotonic() + 30
-        need = ["/joint_states", "/effort_controller/commands", "/passive_controller/energy", "/clock"]
+        need = [
+            '/joint_states',
+            '/effort_controller/commands',
+            '/passive_controller/energy',
+            '/clock',
+        ]
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
-            if (sim.cmd_sub.get_publisher_count() >= 1 and sim.state_pub.get_subscription_count() >= 1
-                    and (not recorder or rec.ready([t.lstrip("/") for t in need]))):
+            if (
+                sim.cmd_sub.get_publisher_count() >= 1
+                and sim.state_pub.get_subscription_count() >= 1
+                and (not recorder or rec.ready([t.lstrip('/') for t in need]))
+            ):
                 break
-        if kind == "ceiling":
+        if kind == 'ceiling':
             sim.on_cmd(Float64MultiArray(data=[0.0, 0.0]))
-        while sim.k < 20 and time.monotonic() < end:      # warm up (the sim starts on its own)
+        while sim.k < 20 and time.monotonic() < end:  # warm up (the sim starts on its own)
             ex.spin_once(timeout_sec=0.1)
-        with frozen_heap():                               # as run_scenario runs its loop
+        with frozen_heap():  # as run_scenario runs its loop
             k0, t0 = sim.k, time.perf_counter()
             while sim.k - k0 < steps:
                 ex.spin_once(timeout_sec=0.1)
@@ -222,32 +290,47 @@ def _loop_rate(kind: str, steps: int, recorder: bool, domain_id: int, controller
 
 
 def bench_closed_loop(steps: int = 5000, rounds: int = 2):
-    domain = int(os.environ.get("ROS_DOMAIN_ID") or 150)
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 150)
     rows = []
     for recorder in (False, True):
-        best = {"ceiling": 0.0, "closed": 0.0}
-        for _ in range(rounds):            # alternate, keep each one's best: the least disturbed run
-            for kind in ("ceiling", "closed"):
+        best = {'ceiling': 0.0, 'closed': 0.0}
+        for _ in range(rounds):  # alternate, keep each one's best: the least disturbed run
+            for kind in ('ceiling', 'closed'):
                 best[kind] = max(best[kind], _loop_rate(kind, steps, recorder, domain))
-        rows.append({"recorder": recorder, "ceiling_steps_per_s": best["ceiling"],
-                     "closed_steps_per_s": best["closed"], "fraction": best["closed"] / best["ceiling"]})
+        rows.append(
+            {
+                'recorder': recorder,
+                'ceiling_steps_per_s': best['ceiling'],
+                'closed_steps_per_s': best['closed'],
+                'fraction': best['closed'] / best['ceiling'],
+            }
+        )
     return rows
 
 
 #: What a closed-loop step spends on the controller's optional work (section 2, second table).
-FEATURES = (("default (energy mode, energy topic)", {}),
-            ("energy mode, no energy topic", {"publish_energy": False}),
-            ("plain hold, energy topic", {"energy_correction.enabled": False}),
-            ("plain hold, no energy topic", {"energy_correction.enabled": False, "publish_energy": False}))
+FEATURES = (
+    ('default (energy mode, energy topic)', {}),
+    ('energy mode, no energy topic', {'publish_energy': False}),
+    ('plain hold, energy topic', {'energy_correction.enabled': False}),
+    ('plain hold, no energy topic', {'energy_correction.enabled': False, 'publish_energy': False}),
+)
 
 
 def bench_closed_loop_features(steps: int = 5000, rounds: int = 2):
-    domain = int(os.environ.get("ROS_DOMAIN_ID") or 150)
-    ceiling = max(_loop_rate("ceiling", steps, False, domain) for _ in range(rounds))
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 150)
+    ceiling = max(_loop_rate('ceiling', steps, False, domain) for _ in range(rounds))
     rows = []
     for name, extra in FEATURES:
-        rate = max(_loop_rate("closed", steps, False, domain, extra) for _ in range(rounds))
-        rows.append({"config": name, "steps_per_s": rate, "us_per_step": 1e6 / rate, "fraction": rate / ceiling})
+        rate = max(_loop_rate('closed', steps, False, domain, extra) for _ in range(rounds))
+        rows.append(
+            {
+                'config': name,
+                'steps_per_s': rate,
+                'us_per_step': 1e6 / rate,
+                'fraction': rate / ceiling,
+            }
+        )
     return ceiling, rows
 
 
@@ -259,12 +342,13 @@ def _echo_main():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from .nodes.common import COMMAND_QOS, STATE_QOS, make_executor
+    from .nodes.common import COMMAND_QOS, make_executor, STATE_QOS
+
     rclpy.init()
-    node = Node("passive_controller")
-    pub = node.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+    node = Node('passive_controller')
+    pub = node.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
     cmd = Float64MultiArray(data=[0.0, 0.0])
-    node.create_subscription(JointState, "joint_states", lambda m: pub.publish(cmd), STATE_QOS)
+    node.create_subscription(JointState, 'joint_states', lambda m: pub.publish(cmd), STATE_QOS)
     ex = make_executor()
     ex.add_node(node)
     try:
@@ -275,35 +359,67 @@ def _echo_main():
 
 
 def _realtime_run(controller: str, seconds: float, domain_id: int, extra=()) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
-        report = os.path.join(tmp, "report.json")
-        cfg = _config("fig6_lines")
-        if controller == "echo":
-            ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.bench", "--echo"]
+        report = os.path.join(tmp, 'report.json')
+        cfg = _config('fig6_lines')
+        if controller == 'echo':
+            ctl_cmd = [sys.executable, '-m', 'passive_compensation_ros.bench', '--echo']
         else:
-            ctl_cmd = [sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
-                       "--params-file", cfg, "-p", "energy_correction.period:=0.001", *extra]
-        ctl = subprocess.Popen(ctl_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            ctl_cmd = [
+                sys.executable,
+                '-m',
+                'passive_compensation_ros.nodes.passive_controller',
+                '--ros-args',
+                '--params-file',
+                cfg,
+                '-p',
+                'energy_correction.period:=0.001',
+                *extra,
+            ]
+        ctl = subprocess.Popen(
+            ctl_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         try:
             sim = subprocess.run(
-                [sys.executable, "-m", "passive_compensation_ros.nodes.robot_sim", "--ros-args", "--params-file", cfg,
-                 "-p", "mode:=realtime", "-p", f"duration:={seconds}", "-p", "disturbance.start:=[]",
-                 "-p", "disturbance.duration:=[]", "-p", "disturbance.torque:=[]",
-                 "-p", f"report_path:={report}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                timeout=seconds + 60, text=True)
+                [
+                    sys.executable,
+                    '-m',
+                    'passive_compensation_ros.nodes.robot_sim',
+                    '--ros-args',
+                    '--params-file',
+                    cfg,
+                    '-p',
+                    'mode:=realtime',
+                    '-p',
+                    f'duration:={seconds}',
+                    '-p',
+                    'disturbance.start:=[]',
+                    '-p',
+                    'disturbance.duration:=[]',
+                    '-p',
+                    'disturbance.torque:=[]',
+                    '-p',
+                    f'report_path:={report}',
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                timeout=seconds + 60,
+                text=True,
+            )
         finally:
             ctl.terminate()
             ctl.wait(10)
         if sim.returncode != 0 or not os.path.exists(report):
-            raise RuntimeError(f"robot_sim failed ({sim.returncode}): {sim.stderr[-2000:]}")
+            raise RuntimeError(f'robot_sim failed ({sim.returncode}): {sim.stderr[-2000:]}')
         with open(report) as f:
             return json.load(f)
 
 
 def bench_realtime(seconds: float = 20.0):
-    domain = int(os.environ.get("ROS_DOMAIN_ID") or 151)
-    return {kind: _realtime_run(kind, seconds, domain) for kind in ("echo", "passive_controller")}
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 151)
+    return {kind: _realtime_run(kind, seconds, domain) for kind in ('echo', 'passive_controller')}
 
 
 # ---------------------------------------------------------------------- 4. energy vs rate
@@ -311,88 +427,140 @@ def bench_energy(duration: float = 5.0):
     from .integration import simulate
     from .nodes import run_scenario
     from .reference import scenario_reference
-    cfg = _config("fig6_lines")
+
+    cfg = _config('fig6_lines')
     tr, plant, _ = scenario_reference(cfg, duration=duration, samples_per_second=1000)
     ek = np.array([plant.kinetic_energy(q, v) for q, v in zip(tr.q, tr.qdot)])
-    rows = {"continuous": float(np.ptp(ek) / ek[0])}
+    rows = {'continuous': float(np.ptp(ek) / ek[0])}
     with tempfile.TemporaryDirectory() as tmp:
         for rate in (100.0, 1000.0, 10000.0):
             for corr in (False, True):
-                m = run_scenario.run(cfg, os.path.join(tmp, f"r{rate:g}{corr}"), rate_hz=rate, duration=duration,
-                                     figures=False, quiet=True,
-                                     overrides={"passive_controller": {"energy_correction.enabled": corr}})
-                rows[(rate, corr)] = m["kinetic_drift"]
-                rows[(rate, corr, "steps/s")] = m["steps_per_second"]
+                m = run_scenario.run(
+                    cfg,
+                    os.path.join(tmp, f'r{rate:g}{corr}'),
+                    rate_hz=rate,
+                    duration=duration,
+                    figures=False,
+                    quiet=True,
+                    overrides={'passive_controller': {'energy_correction.enabled': corr}},
+                )
+                rows[(rate, corr)] = m['kinetic_drift']
+                rows[(rate, corr, 'steps/s')] = m['steps_per_second']
     # The sim's integrator alone: free motion (tau = 0) from the Fig. 6 start, 20 s at 1 kHz.
     _, Q, V, _ = simulate(plant, None, tr.q[0], tr.qdot[0], 20.0, 1000.0)
     k = np.array([plant.kinetic_energy(q, v) for q, v in zip(Q, V)])
-    rows["free_motion_rk4"] = float(np.ptp(k) / k[0])
+    rows['free_motion_rk4'] = float(np.ptp(k) / k[0])
     return rows
 
 
 # ---------------------------------------------------------------------- 5. delay and jitter
-DELAY_CASES = (("on time", {}), ("command_delay 1", {"command_delay": 1}), ("command_delay 2", {"command_delay": 2}),
-               ("late 0.2, burst 1", {"late_probability": 0.2, "late_burst": 1}),
-               ("late 0.2, burst 5", {"late_probability": 0.2, "late_burst": 5}),
-               ("late 0.2, burst 20", {"late_probability": 0.2, "late_burst": 20}))
+DELAY_CASES = (
+    ('on time', {}),
+    ('command_delay 1', {'command_delay': 1}),
+    ('command_delay 2', {'command_delay': 2}),
+    ('late 0.2, burst 1', {'late_probability': 0.2, 'late_burst': 1}),
+    ('late 0.2, burst 5', {'late_probability': 0.2, 'late_burst': 5}),
+    ('late 0.2, burst 20', {'late_probability': 0.2, 'late_burst': 20}),
+)
 
 
 def bench_delays(duration: float = 20.0):
-    """Rows (case, scenario, metrics of the energy mode, of plain hold): the offline lockstep loop, which
-    equals robot_sim's lockstep with the same channel to rounding (test_robot_sim)."""
+    """
+    Rows (case, scenario, metrics of the energy mode, of plain hold).
+
+    the offline lockstep loop, which equals robot_sim's lockstep with the same channel to
+    rounding (test_robot_sim).
+    """
     from .reference import scenario_sampled
+
     rows = []
     for case, channel in DELAY_CASES:
-        for name in ("fig6_lines", "fig7_potential"):
+        for name in ('fig6_lines', 'fig7_potential'):
             out = []
             for corr in (True, False):
                 try:
-                    out.append(scenario_sampled(_config(name), 1000.0, correction=corr, duration=duration,
-                                                channel=channel)[0])
-                except ValueError as exc:          # the plant's state went non-finite
-                    out.append({"diverged": str(exc)})
+                    out.append(
+                        scenario_sampled(
+                            _config(name),
+                            1000.0,
+                            correction=corr,
+                            duration=duration,
+                            channel=channel,
+                        )[0]
+                    )
+                except ValueError as exc:  # the plant's state went non-finite
+                    out.append({'diverged': str(exc)})
             rows.append((case, name, out[0], out[1]))
     return rows
 
 
 def _delay_cell(m: dict, keys) -> str:
-    if "diverged" in m:
-        return "diverged"
-    return " / ".join(f"{m[k]:.1e}" for k in keys) + f", {m['final_misalignment_deg']:.2g} deg"
+    if 'diverged' in m:
+        return 'diverged'
+    return ' / '.join(f'{m[k]:.1e}' for k in keys) + f', {m["final_misalignment_deg"]:.2g} deg'
 
 
 # ---------------------------------------------------------------------- 6. real time under load
 def _busy_loops(n=2):
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
 
 
-def _realtime_run_recorded(name: str, rate: float, correction: bool, seconds: float, domain_id: int) -> dict:
-    """A scenario in realtime (Fig. 6: its push moved to half time): robot_sim and a recorder in this
-    process, passive_controller in its own. The energy the controller keeps (U_k, or U_k + U) is taken
-    from every recorded state, against its start value plus the push's work."""
+def _realtime_run_recorded(
+    name: str, rate: float, correction: bool, seconds: float, domain_id: int
+) -> dict:
+    """
+    A scenario in realtime (Fig. 6: its push moved to half time): robot_sim and a recorder in this
+    process, passive_controller in its own. The energy the controller keeps (U_k, or U_k + U) is
+    taken from every recorded state, against its start value plus the push's work.
+    """
     from rclpy.parameter import Parameter
 
     from . import runs, scenario
     from .nodes.common import isolated_graph, parameters_from_dict
     from .nodes.mcap_recorder import McapRecorder
     from .nodes.robot_sim import RobotSim
+
     cfg = _config(name)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    ctl = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller", "--ros-args",
-                            "--params-file", cfg, "-p", f"energy_correction.enabled:={str(correction).lower()}",
-                            "-p", f"energy_correction.period:={1.0 / rate}"],
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ctl = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'passive_compensation_ros.nodes.passive_controller',
+            '--ros-args',
+            '--params-file',
+            cfg,
+            '-p',
+            f'energy_correction.enabled:={str(correction).lower()}',
+            '-p',
+            f'energy_correction.period:={1.0 / rate}',
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     params = scenario.load(cfg)
-    sim_p = dict(params["robot_sim"], mode="realtime", rate_hz=rate, duration=seconds, wait_for_subscribers=2)
+    sim_p = dict(
+        params['robot_sim'],
+        mode='realtime',
+        rate_hz=rate,
+        duration=seconds,
+        wait_for_subscribers=2,
+    )
     pulses = scenario.pulses_from_params(sim_p, scenario.model_from_params(sim_p).n)
     if pulses:
-        sim_p["disturbance.start"] = [seconds / 2]
+        sim_p['disturbance.start'] = [seconds / 2]
         pulses = [(seconds / 2, pulses[0][1], pulses[0][2])]
     try:
         with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
-            bag = os.path.join(tmp, "run.mcap")
-            rec = McapRecorder(context=ctx, parameter_overrides=[
-                Parameter("path", value=bag), Parameter("topics", value=["joint_states"])])
+            bag = os.path.join(tmp, 'run.mcap')
+            rec = McapRecorder(
+                context=ctx,
+                parameter_overrides=[
+                    Parameter('path', value=bag),
+                    Parameter('topics', value=['joint_states']),
+                ],
+            )
             sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p))
             nodes += [rec, sim]
             ex.add_node(rec)
@@ -409,29 +577,50 @@ def _realtime_run_recorded(name: str, rate: float, correction: bool, seconds: fl
     finally:
         ctl.terminate()
         ctl.wait(10)
-    start = int(np.argmax(t > 0)) - 1          # the handshake repeats the initial state
+    start = int(np.argmax(t > 0)) - 1  # the handshake repeats the initial state
     t, Q, V = t[start:], Q[start:], V[start:]
-    law = scenario.controller_from_params(params.get("passive_controller", {}), sim.model)
-    E = np.array([(lambda e: e.total if law.field.has_potential else e.kinetic)(law.energies(q, v))
-                  for q, v in zip(Q, V)])
+    law = scenario.controller_from_params(params.get('passive_controller', {}), sim.model)
+    E = np.array(
+        [
+            (lambda e: e.total if law.field.has_potential else e.kinetic)(law.energies(q, v))
+            for q, v in zip(Q, V)
+        ]
+    )
     tau_e = np.zeros((len(t) - 1, sim.model.n))
     for k0, k1, tau in scenario.pulse_steps(pulses, rate):
         tau_e[k0:k1] = tau
-    w = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", tau_e, np.diff(Q, axis=0)))])
+    w = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
     from .analysis import energy_deviation
+
     out = energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses])
-    return dict(out, states=len(t), steps=report["steps"], timeouts=report["timeouts"],
-                on_time_fraction=report.get("on_time_fraction", float("nan")))
+    return dict(
+        out,
+        states=len(t),
+        steps=report['steps'],
+        timeouts=report['timeouts'],
+        on_time_fraction=report.get('on_time_fraction', float('nan')),
+    )
 
 
 def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), load: int = 2):
-    """Fig. 6 and Fig. 7 in realtime at each rate, energy mode and plain hold, ``load`` busy loops beside."""
-    domain = int(os.environ.get("ROS_DOMAIN_ID") or 152)
+    """
+    Fig. 6 and Fig. 7 in realtime at each rate, energy mode and plain hold, ``load`` busy loops
+    beside.
+    """
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 152)
     busy = _busy_loops(load)
     try:
-        return [dict(scenario=name, rate=rate, correction=corr,
-                     **_realtime_run_recorded(name, rate, corr, seconds, domain))
-                for name in ("fig6_lines", "fig7_potential") for rate in rates for corr in (True, False)]
+        return [
+            dict(
+                scenario=name,
+                rate=rate,
+                correction=corr,
+                **_realtime_run_recorded(name, rate, corr, seconds, domain),
+            )
+            for name in ('fig6_lines', 'fig7_potential')
+            for rate in rates
+            for corr in (True, False)
+        ]
     finally:
         for b in busy:
             b.kill()
@@ -439,75 +628,154 @@ def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), loa
 
 # ---------------------------------------------------------------------- report
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="passive_compensation_ros.bench", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", default="1,2,3,4,5,6", help="sections to run, e.g. 1,2")
-    ap.add_argument("--steps", type=int, default=5000, help="section 2: steps per measurement")
-    ap.add_argument("--realtime-seconds", type=float, default=20.0, help="section 3: run length [s]")
-    ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
+    ap = argparse.ArgumentParser(
+        prog='passive_compensation_ros.bench',
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument('--only', default='1,2,3,4,5,6', help='sections to run, e.g. 1,2')
+    ap.add_argument('--steps', type=int, default=5000, help='section 2: steps per measurement')
+    ap.add_argument(
+        '--realtime-seconds', type=float, default=20.0, help='section 3: run length [s]'
+    )
+    ap.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.echo:
         _echo_main()
         return 0
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    only = {int(x) for x in a.only.split(",")}
-    print(f"machine: {machine()}; executor: {os.environ.get('PCR_EXECUTOR', 'events')}", flush=True)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    only = {int(x) for x in a.only.split(',')}
+    print(
+        f'machine: {machine()}; executor: {os.environ.get("PCR_EXECUTOR", "events")}', flush=True
+    )
     if 1 in only:
-        print("\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot (same run)")
-        print(f"   {'robot':33s} {'DOF':>3s} {'field':9s} {'median':>7s} {'p99':>7s} {'impedance':>9s} {'ratio':>6s}")
+        print(
+            '\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot '
+            '(same run)'
+        )
+        print(
+            f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"median":>7s} {"p99":>7s} '
+            f'{"impedance":>9s} {"ratio":>6s}'
+        )
         for r in bench_control_law():
-            print(f"   {r['robot']:33s} {r['dof']:3d} {r['field']:9s} {r['median_us']:7.1f} {r['p99_us']:7.1f} "
-                  f"{r['impedance_median_us']:9.1f} {r['ratio']:6.2f}", flush=True)
+            print(
+                f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["median_us"]:7.1f} '
+                f'{r["p99_us"]:7.1f} '
+                f'{r["impedance_median_us"]:9.1f} {r["ratio"]:6.2f}',
+                flush=True,
+            )
     if 2 in only:
-        print("\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty callbacks)")
-        print(f"   {'recorder':9s} {'ceiling':>9s} {'closed loop':>12s} {'fraction':>9s}")
+        print(
+            '\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty '
+            'callbacks)'
+        )
+        print(f'   {"recorder":9s} {"ceiling":>9s} {"closed loop":>12s} {"fraction":>9s}')
         for r in bench_closed_loop(a.steps):
-            print(f"   {str(r['recorder']):9s} {r['ceiling_steps_per_s']:9.0f} {r['closed_steps_per_s']:12.0f} "
-                  f"{100 * r['fraction']:8.0f}%", flush=True)
+            print(
+                f'   {str(r["recorder"]):9s} {r["ceiling_steps_per_s"]:9.0f} '
+                f'{r["closed_steps_per_s"]:12.0f} '
+                f'{100 * r["fraction"]:8.0f}%',
+                flush=True,
+            )
         ceiling, rows = bench_closed_loop_features(a.steps)
-        print(f"   without the recorder, by controller configuration (ceiling {ceiling:.0f} steps/s, "
-              f"{1e6 / ceiling:.0f} us/step):")
-        print(f"   {'configuration':38s} {'steps/s':>8s} {'us/step':>8s} {'fraction':>9s}")
+        print(
+            f'   without the recorder, by controller configuration (ceiling {ceiling:.0f} '
+            'steps/s, '
+            f'{1e6 / ceiling:.0f} us/step):'
+        )
+        print(f'   {"configuration":38s} {"steps/s":>8s} {"us/step":>8s} {"fraction":>9s}')
         for r in rows:
-            print(f"   {r['config']:38s} {r['steps_per_s']:8.0f} {r['us_per_step']:8.0f} {100 * r['fraction']:8.0f}%",
-                  flush=True)
+            print(
+                f'   {r["config"]:38s} {r["steps_per_s"]:8.0f} {r["us_per_step"]:8.0f} '
+                f'{100 * r["fraction"]:8.0f}%',
+                flush=True,
+            )
     if 3 in only:
-        print(f"\n3. real time across processes: robot_sim realtime 1 kHz for {a.realtime_seconds:g} s")
-        print(f"   {'answerer':20s} {'on time':>9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'timeouts':>8s} "
-              f"{'sim on time':>11s} {'on time then':>12s}")
+        print(
+            '\n3. real time across processes: robot_sim realtime 1 kHz for '
+            f'{a.realtime_seconds:g} s'
+        )
+        print(
+            f'   {"answerer":20s} {"on time":>9s} {"p50 ms":>7s} {"p99 ms":>7s} {"max ms":>7s} '
+            f'{"timeouts":>8s} '
+            f'{"sim on time":>11s} {"on time then":>12s}'
+        )
         for kind, r in bench_realtime(a.realtime_seconds).items():
-            print(f"   {kind:20s} {100 * r['on_time_fraction']:8.2f}% {r['latency_ms_p50']:7.3f} "
-                  f"{r['latency_ms_p99']:7.3f} {r['latency_ms_max']:7.2f} {r['timeouts']:8d} "
-                  f"{100 * r['full_period_fraction']:10.2f}% {100 * r['on_time_fraction_full_period']:11.2f}%",
-                  flush=True)
-        print("   (sim on time: states the sim published with >= 0.75 of the period left before its next tick;"
-              " on time then: the answers among those)")
+            print(
+                f'   {kind:20s} {100 * r["on_time_fraction"]:8.2f}% {r["latency_ms_p50"]:7.3f} '
+                f'{r["latency_ms_p99"]:7.3f} {r["latency_ms_max"]:7.2f} {r["timeouts"]:8d} '
+                f'{100 * r["full_period_fraction"]:10.2f}% '
+                f'{100 * r["on_time_fraction_full_period"]:11.2f}%',
+                flush=True,
+            )
+        print(
+            '   (sim on time: states the sim published with >= 0.75 of the period left before its '
+            'next tick;'
+            ' on time then: the answers among those)'
+        )
     if 4 in only:
-        print("\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop")
+        print(
+            '\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop'
+        )
         r = bench_energy()
-        print(f"   continuous reference (DOP853, same law): {r['continuous']:.1e}")
-        print(f"   {'rate':>7s} {'plain hold':>11s} {'energy mode':>12s} {'steps/s':>8s}")
+        print(f'   continuous reference (DOP853, same law): {r["continuous"]:.1e}')
+        print(f'   {"rate":>7s} {"plain hold":>11s} {"energy mode":>12s} {"steps/s":>8s}')
         for rate in (100.0, 1000.0, 10000.0):
-            print(f"   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} {r[(rate, True, 'steps/s')]:8.0f}")
-        print(f"   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): {r['free_motion_rk4']:.1e}", flush=True)
+            print(
+                f'   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} '
+                f'{r[(rate, True, "steps/s")]:8.0f}'
+            )
+        print(
+            "   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): "
+            f'{r["free_motion_rk4"]:.1e}',
+            flush=True,
+        )
     if 5 in only:
-        print("\n5. energy under delay and jitter (robot_sim lockstep timing), Fig. 6 and Fig. 7, 20 s at 1 kHz:")
-        print("   max |E - E_0 - W_push| / E_0 (Fig. 6: before / after the push; Fig. 7: U_k + U), final angle to w")
-        print(f"   {'case':20s} {'scenario':15s} {'energy mode':>34s} {'plain hold':>34s}")
+        print(
+            '\n5. energy under delay and jitter (robot_sim lockstep timing), Fig. 6 and Fig. 7, '
+            '20 s at 1 kHz:'
+        )
+        print(
+            '   max |E - E_0 - W_push| / E_0 (Fig. 6: before / after the push; Fig. 7: U_k + U), '
+            'final angle to w'
+        )
+        print(f'   {"case":20s} {"scenario":15s} {"energy mode":>34s} {"plain hold":>34s}')
         for case, name, mode, plain in bench_delays():
-            keys = ("deviation_before_push", "deviation_after_push") if name == "fig6_lines" else ("deviation",)
-            print(f"   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} {_delay_cell(plain, keys):>34s}", flush=True)
+            keys = (
+                ('deviation_before_push', 'deviation_after_push')
+                if name == 'fig6_lines'
+                else ('deviation',)
+            )
+            print(
+                f'   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} '
+                f'{_delay_cell(plain, keys):>34s}',
+                flush=True,
+            )
     if 6 in only:
-        print(f"\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy loops beside; "
-              "max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. 7: U_k + U)")
-        print(f"   {'scenario':15s} {'rate':>6s} {'controller':12s} {'energy':>19s} {'on time':>8s} {'timeouts':>8s}")
+        print(
+            f'\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy '
+            'loops beside; '
+            'max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. '
+            '7: U_k + U)'
+        )
+        print(
+            f'   {"scenario":15s} {"rate":>6s} {"controller":12s} {"energy":>19s} {"on time":>8s} '
+            f'{"timeouts":>8s}'
+        )
         for r in bench_realtime_load(a.realtime_seconds):
-            dev = (f"{r['deviation_before_push']:.1e} / {r['deviation_after_push']:.1e}" if "deviation" not in r
-                   else f"{r['deviation']:.1e}")
-            print(f"   {r['scenario']:15s} {r['rate']:6.0f} {'energy mode' if r['correction'] else 'plain hold':12s} "
-                  f"{dev:>19s} {100 * r['on_time_fraction']:7.1f}% {r['timeouts']:8d}", flush=True)
+            dev = (
+                f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
+                if 'deviation' not in r
+                else f'{r["deviation"]:.1e}'
+            )
+            print(
+                f'   {r["scenario"]:15s} {r["rate"]:6.0f} '
+                f'{"energy mode" if r["correction"] else "plain hold":12s} '
+                f'{dev:>19s} {100 * r["on_time_fraction"]:7.1f}% {r["timeouts"]:8d}',
+                flush=True,
+            )
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

@@ -1,4 +1,5 @@
-"""The passive curve-tracking controller of Duindam, Stramigioli, Scherpen (2004), eqs. (11)-(15).
+"""
+The passive curve-tracking controller of Duindam, Stramigioli, Scherpen (2004), eqs. (11)-(15).
 
 With <a, b> = a' g b (eq. 1), |a| = sqrt(<a, a>) (eq. 2), and the decomposition
 qdot = alpha w + p with <w, p> = 0 (Theorem 2):
@@ -8,18 +9,19 @@ qdot = alpha w + p with <w, p> = 0 (Theorem 2):
   beta_0(q) = max_{|v|=1} |<nabla_v w, v>| / |w|                                        (13)
   tau = tau_a - dU,   w = g^-1 dU                                                        (14), (15)
 
-<tau_a | qdot> = 0 for every qdot and for any model g (Remark 2): the controller is power continuous.
+<tau_a | qdot> = 0 for every qdot and for any model g (Remark 2): the controller is power
+continuous.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from operator import mul
 
 import numpy as np
 
-from .fields import CurveField, _positive
+from .fields import _positive, CurveField
 from .model import RobotModel
 
 #: Default |w| (metric norm) below which tau_a is switched off (paper footnote 1): the robot then
@@ -29,7 +31,8 @@ DEFAULT_W_MIN = 1e-6
 
 
 class ControlTerms:
-    """One evaluation of the control law, every term of eqs. (11)-(15).
+    """
+    One evaluation of the control law, every term of eqs. (11)-(15).
 
     tau           what is commanded: scale * (tau_a - dU) + gravity compensation
     tau_a         eq. (12), after the torque limit (still power continuous)
@@ -44,13 +47,54 @@ class ControlTerms:
     q, qdot       the state the law was evaluated at
     """
 
-    __slots__ = ("tau", "tau_a", "dU", "w", "alpha", "w_norm", "switched_off", "limited", "M", "gw", "q", "qdot",
-                 "g_qdot", "qq", "_g_nww", "_a", "_b")
+    __slots__ = (
+        'tau',
+        'tau_a',
+        'dU',
+        'w',
+        'alpha',
+        'w_norm',
+        'switched_off',
+        'limited',
+        'M',
+        'gw',
+        'q',
+        'qdot',
+        'g_qdot',
+        'qq',
+        '_g_nww',
+        '_a',
+        '_b',
+    )
 
-    def __init__(self, tau, tau_a, dU, w, alpha, w_norm, switched_off, limited, M, gw, q, qdot, g_qdot, qq,
-                 g_nww, a, b):
+    def __init__(
+        self,
+        tau,
+        tau_a,
+        dU,
+        w,
+        alpha,
+        w_norm,
+        switched_off,
+        limited,
+        M,
+        gw,
+        q,
+        qdot,
+        g_qdot,
+        qq,
+        g_nww,
+        a,
+        b,
+    ):
         self.tau, self.tau_a, self.dU, self.w, self.alpha = tau, tau_a, dU, w, alpha
-        self.w_norm, self.switched_off, self.limited, self.M, self.gw = w_norm, switched_off, limited, M, gw
+        self.w_norm, self.switched_off, self.limited, self.M, self.gw = (
+            w_norm,
+            switched_off,
+            limited,
+            M,
+            gw,
+        )
         self.q, self.qdot, self.g_qdot, self.qq = q, qdot, g_qdot, qq
         self._g_nww, self._a, self._b = g_nww, a, b
 
@@ -58,7 +102,7 @@ class ControlTerms:
     def tau_n(self) -> np.ndarray:
         if self.switched_off:
             return np.zeros_like(self.w)
-        return self._a * self._g_nww - self._b * self.gw                                  # (11)
+        return self._a * self._g_nww - self._b * self.gw  # (11)
 
     @property
     def p(self) -> np.ndarray:
@@ -68,7 +112,7 @@ class ControlTerms:
 class StateTerms:
     """The metric quantities at a state without the law: what energies() and beta0() need."""
 
-    __slots__ = ("M", "w", "gw", "w_norm", "q", "qdot", "g_qdot", "qq")
+    __slots__ = ('M', 'w', 'gw', 'w_norm', 'q', 'qdot', 'g_qdot', 'qq')
 
     def __init__(self, M, w, gw, w_norm, q, qdot, g_qdot, qq):
         self.M, self.w, self.gw, self.w_norm = M, w, gw, w_norm
@@ -79,15 +123,16 @@ class StateTerms:
 class Energies:
     """The quantities of the paper's energy plots (Fig. 6-8, lower panels)."""
 
-    kinetic: float           # U_k = 1/2 <qdot, qdot>, eq. (7)
-    kinetic_w: float         # 1/2 alpha^2 <w, w>: kinetic energy along w (NaN where |w| < w_min)
-    kinetic_p: float         # 1/2 <p, p>: kinetic energy across w (NaN where |w| < w_min)
-    potential: float         # U
-    total: float             # U_k + U
+    kinetic: float  # U_k = 1/2 <qdot, qdot>, eq. (7)
+    kinetic_w: float  # 1/2 alpha^2 <w, w>: kinetic energy along w (NaN where |w| < w_min)
+    kinetic_p: float  # 1/2 <p, p>: kinetic energy across w (NaN where |w| < w_min)
+    potential: float  # U
+    total: float  # U_k + U
 
 
 class PassiveController:
-    """tau = tau_a - dU for a curve field w (ConstantField: dU = 0, eq. 12; PotentialField: eq. 14).
+    """
+    tau = tau_a - dU for a curve field w (ConstantField: dU = 0, eq. 12; PotentialField: eq. 14).
 
     Parameters
     ----------
@@ -99,34 +144,44 @@ class PassiveController:
         continuity kept); if tau_a - dU still exceeds the limit the whole command is scaled.
     enabled : False switches tau_a off; -dU and gravity compensation stay.
     If the model has gravity on, its G(q) is added (eq. 8 assumes gravity compensated).
+
     """
 
-    def __init__(self, model: RobotModel, field: CurveField, beta: float, *, w_min: float = DEFAULT_W_MIN,
-                 torque_limit: float | None = None, enabled: bool = True):
+    def __init__(
+        self,
+        model: RobotModel,
+        field: CurveField,
+        beta: float,
+        *,
+        w_min: float = DEFAULT_W_MIN,
+        torque_limit: float | None = None,
+        enabled: bool = True,
+    ):
         field.check(model)
         self.model = model
         self.field = field
-        self.beta = _positive("beta", beta)
-        self.w_min = _nonnegative("w_min", w_min)
+        self.beta = _positive('beta', beta)
+        self.w_min = _nonnegative('w_min', w_min)
         if torque_limit is not None and torque_limit != 0:
-            torque_limit = _positive("torque_limit", torque_limit)
+            torque_limit = _positive('torque_limit', torque_limit)
         else:
             torque_limit = None
         self.torque_limit = torque_limit
         self.enabled = bool(enabled)
         self.n = model.n
         self._zero_dU = np.zeros(self.n)
-        self._zero_dU.flags.writeable = False      # shared by every ControlTerms of a pure curve field
+        self._zero_dU.flags.writeable = False  # shared by every ControlTerms of a pure curve field
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
-        q, qdot, M, gq, qq = self.metric_terms(q, qdot)     # validated; g, g qdot, <qdot, qdot>
+        q, qdot, M, gq, qq = self.metric_terms(q, qdot)  # validated; g, g qdot, <qdot, qdot>
         model = self.model
-        w, gw, dU, g_nww = self.field.evaluate(model, q, M)   # g w, and g nabla_w w
-        # The scalars of (11)-(12) in Python floats: n multiply-adds each, where a numpy call costs ~1 us.
+        w, gw, dU, g_nww = self.field.evaluate(model, q, M)  # g w, and g nabla_w w
+        # The scalars of (11)-(12) in Python floats: n multiply-adds each, where a numpy call costs
+        # ~1 us.
         v, gwl, gql = qdot.tolist(), gw.tolist(), gq.tolist()
-        ww = _dot(w.tolist(), gwl)                            # <w, w>
-        qw = _dot(v, gwl)                                     # <qdot, w>
+        ww = _dot(w.tolist(), gwl)  # <w, w>
+        qw = _dot(v, gwl)  # <qdot, w>
         w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         alpha = qw / ww if ww > 0.0 else 0.0
         switched_off = w_norm < self.w_min
@@ -135,16 +190,17 @@ class PassiveController:
         if not switched_off:
             nwl = g_nww.tolist()
             a = qw * qw / (ww * ww)
-            b = qw * _dot(nwl, v) / (ww * ww)                 # (11): tau_n = a g nabla_w w - b g w
+            b = qw * _dot(nwl, v) / (ww * ww)  # (11): tau_n = a g nabla_w w - b g w
             if self.enabled:
-                # <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, and g p = g qdot - alpha g w, so (12) is
-                # tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w - k_p g qdot,
-                # k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term with this <p, p>.
+                # <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, and g p = g qdot - alpha g w, so
+                # (12) is tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g
+                # w - k_p g qdot, k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term
+                # with this <p, p>.
                 pp = max(qq - qw * alpha, 0.0)
                 sign_qw = (qw > 0.0) - (qw < 0.0)
                 k_p = self.beta * abs(qw) / w_norm
                 c = self.beta * pp * sign_qw / w_norm - b + k_p * alpha
-                tau_a = [a * x + c * y - k_p * z for x, y, z in zip(nwl, gwl, gql)]                # (12)
+                tau_a = [a * x + c * y - k_p * z for x, y, z in zip(nwl, gwl, gql)]  # (12)
         if tau_a is None:
             tau_a = [0.0] * self.n
         limited = False
@@ -153,37 +209,60 @@ class PassiveController:
             if peak > self.torque_limit:
                 tau_a = [x * (self.torque_limit / peak) for x in tau_a]
                 limited = True
-        tau = tau_a if dU is None else [x - y for x, y in zip(tau_a, dU.tolist())]            # (14)
+        tau = tau_a if dU is None else [x - y for x, y in zip(tau_a, dU.tolist())]  # (14)
         if self.torque_limit is not None:
             peak = max(map(abs, tau))
             if peak > self.torque_limit:
                 tau = [x * (self.torque_limit / peak) for x in tau]
                 limited = True
         if not all_finite(tau):
-            raise FloatingPointError(f"non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}")
+            raise FloatingPointError(f'non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}')
         tau = np.array(tau)
         if model.gravity_enabled:
             tau += model.gravity_torque(q)
-        return ControlTerms(tau, np.array(tau_a), self._zero_dU if dU is None else dU, w, alpha, w_norm,
-                            switched_off, limited, M, gw, q, qdot, gq, qq, g_nww, a, b)
+        return ControlTerms(
+            tau,
+            np.array(tau_a),
+            self._zero_dU if dU is None else dU,
+            w,
+            alpha,
+            w_norm,
+            switched_off,
+            limited,
+            M,
+            gw,
+            q,
+            qdot,
+            gq,
+            qq,
+            g_nww,
+            a,
+            b,
+        )
 
     def metric_terms(self, q, qdot):
-        """(q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays: the metric part of
-        evaluate() alone."""
+        """
+        (q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays.
+
+        the metric part of evaluate() alone.
+        """
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
         if q.shape != (self.n,) or qdot.shape != (self.n,):
-            self._check_state(q, qdot)                        # raises, naming the argument
+            self._check_state(q, qdot)  # raises, naming the argument
         M = self.model.mass_matrix(q)
         gq = M.dot(qdot)
         qq = _dot(qdot.tolist(), gq.tolist())
-        if not math.isfinite(qq + sum(q.tolist())):           # NaN/inf in q or qdot (qq sums qdot's)
+        if not math.isfinite(qq + sum(q.tolist())):  # NaN/inf in q or qdot (qq sums qdot's)
             self._check_state(q, qdot)
         return q, qdot, M, gq, qq
 
     def state(self, q, qdot, metric=None) -> StateTerms:
-        """g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law; ``metric``:
-        this state's metric_terms() if already computed."""
+        """
+        g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law.
+
+        ``metric``: this state's metric_terms() if already computed.
+        """
         q, qdot, M, gq, qq = self.metric_terms(q, qdot) if metric is None else metric
         model = self.model
         w = self.field.w(model, q)
@@ -201,14 +280,16 @@ class PassiveController:
 
     # ------------------------------------------------------------------ analysis
     def beta0(self, q, terms: ControlTerms | StateTerms | None = None) -> float:
-        """beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
+        """
+        beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
 
-        <nabla_v w, v> = v' S v with S = sym(g nabla w), so the maximum over <v, v> = 1 is the largest
+        <nabla_v w, v> = v' S v with S = sym(g nabla w), so the maximum over <v, v> = 1 is the
+        largest
         |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's evaluate(),
         to reuse g and w.
         """
         if terms is None:
-            q = self._check_vector("q", q)
+            q = self._check_vector('q', q)
             M = self.model.mass_matrix(q)
             w = self.field.w(self.model, q)
             w_norm = math.sqrt(max(float(w @ M @ w), 0.0))
@@ -239,9 +320,12 @@ class PassiveController:
             qw = _dot(v, gwl)
             alpha = qw / ww
             k_w = 0.5 * qw * alpha
-            # 1/2 <p, p> with p = qdot - alpha w, g p = g qdot - alpha g w: directly, not kinetic - k_w
-            # (keeps it >= 0 and accurate near alignment).
-            k_p = 0.5 * sum((x - alpha * y) * (gx - alpha * gy) for x, y, gx, gy in zip(v, wl, gq.tolist(), gwl))
+            # 1/2 <p, p> with p = qdot - alpha w, g p = g qdot - alpha g w: directly, not kinetic -
+            # k_w (keeps it >= 0 and accurate near alignment).
+            k_p = 0.5 * sum(
+                (x - alpha * y) * (gx - alpha * gy)
+                for x, y, gx, gy in zip(v, wl, gq.tolist(), gwl)
+            )
         potential = float(self.field.U(model, q))
         return Energies(kinetic, k_w, k_p, potential, kinetic + potential)
 
@@ -260,13 +344,13 @@ class PassiveController:
     def _check_vector(self, name, v) -> np.ndarray:
         v = np.asarray(v, dtype=float)
         if v.shape != (self.n,):
-            raise ValueError(f"{name} must have shape ({self.n},), got {v.shape}")
+            raise ValueError(f'{name} must have shape ({self.n},), got {v.shape}')
         if not np.isfinite(v).all():
-            raise ValueError(f"{name} must be finite, got {v.tolist()}")
+            raise ValueError(f'{name} must be finite, got {v.tolist()}')
         return v
 
     def _check_state(self, q, qdot):
-        return self._check_vector("q", q), self._check_vector("qdot", qdot)
+        return self._check_vector('q', q), self._check_vector('qdot', qdot)
 
 
 def _dot(a: list, b: list) -> float:
@@ -274,13 +358,16 @@ def _dot(a: list, b: list) -> float:
 
 
 def all_finite(values) -> bool:
-    """No NaN/inf among the floats (the sum is the cheap test; a sum that only overflows is told apart
-    by the exact one)."""
+    """
+    No NaN/inf among the floats (the sum is the cheap test.
+
+    a sum that only overflows is told apart by the exact one).
+    """
     return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:
-    """max |lambda| with det(S - lambda M) = 0, S symmetric, M symmetric positive definite."""
+    """Max |lambda| with det(S - lambda M) = 0, S symmetric, M symmetric positive definite."""
     if S.shape == (2, 2):
         # det(S - lambda M) = a lambda^2 - b lambda + c: real roots (a symmetric-definite pencil).
         (m00, m01), (_, m11) = M.tolist()
@@ -298,7 +385,7 @@ def _nonnegative(name, value):
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise ValueError(f'{name} must be a number, got {value!r}') from None
     if not (math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
     return v

@@ -1,4 +1,5 @@
-"""Curve fields w on the configuration manifold (paper Section III) and their covariant derivatives.
+"""
+Curve fields w on the configuration manifold (paper Section III) and their covariant derivatives.
 
 Each field gives, at a configuration q:
   w(q)                      the desired direction of motion (only its direction matters)
@@ -22,11 +23,11 @@ def _finite_vector(name: str, value, n: int | None = None) -> np.ndarray:
     try:
         v = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a list of numbers, got {value!r}") from None
+        raise ValueError(f'{name} must be a list of numbers, got {value!r}') from None
     if n is not None and v.size != n:
-        raise ValueError(f"{name} must have {n} entries (one per joint), got {v.size}")
+        raise ValueError(f'{name} must have {n} entries (one per joint), got {v.size}')
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+        raise ValueError(f'{name} must be finite, got {v.tolist()}')
     return v
 
 
@@ -34,7 +35,7 @@ class CurveField:
     """Base class. Subclasses define w, its Jacobian, and (optionally) a potential."""
 
     has_potential = False
-    constant = False          # dw/dq = 0
+    constant = False  # dw/dq = 0
 
     def w(self, model: RobotModel, q: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -63,12 +64,18 @@ class CurveField:
         M = model.mass_matrix(q)
         return self.jacobian(model, q) @ v + np.linalg.solve(M, model.christoffel(q, v, w))
 
-    def killing_form(self, model: RobotModel, q: np.ndarray, M: np.ndarray | None = None,
-                     w: np.ndarray | None = None) -> np.ndarray:
-        """S = sym(g nabla w), so that <nabla_v w, v> = v' S v for every v.
+    def killing_form(
+        self,
+        model: RobotModel,
+        q: np.ndarray,
+        M: np.ndarray | None = None,
+        w: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """
+        S = sym(g nabla w), so that <nabla_v w, v> = v' S v for every v.
 
-        S = sym(M dw/dq) + 1/2 D_w M, since the symmetric part of Gamma_ijk w^k is 1/2 dg_ij/dq^k w^k.
-        ``M``, ``w``: g(q) and w(q) if already computed.
+        S = sym(M dw/dq) + 1/2 D_w M, since the symmetric part of Gamma_ijk w^k is 1/2 dg_ij/dq^k
+        w^k. ``M``, ``w``: g(q) and w(q) if already computed.
         """
         w = self.w(model, q) if w is None else w
         M = model.mass_matrix(q) if M is None else M
@@ -85,9 +92,9 @@ class ConstantField(CurveField):
     constant = True
 
     def __init__(self, w):
-        self._w = _finite_vector("field.w", w)
+        self._w = _finite_vector('field.w', w)
         if not np.any(self._w != 0.0):
-            raise ValueError("field.w must be nonzero (the curves are its integral curves)")
+            raise ValueError('field.w must be nonzero (the curves are its integral curves)')
 
     @property
     def vector(self) -> np.ndarray:
@@ -95,7 +102,9 @@ class ConstantField(CurveField):
 
     def check(self, model: RobotModel) -> None:
         if self._w.size != model.n:
-            raise ValueError(f"field.w has {self._w.size} entries but the model has {model.n} joints")
+            raise ValueError(
+                f'field.w has {self._w.size} entries but the model has {model.n} joints'
+            )
 
     def w(self, model, q):
         return self._w
@@ -109,7 +118,7 @@ class ConstantField(CurveField):
         return w, M @ w, None, model.coriolis(q, w)
 
     def __repr__(self):
-        return f"ConstantField({self._w.tolist()})"
+        return f'ConstantField({self._w.tolist()})'
 
 
 class TaskSpaceQuadratic:
@@ -145,8 +154,12 @@ class TaskSpaceQuadratic:
         return J.T.dot(self.K.dot(J.dot(v))) + dJ.T.dot(Ke)
 
     def hessian(self, model, q):
-        """d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2; column k of the second term is
-        (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time variation along e_k."""
+        """
+        d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2.
+
+        column k of the second term is (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time
+        variation along e_k.
+        """
         e = self.error(model, q)
         J = model.tip_jacobian(q)[: self.m]
         Ke = self.K @ e
@@ -182,7 +195,8 @@ class JointSpaceQuadratic:
 
 
 class PotentialField(CurveField):
-    """w = g^{-1} dU, eq. (15); the controller then applies tau = tau_a - dU, eq. (14).
+    """
+    w = g^{-1} dU, eq. (15); the controller then applies tau = tau_a - dU, eq. (14).
 
     ``model`` is the controller's own model: it defines g, hence both w and the Section V
     Hessian condition d^2U/dq^2 (q*) = mu g(q*).
@@ -190,7 +204,7 @@ class PotentialField(CurveField):
 
     has_potential = True
 
-    def __init__(self, potential, n: int, description: str = "potential", q_star=None, mu=None):
+    def __init__(self, potential, n: int, description: str = 'potential', q_star=None, mu=None):
         self.potential = potential
         self.n = n
         self.description = description
@@ -199,42 +213,62 @@ class PotentialField(CurveField):
 
     # -- constructors
     @classmethod
-    def task_space_quadratic(cls, model: RobotModel, target, mu: float = 1.0, q_guess=None) -> "PotentialField":
-        """Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]), scaled and rotated
+    def task_space_quadratic(
+        cls, model: RobotModel, target, mu: float = 1.0, q_guess=None
+    ) -> 'PotentialField':
+        """
+        Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]), scaled and rotated
         so that its Hessian at the minimum q* equals mu g(q*): K = mu J^-T M(q*) J^-1 (Section VI).
 
         q* solves x(q*) = target; for the two-link arm the default is the elbow with q2 > 0.
         """
-        mu = _positive("potential.mu", mu)
-        target = _finite_vector("potential.target", target)
+        mu = _positive('potential.mu', mu)
+        target = _finite_vector('potential.target', target)
         n = model.n
         if target.size != n or target.size not in (2, 3):
             raise ValueError(
-                f"potential.target has {target.size} coordinates but the model has {n} joints: a task-space "
-                "quadratic needs a square tip Jacobian (2 coordinates for a planar 2-DOF arm, 3 for 3 DOF); "
-                "use PotentialField.joint_space_quadratic for other robots")
+                f'potential.target has {target.size} coordinates but the model has {n} joints: a '
+                'task-space '
+                'quadratic needs a square tip Jacobian (2 coordinates for a planar 2-DOF arm, 3 '
+                'for 3 DOF); '
+                'use PotentialField.joint_space_quadratic for other robots'
+            )
         q_star = _inverse_kinematics(model, target, q_guess)
         J = model.tip_jacobian(q_star)[: target.size]
         if abs(np.linalg.det(J)) < 1e-9:
-            raise ValueError(f"the tip Jacobian is singular at the minimum q* = {q_star.tolist()}: "
-                             "choose a target inside the workspace, away from a singularity")
+            raise ValueError(
+                f'the tip Jacobian is singular at the minimum q* = {q_star.tolist()}: '
+                'choose a target inside the workspace, away from a singularity'
+            )
         Jinv = np.linalg.inv(J)
         K = mu * Jinv.T @ model.mass_matrix(q_star) @ Jinv
         K = 0.5 * (K + K.T)
-        return cls(TaskSpaceQuadratic(K, target), n,
-                   f"task_space_quadratic(target={target.tolist()}, mu={mu})", q_star, mu)
+        return cls(
+            TaskSpaceQuadratic(K, target),
+            n,
+            f'task_space_quadratic(target={target.tolist()}, mu={mu})',
+            q_star,
+            mu,
+        )
 
     @classmethod
-    def joint_space_quadratic(cls, model: RobotModel, q_star, mu: float = 1.0) -> "PotentialField":
+    def joint_space_quadratic(cls, model: RobotModel, q_star, mu: float = 1.0) -> 'PotentialField':
         """U = 1/2 mu (q - q*)' M(q*) (q - q*): Hessian mu g(q*) at its minimum, for any n."""
-        mu = _positive("potential.mu", mu)
-        q_star = _finite_vector("potential.q_star", q_star, model.n)
-        return cls(JointSpaceQuadratic(mu * model.mass_matrix(q_star), q_star), model.n,
-                   f"joint_space_quadratic(q_star={q_star.tolist()}, mu={mu})", q_star, mu)
+        mu = _positive('potential.mu', mu)
+        q_star = _finite_vector('potential.q_star', q_star, model.n)
+        return cls(
+            JointSpaceQuadratic(mu * model.mass_matrix(q_star), q_star),
+            model.n,
+            f'joint_space_quadratic(q_star={q_star.tolist()}, mu={mu})',
+            q_star,
+            mu,
+        )
 
     def check(self, model: RobotModel) -> None:
         if model.n != self.n:
-            raise ValueError(f"the potential was built for {self.n} joints but the model has {model.n}")
+            raise ValueError(
+                f'the potential was built for {self.n} joints but the model has {model.n}'
+            )
 
     # -- the field
     def U(self, model, q):
@@ -257,23 +291,23 @@ class PotentialField(CurveField):
 
     def evaluate(self, model, q, M):
         dU, parts = self.potential.gradient_parts(model, q)
-        w = model.inverse_mass_times(q, dU)                                                   # (15)
+        w = model.inverse_mass_times(q, dU)  # (15)
         # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
         # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w), C + C' = dM/dt.
         Hw = self.potential.hessian_vector(model, q, w, parts)
         return w, dU, dU, Hw - model.coriolis_matrix(q, w).T.dot(w)
 
     def __repr__(self):
-        return f"PotentialField.{self.description}"
+        return f'PotentialField.{self.description}'
 
 
 def _positive(name, value):
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise ValueError(f'{name} must be a number, got {value!r}') from None
     if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
     return v
 
 
@@ -281,22 +315,29 @@ def _inverse_kinematics(model: RobotModel, target: np.ndarray, q_guess=None) -> 
     """Newton's method on x(q) = target (square case), from q_guess or a closed-form two-link start."""
     m = target.size
     if q_guess is not None:
-        q = _finite_vector("potential.q_guess", q_guess, model.n)
-    elif getattr(model, "two_link_parameters", None) is not None:
+        q = _finite_vector('potential.q_guess', q_guess, model.n)
+    elif getattr(model, 'two_link_parameters', None) is not None:
         p = model.two_link_parameters
-        c2 = (target @ target - p.l1 ** 2 - p.l2 ** 2) / (2 * p.l1 * p.l2)
+        c2 = (target @ target - p.l1**2 - p.l2**2) / (2 * p.l1 * p.l2)
         if abs(c2) > 1.0:
             raise ValueError(f"potential.target {target.tolist()} is out of the arm's reach")
         q2 = math.acos(c2)  # elbow q2 > 0
-        q1 = math.atan2(target[1], target[0]) - math.atan2(p.l2 * math.sin(q2), p.l1 + p.l2 * math.cos(q2))
+        q1 = math.atan2(target[1], target[0]) - math.atan2(
+            p.l2 * math.sin(q2), p.l1 + p.l2 * math.cos(q2)
+        )
         q = np.array([q1, q2])
     else:
-        q = 0.5 * (np.clip(model.lower_limits, -1.0, 0.0) + np.clip(model.upper_limits, 0.0, 1.0)) + 0.1
+        q = (
+            0.5 * (np.clip(model.lower_limits, -1.0, 0.0) + np.clip(model.upper_limits, 0.0, 1.0))
+            + 0.1
+        )
     for _ in range(100):
         e = model.tip_position(q)[:m] - target
         if np.linalg.norm(e) < 1e-13:
             return q
         J = model.tip_jacobian(q)[:m]
         q = q - np.linalg.lstsq(J, e, rcond=None)[0]
-    raise ValueError(f"could not find a configuration whose tip is at {target.tolist()} "
-                     "(out of reach? give potential.q_guess)")
+    raise ValueError(
+        f'could not find a configuration whose tip is at {target.tolist()} '
+        '(out of reach? give potential.q_guess)'
+    )

@@ -1,8 +1,9 @@
-"""Robot model on Pinocchio: the metric g = M(q), its Levi-Civita connection, kinematics.
+"""
+Robot model on Pinocchio: the metric g = M(q), its Levi-Civita connection, kinematics.
 
 A :class:`RobotModel` owns one Pinocchio ``Model`` (the constant description, copied from the one
-given) and one ``Data`` (scratch space). It is not thread-safe: give each node or integrator its own
-instance.
+given) and one ``Data`` (scratch space). It is not thread-safe: give each node or integrator its
+own instance.
 
 Notation follows the paper (Duindam, Stramigioli, Scherpen 2004, Section II):
   g_ij = M(q)_ij                            the metric (inertia tensor)
@@ -15,9 +16,9 @@ Levi-Civita symbols (standard form; the paper's printed formula has a typo in it
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -46,36 +47,53 @@ class TwoLinkParameters:
 
 
 def _owned(a: np.ndarray) -> np.ndarray:
-    """Pinocchio 4 returns results as new arrays; older bindings may return views of Data. Copy only then."""
+    """
+    Pinocchio 4 returns results as new arrays.
+
+    older bindings may return views of Data. Copy only then.
+    """
     return a if a.flags.owndata else a.copy()
 
 
 class RobotModel:
     """Pinocchio-backed model of a fixed-base robot with n single-DOF joints (revolute/prismatic)."""
 
-    def __init__(self, model: pin.Model, tip_frame: str | None = None, *, gravity: bool = False,
-                 source: str = "pinocchio"):
+    def __init__(
+        self,
+        model: pin.Model,
+        tip_frame: str | None = None,
+        *,
+        gravity: bool = False,
+        source: str = 'pinocchio',
+    ):
         if model.nq != model.nv:
             raise ValueError(
-                f"model has nq={model.nq} != nv={model.nv}: only single-DOF joints (revolute, prismatic) "
-                "are supported; continuous and floating joints are not")
+                f'model has nq={model.nq} != nv={model.nv}: only single-DOF joints (revolute, '
+                'prismatic) '
+                'are supported; continuous and floating joints are not'
+            )
         if model.nv == 0:
-            raise ValueError("model has no actuated joints")
-        self.model = model = model.copy()   # own copy: set_gravity() must not reach other instances
+            raise ValueError('model has no actuated joints')
+        self.model = model = model.copy()  # own copy: set_gravity() must not reach other instances
         self.data = model.createData()
         # A zero-gravity twin: RNEA on it gives the Coriolis/centrifugal terms alone.
         self._model0 = model.copy()
         self._model0.gravity = pin.Motion.Zero()
         self._data0 = self._model0.createData()
         i, j = np.tril_indices(model.nv, -1)
-        self._lower, self._upper = i * model.nv + j, j * model.nv + i     # flat indices of M_ij and M_ji
+        self._lower, self._upper = (
+            i * model.nv + j,
+            j * model.nv + i,
+        )  # flat indices of M_ij and M_ji
         self.source = source
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         if tip_frame is None:
             tip_frame = model.frames[model.nframes - 1].name
         if not model.existFrame(tip_frame):
-            raise ValueError(f"tip frame '{tip_frame}' is not in the model; frames: "
-                             f"{[f.name for f in model.frames]}")
+            raise ValueError(
+                f"tip frame '{tip_frame}' is not in the model; frames: "
+                f'{[f.name for f in model.frames]}'
+            )
         self.tip_frame = tip_frame
         self.tip_frame_id = model.getFrameId(tip_frame)
         self.gravity_enabled = False
@@ -85,72 +103,109 @@ class RobotModel:
         # Pinocchio fills "no limit" with +-max double; keep only real limits.
         self.lower_limits = np.where(lo > -1e300, lo, -np.inf)
         self.upper_limits = np.where(hi < 1e300, hi, np.inf)
-        self.has_position_limits = bool(np.isfinite(self.lower_limits).any() or np.isfinite(self.upper_limits).any())
+        self.has_position_limits = bool(
+            np.isfinite(self.lower_limits).any() or np.isfinite(self.upper_limits).any()
+        )
         eff = np.asarray(model.effortLimit)
         self.effort_limits = np.where((eff > 0) & (eff < 1e300), eff, np.inf)
 
     @property
     def default_torque_limit(self) -> float:
-        """The controller's torque bound when none is given [N m]: the smallest effort limit of the URDF,
-        else DEFAULT_TORQUE_LIMIT (the benchmark arm: about 4x the largest torque of the paper's
-        scenarios at 1 kHz, 12 N m, and above plain hold's 44 N m at 100 Hz)."""
+        """
+        The controller's torque bound when none is given [N m].
+
+        the smallest effort limit of the URDF, else DEFAULT_TORQUE_LIMIT (the benchmark
+        arm: about 4x the largest torque of the paper's scenarios at 1 kHz, 12 N m, and
+        above plain hold's 44 N m at 100 Hz).
+        """
         finite = self.effort_limits[np.isfinite(self.effort_limits)]
         return float(finite.min()) if finite.size else DEFAULT_TORQUE_LIMIT
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def two_link(cls, l1: float = 1.0, l2: float = 1.0, m1: float = 1.0, m2: float = 1.0,
-                 I1: float | None = None, I2: float | None = None, *, gravity: bool = False) -> "RobotModel":
-        """The benchmark arm (contract defaults). Joints rotate about z; the arm moves in the x-y plane."""
+    def two_link(
+        cls,
+        l1: float = 1.0,
+        l2: float = 1.0,
+        m1: float = 1.0,
+        m2: float = 1.0,
+        I1: float | None = None,
+        I2: float | None = None,
+        *,
+        gravity: bool = False,
+    ) -> 'RobotModel':
+        """
+        The benchmark arm (contract defaults).
+
+        Joints rotate about z; the arm moves in the x-y plane.
+        """
         p = TwoLinkParameters(l1, l2, m1, m2, I1, I2)
         out = cls.planar([l1, l2], [m1, m2], [I1, I2], gravity=gravity)
-        out.source = f"two_link(l=[{l1}, {l2}], m=[{m1}, {m2}], I=[{p.inertia(0)}, {p.inertia(1)}])"
+        out.source = (
+            f'two_link(l=[{l1}, {l2}], m=[{m1}, {m2}], I=[{p.inertia(0)}, {p.inertia(1)}])'
+        )
         out.two_link_parameters = p
         return out
 
     @classmethod
-    def planar(cls, lengths, masses, inertias=None, *, gravity: bool = False) -> "RobotModel":
-        """A planar serial arm of uniform slender rods (n = len(lengths)), joints about z, each joint
-        angle relative to the previous link; ``inertias`` (about each centre of mass) default m l^2/12."""
+    def planar(cls, lengths, masses, inertias=None, *, gravity: bool = False) -> 'RobotModel':
+        """
+        A planar serial arm of uniform slender rods (n = len(lengths)), joints about z, each joint
+        angle relative to the previous link; ``inertias`` (about each centre of mass) default m
+        l^2/12.
+        """
         lengths = [float(x) for x in lengths]
         masses = [float(x) for x in masses]
         if len(lengths) == 0 or len(lengths) != len(masses):
-            raise ValueError(f"planar arm: need one mass per link, got {len(lengths)} lengths and "
-                             f"{len(masses)} masses")
+            raise ValueError(
+                f'planar arm: need one mass per link, got {len(lengths)} lengths and '
+                f'{len(masses)} masses'
+            )
         if inertias is None:
             inertias = [None] * len(lengths)
         if len(inertias) != len(lengths):
-            raise ValueError(f"planar arm: need one inertia per link, got {len(inertias)}")
+            raise ValueError(f'planar arm: need one inertia per link, got {len(inertias)}')
         model = pin.Model()
-        model.name = f"planar_{len(lengths)}link"
+        model.name = f'planar_{len(lengths)}link'
         parent = 0
         placement = pin.SE3.Identity()
         for k, (l, m, i) in enumerate(zip(lengths, masses, inertias)):
             izz = m * l * l / 12.0 if i is None else float(i)
-            for name, v in ((f"length {k + 1}", l), (f"mass {k + 1}", m), (f"inertia {k + 1}", izz)):
+            for name, v in (
+                (f'length {k + 1}', l),
+                (f'mass {k + 1}', m),
+                (f'inertia {k + 1}', izz),
+            ):
                 if not (math.isfinite(v) and v > 0):
-                    raise ValueError(f"planar arm: link {name} must be a finite number > 0, got {v!r}")
-            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{k + 1}")
+                    raise ValueError(
+                        f'planar arm: link {name} must be a finite number > 0, got {v!r}'
+                    )
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f'joint{k + 1}')
             # A slender rod along x: izz about the y and z axes through its centre, ~0 about x.
-            inertia = pin.Inertia(m, np.array([l / 2.0, 0.0, 0.0]), np.diag([1e-9 * izz, izz, izz]))
+            inertia = pin.Inertia(
+                m, np.array([l / 2.0, 0.0, 0.0]), np.diag([1e-9 * izz, izz, izz])
+            )
             model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
-            model.addFrame(pin.Frame(f"link{k + 1}", jid, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+            model.addFrame(
+                pin.Frame(f'link{k + 1}', jid, 0, pin.SE3.Identity(), pin.FrameType.BODY)
+            )
             parent = jid
             placement = pin.SE3(np.eye(3), np.array([l, 0.0, 0.0]))
-        model.addFrame(pin.Frame("tip", parent, 0, placement, pin.FrameType.OP_FRAME))
-        return cls(model, "tip", gravity=gravity, source=f"planar(l={lengths}, m={masses})")
+        model.addFrame(pin.Frame('tip', parent, 0, placement, pin.FrameType.OP_FRAME))
+        return cls(model, 'tip', gravity=gravity, source=f'planar(l={lengths}, m={masses})')
 
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, tip_frame: str | None = None, *,
-                  gravity: bool = False) -> "RobotModel":
+    def from_urdf(
+        cls, path: str | os.PathLike, tip_frame: str | None = None, *, gravity: bool = False
+    ) -> 'RobotModel':
         """Load a fixed-base URDF. ``tip_frame`` defaults to the last frame of the model."""
         path = os.fspath(path)
         if not os.path.isfile(path):
-            raise FileNotFoundError(f"URDF not found: {path}")
+            raise FileNotFoundError(f'URDF not found: {path}')
         try:
             model = pin.buildModelFromUrdf(path)
         except (RuntimeError, ValueError) as exc:
-            raise ValueError(f"cannot parse URDF {path}: {exc}") from None
+            raise ValueError(f'cannot parse URDF {path}: {exc}') from None
         return cls(model, tip_frame, gravity=gravity, source=path)
 
     # ------------------------------------------------------------------ properties
@@ -165,7 +220,7 @@ class RobotModel:
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """g = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
+        """G = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
         M = _owned(pin.crba(self._model0, self._data0, q))
         f = M.reshape(-1)
         f[self._lower] = f[self._upper]
@@ -180,8 +235,10 @@ class RobotModel:
         return _owned(pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot))
 
     def christoffel(self, q: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
-        u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k)."""
+        """
+        Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
+        u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k).
+        """
         return 0.25 * (self.coriolis(q, u + v) - self.coriolis(q, u - v))
 
     def mass_matrix_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -206,7 +263,7 @@ class RobotModel:
         return float(pin.computePotentialEnergy(self.model, self.data, q))
 
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """qddot from M qddot + C qdot + G = tau (ABA)."""
+        """Qddot from M qddot + C qdot + G = tau (ABA)."""
         return _owned(pin.aba(self.model, self.data, q, qdot, tau))
 
     def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
@@ -217,27 +274,33 @@ class RobotModel:
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """Tip position in the base frame, 3-vector."""
         pin.forwardKinematics(self.model, self.data, q)
-        return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation.copy()
+        return pin.updateFramePlacement(
+            self.model, self.data, self.tip_frame_id
+        ).translation.copy()
 
     def tip_kinematics(self, q: np.ndarray):
         """(tip position, linear tip Jacobian 3 x n), base frame, from one kinematics pass."""
         pin.computeJointJacobians(self.model, self.data, q)
         x = pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).translation
-        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        J = pin.getFrameJacobian(
+            self.model, self.data, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
         return x.copy(), _owned(J)[:3]
 
     def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Linear part (3 x n) of the tip Jacobian, expressed in the base frame."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.tip_frame_id,
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
         return J[:3].copy()
 
     def tip_jacobian_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dJ/dt along velocity v (3 x n): sum_k dJ/dq^k v^k, linear part, base frame."""
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         pin.updateFramePlacement(self.model, self.data, self.tip_frame_id)
-        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tip_frame_id,
-                                               pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        dJ = pin.getFrameJacobianTimeVariation(
+            self.model, self.data, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
         return _owned(dJ)[:3]
 
     def link_positions(self, q: np.ndarray) -> np.ndarray:
@@ -249,15 +312,20 @@ class RobotModel:
         return np.array(pts)
 
     def limit_violation(self, q: np.ndarray, tolerance: float) -> str | None:
-        """None if q is within the model's position limits widened by ``tolerance`` [rad or m], else
-        which joints are outside and by how much (a wrong calibration, joint map or model)."""
+        """
+        None if q is within the model's position limits widened by ``tolerance`` [rad or m], else
+        which joints are outside and by how much (a wrong calibration, joint map or model).
+        """
         if not self.has_position_limits:
             return None
         out = (q < self.lower_limits - tolerance) | (q > self.upper_limits + tolerance)
         if not out.any():
             return None
-        return ", ".join(f"{self.joint_names[i]} = {q[i]:.6g} outside [{self.lower_limits[i]:.6g}, "
-                         f"{self.upper_limits[i]:.6g}]" for i in np.flatnonzero(out))
+        return ', '.join(
+            f'{self.joint_names[i]} = {q[i]:.6g} outside [{self.lower_limits[i]:.6g}, '
+            f'{self.upper_limits[i]:.6g}]'
+            for i in np.flatnonzero(out)
+        )
 
     def describe(self) -> str:
         return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"

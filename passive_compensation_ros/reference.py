@@ -1,4 +1,5 @@
-"""Continuous-time reference: the controller evaluated inside an adaptive high-accuracy integrator.
+"""
+Continuous-time reference: the controller evaluated inside an adaptive high-accuracy integrator.
 
 This is what the paper's continuous-time theory predicts (no sampling, no zero-order hold). The
 plant and the controller may use different models (Remark 2 / Fig. 8). Disturbance pulses are
@@ -7,8 +8,8 @@ integrated segment by segment, so the integrator never steps across a discontinu
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -33,15 +34,28 @@ class Trajectory:
     t: np.ndarray
     q: np.ndarray
     qdot: np.ndarray
-    segments: list = field(default_factory=list)   # (t0, t1) of each smooth segment
-    switches: list = field(default_factory=list)   # times where |w| crossed w_min (footnote 1)
+    segments: list = field(default_factory=list)  # (t0, t1) of each smooth segment
+    switches: list = field(default_factory=list)  # times where |w| crossed w_min (footnote 1)
 
 
-def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: float, *,
-                        pulses=(), samples_per_second: float = 1000.0, rtol: float = 1e-10,
-                        atol: float = 1e-12, method: str = "DOP853") -> Trajectory:
-    """Integrate M qddot + C qdot = tau(q, qdot) + tau_e(t) with DOP853, stopping at the push edges
-    and at the |w| = w_min switch events; sampled at ``samples_per_second`` (plus every segment edge)."""
+def simulate_continuous(
+    plant: RobotModel,
+    controller,
+    q0,
+    qdot0,
+    duration: float,
+    *,
+    pulses=(),
+    samples_per_second: float = 1000.0,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = 'DOP853',
+) -> Trajectory:
+    """
+    Integrate M qddot + C qdot = tau(q, qdot) + tau_e(t) with DOP853, stopping at the push edges
+    and at the |w| = w_min switch events; sampled at ``samples_per_second`` (plus every segment
+    edge).
+    """
     n = plant.n
     edges = {0.0, float(duration)}
     for p in pulses:
@@ -62,18 +76,20 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
 
         k0 = int(np.ceil(t0 * samples_per_second - 1e-9))
         k1 = int(np.floor(t1 * samples_per_second + 1e-9))
-        t_eval = np.unique(np.concatenate([[t0], np.arange(k0, k1 + 1) / samples_per_second, [t1]]))
+        t_eval = np.unique(
+            np.concatenate([[t0], np.arange(k0, k1 + 1) / samples_per_second, [t1]])
+        )
         t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
-        # Integrate [t0, t1], restarting at every crossing of |w| = w_min (footnote 1 switches tau_a on
-        # or off there), so that no step straddles the discontinuity of the control law.
+        # Integrate [t0, t1], restarting at every crossing of |w| = w_min (footnote 1 switches
+        # tau_a on or off there), so that no step straddles the discontinuity of the control law.
         # (Only for a PassiveController; any object with torque(q, qdot) may be integrated.)
-        events = _switch_event(controller, n) if getattr(controller, "w_min", 0.0) > 0 else None
+        events = _switch_event(controller, n) if getattr(controller, 'w_min', 0.0) > 0 else None
         ta = t0
         nudge = 0.0
         while True:
             if nudge > 0.0:
-                # Just past a switch the event function is ~0: step over it without events, else the
-                # same root is found again at once.
+                # Just past a switch the event function is ~0: step over it without events, else
+                # the same root is found again at once.
                 tb = min(t1, ta + nudge)
                 sol = solve_ivp(rhs, (ta, tb), state, method=method, rtol=rtol, atol=atol)
                 state, ta, nudge = sol.y[:, -1], tb, 0.0
@@ -81,13 +97,15 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
                     segs.append((t0, t1))
                     break
             te = t_eval[(t_eval >= ta) & (t_eval <= t1)]
-            sol = solve_ivp(rhs, (ta, t1), state, method=method, rtol=rtol, atol=atol, t_eval=te, events=events)
+            sol = solve_ivp(
+                rhs, (ta, t1), state, method=method, rtol=rtol, atol=atol, t_eval=te, events=events
+            )
             if not sol.success and sol.status != 1:
-                raise RuntimeError(f"reference integration failed on [{ta}, {t1}]: {sol.message}")
+                raise RuntimeError(f'reference integration failed on [{ta}, {t1}]: {sol.message}')
             if len(sol.t):
                 ts.append(sol.t)
                 xs.append(np.asarray(sol.y).reshape(2 * n, -1).T)
-            if sol.status == 1 and sol.t_events[0].size:       # a switch: restart just past it
+            if sol.status == 1 and sol.t_events[0].size:  # a switch: restart just past it
                 t_sw = float(sol.t_events[0][-1])
                 state = sol.y_events[0][-1]
                 switches.append(t_sw)
@@ -98,7 +116,7 @@ def simulate_continuous(plant: RobotModel, controller, q0, qdot0, duration: floa
             break
     t = np.concatenate(ts)
     x = np.concatenate(xs)
-    t, keep = np.unique(t, return_index=True)          # segment edges appear twice
+    t, keep = np.unique(t, return_index=True)  # segment edges appear twice
     x = x[keep]
     return Trajectory(t, x[:, :n], x[:, n:], segs, switches)
 
@@ -116,52 +134,86 @@ def _switch_event(controller, n):
 
 
 def _load_scenario(config: str, duration: float | None):
-    """What both runs of a scenario YAML need: (robot_sim and passive_controller parameters, plant,
-    controller, q0, qdot0, duration, pulses)."""
+    """
+    What both runs of a scenario YAML need.
+
+    (robot_sim and passive_controller parameters, plant, controller, q0, qdot0, duration,
+    pulses).
+    """
     from . import scenario
+
     params = scenario.load(config)
-    sim = params.get("robot_sim", {})
-    ctl_p = params.get("passive_controller", {})
+    sim = params.get('robot_sim', {})
+    ctl_p = params.get('passive_controller', {})
     plant = scenario.model_from_params(sim)
     n = plant.n
-    q0 = np.array(sim.get("initial.q") or np.zeros(n), dtype=float)
-    qdot0 = np.array(sim.get("initial.qdot") or np.zeros(n), dtype=float)
-    T = float(duration if duration is not None else sim.get("duration", 20.0))
+    q0 = np.array(sim.get('initial.q') or np.zeros(n), dtype=float)
+    qdot0 = np.array(sim.get('initial.qdot') or np.zeros(n), dtype=float)
+    T = float(duration if duration is not None else sim.get('duration', 20.0))
     pulses = [Pulse(s, d, tau) for s, d, tau in scenario.pulses_from_params(sim, n)]
     return sim, ctl_p, plant, scenario.controller_from_params(ctl_p), q0, qdot0, T, pulses
 
 
-def scenario_reference(config: str, duration: float | None = None, samples_per_second: float = 1000.0,
-                       rtol: float = 1e-10):
+def scenario_reference(
+    config: str,
+    duration: float | None = None,
+    samples_per_second: float = 1000.0,
+    rtol: float = 1e-10,
+):
     """The continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
     _, _, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
-    return simulate_continuous(plant, ctrl, q0, qdot0, T, pulses=pulses, samples_per_second=samples_per_second,
-                               rtol=rtol), plant, ctrl
+    return (
+        simulate_continuous(
+            plant,
+            ctrl,
+            q0,
+            qdot0,
+            T,
+            pulses=pulses,
+            samples_per_second=samples_per_second,
+            rtol=rtol,
+        ),
+        plant,
+        ctrl,
+    )
 
 
-def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: bool = True,
-                     duration: float | None = None, channel: dict | None = None, push_at: float | None = None):
-    """The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
-    (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant, controller).
-    ``correction``: the discrete-time power-continuous mode (passive_compensation_ros.sampled) or plain
-    hold. ``channel``: robot_sim's lockstep timing parameters ({'command_delay': 1, 'late_probability':
-    0.2, 'late_burst': 5, 'late_seed': 0}); ``push_at``: move the scenario's pushes to start there.
-    Energies are the true arm's, as in the recordings' metrics."""
+def scenario_sampled(
+    config: str,
+    rate_hz: float | None = None,
+    *,
+    correction: bool = True,
+    duration: float | None = None,
+    channel: dict | None = None,
+    push_at: float | None = None,
+):
+    """
+    The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
+    (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant,
+    controller). ``correction``: the discrete-time power-continuous mode
+    (passive_compensation_ros.sampled) or plain hold. ``channel``: robot_sim's lockstep timing
+    parameters ({'command_delay': 1, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 0});
+    ``push_at``: move the scenario's pushes to start there. Energies are the true arm's, as in the
+    recordings' metrics.
+    """
     from . import analysis, scenario
     from .channel import CommandChannel
     from .integration import simulate
     from .sampled import SampledPassiveController
+
     sim, ctl_p, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
     if push_at is not None and pulses:
         shift = push_at - min(p.start for p in pulses)
         pulses = [Pulse(p.start + shift, p.duration, p.torque) for p in pulses]
     n = plant.n
-    rate = float(rate_hz or sim.get("rate_hz", 1000.0))
+    rate = float(rate_hz or sim.get('rate_hz', 1000.0))
 
     def tau_e(t):
         tau = np.zeros(n)
         for p in pulses:
-            if p.start - 1e-9 <= t < p.start + p.duration - 1e-9:   # the sim's rule: steps starting in the pulse
+            if (
+                p.start - 1e-9 <= t < p.start + p.duration - 1e-9
+            ):  # the sim's rule: steps starting in the pulse
                 tau += p.torque
         return tau
 
@@ -169,31 +221,51 @@ def scenario_sampled(config: str, rate_hz: float | None = None, *, correction: b
     ch = None
     if channel:
         c = dict(channel)
-        ch = CommandChannel(n, c.pop("command_delay", 0), c.pop("late_probability", 0.0), c.pop("late_burst", 1),
-                            c.pop("late_seed", 0))
+        ch = CommandChannel(
+            n,
+            c.pop('command_delay', 0),
+            c.pop('late_probability', 0.0),
+            c.pop('late_burst', 1),
+            c.pop('late_seed', 0),
+        )
         if c:
-            raise ValueError(f"unknown channel parameter(s) {sorted(c)}")
+            raise ValueError(f'unknown channel parameter(s) {sorted(c)}')
     t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None, channel=ch)
     true = scenario.controller_from_params(ctl_p, plant)
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
     total = np.array([x.total for x in e])
-    m = analysis.energy_drift(t, kinetic, total, ctrl.field.has_potential,
-                              [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]])
+    m = analysis.energy_drift(
+        t,
+        kinetic,
+        total,
+        ctrl.field.has_potential,
+        [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]],
+    )
     a = ctrl.angle(Q[-1], V[-1])
-    m["final_misalignment_deg"] = math.degrees(min(a, math.pi - a))
+    m['final_misalignment_deg'] = math.degrees(min(a, math.pi - a))
     if not ctrl.field.has_potential:
-        m.update(analysis.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q])))
-    m["max_abs_torque"] = float(np.abs(tau).max())
+        m.update(
+            analysis.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q]))
+        )
+    m['max_abs_torque'] = float(np.abs(tau).max())
     # The energy the paper keeps constant, as the largest deviation from its value at the start (or
     # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
     E = total if ctrl.field.has_potential else kinetic
     # The push's work, exact under zero-order hold like the actuator's: tau_e . (q_k+1 - q_k).
-    w_ext = np.concatenate([[0.0], np.cumsum([tau_e(a) @ (q1 - q0) for a, q0, q1 in zip(t[:-1], Q[:-1], Q[1:])])]) \
-        if pulses else np.zeros_like(E)
-    m.update(analysis.energy_deviation(t, E, w_ext, [(p.start, p.duration) for p in pulses
-                                                     if p.start + p.duration < t[-1]]))
+    w_ext = (
+        np.concatenate(
+            [[0.0], np.cumsum([tau_e(a) @ (q1 - q0) for a, q0, q1 in zip(t[:-1], Q[:-1], Q[1:])])]
+        )
+        if pulses
+        else np.zeros_like(E)
+    )
+    m.update(
+        analysis.energy_deviation(
+            t, E, w_ext, [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]]
+        )
+    )
     if ch is not None:
-        m.update(held=ch.stats["held"], overwritten=ch.stats["overwritten"])
-    m["max_energy_error"] = law.max_energy_error if correction else 0.0
+        m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
+    m['max_energy_error'] = law.max_energy_error if correction else 0.0
     return m, (t, Q, V, tau), plant, law

@@ -1,14 +1,18 @@
-"""Reading a recorded run back (ROS-free: mcap + mcap_ros2): arrays of the state, commands and energy
-topics, the parameters each node ran with, and the models rebuilt from them."""
+"""
+Reading a recorded run back (ROS-free.
+
+mcap + mcap_ros2): arrays of the state, commands and energy topics, the parameters each node ran
+with, and the models rebuilt from them.
+"""
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
+import warnings
 
+from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import yaml
-from mcap_ros2.decoder import DecoderFactory
 
 from . import scenario
 from .control import PassiveController
@@ -23,15 +27,15 @@ class TruncatedRecording(UserWarning):
 @dataclass
 class Run:
     path: str
-    messages: dict = field(default_factory=dict)        # topic -> list of (log_time_ns, decoded msg)
-    types: dict = field(default_factory=dict)           # topic -> type name
-    parameters: dict = field(default_factory=dict)      # node -> {name: value}
+    messages: dict = field(default_factory=dict)  # topic -> list of (log_time_ns, decoded msg)
+    types: dict = field(default_factory=dict)  # topic -> type name
+    parameters: dict = field(default_factory=dict)  # node -> {name: value}
     complete: bool = True
-    problem: str = ""
+    problem: str = ''
 
     # -- arrays
     def joint_states(self):
-        msgs = [m for _, m in self.messages.get("/joint_states", [])]
+        msgs = [m for _, m in self.messages.get('/joint_states', [])]
         t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
         names = list(msgs[0].name) if msgs else []
         q = np.array([list(m.position) for m in msgs])
@@ -40,33 +44,41 @@ class Run:
         return t, q, qdot, effort, names
 
     def energy(self):
-        msgs = [m for _, m in self.messages.get("/passive_controller/energy", [])]
+        msgs = [m for _, m in self.messages.get('/passive_controller/energy', [])]
         if not msgs:
             return {}
-        labels = msgs[0].layout.dim[0].label.split(",")
+        labels = msgs[0].layout.dim[0].label.split(',')
         data = np.array([list(m.data) for m in msgs])
         return {name: data[:, i] for i, name in enumerate(labels)}
 
     def commands(self):
-        return np.array([list(m.data) for _, m in self.messages.get("/effort_controller/commands", [])])
+        return np.array(
+            [list(m.data) for _, m in self.messages.get('/effort_controller/commands', [])]
+        )
 
     # -- models from the recorded parameters
     def plant_model(self) -> RobotModel:
-        return scenario.model_from_params(self.parameters.get("robot_sim", {}))
+        return scenario.model_from_params(self.parameters.get('robot_sim', {}))
 
     def controller(self, model: RobotModel | None = None) -> PassiveController:
         """The controller as configured at the start (its own model unless ``model`` is given)."""
-        return scenario.controller_from_params(self.parameters.get("passive_controller", {}), model)
+        return scenario.controller_from_params(
+            self.parameters.get('passive_controller', {}), model
+        )
 
     def pulses(self):
         """(start, duration) of each scripted disturbance pulse."""
-        sim = self.parameters.get("robot_sim", {})
+        sim = self.parameters.get('robot_sim', {})
         return [(s, d) for s, d, _ in scenario.pulses_from_params(sim, self.plant_model().n)]
 
 
 def load(path: str) -> Run:
-    """Read and decode every message of an MCAP file. A truncated or corrupt file gives what is
-    readable, with a TruncatedRecording warning (run.complete False, run.problem the reason)."""
+    """
+    Read and decode every message of an MCAP file.
+
+    A truncated or corrupt file gives what is readable, with a TruncatedRecording warning
+    (run.complete False, run.problem the reason).
+    """
     rec = Recording(str(path))
     run = Run(str(path), complete=rec.complete, problem=rec.problem)
     factory = DecoderFactory()
@@ -75,25 +87,32 @@ def load(path: str) -> Run:
         run.types[ch.topic] = rec.type_name(cid)
     bad = 0
     for m in rec.messages:
-        # A damaged file may hold a message of an unknown channel, a schema that does not parse, or bytes
-        # that do not decode: each such message is counted and left out, never a crash.
+        # A damaged file may hold a message of an unknown channel, a schema that does not parse, or
+        # bytes that do not decode: each such message is counted and left out, never a crash.
         try:
             dec = decoders.get(m.channel_id)
             if dec is None:
                 ch = rec.channels[m.channel_id]
-                dec = decoders[m.channel_id] = factory.decoder_for(ch.message_encoding, rec.schemas[ch.schema_id])
+                dec = decoders[m.channel_id] = factory.decoder_for(
+                    ch.message_encoding, rec.schemas[ch.schema_id]
+                )
             if dec is None:
-                raise LookupError("no decoder")
+                raise LookupError('no decoder')
             run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
         except Exception:  # noqa: BLE001 - whatever the decoder raises on bytes it cannot read
             bad += 1
     if bad:
         run.complete = False
-        run.problem = (run.problem + "; " if run.problem else "") + f"{bad} message(s) could not be decoded"
+        run.problem = (
+            run.problem + '; ' if run.problem else ''
+        ) + f'{bad} message(s) could not be decoded'
     for name, data in rec.metadata.items():
-        if name.startswith("parameters/"):
-            run.parameters[name.split("/", 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
+        if name.startswith('parameters/'):
+            run.parameters[name.split('/', 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
     if not rec.complete:
-        warnings.warn(f"{path}: recording is truncated or corrupt ({run.problem}); using the "
-                      f"{len(rec.messages) - bad} readable messages", TruncatedRecording)
+        warnings.warn(
+            f'{path}: recording is truncated or corrupt ({run.problem}); using the '
+            f'{len(rec.messages) - bad} readable messages',
+            TruncatedRecording,
+        )
     return run

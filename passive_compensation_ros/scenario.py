@@ -1,5 +1,9 @@
-"""Scenario files: one YAML per scenario in the standard ``node_name: ros__parameters:`` form, usable
-as ``--ros-args --params-file`` for each node. ROS-free (PyYAML only)."""
+"""
+Scenario files.
+
+one YAML per scenario in the standard ``node_name: ros__parameters:`` form, usable as ``--ros-args
+--params-file`` for each node. ROS-free (PyYAML only).
+"""
 
 from __future__ import annotations
 
@@ -16,48 +20,54 @@ def load(path: str | os.PathLike) -> dict:
     """{node_name: {dotted.parameter.name: value}} from a params file."""
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise ScenarioError(f"scenario file not found: {path}")
+        raise ScenarioError(f'scenario file not found: {path}')
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path} is not valid YAML: {exc}") from None
+        raise ScenarioError(f'{path} is not valid YAML: {exc}') from None
     if not isinstance(doc, dict):
         raise ScenarioError(f"{path}: expected 'node_name: ros__parameters: ...' at the top level")
     out = {}
     for node, body in doc.items():
-        if not isinstance(body, dict) or "ros__parameters" not in body:
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
             raise ScenarioError(f"{path}: '{node}' has no 'ros__parameters' section")
-        params = body["ros__parameters"] or {}
+        params = body['ros__parameters'] or {}
         if not isinstance(params, dict):
             raise ScenarioError(f"{path}: '{node}.ros__parameters' must be a mapping")
-        out[str(node).lstrip("/")] = flatten(params)
+        out[str(node).lstrip('/')] = flatten(params)
     return out
 
 
-def flatten(tree: dict, prefix: str = "") -> dict:
+def flatten(tree: dict, prefix: str = '') -> dict:
     flat = {}
     for key, v in tree.items():
-        name = f"{prefix}{key}"
+        name = f'{prefix}{key}'
         if isinstance(v, dict):
-            flat.update(flatten(v, name + "."))
+            flat.update(flatten(v, name + '.'))
         else:
             flat[name] = v
     return flat
 
 
-# ---------------------------------------------------------------------- core objects from parameters
-# The same rules the nodes apply to their parameters, for the ROS-free users of a scenario (the
-# continuous reference, the analysis of recordings). Defaults are the nodes' defaults.
+# ---------------------------------------------------------------------- core objects from
+# parameters The same rules the nodes apply to their parameters, for the ROS-free users of a
+# scenario (the continuous reference, the analysis of recordings). Defaults are the nodes'
+# defaults.
+
 
 def share_path(relative: str) -> str:
-    """A package file such as 'urdf/two_link.urdf': in the installed share directory (ROS install),
-    else in the source tree (venv)."""
+    """
+    A package file such as 'urdf/two_link.urdf'.
+
+    in the installed share directory (ROS install), else in the source tree (venv).
+    """
     if os.path.isabs(relative):
         return relative
     try:
         from ament_index_python.packages import get_package_share_directory
-        p = os.path.join(get_package_share_directory("passive_compensation_ros"), relative)
+
+        p = os.path.join(get_package_share_directory('passive_compensation_ros'), relative)
         if os.path.exists(p):
             return p
     except Exception:  # noqa: BLE001 - no ament index (venv): fall back to the source tree
@@ -68,63 +78,94 @@ def share_path(relative: str) -> str:
 def model_from_params(p: dict):
     """RobotModel from a node's parameters ({'model.urdf': ..., 'model.link_masses': ...})."""
     from .model import RobotModel
-    urdf = p.get("model.urdf", "") or ""
-    gravity = bool(p.get("model.gravity", False))
+
+    urdf = p.get('model.urdf', '') or ''
+    gravity = bool(p.get('model.gravity', False))
     if urdf:
         path = urdf if os.path.exists(urdf) else share_path(urdf)
-        return RobotModel.from_urdf(path, p.get("model.tip_frame") or None, gravity=gravity)
-    lengths = [float(x) for x in p.get("model.link_lengths", [1.0, 1.0])]
-    masses = [float(x) for x in p.get("model.link_masses", [1.0, 1.0])]
+        return RobotModel.from_urdf(path, p.get('model.tip_frame') or None, gravity=gravity)
+    lengths = [float(x) for x in p.get('model.link_lengths', [1.0, 1.0])]
+    masses = [float(x) for x in p.get('model.link_masses', [1.0, 1.0])]
     if len(lengths) == 2 and len(masses) == 2:
         model = RobotModel.two_link(*lengths, *masses, gravity=gravity)
     else:
         model = RobotModel.planar(lengths, masses, gravity=gravity)
-    tip = p.get("model.tip_frame") or ""
+    tip = p.get('model.tip_frame') or ''
     if tip and tip != model.tip_frame:
-        raise ValueError(f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')")
+        raise ValueError(
+            f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')"
+        )
     return model
 
 
 def controller_from_params(p: dict, model=None):
-    """PassiveController from passive_controller parameters. The field (w = g^-1 dU for a potential)
-    is always defined with the controller's own model; ``model`` (e.g. the true arm) only replaces the
-    metric used to evaluate the law, for analysis."""
+    """
+    PassiveController from passive_controller parameters.
+
+    The field (w = g^-1 dU for a potential) is always defined with the controller's own model;
+    ``model`` (e.g. the true arm) only replaces the metric used to evaluate the law, for
+    analysis.
+    """
     from .control import DEFAULT_W_MIN, PassiveController
     from .fields import ConstantField, PotentialField
+
     own = model_from_params(p)
-    if p.get("field.type", "constant") == "potential":
-        fld = PotentialField.task_space_quadratic(own, p.get("potential.target", [0.0, 1.0]),
-                                                  p.get("potential.mu", 1.0))
+    if p.get('field.type', 'constant') == 'potential':
+        fld = PotentialField.task_space_quadratic(
+            own, p.get('potential.target', [0.0, 1.0]), p.get('potential.mu', 1.0)
+        )
     else:
-        fld = ConstantField(p.get("field.w", [1.0, -2.0]))
-    return PassiveController(model or own, fld, p.get("beta", 1.5), w_min=p.get("w_min", DEFAULT_W_MIN),
-                             torque_limit=p.get("torque_limit", 0.0) or own.default_torque_limit,
-                             enabled=p.get("enabled", True))
+        fld = ConstantField(p.get('field.w', [1.0, -2.0]))
+    return PassiveController(
+        model or own,
+        fld,
+        p.get('beta', 1.5),
+        w_min=p.get('w_min', DEFAULT_W_MIN),
+        torque_limit=p.get('torque_limit', 0.0) or own.default_torque_limit,
+        enabled=p.get('enabled', True),
+    )
 
 
 def pulses_from_params(p: dict, n: int):
-    """[(start, duration, torque)] from robot_sim's parallel disturbance arrays (n torques per pulse);
-    ValueError naming the parameters if they do not fit together or are not finite."""
+    """
+    [(start, duration, torque)] from robot_sim's parallel disturbance arrays (n torques per pulse).
+
+    ValueError naming the parameters if they do not fit together or are not finite.
+    """
     import numpy as np
-    start = p.get("disturbance.start", []) or []
-    dur = p.get("disturbance.duration", []) or []
-    torque = p.get("disturbance.torque", []) or []
+
+    start = p.get('disturbance.start', []) or []
+    dur = p.get('disturbance.duration', []) or []
+    torque = p.get('disturbance.torque', []) or []
     if len(dur) != len(start) or len(torque) != n * len(start):
         raise ValueError(
-            f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' ({len(dur)}) "
-            f"and 'disturbance.torque' ({len(torque)} = {n} per pulse expected) do not fit together")
+            f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' "
+            f'({len(dur)}) '
+            f"and 'disturbance.torque' ({len(torque)} = {n} per pulse expected) do not fit "
+            'together'
+        )
     pulses = []
     for i, (s, d) in enumerate(zip(start, dur)):
-        tau = np.array(torque[i * n:(i + 1) * n], dtype=float)
+        tau = np.array(torque[i * n : (i + 1) * n], dtype=float)
         if not (np.isfinite(s) and np.isfinite(d) and d > 0 and np.all(np.isfinite(tau))):
-            raise ValueError(f"disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} "
-                             "must be finite")
+            raise ValueError(
+                f'disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} '
+                'must be finite'
+            )
         pulses.append((float(s), float(d), tau))
     return pulses
 
 
 def pulse_steps(pulses, rate_hz: float):
-    """[(k0, k1, torque)]: a pulse acts on the steps k0 <= k < k1 whose start t_k = k / rate_hz lies in
-    [start, start + duration) (robot_sim's rule; 1e-6 of a step forgives rounding in the YAML)."""
+    """
+    [(k0, k1, torque)].
+
+    a pulse acts on the steps k0 <= k < k1 whose start t_k = k / rate_hz lies in [start, start
+    + duration) (robot_sim's rule; 1e-6 of a step forgives rounding in the YAML).
+    """
     import numpy as np
-    return [(int(np.ceil(s * rate_hz - 1e-6)), int(np.ceil((s + d) * rate_hz - 1e-6)), tau) for s, d, tau in pulses]
+
+    return [
+        (int(np.ceil(s * rate_hz - 1e-6)), int(np.ceil((s + d) * rate_hz - 1e-6)), tau)
+        for s, d, tau in pulses
+    ]

@@ -1,5 +1,9 @@
-"""Shared fixtures. DDS isolation: every test session gets its own domain id and localhost-only
-discovery, so runs on the same machine (or network) never see each other."""
+"""
+Shared fixtures.
+
+DDS isolation: every test session gets its own domain id and localhost-only discovery, so runs on
+the same machine (or network) never see each other.
+"""
 
 import os
 import pathlib
@@ -10,11 +14,14 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-if "PCR_TEST_DOMAIN_ID" not in os.environ:
-    # 0-101 and 215-232 are the valid Fast DDS domains on Linux; stay in 1..100, away from 0 (the default).
-    os.environ["PCR_TEST_DOMAIN_ID"] = str(random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), "little")).randint(1, 100))
-os.environ["ROS_DOMAIN_ID"] = os.environ["PCR_TEST_DOMAIN_ID"]
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+if 'PCR_TEST_DOMAIN_ID' not in os.environ:
+    # 0-101 and 215-232 are the valid Fast DDS domains on Linux; stay in 1..100, away from 0 (the
+    # default).
+    os.environ['PCR_TEST_DOMAIN_ID'] = str(
+        random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), 'little')).randint(1, 100)
+    )
+os.environ['ROS_DOMAIN_ID'] = os.environ['PCR_TEST_DOMAIN_ID']
 
 # The paper-reproduction scenarios (issue 5): q1 absolute, q2 relative, SI units.
 FIG6_Q0 = np.array([-0.39082085365120567, 2.636232143305636])
@@ -31,14 +38,21 @@ def rng():
 @pytest.fixture
 def arm():
     from passive_compensation_ros import RobotModel
+
     return RobotModel.two_link()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope='session')
 def fig6_recording(tmp_path_factory):
     """A 0.5 s lockstep run of the Fig. 6 scenario through sim + controller + recorder (run_scenario)."""
     from passive_compensation_ros.nodes import run_scenario
-    out = tmp_path_factory.mktemp("fig6")
-    metrics = run_scenario.run(str(ROOT / "config" / "fig6_lines.yaml"), str(out), duration=0.5,
-                               domain_id=int(os.environ["ROS_DOMAIN_ID"]), quiet=True)
-    return out / "run.mcap", metrics
+
+    out = tmp_path_factory.mktemp('fig6')
+    metrics = run_scenario.run(
+        str(ROOT / 'config' / 'fig6_lines.yaml'),
+        str(out),
+        duration=0.5,
+        domain_id=int(os.environ['ROS_DOMAIN_ID']),
+        quiet=True,
+    )
+    return out / 'run.mcap', metrics

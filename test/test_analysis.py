@@ -1,7 +1,6 @@
 """Metrics and figures (plot_run): the plotted arrays are the recording's data."""
 
 import numpy as np
-
 from passive_compensation_ros import analysis, runs
 from passive_compensation_ros.plot_run import main as plot_run_main
 
@@ -9,11 +8,11 @@ from passive_compensation_ros.plot_run import main as plot_run_main
 def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
     path, _ = fig6_recording
     run = runs.load(str(path))
-    paths, (fig1, fig2) = analysis.plot(run, str(tmp_path), "fig6")
+    paths, (fig1, fig2) = analysis.plot(run, str(tmp_path), 'fig6')
     for p in paths:
-        assert p.endswith(".png")
-        with open(p, "rb") as f:
-            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+        assert p.endswith('.png')
+        with open(p, 'rb') as f:
+            assert f.read(8) == b'\x89PNG\r\n\x1a\n'
     t, q, qdot, _, _ = run.joint_states()
     arm = run.plant_model()
     # Upper panel: the tip path is the forward kinematics of the recorded joint positions.
@@ -22,29 +21,39 @@ def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
     # Lower panel: kinetic energy of the recorded state in the true metric, against header time.
     kin = fig2.axes[0].lines[0].get_xydata()
     np.testing.assert_allclose(kin[:, 0], t)
-    np.testing.assert_allclose(kin[:, 1], [0.5 * v @ arm.mass_matrix(x) @ v for x, v in zip(q, qdot)], rtol=1e-12)
+    np.testing.assert_allclose(
+        kin[:, 1], [0.5 * v @ arm.mass_matrix(x) @ v for x, v in zip(q, qdot)], rtol=1e-12
+    )
     labels = [l.get_label() for l in fig2.axes[0].lines]
-    assert labels[:3] == ["kinetic $U_k$", "kinetic along w", r"kinetic in p, $\frac{1}{2}\langle p,p\rangle$"]
+    assert labels[:3] == [
+        'kinetic $U_k$',
+        'kinetic along w',
+        r'kinetic in p, $\frac{1}{2}\langle p,p\rangle$',
+    ]
     # kinetic along w + in p = kinetic (orthogonal split, eq. 7 with qdot = alpha w + p).
-    np.testing.assert_allclose(fig2.axes[0].lines[1].get_ydata() + fig2.axes[0].lines[2].get_ydata(), kin[:, 1],
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        fig2.axes[0].lines[1].get_ydata() + fig2.axes[0].lines[2].get_ydata(),
+        kin[:, 1],
+        rtol=1e-10,
+    )
 
 
 def test_metrics_of_a_short_fig6_run(fig6_recording):
     path, m = fig6_recording
-    assert m["samples"] == 501 and m["recording_complete"]
-    # Zero-order hold at 1 kHz breaks power continuity at first order in the period; the drift accrues
-    # during the convergence transient, where tau is large: 8.5e-4 over these 0.5 s, 1.07e-3 over the
-    # full 10 s before the push. 2e-3 bounds it; a continuous-time law would give ~1e-9.
-    assert m["kinetic_drift"] < 2e-3
-    assert m["beta0_max"] <= 1.2119 and m["fraction_beta_above_beta0"] == 1.0
-    assert m["max_abs_power_a"] < 1e-13
-    assert m["final_angle_towards"] == "0"
+    assert m['samples'] == 501 and m['recording_complete']
+    # Zero-order hold at 1 kHz breaks power continuity at first order in the period; the drift
+    # accrues during the convergence transient, where tau is large: 8.5e-4 over these 0.5 s,
+    # 1.07e-3 over the full 10 s before the push. 2e-3 bounds it; a continuous-time law would give
+    # ~1e-9.
+    assert m['kinetic_drift'] < 2e-3
+    assert m['beta0_max'] <= 1.2119 and m['fraction_beta_above_beta0'] == 1.0
+    assert m['max_abs_power_a'] < 1e-13
+    assert m['final_angle_towards'] == '0'
 
 
 def test_plot_run_cli(fig6_recording, tmp_path, capsys):
     path, _ = fig6_recording
-    assert plot_run_main([str(path), "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "tip_path.png").stat().st_size > 10_000
-    assert plot_run_main([str(tmp_path / "nope.mcap")]) == 2
-    assert "recording not found" in capsys.readouterr().err
+    assert plot_run_main([str(path), '--out', str(tmp_path)]) == 0
+    assert (tmp_path / 'tip_path.png').stat().st_size > 10_000
+    assert plot_run_main([str(tmp_path / 'nope.mcap')]) == 2
+    assert 'recording not found' in capsys.readouterr().err

@@ -2,16 +2,19 @@
 
 import os
 
-import pytest
-
 from passive_compensation_ros import bench
+import pytest
 
 
 def test_control_law_benchmark_covers_the_urdf_robots():
     rows = bench.bench_control_law(repeat=1)
-    robots = {r["robot"]: r["dof"] for r in rows}
-    if "UR5 (URDF)" not in robots and "CI" not in os.environ:       # the venv pins it: CI must find them
-        pytest.skip("the URDF robots come from example-robot-data: pip install example-robot-data==6.0.0")
+    robots = {r['robot']: r['dof'] for r in rows}
+    if (
+        'UR5 (URDF)' not in robots and 'CI' not in os.environ
+    ):  # the venv pins it: CI must find them
+        pytest.skip(
+            'the URDF robots come from example-robot-data: pip install example-robot-data==6.0.0'
+        )
     # example-robot-data is a pinned dependency: the 6- and 7-DOF URDFs must be found and loaded.
-    assert robots["UR5 (URDF)"] == 6 and robots["Panda (URDF, fingers locked)"] == 7
-    assert all(r["median_us"] > 0 and r["impedance_median_us"] > 0 for r in rows)
+    assert robots['UR5 (URDF)'] == 6 and robots['Panda (URDF, fingers locked)'] == 7
+    assert all(r['median_us'] > 0 and r['impedance_median_us'] > 0 for r in rows)

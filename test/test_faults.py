@@ -1,42 +1,57 @@
-"""Faults of the running loop (issue 8): the controller process dies and comes back; a lossy network
-drops a fifth of the states and of the commands. Whatever happens, the controller must not pump energy
-into the robot, and the recording keeps every state the sim published."""
+"""
+Faults of the running loop (issue 8).
+
+the controller process dies and comes back; a lossy network drops a fifth of the states and of the
+commands. Whatever happens, the controller must not pump energy into the robot, and the recording
+keeps every state the sim published.
+"""
 
 import os
 import signal
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
-from sensor_msgs.msg import JointState
-
 from conftest import ROOT
-from passive_compensation_ros import ConstantField, PassiveController, RobotModel
-from passive_compensation_ros import runs
+import numpy as np
+from passive_compensation_ros import ConstantField, PassiveController, RobotModel, runs
 from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosutil import add, ros_context, scenario_parameters, spin_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 RATE = 500.0
-FIG6 = str(ROOT / "config" / "fig6_lines.yaml")
+FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
 
 
 def _controller_process():
-    script = [sys.executable, "-m", "passive_compensation_ros.nodes.passive_controller"]
-    return subprocess.Popen(script + ["--ros-args", "--params-file", FIG6], env=dict(os.environ),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    script = [sys.executable, '-m', 'passive_compensation_ros.nodes.passive_controller']
+    return subprocess.Popen(
+        script + ['--ros-args', '--params-file', FIG6],
+        env=dict(os.environ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _recorder(ctx, path):
-    return McapRecorder(context=ctx, parameter_overrides=[
-        Parameter("path", value=str(path)), Parameter("record_parameters_of", value=["robot_sim"]),
-        Parameter("topics", value=["joint_states", "effort_controller/commands", "passive_controller/energy"])])
+    return McapRecorder(
+        context=ctx,
+        parameter_overrides=[
+            Parameter('path', value=str(path)),
+            Parameter('record_parameters_of', value=['robot_sim']),
+            Parameter(
+                'topics',
+                value=['joint_states', 'effort_controller/commands', 'passive_controller/energy'],
+            ),
+        ],
+    )
 
 
 def _recorded_states(path, steps):
@@ -44,19 +59,28 @@ def _recorded_states(path, steps):
     run = runs.load(path)
     assert run.complete, run.problem
     t, Q, V, effort, _ = run.joint_states()
-    # Before the clock starts the sim offers the initial state until the controller answers: repeats of
-    # t = 0, identical. After that one state per step, none lost.
+    # Before the clock starts the sim offers the initial state until the controller answers:
+    # repeats of t = 0, identical. After that one state per step, none lost.
     start = int(np.argmax(t > 0)) - 1
-    assert start >= 0 and np.all(t[:start] == 0) and np.all(Q[:start] == Q[start]) and np.all(V[:start] == V[start])
+    assert (
+        start >= 0
+        and np.all(t[:start] == 0)
+        and np.all(Q[:start] == Q[start])
+        and np.all(V[:start] == V[start])
+    )
     t, Q, V, effort = t[start:], Q[start:], V[start:], effort[start:]
     np.testing.assert_allclose(t, np.arange(steps + 1) / RATE, rtol=0, atol=1e-9)
     return t, Q, V, effort
 
 
 def test_controller_killed_then_restarted(tmp_path):
-    """Realtime at 500 Hz. SIGKILL the controller at t = 3 s: after command_timeout the sim applies zero
-    torque and the arm moves freely (kinetic energy constant, the velocity drifts off w). A new controller
-    process at t = 5 s: the commands resume and the velocity converges back to w."""
+    """
+    Realtime at 500 Hz.
+
+    SIGKILL the controller at t = 3 s: after command_timeout the sim applies zero torque and
+    the arm moves freely (kinetic energy constant, the velocity drifts off w). A new controller
+    process at t = 5 s: the commands resume and the velocity converges back to w.
+    """
     arm = RobotModel.two_link()
     law = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     duration, t_kill, t_restart = 15.0, 3.0, 5.0
@@ -64,23 +88,32 @@ def test_controller_killed_then_restarted(tmp_path):
     procs = [ctl]
     try:
         with ros_context() as (ctx, ex, nodes):
-            path = tmp_path / "kill.mcap"
+            path = tmp_path / 'kill.mcap'
             rec = _recorder(ctx, path)
-            sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
-                "fig6_lines", "robot_sim", mode="realtime", rate_hz=RATE, duration=duration,
-                wait_for_subscribers=2, **{"disturbance.start": [1e6]}))
+            sim = RobotSim(
+                context=ctx,
+                parameter_overrides=scenario_parameters(
+                    'fig6_lines',
+                    'robot_sim',
+                    mode='realtime',
+                    rate_hz=RATE,
+                    duration=duration,
+                    wait_for_subscribers=2,
+                    **{'disturbance.start': [1e6]},
+                ),
+            )
             add(ex, nodes, sim, rec)
             # The sim starts at t = 0 once the controller process (and the recorder) are matched.
-            assert spin_until(ex, lambda: sim.k >= t_kill * RATE, 60), "the loop did not start"
+            assert spin_until(ex, lambda: sim.k >= t_kill * RATE, 60), 'the loop did not start'
             assert np.any(sim.applied != 0.0)
             ctl.send_signal(signal.SIGKILL)
             ctl.wait(10)
             k_kill = sim.k
             assert spin_until(ex, lambda: sim.k >= t_restart * RATE, 10)
-            timeouts_before_restart = sim.stats["timeouts"]
+            timeouts_before_restart = sim.stats['timeouts']
             procs.append(_controller_process())
             assert spin_until(ex, lambda: sim.finished.done(), 60)
-            spin_until(ex, lambda: False, 0.5)       # the recorder takes the last states
+            spin_until(ex, lambda: False, 0.5)  # the recorder takes the last states
         steps = sim.k
         assert steps == duration * RATE
         t, Q, V, effort = _recorded_states(path, steps)
@@ -92,16 +125,18 @@ def test_controller_killed_then_restarted(tmp_path):
     assert procs[1].returncode == 0, procs[1].stderr.read()
 
     active = np.any(effort != 0.0, axis=1)
-    # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's commands.
+    # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
+    # commands.
     assert active[1:k_kill].all(), np.flatnonzero(~active[1:k_kill]) + 1
-    # After it the sim holds the last command for at most command_timeout (0.05 s = 25 steps), then zero
-    # torque until the new process answers (its discovery takes a second or more).
+    # After it the sim holds the last command for at most command_timeout (0.05 s = 25 steps), then
+    # zero torque until the new process answers (its discovery takes a second or more).
     off = int(np.argmax(~active[k_kill:])) + k_kill
-    assert off - k_kill <= 0.05 * RATE + 3                 # + 3 steps: the timer's phase and one late tick
+    assert off - k_kill <= 0.05 * RATE + 3  # + 3 steps: the timer's phase and one late tick
     on = int(np.argmax(active[off:])) + off
     assert on > t_restart * RATE and not active[off:on].any()
     assert timeouts_before_restart > 0
-    # Free motion: the kinetic energy is constant (RK4 at 500 Hz: ~1e-10 over 2 s measured; 1e-8 bound).
+    # Free motion: the kinetic energy is constant (RK4 at 500 Hz: ~1e-10 over 2 s measured; 1e-8
+    # bound).
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q[off:on], V[off:on])])
     assert np.ptp(ek) / ek[0] < 1e-8
     # ... and without tau_a the velocity leaves w (free motion is not along the field's curves: 26 deg
@@ -109,26 +144,41 @@ def test_controller_killed_then_restarted(tmp_path):
     angle = np.degrees([law.angle(q, v) for q, v in zip(Q, V)])
     assert angle[k_kill] < 1.0 and angle[off:on].max() > 10.0, (angle[k_kill], angle[off:on].max())
     # ... until the restarted controller steers it back (offline: < 1 deg 2.5 s after resuming).
-    assert on + 3 * RATE < steps, "the restarted controller answered too late to judge tracking"
-    assert angle[on + int(3 * RATE):].max() < 1.0
+    assert on + 3 * RATE < steps, 'the restarted controller answered too late to judge tracking'
+    assert angle[on + int(3 * RATE) :].max() < 1.0
     assert active[on:].mean() > 0.99
 
 
 class LossyRelay(Node):
-    """Forwards joint_states and commands between the sim and the controller, dropping each message with
-    probability ``drop`` (a seeded generator: the same messages are dropped every run)."""
+    """
+    Forwards joint_states and commands between the sim and the controller, dropping each message
+    with probability ``drop`` (a seeded generator: the same messages are dropped every run).
+    """
 
     def __init__(self, ctx, drop=0.2, seed=8):
-        super().__init__("lossy_relay", context=ctx)
+        super().__init__('lossy_relay', context=ctx)
         self.drop = drop
-        self.rng = {"states": np.random.default_rng(seed), "commands": np.random.default_rng(seed + 1)}
-        self.counts = {"states": [0, 0], "commands": [0, 0]}      # [received, forwarded]
-        self.state_pub = self.create_publisher(JointState, "lossy/joint_states", STATE_QOS)
-        self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
-        self.create_subscription(JointState, "joint_states", lambda m: self._relay(m, self.state_pub, "states"),
-                                 STATE_QOS)
-        self.create_subscription(Float64MultiArray, "lossy/commands",
-                                 lambda m: self._relay(m, self.cmd_pub, "commands"), COMMAND_QOS)
+        self.rng = {
+            'states': np.random.default_rng(seed),
+            'commands': np.random.default_rng(seed + 1),
+        }
+        self.counts = {'states': [0, 0], 'commands': [0, 0]}  # [received, forwarded]
+        self.state_pub = self.create_publisher(JointState, 'lossy/joint_states', STATE_QOS)
+        self.cmd_pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
+        self.create_subscription(
+            JointState,
+            'joint_states',
+            lambda m: self._relay(m, self.state_pub, 'states'),
+            STATE_QOS,
+        )
+        self.create_subscription(
+            Float64MultiArray,
+            'lossy/commands',
+            lambda m: self._relay(m, self.cmd_pub, 'commands'),
+            COMMAND_QOS,
+        )
 
     def _relay(self, msg, pub, kind):
         self.counts[kind][0] += 1
@@ -137,28 +187,54 @@ class LossyRelay(Node):
             pub.publish(msg)
 
 
-@pytest.mark.parametrize("correction", [True, False], ids=["energy_mode", "plain_hold"])
+@pytest.mark.parametrize('correction', [True, False], ids=['energy_mode', 'plain_hold'])
 def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
-    """Realtime at 500 Hz for 4 s, Fig. 6 with its push moved to t = 1 s; 20 % of the states and 20 % of the
-    commands lost. A lost state means no command for that step, a lost command that the sim holds the
-    previous one: either way the effort it reports is what it applied, and the controller accounts it.
-    Plain hold (no energy mode) is run too, to show what the test tells apart."""
+    """
+    Realtime at 500 Hz for 4 s, Fig. 6 with its push moved to t = 1 s; 20 % of the states and 20 %
+    of the commands lost. A lost state means no command for that step, a lost command that the sim
+    holds the previous one: either way the effort it reports is what it applied, and the controller
+    accounts it. Plain hold (no energy mode) is run too, to show what the test tells apart.
+    """
     arm = RobotModel.two_link()
     duration, push = 4.0, (1.0, 0.1, np.array([0.0, 2.0]))
-    path = tmp_path / "lossy.mcap"
+    path = tmp_path / 'lossy.mcap'
     with ros_context() as (ctx, ex, nodes):
         relay = LossyRelay(ctx)
-        ctl = PassiveControllerNode(context=ctx, cli_args=[
-            "--ros-args", "-r", "joint_states:=lossy/joint_states", "-r", "effort_controller/commands:=lossy/commands"],
-            parameter_overrides=scenario_parameters("fig6_lines", "passive_controller",
-                                                    **{"energy_correction.enabled": correction}))
+        ctl = PassiveControllerNode(
+            context=ctx,
+            cli_args=[
+                '--ros-args',
+                '-r',
+                'joint_states:=lossy/joint_states',
+                '-r',
+                'effort_controller/commands:=lossy/commands',
+            ],
+            parameter_overrides=scenario_parameters(
+                'fig6_lines', 'passive_controller', **{'energy_correction.enabled': correction}
+            ),
+        )
         rec = _recorder(ctx, path)
         add(ex, nodes, relay, ctl, rec)
-        assert spin_until(ex, lambda: relay.state_pub.get_subscription_count() >= 1
-                          and ctl.cmd_pub.get_subscription_count() >= 1, 10)
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "robot_sim", mode="realtime", rate_hz=RATE, duration=duration, wait_for_subscribers=2,
-            **{"disturbance.start": [push[0]], "disturbance.duration": [push[1]]}))
+        assert spin_until(
+            ex,
+            lambda: (
+                relay.state_pub.get_subscription_count() >= 1
+                and ctl.cmd_pub.get_subscription_count() >= 1
+            ),
+            10,
+        )
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=scenario_parameters(
+                'fig6_lines',
+                'robot_sim',
+                mode='realtime',
+                rate_hz=RATE,
+                duration=duration,
+                wait_for_subscribers=2,
+                **{'disturbance.start': [push[0]], 'disturbance.duration': [push[1]]},
+            ),
+        )
         add(ex, nodes, sim)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
         spin_until(ex, lambda: False, 0.5)
@@ -168,47 +244,56 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # The loop kept running with a fifth of each lost.
     for kind, (got, sent) in relay.counts.items():
         assert 0.15 < 1 - sent / got < 0.25, (kind, relay.counts)
-    # A timeout (no command for command_timeout = 50 ms: 25 ticks) needs a stall of the relay's process;
-    # on a machine with both cores busy elsewhere a few happen (26 seen before the test collected with
-    # keep-all queues). Each is zero torque, accounted like any other interval: the checks below hold.
-    assert sim.stats["steps"] == steps and sim.stats["timeouts"] <= 0.02 * steps
+    # A timeout (no command for command_timeout = 50 ms: 25 ticks) needs a stall of the relay's
+    # process; on a machine with both cores busy elsewhere a few happen (26 seen before the test
+    # collected with keep-all queues). Each is zero torque, accounted like any other interval: the
+    # checks below hold.
+    assert sim.stats['steps'] == steps and sim.stats['timeouts'] <= 0.02 * steps
 
-    # Energy exchanged over each step, exact under zero-order hold: tau . (q_k+1 - q_k) (the issue-6 account).
+    # Energy exchanged over each step, exact under zero-order hold: tau . (q_k+1 - q_k) (the
+    # issue-6 account).
     dq = np.diff(Q, axis=0)
-    w_ctl = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", effort[1:], dq))])
+    w_ctl = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', effort[1:], dq))])
     k0, k1 = int(np.ceil(push[0] * RATE - 1e-6)), int(np.ceil((push[0] + push[1]) * RATE - 1e-6))
     tau_e = np.zeros_like(dq)
     tau_e[k0:k1] = push[2]
-    w_dist = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", tau_e, dq))])
+    w_dist = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, dq))])
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
     e0 = ek[0]
     # The measurement is right: the energy balance closes to the RK4 error (~1e-10 relative).
     np.testing.assert_allclose(ek - e0, w_ctl + w_dist, rtol=0, atol=1e-8 * e0)
-    assert w_dist[-1] < -0.05 * e0                        # the push did take energy out
-    # On the way a lost command is held for one or more intervals the plan did not make it for; that excess
-    # (1.6e-5 J = 2.5e-5 e0 measured per loss at the start, where tau_a is largest) is seen and removed at
-    # the next sample the controller gets, so it never accumulates. Largest excess measured over the 4 s,
-    # runs of consecutive losses included: 1.8e-4 .. 2.7e-4 e0 (timing differs run to run). Bound 1e-3 e0.
+    assert w_dist[-1] < -0.05 * e0  # the push did take energy out
+    # On the way a lost command is held for one or more intervals the plan did not make it for;
+    # that excess (1.6e-5 J = 2.5e-5 e0 measured per loss at the start, where tau_a is largest) is
+    # seen and removed at the next sample the controller gets, so it never accumulates. Largest
+    # excess measured over the 4 s, runs of consecutive losses included: 1.8e-4 .. 2.7e-4 e0
+    # (timing differs run to run). Bound 1e-3 e0.
     bound = 1e-3 * e0
-    excess = ek - e0 - w_dist                              # = w_ctl, the controller's net energy
+    excess = ek - e0 - w_dist  # = w_ctl, the controller's net energy
     if not correction:
-        # Plain hold pumps energy in at every step (5.4e-3 e0 by t = 4 s measured): the bound tells them apart.
+        # Plain hold pumps energy in at every step (5.4e-3 e0 by t = 4 s measured): the bound tells
+        # them apart.
         assert excess[-1] > 2 * bound
         return
-    # Passivity: the energy stays at the initial energy plus what the disturbance supplied, up to that
-    # transient ...
+    # Passivity: the energy stays at the initial energy plus what the disturbance supplied, up to
+    # that transient ...
     assert np.max(excess) < bound
     # ... and between losses the controller has given no net energy: back to ~1e-9 e0 (one interval's
-    # prediction error, ~h^3) unless the account itself missed something. It can, over a gap of lost states:
-    # the effort of the state after the gap covers only its last interval, and the intervals before held that
-    # command or, if it came late, an older one. The account takes the last one and adds the most the choice
-    # can miss to `uncertainty`; what it missed must lie within that. Measured: missed 3e-9 .. 9e-6 e0 with two
-    # cores busy elsewhere, 9.2e-5 e0 once in CI, against an uncertainty of ~1.25e-3 e0. Over the last second
-    # (no push) the median, so that the last loss's excess, not yet corrected, does not count; 1e-6 e0 for the
-    # prediction error.
+    # prediction error, ~h^3) unless the account itself missed something. It can, over a gap of
+    # lost states: the effort of the state after the gap covers only its last interval, and the
+    # intervals before held that command or, if it came late, an older one. The account takes the
+    # last one and adds the most the choice can miss to `uncertainty`; what it missed must lie
+    # within that. Measured: missed 3e-9 .. 9e-6 e0 with two cores busy elsewhere, 9.2e-5 e0 once
+    # in CI, against an uncertainty of ~1.25e-3 e0. Over the last second (no push) the median, so
+    # that the last loss's excess, not yet corrected, does not count; 1e-6 e0 for the prediction
+    # error.
     missed = np.median(np.abs(w_ctl[t > duration - 1.0]))
-    assert missed < ctl.sampled.uncertainty + 1e-6 * e0, (missed / e0, ctl.sampled.uncertainty / e0)
-    # The uncertainty is a bound worth having: below what plain hold puts in over the same run (5.4e-3 e0).
+    assert missed < ctl.sampled.uncertainty + 1e-6 * e0, (
+        missed / e0,
+        ctl.sampled.uncertainty / e0,
+    )
+    # The uncertainty is a bound worth having: below what plain hold puts in over the same run
+    # (5.4e-3 e0).
     assert ctl.sampled.uncertainty < 5e-3 * e0, ctl.sampled.stats
     # Energy is not drained either (tau_a is workless).
     assert np.min(w_ctl) > -bound

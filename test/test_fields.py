@@ -1,12 +1,15 @@
-"""Curve fields: w, dU, the Hessian and nabla_w w are exact — checked against finite differences
-and against each other (the control path and the generic geometric path are different code)."""
+"""
+Curve fields.
+
+w, dU, the Hessian and nabla_w w are exact — checked against finite differences and against each
+other (the control path and the generic geometric path are different code).
+"""
 
 import math
 
 import numpy as np
-import pytest
-
 from passive_compensation_ros import ConstantField, PotentialField, RobotModel
+import pytest
 
 EPS = 1e-6  # central differences: truncation ~EPS^2 ~ 1e-12, rounding ~1e-16/EPS ~ 1e-10 -> compare at 1e-7
 
@@ -29,10 +32,13 @@ def fig7(arm):
 
 def test_task_space_quadratic_matches_section_vi(arm, fig7):
     np.testing.assert_allclose(fig7.q_star, [math.pi / 6, 2 * math.pi / 3], atol=1e-12)
-    np.testing.assert_allclose(fig7.potential.K, [[7 / 6, -1 / math.sqrt(3)], [-1 / math.sqrt(3), 13 / 18]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        fig7.potential.K, [[7 / 6, -1 / math.sqrt(3)], [-1 / math.sqrt(3), 13 / 18]], atol=1e-12
+    )
     # Section V condition: Hessian = mu g at the minimum (there the Hessian is a tensor).
-    np.testing.assert_allclose(fig7.potential.hessian(arm, fig7.q_star), arm.mass_matrix(fig7.q_star), atol=1e-12)
+    np.testing.assert_allclose(
+        fig7.potential.hessian(arm, fig7.q_star), arm.mass_matrix(fig7.q_star), atol=1e-12
+    )
     assert fig7.U(arm, fig7.q_star) == pytest.approx(0.0, abs=1e-28)
     np.testing.assert_allclose(fig7.w(arm, fig7.q_star), 0.0, atol=1e-14)
 
@@ -40,19 +46,25 @@ def test_task_space_quadratic_matches_section_vi(arm, fig7):
 def test_potential_derivatives_against_finite_differences(arm, fig7, rng):
     for q in rng.uniform(-2, 2, size=(30, 2)):
         for v in np.eye(2):
-            assert fig7.dU(arm, q) @ v == pytest.approx(fd(lambda x: np.array(fig7.U(arm, x)), q, v), abs=1e-7)
-            np.testing.assert_allclose(fig7.potential.hessian(arm, q) @ v, fd(lambda x: fig7.dU(arm, x), q, v),
-                                       atol=1e-7)
-        np.testing.assert_allclose(fig7.jacobian(arm, q), np.column_stack(
-            [fd(lambda x: fig7.w(arm, x), q, e) for e in np.eye(2)]), atol=1e-6)
+            assert fig7.dU(arm, q) @ v == pytest.approx(
+                fd(lambda x: np.array(fig7.U(arm, x)), q, v), abs=1e-7
+            )
+            np.testing.assert_allclose(
+                fig7.potential.hessian(arm, q) @ v, fd(lambda x: fig7.dU(arm, x), q, v), atol=1e-7
+            )
+        np.testing.assert_allclose(
+            fig7.jacobian(arm, q),
+            np.column_stack([fd(lambda x: fig7.w(arm, x), q, e) for e in np.eye(2)]),
+            atol=1e-6,
+        )
 
 
-@pytest.mark.parametrize("kind", ["constant", "task", "joint3"])
+@pytest.mark.parametrize('kind', ['constant', 'task', 'joint3'])
 def test_nabla_w_w_control_path_equals_geometry(kind, rng):
-    if kind == "constant":
+    if kind == 'constant':
         model = RobotModel.two_link()
         field = ConstantField([1.0, -2.0])
-    elif kind == "task":
+    elif kind == 'task':
         model = RobotModel.two_link()
         field = PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
     else:
@@ -62,33 +74,35 @@ def test_nabla_w_w_control_path_equals_geometry(kind, rng):
         M = model.mass_matrix(q)
         w, gw, dU, g_nww = field.evaluate(model, q, M)
         np.testing.assert_allclose(gw, M @ w, atol=1e-12)
-        generic = field.covariant_derivative(model, q, w)              # jacobian + Christoffel path
+        generic = field.covariant_derivative(model, q, w)  # jacobian + Christoffel path
         scale = 1 + np.abs(g_nww).max()
         np.testing.assert_allclose(g_nww, M @ generic, atol=1e-11 * scale)
-        np.testing.assert_allclose(np.linalg.solve(M, g_nww), nabla_w_w_fd(model, field, q), atol=1e-6 * scale)
+        np.testing.assert_allclose(
+            np.linalg.solve(M, g_nww), nabla_w_w_fd(model, field, q), atol=1e-6 * scale
+        )
 
 
-@pytest.mark.parametrize("kind", ["constant", "task"])
+@pytest.mark.parametrize('kind', ['constant', 'task'])
 def test_killing_form_gives_nabla_v_w_dot_v(kind, arm, fig7, rng):
-    field = ConstantField([1.0, -2.0]) if kind == "constant" else fig7
+    field = ConstantField([1.0, -2.0]) if kind == 'constant' else fig7
     for q, v in zip(rng.uniform(-2, 2, size=(30, 2)), rng.normal(size=(30, 2))):
         lhs = v @ field.killing_form(arm, q) @ v
-        rhs = field.covariant_derivative(arm, q, v) @ arm.mass_matrix(q) @ v   # <nabla_v w, v>
+        rhs = field.covariant_derivative(arm, q, v) @ arm.mass_matrix(q) @ v  # <nabla_v w, v>
         assert lhs == pytest.approx(rhs, abs=1e-11 * (1 + abs(rhs)))
 
 
 def test_field_validation(arm):
-    with pytest.raises(ValueError, match="nonzero"):
+    with pytest.raises(ValueError, match='nonzero'):
         ConstantField([0.0, 0.0])
-    with pytest.raises(ValueError, match="finite"):
-        ConstantField([1.0, float("nan")])
-    with pytest.raises(ValueError, match="2 entries but the model has 3"):
+    with pytest.raises(ValueError, match='finite'):
+        ConstantField([1.0, float('nan')])
+    with pytest.raises(ValueError, match='2 entries but the model has 3'):
         ConstantField([1.0, 2.0]).check(RobotModel.planar([1, 1, 1], [1, 1, 1]))
     with pytest.raises(ValueError, match="out of the arm's reach"):
         PotentialField.task_space_quadratic(arm, [3.0, 0.0], 1.0)
-    with pytest.raises(ValueError, match="mu must be a finite number > 0"):
+    with pytest.raises(ValueError, match='mu must be a finite number > 0'):
         PotentialField.task_space_quadratic(arm, [0.0, 1.0], 0.0)
-    with pytest.raises(ValueError, match="joint_space_quadratic"):
+    with pytest.raises(ValueError, match='joint_space_quadratic'):
         PotentialField.task_space_quadratic(arm, [0.0, 1.0, 0.0], 1.0)
-    with pytest.raises(ValueError, match="singular"):
-        PotentialField.task_space_quadratic(arm, [2.0, 0.0], 1.0)   # arm stretched out
+    with pytest.raises(ValueError, match='singular'):
+        PotentialField.task_space_quadratic(arm, [2.0, 0.0], 1.0)  # arm stretched out

@@ -1,26 +1,34 @@
-"""Damaged recordings (recording.Recording, runs.load, mcap_replay): whatever a file holds, reading it
-never crashes and never decides what code runs; what is readable is kept, the rest is reported."""
+"""
+Damaged recordings (recording.Recording, runs.load, mcap_replay).
+
+whatever a file holds, reading it never crashes and never decides what code runs; what is readable
+is kept, the rest is reported.
+"""
 
 import random
 import warnings
-
-import pytest
-from rclpy.parameter import Parameter
 
 from passive_compensation_ros import runs
 from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_recorder import message_class
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
 from passive_compensation_ros.recording import Recording
+import pytest
+from rclpy.parameter import Parameter
 from rosutil import ros_context
 
 COPIES = 300
 
 
 def test_300_bit_flipped_copies_never_crash_a_reader(fig6_recording, tmp_path):
-    """Before: 92 of 300 copies ended in a traceback (ZstdError, OverflowError, MemoryError). Each copy
-    has one random bit flipped (seeded); reading it, resolving its types, decoding it for the analysis
-    and (every 10th) starting mcap_replay on it end in data or a one-line error, nothing else."""
+    """
+    Before.
+
+    92 of 300 copies ended in a traceback (ZstdError, OverflowError, MemoryError). Each copy
+    has one random bit flipped (seeded); reading it, resolving its types, decoding it for the
+    analysis and (every 10th) starting mcap_replay on it end in data or a one-line error,
+    nothing else.
+    """
     good = fig6_recording[0].read_bytes()
     n_good = len(Recording(str(fig6_recording[0])).messages)
     rng = random.Random(20041)
@@ -29,7 +37,7 @@ def test_300_bit_flipped_copies_never_crash_a_reader(fig6_recording, tmp_path):
         data = bytearray(good)
         bit = rng.randrange(8 * len(data))
         data[bit // 8] ^= 1 << (bit % 8)
-        path = tmp_path / f"flip{i}.mcap"
+        path = tmp_path / f'flip{i}.mcap'
         path.write_bytes(bytes(data))
         rec = Recording(str(path))
         damaged += not rec.complete
@@ -40,30 +48,43 @@ def test_300_bit_flipped_copies_never_crash_a_reader(fig6_recording, tmp_path):
             except LookupError:
                 pass
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", runs.TruncatedRecording)
+            warnings.simplefilter('ignore', runs.TruncatedRecording)
             run = runs.load(str(path))
         assert run.complete or run.problem
         if i % 10 == 0:
             with ros_context() as (ctx, ex, nodes):
                 try:
-                    node = McapReplay(context=ctx, parameter_overrides=[Parameter("path", value=str(path))])
+                    node = McapReplay(
+                        context=ctx, parameter_overrides=[Parameter('path', value=str(path))]
+                    )
                     nodes.append(node)
                 except ConfigError:
                     pass
-    # Most single flips land in message bytes a CRC catches (the chunk is skipped) or change nothing
-    # that matters; the readable part is kept: on average most of the messages of each copy.
+    # Most single flips land in message bytes a CRC catches (the chunk is skipped) or change
+    # nothing that matters; the readable part is kept: on average most of the messages of each
+    # copy.
     assert damaged > 0 and kept > 0.5 * COPIES * n_good
 
 
-@pytest.mark.parametrize("name", ["this/msg/X", "std_msgs/msg/__name__", "", "os/msg/System",
-                                  "std_msgs/msg/NoSuchType", "../../etc/msg/Passwd"])
+@pytest.mark.parametrize(
+    'name',
+    [
+        'this/msg/X',
+        'std_msgs/msg/__name__',
+        '',
+        'os/msg/System',
+        'std_msgs/msg/NoSuchType',
+        '../../etc/msg/Passwd',
+    ],
+)
 def test_a_schema_name_never_chooses_what_is_imported(name, capsys):
     """Before: the schema name 'this/msg/X' imported the module 'this' (it printed the Zen of Python)."""
     with pytest.raises(LookupError):
         message_class(name)
-    assert "Zen of Python" not in capsys.readouterr().out
+    assert 'Zen of Python' not in capsys.readouterr().out
 
 
 def test_installed_types_resolve():
     from sensor_msgs.msg import JointState
-    assert message_class("sensor_msgs/msg/JointState") is JointState
+
+    assert message_class('sensor_msgs/msg/JointState') is JointState

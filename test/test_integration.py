@@ -1,14 +1,19 @@
 """The plant integrator: accuracy that the energy figures can rely on."""
 
-import numpy as np
-import pytest
-
 from conftest import FIG6_Q0, FIG6_QDOT0
-from passive_compensation_ros import ConstantField, PassiveController, RK4Integrator, RobotModel, simulate
+import numpy as np
+from passive_compensation_ros import (
+    ConstantField,
+    PassiveController,
+    RK4Integrator,
+    RobotModel,
+    simulate,
+)
+import pytest
 
 
 def test_free_motion_conserves_energy(arm):
-    """tau = 0 for 20 s at 1 kHz: RK4's global error ~ (h)^4 * 20 s -> drift far below 1e-9."""
+    """Tau = 0 for 20 s at 1 kHz: RK4's global error ~ (h)^4 * 20 s -> drift far below 1e-9."""
     t, Q, V, _ = simulate(arm, None, FIG6_Q0, FIG6_QDOT0, 20.0, 1000.0)
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
     assert np.ptp(ek) / ek[0] < 1e-9
@@ -38,7 +43,7 @@ def test_zero_order_hold_work_is_tau_dot_dq(arm):
     q0, v0 = FIG6_Q0, FIG6_QDOT0
     q1, v1 = integ.step(q0, v0, tau)
     dE = arm.kinetic_energy(q1, v1) - arm.kinetic_energy(q0, v0)
-    assert dE == pytest.approx(tau @ (q1 - q0), abs=1e-13)   # RK4 local error ~h^5 = 1e-15
+    assert dE == pytest.approx(tau @ (q1 - q0), abs=1e-13)  # RK4 local error ~h^5 = 1e-15
 
 
 def test_sampled_closed_loop_drift_is_first_order_in_the_period(arm):
@@ -53,13 +58,17 @@ def test_sampled_closed_loop_drift_is_first_order_in_the_period(arm):
 
 
 def test_bad_step():
-    with pytest.raises(ValueError, match="integration step"):
+    with pytest.raises(ValueError, match='integration step'):
         RK4Integrator(RobotModel.two_link(), 0.0)
 
 
 def test_rk4_step_is_the_textbook_scheme(rng):
-    """RK4Integrator combines the stages in Python floats (faster for small n); the same scheme written
-    with numpy vectors, as in a textbook, gives the same step to rounding (also for 7 joints)."""
+    """
+    RK4Integrator combines the stages in Python floats (faster for small n).
+
+    the same scheme written with numpy vectors, as in a textbook, gives the same step to
+    rounding (also for 7 joints).
+    """
     for model in (RobotModel.two_link(), RobotModel.planar([0.4] * 7, [1.0] * 7)):
         fd, n, h = model.forward_dynamics, model.n, 1e-2
         for _ in range(10):

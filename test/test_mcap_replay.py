@@ -1,20 +1,23 @@
-"""mcap_replay: a recording's joint_states replayed into a fresh controller give the recorded
-commands again (regression check); timing, clock, and damaged files."""
+"""
+mcap_replay.
+
+a recording's joint_states replayed into a fresh controller give the recorded commands again
+(regression check); timing, clock, and damaged files.
+"""
 
 import time
 
 import numpy as np
-import pytest
-from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-
 from passive_compensation_ros import runs
 from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+import pytest
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 
 def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
@@ -23,19 +26,29 @@ def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
     recorded = run.commands()
     with ros_context() as (ctx, ex, nodes):
         # The parameters the recorded controller ran with (run_scenario told it the period).
-        period = run.parameters["passive_controller"]["energy_correction.period"]
+        period = run.parameters['passive_controller']['energy_correction.period']
         assert period == pytest.approx(1e-3)
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "passive_controller") + [Parameter("energy_correction.period", value=period)])
-        col = Collector(ctx, {"effort_controller/commands": Float64MultiArray})
+        ctl = PassiveControllerNode(
+            context=ctx,
+            parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller')
+            + [Parameter('energy_correction.period', value=period)],
+        )
+        col = Collector(ctx, {'effort_controller/commands': Float64MultiArray})
         add(ex, nodes, ctl, col)
-        rep = McapReplay(context=ctx, parameter_overrides=[
-            Parameter("path", value=str(path)), Parameter("topics", value=["joint_states"]),
-            Parameter("rate", value=2.0)])
+        rep = McapReplay(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('path', value=str(path)),
+                Parameter('topics', value=['joint_states']),
+                Parameter('rate', value=2.0),
+            ],
+        )
         add(ex, nodes, rep)
         assert spin_until(ex, lambda: rep.finished.done(), 30)
-        assert spin_until(ex, lambda: len(col.msgs["effort_controller/commands"]) >= len(recorded), 10)
-    replayed = np.array([m.data for m in col.msgs["effort_controller/commands"]])
+        assert spin_until(
+            ex, lambda: len(col.msgs['effort_controller/commands']) >= len(recorded), 10
+        )
+    replayed = np.array([m.data for m in col.msgs['effort_controller/commands']])
     assert replayed.shape == recorded.shape == (501, 2)
     # Same parameters, same states (CDR carries doubles exactly), same code: equal to rounding.
     np.testing.assert_allclose(replayed, recorded, rtol=0, atol=1e-12)
@@ -44,41 +57,54 @@ def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):
 def test_replay_timing_clock_and_remap(fig6_recording):
     path, _ = fig6_recording
     with ros_context() as (ctx, ex, nodes):
-        col = Collector(ctx, {"replayed/joint_states": JointState, "/clock": Clock})
+        col = Collector(ctx, {'replayed/joint_states': JointState, '/clock': Clock})
         add(ex, nodes, col)
-        rep = McapReplay(context=ctx, parameter_overrides=[
-            Parameter("path", value=str(path)), Parameter("topics", value=["joint_states"]),
-            Parameter("remap", value=["joint_states:=replayed/joint_states"]), Parameter("rate", value=2.0),
-            Parameter("publish_clock", value=True), Parameter("start_delay", value=0.3)])
+        rep = McapReplay(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('path', value=str(path)),
+                Parameter('topics', value=['joint_states']),
+                Parameter('remap', value=['joint_states:=replayed/joint_states']),
+                Parameter('rate', value=2.0),
+                Parameter('publish_clock', value=True),
+                Parameter('start_delay', value=0.3),
+            ],
+        )
         add(ex, nodes, rep)
-        assert spin_until(ex, lambda: len(col.msgs["replayed/joint_states"]) > 0, 10)
+        assert spin_until(ex, lambda: len(col.msgs['replayed/joint_states']) > 0, 10)
         t0 = time.monotonic()
         assert spin_until(ex, lambda: rep.finished.done(), 30)
         elapsed = time.monotonic() - t0
-        spin_until(ex, lambda: len(col.msgs["replayed/joint_states"]) >= 501, 5)
-    # 0.5 s of recording at rate 2: ~0.25 s of wall time (timer granularity 1 ms, scheduling jitter).
+        spin_until(ex, lambda: len(col.msgs['replayed/joint_states']) >= 501, 5)
+    # 0.5 s of recording at rate 2: ~0.25 s of wall time (timer granularity 1 ms, scheduling
+    # jitter).
     assert 0.15 < elapsed < 1.0
-    assert len(col.msgs["replayed/joint_states"]) == 501
-    clock = [c.clock.sec + 1e-9 * c.clock.nanosec for c in col.msgs["/clock"]]
+    assert len(col.msgs['replayed/joint_states']) == 501
+    clock = [c.clock.sec + 1e-9 * c.clock.nanosec for c in col.msgs['/clock']]
     assert clock == sorted(clock) and clock[-1] - clock[0] == pytest.approx(0.5, abs=0.01)
 
 
 def test_damaged_recordings(fig6_recording, tmp_path):
     path, _ = fig6_recording
     data = path.read_bytes()
-    cut = tmp_path / "cut.mcap"
+    cut = tmp_path / 'cut.mcap'
     cut.write_bytes(data[: len(data) * 2 // 3])
-    junk = tmp_path / "junk.mcap"
-    junk.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 10)
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'\x89MCAP0\r\n' + bytes(range(256)) * 10)
     with ros_context() as (ctx, ex, nodes):
-        rep = McapReplay(context=ctx, parameter_overrides=[Parameter("path", value=str(cut)),
-                                                           Parameter("rate", value=50.0)])
+        rep = McapReplay(
+            context=ctx,
+            parameter_overrides=[Parameter('path', value=str(cut)), Parameter('rate', value=50.0)],
+        )
         add(ex, nodes, rep)
-        assert 0 < len(rep.messages) < 4 * 501              # what the completed chunks hold
+        assert 0 < len(rep.messages) < 4 * 501  # what the completed chunks hold
         assert spin_until(ex, lambda: rep.finished.done(), 30)
-        for bad, msg in [(junk, "nothing to replay"), (tmp_path / "missing.mcap", "recording not found")]:
+        for bad, msg in [
+            (junk, 'nothing to replay'),
+            (tmp_path / 'missing.mcap', 'recording not found'),
+        ]:
             with pytest.raises(ConfigError, match=msg):
-                McapReplay(context=ctx, parameter_overrides=[Parameter("path", value=str(bad))])
+                McapReplay(context=ctx, parameter_overrides=[Parameter('path', value=str(bad))])
     with pytest.warns(runs.TruncatedRecording):
         r = runs.load(str(cut))
-    assert not r.complete and 0 < len(r.messages["/joint_states"]) < 501
+    assert not r.complete and 0 < len(r.messages['/joint_states']) < 501

@@ -2,21 +2,20 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from conftest import ROOT
+import numpy as np
 from passive_compensation_ros import RobotModel
+import pytest
 
 
 def closed_form_mass_matrix(q, l1=1.0, l2=1.0, m1=1.0, m2=1.0):
     """Textbook M(q) of the planar two-link arm of uniform rods (q2 relative)."""
-    I1, I2 = m1 * l1 ** 2 / 12, m2 * l2 ** 2 / 12
+    I1, I2 = m1 * l1**2 / 12, m2 * l2**2 / 12
     c1, c2 = l1 / 2, l2 / 2
     c = math.cos(q[1])
-    m11 = I1 + I2 + m1 * c1 ** 2 + m2 * (l1 ** 2 + c2 ** 2 + 2 * l1 * c2 * c)
-    m12 = I2 + m2 * (c2 ** 2 + l1 * c2 * c)
-    m22 = I2 + m2 * c2 ** 2
+    m11 = I1 + I2 + m1 * c1**2 + m2 * (l1**2 + c2**2 + 2 * l1 * c2 * c)
+    m12 = I2 + m2 * (c2**2 + l1 * c2 * c)
+    m22 = I2 + m2 * c2**2
     return np.array([[m11, m12], [m12, m22]])
 
 
@@ -25,14 +24,18 @@ def test_mass_matrix_matches_closed_form(rng):
         model = RobotModel.two_link(l1, l2, m1, m2)
         for q in rng.uniform(-4, 4, size=(200, 2)):
             # 1e-12: both are a handful of floating-point operations on O(1) numbers.
-            np.testing.assert_allclose(model.mass_matrix(q), closed_form_mass_matrix(q, l1, l2, m1, m2),
-                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                model.mass_matrix(q),
+                closed_form_mass_matrix(q, l1, l2, m1, m2),
+                rtol=0,
+                atol=1e-12,
+            )
 
 
 def test_urdf_equals_builtin_arm(rng):
-    a = RobotModel.from_urdf(ROOT / "urdf" / "two_link.urdf")
+    a = RobotModel.from_urdf(ROOT / 'urdf' / 'two_link.urdf')
     b = RobotModel.two_link()
-    assert a.joint_names == ["joint1", "joint2"] and a.tip_frame == "tip"
+    assert a.joint_names == ['joint1', 'joint2'] and a.tip_frame == 'tip'
     for q in rng.uniform(-4, 4, size=(50, 2)):
         np.testing.assert_allclose(a.mass_matrix(q), b.mass_matrix(q), atol=1e-12)
         np.testing.assert_allclose(a.tip_position(q), b.tip_position(q), atol=1e-12)
@@ -43,8 +46,12 @@ def test_tip_kinematics_closed_form(arm, rng):
         x = math.cos(q[0]) + math.cos(q[0] + q[1])
         y = math.sin(q[0]) + math.sin(q[0] + q[1])
         np.testing.assert_allclose(arm.tip_position(q), [x, y, 0.0], atol=1e-12)
-        J = np.array([[-math.sin(q[0]) - math.sin(q[0] + q[1]), -math.sin(q[0] + q[1])],
-                      [math.cos(q[0]) + math.cos(q[0] + q[1]), math.cos(q[0] + q[1])]])
+        J = np.array(
+            [
+                [-math.sin(q[0]) - math.sin(q[0] + q[1]), -math.sin(q[0] + q[1])],
+                [math.cos(q[0]) + math.cos(q[0] + q[1]), math.cos(q[0] + q[1])],
+            ]
+        )
         np.testing.assert_allclose(arm.tip_jacobian(q)[:2], J, atol=1e-12)
 
 
@@ -70,8 +77,10 @@ def test_coriolis_matrix_identities(rng):
 
 
 def levi_civita_fd(model, q, u, v, eps=1e-6):
-    """Gamma_ljk u^j v^k from the standard formula 1/2 (dg_lj/dq^k + dg_lk/dq^j - dg_jk/dq^l),
-    with dg/dq^k by central differences."""
+    """
+    Gamma_ljk u^j v^k from the standard formula 1/2 (dg_lj/dq^k + dg_lk/dq^j - dg_jk/dq^l),
+    with dg/dq^k by central differences.
+    """
     n = model.n
     dg = np.empty((n, n, n))  # dg[k] = dM/dq^k
     for k in range(n):
@@ -89,15 +98,23 @@ def levi_civita_fd(model, q, u, v, eps=1e-6):
 def test_christoffel_symbols_are_levi_civita(rng):
     for model in (RobotModel.two_link(), RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])):
         n = model.n
-        for q, u, v in zip(rng.uniform(-3, 3, size=(20, n)), rng.normal(size=(20, n)), rng.normal(size=(20, n))):
+        for q, u, v in zip(
+            rng.uniform(-3, 3, size=(20, n)), rng.normal(size=(20, n)), rng.normal(size=(20, n))
+        ):
             G = model.christoffel(q, u, v)
-            np.testing.assert_allclose(G, model.christoffel(q, v, u), atol=1e-13)  # symmetric connection
+            np.testing.assert_allclose(
+                G, model.christoffel(q, v, u), atol=1e-13
+            )  # symmetric connection
             np.testing.assert_allclose(G, levi_civita_fd(model, q, u, v), atol=1e-8)
 
 
 def test_metric_compatibility_identity_5(rng):
-    """(5): L_u <v, w> = <nabla_u v, w> + <v, nabla_u w> for coordinate-constant v, w, for which
-    nabla_u v = Gamma(u, v); the left side is v' (D_u M) w. Exact algebra: 1e-12."""
+    """
+    (5).
+
+    L_u <v, w> = <nabla_u v, w> + <v, nabla_u w> for coordinate-constant v, w, for which
+    nabla_u v = Gamma(u, v); the left side is v' (D_u M) w. Exact algebra: 1e-12.
+    """
     model = RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])
     for q, u, v, w in zip(*(rng.normal(size=(30, 3)) for _ in range(4))):
         lhs = v @ model.mass_matrix_derivative(q, u) @ w
@@ -117,29 +134,33 @@ def test_gravity_switch(rng):
 
 def test_kinetic_energy(arm, rng):
     for q, v in zip(rng.uniform(-3, 3, size=(10, 2)), rng.normal(size=(10, 2))):
-        assert arm.kinetic_energy(q, v) == pytest.approx(0.5 * v @ closed_form_mass_matrix(q) @ v, abs=1e-12)
+        assert arm.kinetic_energy(q, v) == pytest.approx(
+            0.5 * v @ closed_form_mass_matrix(q) @ v, abs=1e-12
+        )
 
 
 def test_bad_models(tmp_path):
-    with pytest.raises(FileNotFoundError, match="URDF not found"):
-        RobotModel.from_urdf(tmp_path / "missing.urdf")
-    bad = tmp_path / "bad.urdf"
+    with pytest.raises(FileNotFoundError, match='URDF not found'):
+        RobotModel.from_urdf(tmp_path / 'missing.urdf')
+    bad = tmp_path / 'bad.urdf'
     bad.write_text("<robot name='x'><link name='a'></robot")
-    with pytest.raises(ValueError, match="cannot parse URDF"):
+    with pytest.raises(ValueError, match='cannot parse URDF'):
         RobotModel.from_urdf(bad)
-    with pytest.raises(ValueError, match="length 1 must be a finite number > 0"):
+    with pytest.raises(ValueError, match='length 1 must be a finite number > 0'):
         RobotModel.two_link(l1=-1.0)
-    with pytest.raises(ValueError, match="mass 2"):
-        RobotModel.two_link(m2=float("nan"))
+    with pytest.raises(ValueError, match='mass 2'):
+        RobotModel.two_link(m2=float('nan'))
     with pytest.raises(ValueError, match="tip frame 'nope'"):
-        RobotModel.from_urdf(ROOT / "urdf" / "two_link.urdf", tip_frame="nope")
+        RobotModel.from_urdf(ROOT / 'urdf' / 'two_link.urdf', tip_frame='nope')
 
 
 def limited_two_link(tmp_path, lower=-2.5, upper=2.5):
     """The benchmark arm's URDF with real joint stops (the shipped one has none)."""
-    text = (ROOT / "urdf" / "two_link.urdf").read_text()
-    path = tmp_path / "two_link_limited.urdf"
-    path.write_text(text.replace('lower="-10000" upper="10000"', f'lower="{lower}" upper="{upper}"'))
+    text = (ROOT / 'urdf' / 'two_link.urdf').read_text()
+    path = tmp_path / 'two_link_limited.urdf'
+    path.write_text(
+        text.replace('lower="-10000" upper="10000"', f'lower="{lower}" upper="{upper}"')
+    )
     return path
 
 
@@ -149,7 +170,7 @@ def test_position_limits(tmp_path):
     arm = RobotModel.from_urdf(limited_two_link(tmp_path))
     assert arm.has_position_limits
     np.testing.assert_array_equal(arm.lower_limits, [-2.5, -2.5])
-    assert arm.limit_violation(np.array([2.5, -2.5]), 0.0) is None             # on the stop: inside
-    assert arm.limit_violation(np.array([2.55, 0.0]), 0.1) is None             # within the tolerance
+    assert arm.limit_violation(np.array([2.5, -2.5]), 0.0) is None  # on the stop: inside
+    assert arm.limit_violation(np.array([2.55, 0.0]), 0.1) is None  # within the tolerance
     msg = arm.limit_violation(np.array([0.0, -2.7]), 0.1)
-    assert msg == "joint2 = -2.7 outside [-2.5, 2.5]"
+    assert msg == 'joint2 = -2.7 outside [-2.5, 2.5]'

@@ -1,52 +1,85 @@
 """robot_sim node: lockstep equals the offline sampled loop, pulses, timeouts, bad commands."""
 
 import numpy as np
+from passive_compensation_ros import (
+    ConstantField,
+    PassiveController,
+    RobotModel,
+    SampledPassiveController,
+    simulate,
+)
+from passive_compensation_ros.channel import CommandChannel
+from passive_compensation_ros.nodes.common import COMMAND_QOS, ConfigError, STATE_QOS
+from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+from passive_compensation_ros.nodes.robot_sim import RobotSim
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from passive_compensation_ros import (ConstantField, PassiveController, RobotModel, SampledPassiveController,
-                                      simulate)
-from passive_compensation_ros.channel import CommandChannel
-from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS, ConfigError
-from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
-from passive_compensation_ros.nodes.robot_sim import RobotSim
-from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
+TIMING = {'command_delay': 2, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 7}
 
 
-TIMING = {"command_delay": 2, "late_probability": 0.2, "late_burst": 5, "late_seed": 7}
-
-
-@pytest.mark.parametrize("correction, timing", [(True, False), (False, False), (True, True)],
-                         ids=["energy_mode", "plain_hold", "energy_mode_late_commands"])
+@pytest.mark.parametrize(
+    'correction, timing',
+    [(True, False), (False, False), (True, True)],
+    ids=['energy_mode', 'plain_hold', 'energy_mode_late_commands'],
+)
 def test_lockstep_is_the_offline_sampled_loop(correction, timing):
-    """Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
-    (same RK4, same held torques, the same energy correction or plain hold, the same delayed and held
-    commands) to rounding: CDR carries doubles exactly."""
-    push = [Parameter("disturbance.start", value=[0.5]), Parameter("disturbance.duration", value=[0.1]),
-            Parameter("disturbance.torque", value=[0.0, 2.0])]
+    """
+    Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
+    (same RK4, same held torques, the same energy correction or plain hold, the same delayed and
+    held commands) to rounding: CDR carries doubles exactly.
+    """
+    push = [
+        Parameter('disturbance.start', value=[0.5]),
+        Parameter('disturbance.duration', value=[0.1]),
+        Parameter('disturbance.torque', value=[0.0, 2.0]),
+    ]
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "robot_sim", duration=1.0, **(TIMING if timing else {})) + push)
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
-            "fig6_lines", "passive_controller") + [Parameter("energy_correction.enabled", value=correction)])
-        col = Collector(ctx, {"joint_states": JointState})
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=scenario_parameters(
+                'fig6_lines', 'robot_sim', duration=1.0, **(TIMING if timing else {})
+            )
+            + push,
+        )
+        ctl = PassiveControllerNode(
+            context=ctx,
+            parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller')
+            + [Parameter('energy_correction.enabled', value=correction)],
+        )
+        col = Collector(ctx, {'joint_states': JointState})
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 1001, 5)
-    states = col.msgs["joint_states"]
-    assert len(states) == 1001 and sim.stats["timeouts"] == 0
+        spin_until(ex, lambda: len(col.msgs['joint_states']) >= 1001, 5)
+    states = col.msgs['joint_states']
+    assert len(states) == 1001 and sim.stats['timeouts'] == 0
     arm = RobotModel.two_link()
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     if correction:
-        ctrl = SampledPassiveController(ctrl)      # the period learned from the stamps, like the node
+        ctrl = SampledPassiveController(ctrl)  # the period learned from the stamps, like the node
     pulse = lambda t: np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
-    channel = CommandChannel(2, *(TIMING[k] for k in ("command_delay", "late_probability", "late_burst",
-                                                       "late_seed"))) if timing else None
-    t, Q, V, T = simulate(arm, ctrl, states[0].position, states[0].velocity, 1.0, 1000.0, disturbance=pulse,
-                          channel=channel)
+    channel = (
+        CommandChannel(
+            2,
+            *(TIMING[k] for k in ('command_delay', 'late_probability', 'late_burst', 'late_seed')),
+        )
+        if timing
+        else None
+    )
+    t, Q, V, T = simulate(
+        arm,
+        ctrl,
+        states[0].position,
+        states[0].velocity,
+        1.0,
+        1000.0,
+        disturbance=pulse,
+        channel=channel,
+    )
     Qr = np.array([m.position for m in states])
     Vr = np.array([m.velocity for m in states])
     Er = np.array([m.effort for m in states])
@@ -60,17 +93,19 @@ def test_lockstep_is_the_offline_sampled_loop(correction, timing):
     # The push did act: the velocity jumps by about M^-1 tau_e * 0.1 s over the pulse.
     assert np.abs(Vr[600] - Vr[500]).max() > 0.2
     if timing:
-        assert sim.report()["held"] == channel.stats["held"] > 100
+        assert sim.report()['held'] == channel.stats['held'] > 100
 
 
 class FakeController(Node):
     """Answers each state with a command of our choosing."""
 
     def __init__(self, ctx, command):
-        super().__init__("fake_controller", context=ctx)
+        super().__init__('fake_controller', context=ctx)
         self.command = command
-        self.pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
-        self.create_subscription(JointState, "joint_states", self._on, STATE_QOS)
+        self.pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
+        self.create_subscription(JointState, 'joint_states', self._on, STATE_QOS)
         self.answers = 0
 
     def _on(self, msg):
@@ -78,23 +113,30 @@ class FakeController(Node):
         self.pub.publish(Float64MultiArray(data=list(self.command(self.answers))))
 
 
-@pytest.mark.parametrize("bad", [[1.0], [1.0, 2.0, 3.0], [float("nan"), 0.0], [0.0, float("inf")], [1e6, 0.0]])
+@pytest.mark.parametrize(
+    'bad', [[1.0], [1.0, 2.0, 3.0], [float('nan'), 0.0], [0.0, float('inf')], [1e6, 0.0]]
+)
 def test_bad_commands_are_refused_and_never_integrated(bad):
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[
-            Parameter("duration", value=0.05), Parameter("initial.qdot", value=[0.5, -0.3]),
-            Parameter("lockstep_timeout", value=0.05)])
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('duration', value=0.05),
+                Parameter('initial.qdot', value=[0.5, -0.3]),
+                Parameter('lockstep_timeout', value=0.05),
+            ],
+        )
         # Every other command is bad; the good ones are a small constant torque.
         fake = FakeController(ctx, lambda k: bad if k % 2 else [0.1, -0.1])
-        col = Collector(ctx, {"joint_states": JointState})
+        col = Collector(ctx, {'joint_states': JointState})
         add(ex, nodes, sim, fake, col)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 51, 5)
-    # A refused command does not step the sim: the state waits for a good answer, here none comes, so
-    # lockstep_timeout steps it with zero torque. Valid ones are applied as sent.
-    assert sim.stats["rejected"] == 25 and sim.stats["timeouts"] == 25 and sim.stats["steps"] == 50
-    eff = np.array([m.effort for m in col.msgs["joint_states"][1:]])
-    assert np.all(np.isfinite([m.position + m.velocity for m in col.msgs["joint_states"]]))
+        spin_until(ex, lambda: len(col.msgs['joint_states']) >= 51, 5)
+    # A refused command does not step the sim: the state waits for a good answer, here none comes,
+    # so lockstep_timeout steps it with zero torque. Valid ones are applied as sent.
+    assert sim.stats['rejected'] == 25 and sim.stats['timeouts'] == 25 and sim.stats['steps'] == 50
+    eff = np.array([m.effort for m in col.msgs['joint_states'][1:]])
+    assert np.all(np.isfinite([m.position + m.velocity for m in col.msgs['joint_states']]))
     np.testing.assert_array_equal(eff[0::2], 0.0)
     np.testing.assert_array_equal(eff[1::2], np.tile([0.1, -0.1], (25, 1)))
 
@@ -103,8 +145,10 @@ class Rogue(Node):
     """Another commander on the sim's topic: a plausible torque, or a malformed one, at a fast rate."""
 
     def __init__(self, ctx, data):
-        super().__init__("rogue", context=ctx)
-        self.pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
+        super().__init__('rogue', context=ctx)
+        self.pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
         self.msg = Float64MultiArray(data=data)
         self.sent = 0
         self.create_timer(0.0004, self._send)
@@ -114,43 +158,65 @@ class Rogue(Node):
         self.sent += 1
 
 
-@pytest.mark.parametrize("data", [[0.9, -0.9], [float("nan"), 0.0], [1.0]], ids=["plausible", "nan", "short"])
+@pytest.mark.parametrize(
+    'data', [[0.9, -0.9], [float('nan'), 0.0], [1.0]], ids=['plausible', 'nan', 'short']
+)
 def test_a_second_commander_never_reaches_the_plant(data):
-    """Before: in lockstep every rogue message stepped the sim (a plausible torque applied on 1 567 of
-    8 000 steps, silently); a malformed one was a zero-torque step. passive_controller's commands name the
-    state they answer, so the sim applies only those: the run is the offline loop to rounding, as
-    without the rogue, and the rogue's messages are counted and reported."""
+    """
+    Before.
+
+    in lockstep every rogue message stepped the sim (a plausible torque applied on 1 567 of 8
+    000 steps, silently); a malformed one was a zero-torque step. passive_controller's commands
+    name the state they answer, so the sim applies only those: the run is the offline loop to
+    rounding, as without the rogue, and the rogue's messages are counted and reported.
+    """
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters("fig6_lines", "robot_sim", duration=0.5))
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters("fig6_lines",
-                                                                                         "passive_controller"))
-        col = Collector(ctx, {"joint_states": JointState})
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=scenario_parameters('fig6_lines', 'robot_sim', duration=0.5),
+        )
+        ctl = PassiveControllerNode(
+            context=ctx,
+            parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller'),
+        )
+        col = Collector(ctx, {'joint_states': JointState})
         add(ex, nodes, ctl, col)
         assert spin_until(ex, lambda: ctl.cmd_pub.get_subscription_count() >= 0, 1)
         add(ex, nodes, sim)
-        assert spin_until(ex, lambda: sim.k >= 10, 30)            # the controller's answers came first
+        assert spin_until(ex, lambda: sim.k >= 10, 30)  # the controller's answers came first
         rogue = Rogue(ctx, data)
         add(ex, nodes, rogue)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 501, 5)
-    assert rogue.sent > 100 and sim.stats["foreign"] + sim.stats["rejected"] > 50, (rogue.sent, sim.stats)
-    assert sim.stats["commanders"] == 2 and sim.stats["timeouts"] == 0
-    states = col.msgs["joint_states"]
+        spin_until(ex, lambda: len(col.msgs['joint_states']) >= 501, 5)
+    assert rogue.sent > 100 and sim.stats['foreign'] + sim.stats['rejected'] > 50, (
+        rogue.sent,
+        sim.stats,
+    )
+    assert sim.stats['commanders'] == 2 and sim.stats['timeouts'] == 0
+    states = col.msgs['joint_states']
     arm = RobotModel.two_link()
     law = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5))
     t, Q, V, T = simulate(arm, law, states[0].position, states[0].velocity, 0.5, 1000.0)
     np.testing.assert_allclose(np.array([m.position for m in states]), Q, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(np.array([m.effort for m in states])[1:], T[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.array([m.effort for m in states])[1:], T[:-1], rtol=0, atol=1e-12
+    )
 
 
 def test_lockstep_timeout_steps_with_zero_torque():
     """A controller that answers only the first 3 states: the sim carries on with zero torque."""
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[
-            Parameter("duration", value=0.006), Parameter("lockstep_timeout", value=0.05),
-            Parameter("initial.qdot", value=[0.5, -0.3])])
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('duration', value=0.006),
+                Parameter('lockstep_timeout', value=0.05),
+                Parameter('initial.qdot', value=[0.5, -0.3]),
+            ],
+        )
 
         class Quits(FakeController):
+
             def _on(self, msg):
                 if self.answers < 3:
                     super()._on(msg)
@@ -158,97 +224,134 @@ def test_lockstep_timeout_steps_with_zero_torque():
         fake = Quits(ctx, lambda k: [0.2, 0.2])
         add(ex, nodes, sim, fake)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
-    assert sim.stats["timeouts"] == 3 and sim.stats["steps"] == 6
+    assert sim.stats['timeouts'] == 3 and sim.stats['steps'] == 6
     np.testing.assert_array_equal(sim.applied, 0.0)
 
 
 def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[
-            Parameter("mode", value="realtime"), Parameter("rate_hz", value=200.0), Parameter("duration", value=0.5),
-            Parameter("initial.qdot", value=[0.5, -0.3]), Parameter("wait_for_subscribers", value=0)])
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('mode', value='realtime'),
+                Parameter('rate_hz', value=200.0),
+                Parameter('duration', value=0.5),
+                Parameter('initial.qdot', value=[0.5, -0.3]),
+                Parameter('wait_for_subscribers', value=0),
+            ],
+        )
         add(ex, nodes, sim)
         import time
+
         t0 = time.monotonic()
         assert spin_until(ex, lambda: sim.finished.done(), 10)
         elapsed = time.monotonic() - t0
-    assert sim.stats["steps"] == 100
-    assert 0.4 < elapsed < 2.0          # paced by the wall clock, not as fast as possible
-    np.testing.assert_array_equal(sim.applied, 0.0)   # no controller: zero torque
+    assert sim.stats['steps'] == 100
+    assert 0.4 < elapsed < 2.0  # paced by the wall clock, not as fast as possible
+    np.testing.assert_array_equal(sim.applied, 0.0)  # no controller: zero torque
 
 
 def _pushed(torque, duration=0.1, **params):
-    """robot_sim in lockstep (zero-torque controller) that gets one 'disturbance' message at t = 10 ms."""
+    """
+    robot_sim in lockstep (zero-torque controller) that gets one 'disturbance' message at t = 10
+    ms.
+    """
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(context=ctx, parameter_overrides=[Parameter("duration", value=duration)] + [
-            Parameter(k, value=v) for k, v in params.items()])
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=[Parameter('duration', value=duration)]
+            + [Parameter(k, value=v) for k, v in params.items()],
+        )
         fake = FakeController(ctx, lambda k: [0.0, 0.0])
-        pub_node = Node("pusher", context=ctx)
-        pub = pub_node.create_publisher(Float64MultiArray, "disturbance", 10)
-        col = Collector(ctx, {"joint_states": JointState})
+        pub_node = Node('pusher', context=ctx)
+        pub = pub_node.create_publisher(Float64MultiArray, 'disturbance', 10)
+        col = Collector(ctx, {'joint_states': JointState})
         add(ex, nodes, sim, fake, pub_node, col)
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sim.k >= 10, 30)
         pub.publish(Float64MultiArray(data=torque))
         assert spin_until(ex, lambda: sim.finished.done(), 30)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) > round(duration * 1000), 5)
-    return sim, col.msgs["joint_states"]
+        spin_until(ex, lambda: len(col.msgs['joint_states']) > round(duration * 1000), 5)
+    return sim, col.msgs['joint_states']
 
 
 def test_disturbance_topic_acts_for_a_bounded_time():
-    sim, states = _pushed([1.0, 0.0], duration=0.3, **{"disturbance_topic.hold": 0.05})
+    sim, states = _pushed([1.0, 0.0], duration=0.3, **{'disturbance_topic.hold': 0.05})
     arm = RobotModel.two_link()
     ek = np.array([arm.kinetic_energy(np.array(m.position), np.array(m.velocity)) for m in states])
     start = sim.topic_disturbance_until - 50
-    # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free motion:
-    # kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
+    # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free
+    # motion: kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
     assert np.all(ek[: start + 1] == 0.0)
-    assert np.all(np.diff(ek[start: start + 51]) > 0)
-    after = ek[start + 50:]
+    assert np.all(np.diff(ek[start : start + 51]) > 0)
+    after = ek[start + 50 :]
     assert after[0] > 1e-4 and np.ptp(after) < 1e-10 * after[0]
     # effort excludes the external torque (contract): the actuator applied zero throughout.
     assert all(max(abs(x) for x in m.effort) == 0.0 for m in states)
 
 
-@pytest.mark.parametrize("torque", [[1e9, 0.0], [0.0, -1e300], [1001.0, 0.0]])
+@pytest.mark.parametrize('torque', [[1e9, 0.0], [0.0, -1e300], [1001.0, 0.0]])
 def test_a_disturbance_beyond_max_disturbance_is_refused(torque):
-    """Before: one 1e9 N m message made the state NaN for good. max_disturbance defaults to
-    max_command (1000 N m): refused, counted, and the run goes on at rest."""
+    """
+    Before.
+
+    one 1e9 N m message made the state NaN for good. max_disturbance defaults to max_command
+    (1000 N m): refused, counted, and the run goes on at rest.
+    """
     sim, states = _pushed(torque)
-    assert sim.failed is None and sim.stats["disturbances_refused"] == 1 and sim.k == 100
+    assert sim.failed is None and sim.stats['disturbances_refused'] == 1 and sim.k == 100
     assert all(m.velocity.tolist() == [0.0, 0.0] for m in states)
 
 
 def test_a_state_that_goes_non_finite_stops_the_sim_and_says_why():
-    """If the sim's own state is not finite after a step (here: a 1e300 N m push the user allowed), it
-    stops stepping, publishes nothing more, and the run ends as failed (the console script exits 1)."""
+    """
+    If the sim's own state is not finite after a step (here.
+
+    a 1e300 N m push the user allowed), it stops stepping, publishes nothing more, and the run
+    ends as failed (the console script exits 1).
+    """
     sim, states = _pushed([1e300, 1e300], max_disturbance=1e301)
-    assert sim.failed and "non-finite" in sim.failed and sim.finished.result() is False
-    assert sim.k < 100 and all(np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.velocity))
-                               for m in states)
-    assert sim.report()["failed"] == sim.failed
+    assert sim.failed and 'non-finite' in sim.failed and sim.finished.result() is False
+    assert sim.k < 100 and all(
+        np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.velocity)) for m in states
+    )
+    assert sim.report()['failed'] == sim.failed
 
 
 def test_bad_start_parameters_name_the_parameter():
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [
-            ([Parameter("mode", value="fast")], "'mode' must be 'lockstep' or 'realtime'"),
-            ([Parameter("initial.q", value=[0.0, 0.0, 0.0])], "initial.q must have 2 entries"),
-            ([Parameter("disturbance.start", value=[1.0])], "disturbance pulses"),
-            ([Parameter("rate_hz", value="x")], "'rate_hz' must be of type double"),
-            ([Parameter("rate_hz", value=0.0)], "'rate_hz' must be > 0"),
-            ([Parameter("model.urdf", value="/nope.urdf")], "URDF not found"),
-            ([Parameter("typo", value=1.0)], "unknown parameter.*typo"),
-            ([Parameter("command_delay", value=-1)], "'command_delay' must be >= 0"),
-            ([Parameter("late_probability", value=1.5)], "'late_probability' must be >= 0, < 1"),
-            ([Parameter("late_burst", value=0)], "'late_burst' must be >= 1"),
-            ([Parameter("mode", value="realtime"), Parameter("command_delay", value=1)],
-             "in realtime the machine's own timing applies"),
-            ([Parameter("max_command", value=-1.0)], "'max_command' must be > 0, got -1"),
-            ([Parameter("command_timeout", value=float("nan"))], "'command_timeout' must be finite"),
-            ([Parameter("duration", value=-5.0)], "'duration' must be >= 0"),
-            ([Parameter("disturbance_topic.hold", value=-1.0)], "'disturbance_topic.hold' must be > 0"),
-            ([Parameter("disturbance.start", value=[1.0]), Parameter("disturbance.duration", value=[0.1]),
-              Parameter("disturbance.torque", value=[0.0, 5000.0])], "exceeds max_disturbance = 1000"),
+            ([Parameter('mode', value='fast')], "'mode' must be 'lockstep' or 'realtime'"),
+            ([Parameter('initial.q', value=[0.0, 0.0, 0.0])], 'initial.q must have 2 entries'),
+            ([Parameter('disturbance.start', value=[1.0])], 'disturbance pulses'),
+            ([Parameter('rate_hz', value='x')], "'rate_hz' must be of type double"),
+            ([Parameter('rate_hz', value=0.0)], "'rate_hz' must be > 0"),
+            ([Parameter('model.urdf', value='/nope.urdf')], 'URDF not found'),
+            ([Parameter('typo', value=1.0)], 'unknown parameter.*typo'),
+            ([Parameter('command_delay', value=-1)], "'command_delay' must be >= 0"),
+            ([Parameter('late_probability', value=1.5)], "'late_probability' must be >= 0, < 1"),
+            ([Parameter('late_burst', value=0)], "'late_burst' must be >= 1"),
+            (
+                [Parameter('mode', value='realtime'), Parameter('command_delay', value=1)],
+                "in realtime the machine's own timing applies",
+            ),
+            ([Parameter('max_command', value=-1.0)], "'max_command' must be > 0, got -1"),
+            (
+                [Parameter('command_timeout', value=float('nan'))],
+                "'command_timeout' must be finite",
+            ),
+            ([Parameter('duration', value=-5.0)], "'duration' must be >= 0"),
+            (
+                [Parameter('disturbance_topic.hold', value=-1.0)],
+                "'disturbance_topic.hold' must be > 0",
+            ),
+            (
+                [
+                    Parameter('disturbance.start', value=[1.0]),
+                    Parameter('disturbance.duration', value=[0.1]),
+                    Parameter('disturbance.torque', value=[0.0, 5000.0]),
+                ],
+                'exceeds max_disturbance = 1000',
+            ),
         ]:
             with pytest.raises(ConfigError, match=msg):
                 RobotSim(context=ctx, parameter_overrides=overrides)
@@ -263,6 +366,6 @@ def test_a_second_commander_is_ignored_in_realtime():
         rogue = Rogue(ctx, [0.9, -0.9])
         add(ex, nodes, rogue)
         assert spin_until(ex, lambda: sim.finished.done(), 30)
-        spin_until(ex, lambda: len(col.msgs["joint_states"]) >= 201, 5)
-    assert rogue.sent > 100 and sim.stats["foreign"] > 50, (rogue.sent, sim.stats)
-    assert not any(list(m.effort) == [0.9, -0.9] for m in col.msgs["joint_states"])
+        spin_until(ex, lambda: len(col.msgs['joint_states']) >= 201, 5)
+    assert rogue.sent > 100 and sim.stats['foreign'] > 50, (rogue.sent, sim.stats)
+    assert not any(list(m.effort) == [0.9, -0.9] for m in col.msgs['joint_states'])

@@ -1,24 +1,31 @@
-"""The discrete-time power-continuous mode (passive_compensation_ros.sampled, issue 6).
+"""
+The discrete-time power-continuous mode (passive_compensation_ros.sampled, issue 6).
 
 The targets run the sampled loop offline (reference.scenario_sampled): the same RK4, law and
 zero-order hold as the lockstep ROS loop, which equals it to 1e-12 (test_robot_sim,
 test_lockstep_is_the_offline_sampled_loop, with and without the correction). The ROS loop itself is
-checked on shorter runs below."""
+checked on shorter runs below.
+"""
 
 import functools
 
-import numpy as np
-import pytest
-
 from conftest import FIG6_Q0, FIG6_QDOT0, FIG7_Q0, FIG7_QDOT0, ROOT
-from passive_compensation_ros import (ConstantField, PassiveController, PotentialField, RK4Integrator, RobotModel,
-                                      SampledPassiveController)
+import numpy as np
+from passive_compensation_ros import (
+    ConstantField,
+    PassiveController,
+    PotentialField,
+    RK4Integrator,
+    RobotModel,
+    SampledPassiveController,
+)
 from passive_compensation_ros.nodes import run_scenario
 from passive_compensation_ros.reference import scenario_sampled
+import pytest
 
 
 def cfg(name):
-    return str(ROOT / "config" / f"{name}.yaml")
+    return str(ROOT / 'config' / f'{name}.yaml')
 
 
 @functools.lru_cache(maxsize=None)
@@ -28,8 +35,12 @@ def sampled(name, rate, correction):
 
 # ---------------------------------------------------------------------- the energy account
 def test_interval_energy_is_exact_under_zero_order_hold(arm, rng):
-    """E_k = tau . (q_k+1 - q_k) is the energy a held torque puts in, whatever the dynamics did: the
-    plant's kinetic energy changes by exactly that (RK4 with 50 substeps: ~1e-13)."""
+    """
+    E_k = tau .
+
+    (q_k+1 - q_k) is the energy a held torque puts in, whatever the dynamics did: the plant's
+    kinetic energy changes by exactly that (RK4 with 50 substeps: ~1e-13).
+    """
     integ = RK4Integrator(arm, 1e-2, substeps=50)
     for _ in range(20):
         q, v, tau = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2), rng.uniform(-5, 5, 2)
@@ -39,11 +50,16 @@ def test_interval_energy_is_exact_under_zero_order_hold(arm, rng):
 
 
 def test_energy_error_accounts_what_the_plant_received(arm):
-    """e is the plant's energy change beyond the continuous law's, measured: for a constant field (and
-    the plant = the model) U_k(t_k) - U_k(0) = e_k at every sample, with or without correction."""
+    """
+    E is the plant's energy change beyond the continuous law's, measured.
+
+    for a constant field (and the plant = the model) U_k(t_k) - U_k(0) = e_k at every sample,
+    with or without correction.
+    """
     for correct in (False, True):
-        s = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5), correct=correct,
-                                     period=1e-3)
+        s = SampledPassiveController(
+            PassiveController(arm, ConstantField([1.0, -2.0]), 1.5), correct=correct, period=1e-3
+        )
         integ = RK4Integrator(arm, 1e-3)
         q, v = FIG6_Q0.copy(), FIG6_QDOT0.copy()
         k0 = arm.kinetic_energy(q, v)
@@ -54,19 +70,22 @@ def test_energy_error_accounts_what_the_plant_received(arm):
             assert arm.kinetic_energy(q, v) - k0 == pytest.approx(out.energy_error, abs=1e-10)
             q, v = integ.step(q, v, out.tau)
             applied = out.tau
-        assert (abs(out.energy_error) > 1e-5) == (not correct)   # plain hold drifts, the mode does not
+        assert (abs(out.energy_error) > 1e-5) == (
+            not correct
+        )  # plain hold drifts, the mode does not
 
 
 def test_the_correction_is_along_qdot_bounded_and_defers_at_rest(arm):
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
-    # fallback_error large: the supervisor would (rightly) fall back on an error this size out of nowhere.
+    # fallback_error large: the supervisor would (rightly) fall back on an error this size out of
+    # nowhere.
     s = SampledPassiveController(ctrl, period=1e-3, max_speed_change=0.05, fallback_error=1e3)
-    s.energy_error = -0.3                                  # a lot to give back
+    s.energy_error = -0.3  # a lot to give back
     out = s.command(0.0, FIG6_Q0, FIG6_QDOT0)
-    extra = out.tau - out.law.tau                          # the law (at the midpoint) + the correction
+    extra = out.tau - out.law.tau  # the law (at the midpoint) + the correction
     g_qdot = arm.mass_matrix(FIG6_Q0) @ FIG6_QDOT0
-    np.testing.assert_allclose(extra, out.correction * g_qdot, rtol=1e-12)   # along g qdot only
-    assert out.clipped and out.correction * 1e-3 == pytest.approx(0.05)    # |lambda| h bounded
+    np.testing.assert_allclose(extra, out.correction * g_qdot, rtol=1e-12)  # along g qdot only
+    assert out.clipped and out.correction * 1e-3 == pytest.approx(0.05)  # |lambda| h bounded
     assert out.tank == pytest.approx(0.3)
     # At rest there is no direction to correct along: nothing, no NaN, the error waits.
     s.energy_error = 0.3
@@ -75,8 +94,11 @@ def test_the_correction_is_along_qdot_bounded_and_defers_at_rest(arm):
 
 
 def test_the_plan_never_gives_back_more_than_was_lost(arm):
-    """With e < 0 (the loop lost energy), the interval is planned to end at e <= 0, never above: the
-    measured e after it is at most the one-step prediction error (~1e-9 J here)."""
+    """
+    With e < 0 (the loop lost energy), the interval is planned to end at e <= 0, never above.
+
+    the measured e after it is at most the one-step prediction error (~1e-9 J here).
+    """
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     integ = RK4Integrator(arm, 1e-3)
     for lost in (1e-6, 1e-3, 0.1):
@@ -84,7 +106,9 @@ def test_the_plan_never_gives_back_more_than_was_lost(arm):
         q, v = FIG6_Q0.copy(), FIG6_QDOT0.copy()
         s.command(0.0, q, v)
         s.energy_error = -lost
-        out = s.command(1e-3, q, v, applied=s._prev.tau)   # same state: the interval exchanged nothing
+        out = s.command(
+            1e-3, q, v, applied=s._prev.tau
+        )  # same state: the interval exchanged nothing
         q1, v1 = integ.step(q, v, out.tau)
         after = s.command(2e-3, q1, v1, applied=out.tau)
         assert after.energy_error <= 1e-9, lost
@@ -103,14 +127,18 @@ def test_bad_applied_torque_is_refused(arm):
     s = SampledPassiveController(PassiveController(arm, ConstantField([1.0, -2.0]), 1.5))
     s.command(0.0, FIG6_Q0, FIG6_QDOT0)
     for bad in ([1.0], [np.nan, 0.0]):
-        with pytest.raises(ValueError, match="applied torque"):
+        with pytest.raises(ValueError, match='applied torque'):
             s.command(1e-3, FIG6_Q0, FIG6_QDOT0, applied=bad)
 
 
 def test_lost_commands_are_accounted_with_the_torque_applied(arm):
-    """A robot that held something else (a lost command: zero torque on every 5th step) still ends
-    with the continuous law's energy when the accounting uses the applied torque (effort); with the
-    controller's own commands instead it cannot see the error."""
+    """
+    A robot that held something else (a lost command.
+
+    zero torque on every 5th step) still ends with the continuous law's energy when the
+    accounting uses the applied torque (effort); with the controller's own commands instead it
+    cannot see the error.
+    """
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     drift = {}
     for use_effort in (True, False):
@@ -131,15 +159,24 @@ def test_lost_commands_are_accounted_with_the_torque_applied(arm):
     assert drift[True] < 1e-7 and drift[False] > 1e-5
 
 
-@pytest.mark.parametrize("field_name", ["constant", "potential"])
+@pytest.mark.parametrize('field_name', ['constant', 'potential'])
 def test_the_held_torque_is_the_interval_average_of_the_law(arm, field_name):
-    """Zero-order hold applies one torque over [t, t + h]; the continuous law would have applied tau(t')
-    along the way. The law at the sample is off its interval average by O(h); at the predicted midpoint
-    (the mode's default) by O(h^2): halving h divides the error by ~2 and ~4 (measured 2.0 and 4.0)."""
-    if field_name == "constant":
+    """
+    Zero-order hold applies one torque over [t, t + h].
+
+    the continuous law would have applied tau(t') along the way. The law at the sample is off
+    its interval average by O(h); at the predicted midpoint (the mode's default) by O(h^2):
+    halving h divides the error by ~2 and ~4 (measured 2.0 and 4.0).
+    """
+    if field_name == 'constant':
         field, beta, q0, v0 = ConstantField([1.0, -2.0]), 1.5, FIG6_Q0, FIG6_QDOT0
     else:
-        field, beta, q0, v0 = PotentialField.task_space_quadratic(arm, [0.0, 1.0], 1.0), 2.0, FIG7_Q0, FIG7_QDOT0
+        field, beta, q0, v0 = (
+            PotentialField.task_space_quadratic(arm, [0.0, 1.0], 1.0),
+            2.0,
+            FIG7_Q0,
+            FIG7_QDOT0,
+        )
     law = PassiveController(arm, field, beta)
     errors = {False: [], True: []}
     for h in (1e-2, 5e-3, 2.5e-3):
@@ -159,57 +196,66 @@ def test_the_held_torque_is_the_interval_average_of_the_law(arm, field_name):
             out = SampledPassiveController(law, period=h, midpoint=midpoint).command(0.0, q0, v0)
             errors[midpoint].append(np.linalg.norm(out.law.tau - average))
     at_sample, at_midpoint = np.array(errors[False]), np.array(errors[True])
-    assert np.all((at_sample[:-1] / at_sample[1:] > 1.8) & (at_sample[:-1] / at_sample[1:] < 2.2))   # O(h)
-    assert np.all(at_midpoint[:-1] / at_midpoint[1:] > 3.5)                                          # O(h^2)
+    assert np.all(
+        (at_sample[:-1] / at_sample[1:] > 1.8) & (at_sample[:-1] / at_sample[1:] < 2.2)
+    )  # O(h)
+    assert np.all(at_midpoint[:-1] / at_midpoint[1:] > 3.5)  # O(h^2)
     assert np.all(at_midpoint < 0.01 * at_sample)
 
 
 # ---------------------------------------------------------------------- Section VI targets
 def test_fig6_at_1khz():
-    plain, mode = sampled("fig6_lines", 1000.0, False), sampled("fig6_lines", 1000.0, True)
-    assert plain["kinetic_drift_before_push"] > 5e-4                       # plain hold: 1.1e-3
-    assert mode["kinetic_drift_before_push"] <= 1e-7                       # measured 2.9e-9
-    assert mode["kinetic_drift_after_push"] <= 1e-7                        # measured 8.7e-10
+    plain, mode = sampled('fig6_lines', 1000.0, False), sampled('fig6_lines', 1000.0, True)
+    assert plain['kinetic_drift_before_push'] > 5e-4  # plain hold: 1.1e-3
+    assert mode['kinetic_drift_before_push'] <= 1e-7  # measured 2.9e-9
+    assert mode['kinetic_drift_after_push'] <= 1e-7  # measured 8.7e-10
     # The push's work stays in the robot: the controller does not cancel the environment's energy
     # (plain hold and the continuous reference: -0.212 J).
-    assert mode["kinetic_change_by_push"] == pytest.approx(plain["kinetic_change_by_push"], rel=0.01)
-    assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
-    assert mode["tip_direction_spread_deg_18_20"] <= 2 * plain["tip_direction_spread_deg_18_20"]
-    assert mode["max_energy_error"] < 1e-7                                 # passive: never above ~0
+    assert mode['kinetic_change_by_push'] == pytest.approx(
+        plain['kinetic_change_by_push'], rel=0.01
+    )
+    assert mode['final_misalignment_deg'] <= 2 * plain['final_misalignment_deg']
+    assert mode['tip_direction_spread_deg_18_20'] <= 2 * plain['tip_direction_spread_deg_18_20']
+    assert mode['max_energy_error'] < 1e-7  # passive: never above ~0
 
 
 def test_fig8_at_1khz_wrong_model():
-    plain, mode = sampled("fig8_mismatch", 1000.0, False), sampled("fig8_mismatch", 1000.0, True)
-    assert mode["kinetic_drift"] <= 1e-6                                   # measured 7.0e-7 (plain 8.4e-4)
-    assert mode["tip_direction_spread_deg_18_20"] <= 2 * plain["tip_direction_spread_deg_18_20"]
-    assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
+    plain, mode = sampled('fig8_mismatch', 1000.0, False), sampled('fig8_mismatch', 1000.0, True)
+    assert mode['kinetic_drift'] <= 1e-6  # measured 7.0e-7 (plain 8.4e-4)
+    assert mode['tip_direction_spread_deg_18_20'] <= 2 * plain['tip_direction_spread_deg_18_20']
+    assert mode['final_misalignment_deg'] <= 2 * plain['final_misalignment_deg']
 
 
 def test_fig7_at_1khz():
-    plain, mode = sampled("fig7_potential", 1000.0, False), sampled("fig7_potential", 1000.0, True)
-    assert mode["total_energy_drift"] <= 1e-4                              # measured 1.6e-7 (plain 5.5e-2)
-    assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
-    assert mode["max_abs_torque"] <= plain["max_abs_torque"] * 1.05
+    plain, mode = sampled('fig7_potential', 1000.0, False), sampled('fig7_potential', 1000.0, True)
+    assert mode['total_energy_drift'] <= 1e-4  # measured 1.6e-7 (plain 5.5e-2)
+    assert mode['final_misalignment_deg'] <= 2 * plain['final_misalignment_deg']
+    assert mode['max_abs_torque'] <= plain['max_abs_torque'] * 1.05
 
 
-@pytest.mark.parametrize("name", ["fig6_lines", "fig7_potential", "fig8_mismatch"])
+@pytest.mark.parametrize('name', ['fig6_lines', 'fig7_potential', 'fig8_mismatch'])
 def test_at_100hz_never_worse_than_plain_hold(name):
     plain, mode = sampled(name, 100.0, False), sampled(name, 100.0, True)
     for key, v in plain.items():
-        if key.endswith("drift") or "drift_" in key:
+        if key.endswith('drift') or 'drift_' in key:
             assert mode[key] <= v, key
-    assert np.isfinite(mode["max_abs_torque"]) and mode["max_abs_torque"] <= 1.05 * plain["max_abs_torque"]
-    assert mode["final_misalignment_deg"] <= 2 * plain["final_misalignment_deg"]
-    for key in ("tip_direction_spread_deg_5_10", "tip_direction_spread_deg_18_20"):
+    assert (
+        np.isfinite(mode['max_abs_torque'])
+        and mode['max_abs_torque'] <= 1.05 * plain['max_abs_torque']
+    )
+    assert mode['final_misalignment_deg'] <= 2 * plain['final_misalignment_deg']
+    for key in ('tip_direction_spread_deg_5_10', 'tip_direction_spread_deg_18_20'):
         if key in plain:
             assert mode[key] <= 2 * plain[key], key
-    if name == "fig7_potential":
-        assert mode["total_energy_drift"] <= 1e-2                          # measured 1.6e-4 (plain 0.91)
+    if name == 'fig7_potential':
+        assert mode['total_energy_drift'] <= 1e-2  # measured 1.6e-4 (plain 0.91)
 
 
 def test_potential_field_energy_is_kept_from_the_first_sample():
-    """Fig. 7 start through the mode: U_k + U stays put over the first 0.5 s (the transient with the
-    largest torques)."""
+    """
+    Fig. 7 start through the mode: U_k + U stays put over the first 0.5 s (the transient with the
+    largest torques).
+    """
     arm = RobotModel.two_link()
     field = PotentialField.task_space_quadratic(arm, [0.0, 1.0], 1.0)
     s = SampledPassiveController(PassiveController(arm, field, 2.0), period=1e-3)
@@ -227,13 +273,17 @@ def test_potential_field_energy_is_kept_from_the_first_sample():
 
 # ---------------------------------------------------------------------- through the ROS loop
 def test_ros_loop_keeps_the_energy_and_reports_the_account(tmp_path):
-    """run_scenario (lockstep, the mode on by default): Fig. 6 for 2 s at 1 kHz; the energy topic
-    carries e, the tank and lambda."""
+    """
+    run_scenario (lockstep, the mode on by default).
+
+    Fig. 6 for 2 s at 1 kHz; the energy topic carries e, the tank and lambda.
+    """
     from passive_compensation_ros import runs
-    m = run_scenario.run(cfg("fig6_lines"), str(tmp_path), duration=2.0, figures=False, quiet=True)
-    assert m["kinetic_drift"] <= 1e-7
-    e = runs.load(str(tmp_path / "run.mcap")).energy()
-    assert np.all(e["correcting"] == 1.0)
-    assert np.abs(e["energy_error"]).max() < 1e-7 and np.all(e["tank"] >= 0)
-    assert np.all(np.isfinite(e["correction"])) and np.any(e["correction"] != 0)
-    np.testing.assert_allclose(e["tank"], np.maximum(0, -e["energy_error"]))
+
+    m = run_scenario.run(cfg('fig6_lines'), str(tmp_path), duration=2.0, figures=False, quiet=True)
+    assert m['kinetic_drift'] <= 1e-7
+    e = runs.load(str(tmp_path / 'run.mcap')).energy()
+    assert np.all(e['correcting'] == 1.0)
+    assert np.abs(e['energy_error']).max() < 1e-7 and np.all(e['tank'] >= 0)
+    assert np.all(np.isfinite(e['correction'])) and np.any(e['correction'] != 0)
+    np.testing.assert_allclose(e['tank'], np.maximum(0, -e['energy_error']))

@@ -1,98 +1,145 @@
 """Scenario YAML files: what a wrong file gives (a one-line reason, exit 2 from run_scenario)."""
 
-import pytest
-
 from conftest import ROOT
 from passive_compensation_ros import scenario
 from passive_compensation_ros.nodes import run_scenario
+import pytest
 
 
 def test_the_shipped_scenarios_load():
-    for name in ("fig6_lines", "fig7_potential", "fig8_mismatch"):
-        s = scenario.load(ROOT / "config" / f"{name}.yaml")
-        assert set(s) == {"robot_sim", "passive_controller"}
-        assert s["robot_sim"]["rate_hz"] == 1000.0
+    for name in ('fig6_lines', 'fig7_potential', 'fig8_mismatch'):
+        s = scenario.load(ROOT / 'config' / f'{name}.yaml')
+        assert set(s) == {'robot_sim', 'passive_controller'}
+        assert s['robot_sim']['rate_hz'] == 1000.0
 
 
-@pytest.mark.parametrize("text, reason", [
-    (None, "scenario file not found"),
-    ("robot_sim: [unclosed", "is not valid YAML"),
-    ("- a\n- b\n", "expected 'node_name: ros__parameters: ...'"),
-    ("robot_sim:\n  rate_hz: 10\n", "'robot_sim' has no 'ros__parameters' section"),
-    ("robot_sim:\n  ros__parameters: [1, 2]\n", "'robot_sim.ros__parameters' must be a mapping"),
-])
+@pytest.mark.parametrize(
+    'text, reason',
+    [
+        (None, 'scenario file not found'),
+        ('robot_sim: [unclosed', 'is not valid YAML'),
+        ('- a\n- b\n', "expected 'node_name: ros__parameters: ...'"),
+        ('robot_sim:\n  rate_hz: 10\n', "'robot_sim' has no 'ros__parameters' section"),
+        (
+            'robot_sim:\n  ros__parameters: [1, 2]\n',
+            "'robot_sim.ros__parameters' must be a mapping",
+        ),
+    ],
+)
 def test_bad_scenario_files(tmp_path, capfd, text, reason):
-    path = tmp_path / "s.yaml"
+    path = tmp_path / 's.yaml'
     if text is not None:
         path.write_text(text)
     with pytest.raises(scenario.ScenarioError, match=reason):
         scenario.load(path)
-    assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures"]) == 2
+    assert run_scenario.main([str(path), '--out', str(tmp_path / 'out'), '--no-figures']) == 2
     err = capfd.readouterr().err.strip()
-    assert err.startswith("[ERROR]") and reason.split("'")[0] in err and "Traceback" not in err
+    assert err.startswith('[ERROR]') and reason.split("'")[0] in err and 'Traceback' not in err
 
 
 def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
-    base = (ROOT / "config" / "fig6_lines.yaml").read_text()
+    base = (ROOT / 'config' / 'fig6_lines.yaml').read_text()
     for bad, reason in [
-        (base.replace("beta: 1.5", "beta: fast"), "'beta' must be of type double"),
-        (base.replace("beta: 1.5", "betta: 1.5"), "unknown parameter(s) for node 'passive_controller': betta"),
-        (base.replace("rate_hz: 1000.0", "rate_hz: 1000.0\n    model:\n      urdf: /nope.urdf"), "URDF not found"),
+        (base.replace('beta: 1.5', 'beta: fast'), "'beta' must be of type double"),
+        (
+            base.replace('beta: 1.5', 'betta: 1.5'),
+            "unknown parameter(s) for node 'passive_controller': betta",
+        ),
+        (
+            base.replace('rate_hz: 1000.0', 'rate_hz: 1000.0\n    model:\n      urdf: /nope.urdf'),
+            'URDF not found',
+        ),
         # Before: ignored, and the run used beta = 1.5 instead of the file's 3.0.
-        (base.replace("passive_controller:", "passive_controler:").replace("beta: 1.5", "beta: 3.0"),
-         "node section 'passive_controler' is not a node of the run (robot_sim, passive_controller); did you "
-         "mean 'passive_controller'?"),
+        (
+            base.replace('passive_controller:', 'passive_controler:').replace(
+                'beta: 1.5', 'beta: 3.0'
+            ),
+            "node section 'passive_controler' is not a node of the run (robot_sim, "
+            'passive_controller); did you '
+            "mean 'passive_controller'?",
+        ),
     ]:
-        path = tmp_path / "s.yaml"
+        path = tmp_path / 's.yaml'
         path.write_text(bad)
-        assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures", "--duration", "0.1"]) == 2
+        assert (
+            run_scenario.main(
+                [str(path), '--out', str(tmp_path / 'out'), '--no-figures', '--duration', '0.1']
+            )
+            == 2
+        )
         err = capfd.readouterr().err
-        assert reason in err and "Traceback" not in err, err
+        assert reason in err and 'Traceback' not in err, err
 
 
 def test_malformed_urdf_is_a_clear_error(tmp_path, capfd):
-    urdf = tmp_path / "bad.urdf"
+    urdf = tmp_path / 'bad.urdf'
     urdf.write_text("<robot name='x'><link name='a'></robot")
-    base = (ROOT / "config" / "fig6_lines.yaml").read_text()
-    path = tmp_path / "s.yaml"
-    path.write_text(base.replace("rate_hz: 1000.0", f"rate_hz: 1000.0\n    model:\n      urdf: {urdf}"))
-    assert run_scenario.main([str(path), "--out", str(tmp_path / "out"), "--no-figures", "--duration", "0.1"]) == 2
+    base = (ROOT / 'config' / 'fig6_lines.yaml').read_text()
+    path = tmp_path / 's.yaml'
+    path.write_text(
+        base.replace('rate_hz: 1000.0', f'rate_hz: 1000.0\n    model:\n      urdf: {urdf}')
+    )
+    assert (
+        run_scenario.main(
+            [str(path), '--out', str(tmp_path / 'out'), '--no-figures', '--duration', '0.1']
+        )
+        == 2
+    )
     err = capfd.readouterr().err
-    assert "cannot parse URDF" in err and "Traceback" not in err, err
+    assert 'cannot parse URDF' in err and 'Traceback' not in err, err
 
 
 def test_a_wildcard_section_applies_to_every_node_as_in_ros(tmp_path):
     """'/**:' is how a ROS params file addresses every node (also namespaced ones): both nodes get it."""
-    text = (ROOT / "config" / "fig6_lines.yaml").read_text() + \
-        "/**:\n  ros__parameters:\n    model:\n      link_masses: [2.0, 2.0]\n"
-    path = tmp_path / "s.yaml"
+    text = (
+        ROOT / 'config' / 'fig6_lines.yaml'
+    ).read_text() + '/**:\n  ros__parameters:\n    model:\n      link_masses: [2.0, 2.0]\n'
+    path = tmp_path / 's.yaml'
     path.write_text(text)
     params = scenario.load(path)
     run_scenario._check_sections(str(path), params)
-    assert params["robot_sim"]["model.link_masses"] == params["passive_controller"]["model.link_masses"] == [2.0, 2.0]
-    assert params["robot_sim"]["rate_hz"] == 1000.0 and params["passive_controller"]["beta"] == 1.5
+    assert (
+        params['robot_sim']['model.link_masses']
+        == params['passive_controller']['model.link_masses']
+        == [2.0, 2.0]
+    )
+    assert params['robot_sim']['rate_hz'] == 1000.0 and params['passive_controller']['beta'] == 1.5
 
 
-@pytest.mark.parametrize("args, reason", [
-    (["--rate-hz", "-5"], "--rate-hz: must be a finite number > 0, got -5"),    # before: blamed energy_correction.period
-    (["--duration", "nan"], "--duration: must be a finite number > 0, got nan"),
-    (["--rate", "100"], "unrecognized arguments: --rate"),                       # before: taken as --rate-hz
-])
+@pytest.mark.parametrize(
+    'args, reason',
+    [
+        (
+            ['--rate-hz', '-5'],
+            '--rate-hz: must be a finite number > 0, got -5',
+        ),  # before: blamed energy_correction.period
+        (['--duration', 'nan'], '--duration: must be a finite number > 0, got nan'),
+        (['--rate', '100'], 'unrecognized arguments: --rate'),  # before: taken as --rate-hz
+    ],
+)
 def test_command_line_values_are_checked_as_themselves(tmp_path, capsys, args, reason):
     with pytest.raises(SystemExit) as exc:
-        run_scenario.main([str(ROOT / "config" / "fig6_lines.yaml"), "--out", str(tmp_path / "o"), *args])
+        run_scenario.main(
+            [str(ROOT / 'config' / 'fig6_lines.yaml'), '--out', str(tmp_path / 'o'), *args]
+        )
     assert exc.value.code == 2 and reason in capsys.readouterr().err
 
 
 def test_a_second_run_does_not_overwrite_the_first(tmp_path, capfd):
-    """Before: a second run replaced runs/<scenario>/ without a word. Now it goes to <folder>-2 and says
-    so; --force overwrites."""
-    cfg, out = str(ROOT / "config" / "fig6_lines.yaml"), tmp_path / "fig6"
-    base = [cfg, "--out", str(out), "--duration", "0.05", "--no-figures"]
+    """
+    Before.
+
+    a second run replaced runs/<scenario>/ without a word. Now it goes to <folder>-2 and says
+    so; --force overwrites.
+    """
+    cfg, out = str(ROOT / 'config' / 'fig6_lines.yaml'), tmp_path / 'fig6'
+    base = [cfg, '--out', str(out), '--duration', '0.05', '--no-figures']
     assert run_scenario.main(base) == 0
-    first = (out / "run.mcap").stat().st_mtime_ns
+    first = (out / 'run.mcap').stat().st_mtime_ns
     assert run_scenario.main(base) == 0
-    assert f"{out} holds a run already: writing {out}-2" in capfd.readouterr().out
-    assert (out / "run.mcap").stat().st_mtime_ns == first and (tmp_path / "fig6-2" / "run.mcap").exists()
-    assert run_scenario.main(base + ["--force"]) == 0
-    assert (out / "run.mcap").stat().st_mtime_ns != first and not (tmp_path / "fig6-3").exists()
+    assert f'{out} holds a run already: writing {out}-2' in capfd.readouterr().out
+    assert (out / 'run.mcap').stat().st_mtime_ns == first and (
+        tmp_path / 'fig6-2' / 'run.mcap'
+    ).exists()
+    assert run_scenario.main(base + ['--force']) == 0
+    assert (out / 'run.mcap').stat().st_mtime_ns != first and not (tmp_path / 'fig6-3').exists()

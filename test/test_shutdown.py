@@ -1,5 +1,9 @@
-"""A clean stop: SIGINT (Ctrl-C) or SIGTERM at any moment of either node, in either mode, ends the
-process with status 0, no FATAL line and no traceback."""
+"""
+A clean stop.
+
+SIGINT (Ctrl-C) or SIGTERM at any moment of either node, in either mode, ends the process with
+status 0, no FATAL line and no traceback.
+"""
 
 import os
 import random
@@ -8,21 +12,33 @@ import subprocess
 import sys
 import time
 
+from conftest import ROOT
 import pytest
 
-from conftest import ROOT
-
-FIG6 = str(ROOT / "config" / "fig6_lines.yaml")
-TRIALS = 20          # per mode: each a fresh pair of processes, one of them signalled
+FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
+TRIALS = 20  # per mode: each a fresh pair of processes, one of them signalled
 
 
 def _node(name, mode, domain):
-    args = [sys.executable, "-m", f"passive_compensation_ros.nodes.{name}", "--ros-args", "--params-file", FIG6]
-    if name == "robot_sim":
-        args += ["-p", f"mode:={mode}", "-p", "duration:=0.0"]      # runs until stopped
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
-    return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    args = [
+        sys.executable,
+        '-m',
+        f'passive_compensation_ros.nodes.{name}',
+        '--ros-args',
+        '--params-file',
+        FIG6,
+    ]
+    if name == 'robot_sim':
+        args += ['-p', f'mode:={mode}', '-p', 'duration:=0.0']  # runs until stopped
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    return subprocess.Popen(
+        args,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def _wait_running(proc, word, timeout=30.0):
@@ -36,38 +52,46 @@ def _wait_running(proc, word, timeout=30.0):
         lines.append(line)
         if word in line:
             return lines
-    raise AssertionError(f"node did not start: {''.join(lines)}")
+    raise AssertionError(f'node did not start: {"".join(lines)}')
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
-    rng = random.Random(f"shutdown-{mode}")
-    base = int(os.environ["ROS_DOMAIN_ID"])
+    rng = random.Random(f'shutdown-{mode}')
+    base = int(os.environ['ROS_DOMAIN_ID'])
     failures = []
-    # Two pairs at a time (2 cores); each trial signals one node of its pair at a random moment of its loop.
-    trials = [(i, rng.choice(["robot_sim", "passive_controller"]), rng.choice([signal.SIGINT, signal.SIGTERM]),
-               rng.uniform(0.0, 1.5)) for i in range(TRIALS)]
+    # Two pairs at a time (2 cores); each trial signals one node of its pair at a random moment of
+    # its loop.
+    trials = [
+        (
+            i,
+            rng.choice(['robot_sim', 'passive_controller']),
+            rng.choice([signal.SIGINT, signal.SIGTERM]),
+            rng.uniform(0.0, 1.5),
+        )
+        for i in range(TRIALS)
+    ]
     for batch in range(0, TRIALS, 2):
         running = []
-        for i, target, sig, delay in trials[batch:batch + 2]:
-            domain = (base + 1 + i) % 100 + 1        # own graph per trial
-            sim, ctl = _node("robot_sim", mode, domain), _node("passive_controller", mode, domain)
+        for i, target, sig, delay in trials[batch : batch + 2]:
+            domain = (base + 1 + i) % 100 + 1  # own graph per trial
+            sim, ctl = _node('robot_sim', mode, domain), _node('passive_controller', mode, domain)
             running.append((i, target, sig, delay, sim, ctl))
         for i, target, sig, delay, sim, ctl in running:
-            log = _wait_running(sim, "starting")
+            log = _wait_running(sim, 'starting')
             time.sleep(delay)
-            victim = sim if target == "robot_sim" else ctl
+            victim = sim if target == 'robot_sim' else ctl
             victim.send_signal(sig)
             try:
                 out, _ = victim.communicate(timeout=15)
             except subprocess.TimeoutExpired:
                 victim.kill()
                 out, _ = victim.communicate()
-                failures.append((i, target, sig.name, "did not exit within 15 s"))
+                failures.append((i, target, sig.name, 'did not exit within 15 s'))
                 continue
-            if target == "robot_sim":
-                out = "".join(log) + out
-            if victim.returncode != 0 or "Traceback" in out or "FATAL" in out:
+            if target == 'robot_sim':
+                out = ''.join(log) + out
+            if victim.returncode != 0 or 'Traceback' in out or 'FATAL' in out:
                 failures.append((i, target, sig.name, victim.returncode, out[-1500:]))
         for *_, sim, ctl in running:
             for p in (sim, ctl):
@@ -82,35 +106,63 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
 
 
 def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
-    """SIGTERM or SIGINT to run_scenario at 10 random moments of its loop: each time it exits 0 without a
-    traceback and leaves an MCAP file that the official reader opens whole (summary and end magic) and
-    rosbags reads. Before: SIGTERM left "File end magic is invalid"; SIGINT a traceback and -2."""
+    """
+    SIGTERM or SIGINT to run_scenario at 10 random moments of its loop.
+
+    each time it exits 0 without a traceback and leaves an MCAP file that the official reader
+    opens whole (summary and end magic) and rosbags reads. Before: SIGTERM left "File end magic
+    is invalid"; SIGINT a traceback and -2.
+    """
     from mcap.reader import make_reader
-    rosbags = pytest.importorskip("rosbags.rosbag2", reason="rosbags (pip install rosbags==0.11.9) cross-checks")
-    rng = random.Random("run_scenario-stop")
-    base = int(os.environ["ROS_DOMAIN_ID"])
+
+    rosbags = pytest.importorskip(
+        'rosbags.rosbag2', reason='rosbags (pip install rosbags==0.11.9) cross-checks'
+    )
+    rng = random.Random('run_scenario-stop')
+    base = int(os.environ['ROS_DOMAIN_ID'])
     for batch in range(5):
         runs = []
         for j in range(2):
             i = 2 * batch + j
-            out = tmp_path / f"run{i}"
-            env = dict(os.environ, PYTHONUNBUFFERED="1")
-            p = subprocess.Popen([sys.executable, "-m", "passive_compensation_ros.nodes.run_scenario", FIG6,
-                                  "--out", str(out), "--no-figures", "--domain-id", str((base + 50 + i) % 100 + 1)],
-                                 env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, text=True)
-            runs.append((i, out, p, rng.choice([signal.SIGTERM, signal.SIGINT]), rng.uniform(0.0, 2.0)))
+            out = tmp_path / f'run{i}'
+            env = dict(os.environ, PYTHONUNBUFFERED='1')
+            p = subprocess.Popen(
+                [
+                    sys.executable,
+                    '-m',
+                    'passive_compensation_ros.nodes.run_scenario',
+                    FIG6,
+                    '--out',
+                    str(out),
+                    '--no-figures',
+                    '--domain-id',
+                    str((base + 50 + i) % 100 + 1),
+                ],
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+            runs.append(
+                (i, out, p, rng.choice([signal.SIGTERM, signal.SIGINT]), rng.uniform(0.0, 2.0))
+            )
         for i, out, p, sig, delay in runs:
-            _wait_running(p, "t = ")                # the first progress line: the loop is running
+            _wait_running(p, 't = ')  # the first progress line: the loop is running
             time.sleep(delay)
             p.send_signal(sig)
             text, _ = p.communicate(timeout=30)
-            assert p.returncode == 0 and "Traceback" not in text, (i, sig.name, p.returncode, text[-2000:])
-            assert "stopped" in text and "is complete" in text, text[-1000:]
-            path = out / "run.mcap"
-            with open(path, "rb") as f:
+            assert p.returncode == 0 and 'Traceback' not in text, (
+                i,
+                sig.name,
+                p.returncode,
+                text[-2000:],
+            )
+            assert 'stopped' in text and 'is complete' in text, text[-1000:]
+            path = out / 'run.mcap'
+            with open(path, 'rb') as f:
                 reader = make_reader(f)
-                summary = reader.get_summary()          # raises on a file without its end
+                summary = reader.get_summary()  # raises on a file without its end
                 assert summary is not None and summary.statistics.message_count > 0
             with rosbags.Reader(path) as bag:
                 assert bag.message_count == summary.statistics.message_count

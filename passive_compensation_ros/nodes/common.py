@@ -1,9 +1,14 @@
-"""What the node shells share: parameter declaration, the robot model from parameters, the executor,
-QoS, message checks, and the console-script runner. Everything here translates between ROS and the
-ROS-free core; no control math."""
+"""
+What the node shells share.
+
+parameter declaration, the robot model from parameters, the executor, QoS, message checks, and the
+console-script runner. Everything here translates between ROS and the ROS-free core; no control
+math.
+"""
 
 from __future__ import annotations
 
+from array import array
 import contextlib
 import gc
 import math
@@ -12,23 +17,26 @@ import os
 import re
 import signal
 import sys
-from array import array
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, DurabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import scenario
 from ..model import RobotModel
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
 #: (SystemDefaultsQoS), and what lockstep needs (a lost state would cost a timeout).
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 COMMAND_QOS = STATE_QOS
 
 
@@ -37,19 +45,28 @@ class ConfigError(Exception):
 
 
 def make_executor(context=None):
-    """The one place the executor is chosen. EventsExecutor ran a two-node ping-pong ~7x faster than
-    SingleThreadedExecutor here; set PCR_EXECUTOR=single to compare."""
-    if os.environ.get("PCR_EXECUTOR", "events") == "single":
+    """
+    The one place the executor is chosen.
+
+    EventsExecutor ran a two-node ping-pong ~7x faster than SingleThreadedExecutor here; set
+    PCR_EXECUTOR=single to compare.
+    """
+    if os.environ.get('PCR_EXECUTOR', 'events') == 'single':
         return rclpy.executors.SingleThreadedExecutor(context=context)
     from rclpy.experimental import EventsExecutor
+
     return EventsExecutor(context=context)
 
 
 @contextlib.contextmanager
 def isolated_graph(domain_id: int):
-    """An rclpy context of its own on ``domain_id`` and its executor; yields (context, executor, nodes):
-    the nodes appended to the list are closed (a recorder finalises its file, also after an error),
-    removed and destroyed on exit, then the context is shut down."""
+    """
+    An rclpy context of its own on ``domain_id`` and its executor.
+
+    yields (context, executor, nodes): the nodes appended to the list are closed (a recorder
+    finalises its file, also after an error), removed and destroyed on exit, then the context
+    is shut down.
+    """
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     executor = make_executor(ctx)
@@ -58,7 +75,7 @@ def isolated_graph(domain_id: int):
         yield ctx, executor, nodes
     finally:
         for n in nodes:
-            close = getattr(n, "close", None)
+            close = getattr(n, 'close', None)
             if close is not None:
                 close()
             executor.remove_node(n)
@@ -68,9 +85,13 @@ def isolated_graph(domain_id: int):
 
 
 def freeze_heap() -> None:
-    """Everything built before a loop (modules, models, nodes) outlives it: move it out of the garbage
-    collector's view, so that a full collection during the loop scans only what the loop allocates
-    (~7 ms for the ~34 000 objects of a node process here otherwise: the latency tail of a 1 kHz loop)."""
+    """
+    Everything built before a loop (modules, models, nodes) outlives it.
+
+    move it out of the garbage collector's view, so that a full collection during the loop
+    scans only what the loop allocates (~7 ms for the ~34 000 objects of a node process here
+    otherwise: the latency tail of a 1 kHz loop).
+    """
     gc.collect()
     gc.freeze()
 
@@ -86,69 +107,105 @@ def frozen_heap():
 
 
 # ---------------------------------------------------------------------- parameters
-_TYPE_OF_DEFAULT = {bool: Parameter.Type.BOOL, int: Parameter.Type.INTEGER, float: Parameter.Type.DOUBLE,
-                    str: Parameter.Type.STRING}
+_TYPE_OF_DEFAULT = {
+    bool: Parameter.Type.BOOL,
+    int: Parameter.Type.INTEGER,
+    float: Parameter.Type.DOUBLE,
+    str: Parameter.Type.STRING,
+}
 
 
-def declare(node, name: str, default, description: str, *, read_only: bool = False, constraints: str = "",
-            array_of=None):
-    """Declare a statically typed parameter. An integer in YAML where a double is expected
-    (``beta: 2``, ``w: [1, -2]``) is accepted as the double it means; any other type mismatch is a
-    ConfigError that names the parameter."""
+def declare(
+    node,
+    name: str,
+    default,
+    description: str,
+    *,
+    read_only: bool = False,
+    constraints: str = '',
+    array_of=None,
+):
+    """
+    Declare a statically typed parameter.
+
+    An integer in YAML where a double is expected (``beta: 2``, ``w: [1, -2]``) is accepted as
+    the double it means; any other type mismatch is a ConfigError that names the parameter.
+    """
     if array_of is not None:
         ptype = {float: Parameter.Type.DOUBLE_ARRAY, str: Parameter.Type.STRING_ARRAY}[array_of]
     else:
         ptype = _TYPE_OF_DEFAULT[type(default)]
-    desc = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
-    overrides = getattr(node, "_parameter_overrides", {})
+    desc = ParameterDescriptor(
+        description=description, read_only=read_only, additional_constraints=constraints
+    )
+    overrides = getattr(node, '_parameter_overrides', {})
     ov = overrides.get(name)
     if ov is not None:
         if ptype == Parameter.Type.DOUBLE and ov.type_ == Parameter.Type.INTEGER:
             overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
         elif ptype == Parameter.Type.DOUBLE_ARRAY and ov.type_ == Parameter.Type.INTEGER_ARRAY:
-            overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value])
-    # `-p name:=[]` (or `name: []` in YAML) arrives untyped (NOT_SET) or as an empty byte array: for an
-    # array parameter that is the empty list, whatever its default.
-    empty_override = ov is not None and (ov.type_ == Parameter.Type.NOT_SET or
-                                         (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, "tolist"))
-                                         and len(ov.value) == 0)
+            overrides[name] = Parameter(
+                name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value]
+            )
+    # `-p name:=[]` (or `name: []` in YAML) arrives untyped (NOT_SET) or as an empty byte array:
+    # for an array parameter that is the empty list, whatever its default.
+    empty_override = ov is not None and (
+        ov.type_ == Parameter.Type.NOT_SET
+        or (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, 'tolist'))
+        and len(ov.value) == 0
+    )
     if array_of is not None and empty_override:
         overrides[name] = Parameter(name, value=[])
     try:
         if array_of is not None and (not default or empty_override):
-            # rclpy cannot hold a typed empty array ([] is a BYTE_ARRAY) and a type-only declaration
-            # stays uninitialized, which breaks the get_parameters service (`ros2 param dump`). So an
-            # empty-by-default array is dynamically typed, and value() checks its element type.
+            # rclpy cannot hold a typed empty array ([] is a BYTE_ARRAY) and a type-only
+            # declaration stays uninitialized, which breaks the get_parameters service (`ros2 param
+            # dump`). So an empty-by-default array is dynamically typed, and value() checks its
+            # element type.
             desc.dynamic_typing = True
             node.declare_parameter(name, [], desc)
             v = node.get_parameter(name).value
-            if v is not None and len(v) and not all(isinstance(x, (int, float) if array_of is float else str)
-                                                    and not isinstance(x, bool) for x in v):
-                raise ConfigError(f"parameter '{name}' must be a list of {array_of.__name__}, got {list(v)!r}")
+            if (
+                v is not None
+                and len(v)
+                and not all(
+                    isinstance(x, (int, float) if array_of is float else str)
+                    and not isinstance(x, bool)
+                    for x in v
+                )
+            ):
+                raise ConfigError(
+                    f"parameter '{name}' must be a list of {array_of.__name__}, got {list(v)!r}"
+                )
         else:
             node.declare_parameter(name, default, desc)
     except InvalidParameterTypeException:
         got = overrides.get(name)
-        raise ConfigError(f"parameter '{name}' must be of type {ptype.name.lower()}, got "
-                          f"{got.type_.name.lower() if got is not None else '?'} "
-                          f"{got.value if got is not None else ''!r}") from None
+        raise ConfigError(
+            f"parameter '{name}' must be of type {ptype.name.lower()}, got "
+            f'{got.type_.name.lower() if got is not None else "?"} '
+            f'{got.value if got is not None else ""!r}'
+        ) from None
 
 
-_BOUND = re.compile(r"^(>=|<=|>|<)\s*([-+]?[0-9.]+(?:e[-+]?[0-9]+)?)$")
-_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+_BOUND = re.compile(r'^(>=|<=|>|<)\s*([-+]?[0-9.]+(?:e[-+]?[0-9]+)?)$')
+_OPS = {'>': operator.gt, '>=': operator.ge, '<': operator.lt, '<=': operator.le}
 
 
 def range_problem(name: str, constraints: str, v) -> str | None:
-    """Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1': the text declared with the parameter,
-    so what `ros2 param describe` shows is what is enforced), or None. Numbers must be finite; for an
-    array every element is checked."""
-    items = [v] if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") else list(v)
+    """
+    Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1'.
+
+    the text declared with the parameter, so what `ros2 param describe` shows is what is
+    enforced), or None. Numbers must be finite; for an array every element is checked.
+    """
+    items = [v] if isinstance(v, (str, bytes)) or not hasattr(v, '__len__') else list(v)
     for x in items:
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             continue
         if not math.isfinite(x):
             return f"parameter '{name}' must be finite, got {x}"
-        for part in filter(None, (c.strip() for c in constraints.split(","))):
+        for part in filter(None, (c.strip() for c in constraints.split(','))):
             m = _BOUND.match(part)
             if m and not _OPS[m.group(1)](x, float(m.group(2))):
                 return f"parameter '{name}' must be {constraints}, got {x:g}"
@@ -158,7 +215,9 @@ def range_problem(name: str, constraints: str, v) -> str | None:
 def _range_problems(node, params) -> str | None:
     for p in params:
         if node.has_parameter(p.name):
-            why = range_problem(p.name, node.describe_parameter(p.name).additional_constraints, p.value)
+            why = range_problem(
+                p.name, node.describe_parameter(p.name).additional_constraints, p.value
+            )
             if why:
                 return why
     return None
@@ -172,11 +231,15 @@ def check_declared_ranges(node) -> None:
 
 
 def guard_declared_ranges(node) -> None:
-    """Refuse every later set outside the constraints, with the reason, before the node's own callback
-    sees it: rclpy runs the last registered callback first, so call this after the node added its own."""
+    """
+    Refuse every later set outside the constraints, with the reason, before the node's own callback
+    sees it: rclpy runs the last registered callback first, so call this after the node added its
+    own.
+    """
+
     def on_set(params):
         why = _range_problems(node, params)
-        return SetParametersResult(successful=why is None, reason=why or "")
+        return SetParametersResult(successful=why is None, reason=why or '')
 
     node.add_on_set_parameters_callback(on_set)
 
@@ -190,31 +253,69 @@ def enforce_declared_ranges(node) -> None:
 def value(node, name: str):
     """A parameter's value, arrays as lists."""
     v = node.get_parameter(name).value
-    return list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
+    return list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v
 
 
 def check_no_unknown_parameters(node) -> None:
-    """rclpy silently ignores overrides for undeclared names; a typo in a YAML file should not be."""
-    overrides = getattr(node, "_parameter_overrides", {})
+    """Rclpy silently ignores overrides for undeclared names; a typo in a YAML file should not be."""
+    overrides = getattr(node, '_parameter_overrides', {})
     unknown = sorted(n for n in overrides if not node.has_parameter(n))
     if unknown:
-        raise ConfigError(f"unknown parameter(s) for node '{node.get_name()}': {', '.join(unknown)} "
-                          f"(declared: {', '.join(sorted(node._parameters))})")
+        raise ConfigError(
+            f"unknown parameter(s) for node '{node.get_name()}': {', '.join(unknown)} "
+            f'(declared: {", ".join(sorted(node._parameters))})'
+        )
 
 
 def declare_model_parameters(node) -> None:
-    declare(node, "model.urdf", "", "URDF of the robot; '' = the built-in benchmark two-link arm", read_only=True)
-    declare(node, "model.tip_frame", "", "frame whose position the task-space potential uses; '' = the last frame",
-            read_only=True)
-    declare(node, "model.link_lengths", [1.0, 1.0], "built-in arm: link lengths [m]", read_only=True,
-            array_of=float, constraints="> 0")
-    declare(node, "model.link_masses", [1.0, 1.0], "built-in arm: link masses [kg] (uniform rods, I = m l^2/12)",
-            read_only=True, array_of=float, constraints="> 0")
-    declare(node, "model.gravity", False, "gravity along -z in the model (eq. 8 assumes it compensated)",
-            read_only=True)
+    declare(
+        node,
+        'model.urdf',
+        '',
+        "URDF of the robot; '' = the built-in benchmark two-link arm",
+        read_only=True,
+    )
+    declare(
+        node,
+        'model.tip_frame',
+        '',
+        "frame whose position the task-space potential uses; '' = the last frame",
+        read_only=True,
+    )
+    declare(
+        node,
+        'model.link_lengths',
+        [1.0, 1.0],
+        'built-in arm: link lengths [m]',
+        read_only=True,
+        array_of=float,
+        constraints='> 0',
+    )
+    declare(
+        node,
+        'model.link_masses',
+        [1.0, 1.0],
+        'built-in arm: link masses [kg] (uniform rods, I = m l^2/12)',
+        read_only=True,
+        array_of=float,
+        constraints='> 0',
+    )
+    declare(
+        node,
+        'model.gravity',
+        False,
+        'gravity along -z in the model (eq. 8 assumes it compensated)',
+        read_only=True,
+    )
 
 
-MODEL_PARAMETERS = ("model.urdf", "model.tip_frame", "model.link_lengths", "model.link_masses", "model.gravity")
+MODEL_PARAMETERS = (
+    'model.urdf',
+    'model.tip_frame',
+    'model.link_lengths',
+    'model.link_masses',
+    'model.gravity',
+)
 
 
 def model_from_parameters(node) -> RobotModel:
@@ -222,33 +323,36 @@ def model_from_parameters(node) -> RobotModel:
     try:
         return scenario.model_from_params(p)
     except (ValueError, FileNotFoundError) as exc:
-        raise ConfigError(f"robot model: {exc}") from None
+        raise ConfigError(f'robot model: {exc}') from None
 
 
 def finite_array(name: str, values, n: int) -> np.ndarray:
     v = np.asarray(values, dtype=float)
     if v.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got {v.size}")
+        raise ValueError(f'{name} must have {n} entries, got {v.size}')
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+        raise ValueError(f'{name} must be finite, got {v.tolist()}')
     return v
 
 
 def as_float64_array(x: np.ndarray) -> array:
-    """A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
-    not checked element by element, as a list is)."""
-    out = array("d")
+    """
+    A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
+    not checked element by element, as a list is).
+    """
+    out = array('d')
     out.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
     return out
 
 
-#: A command names the state it answers in its layout label: "joints:joint1,joint2;answers:<stamp ns>".
-ANSWERS = ";answers:"
+#: A command names the state it answers in its layout label: "joints:joint1,joint2;answers:<stamp
+#: ns>".
+ANSWERS = ';answers:'
 
 
 def command_label(joints) -> str:
     """The label of a command up to the answered stamp (append str(stamp_ns))."""
-    return "joints:" + ",".join(joints) + ANSWERS
+    return 'joints:' + ','.join(joints) + ANSWERS
 
 
 def answered_stamp(msg) -> int | None:
@@ -261,7 +365,7 @@ def answered_stamp(msg) -> int | None:
     if i < 0:
         return None
     try:
-        return int(label[i + len(ANSWERS):])
+        return int(label[i + len(ANSWERS) :])
     except ValueError:
         return None
 
@@ -277,10 +381,12 @@ def ns_to_stamp(ns: int, stamp) -> None:
 # ---------------------------------------------------------------------- console scripts
 @contextlib.contextmanager
 def stop_signals():
-    """SIGINT and SIGTERM only set a flag (the yielded list gets the signal's name) while the block
+    """
+    SIGINT and SIGTERM only set a flag (the yielded list gets the signal's name) while the block
     runs: the loop that checks it ends, then everything is closed in order. rclpy's own handler
     shuts the context down from the signal, under callbacks still running: 'publisher's context is
-    invalid', FATAL 'Exception in timers callback', 'Unable to convert call argument' on Ctrl-C."""
+    invalid', FATAL 'Exception in timers callback', 'Unable to convert call argument' on Ctrl-C.
+    """
     stop = []
     handler = lambda signum, _frame: stop.append(signal.Signals(signum).name)  # noqa: E731
     old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -292,39 +398,50 @@ def stop_signals():
 
 
 def run(node_factory, args=None) -> int:
-    """Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
-    A ConfigError prints one clear line and exits 2 (no traceback); a stop signal exits 0."""
+    """
+    Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
+
+    A ConfigError prints one clear line and exits 2 (no traceback); a stop signal exits 0.
+    """
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerOptions
+
     with stop_signals() as stop:
         try:
-            rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-        except _rclpy.RCLError as exc:     # e.g. a --params-file that is missing or not valid YAML
-            print(f"[ERROR] cannot start: {str(exc).replace('failed to initialize rcl: ', '')}", file=sys.stderr)
+            rclpy.init(
+                args=args if args is not None else sys.argv,
+                signal_handler_options=SignalHandlerOptions.NO,
+            )
+        except _rclpy.RCLError as exc:  # e.g. a --params-file that is missing or not valid YAML
+            print(
+                f'[ERROR] cannot start: {str(exc).replace("failed to initialize rcl: ", "")}',
+                file=sys.stderr,
+            )
             return 2
         node = None
         try:
             try:
                 node = node_factory()
             except ConfigError as exc:
-                print(f"[ERROR] {exc}", file=sys.stderr)
+                print(f'[ERROR] {exc}', file=sys.stderr)
                 return 2
             executor = make_executor()
             executor.add_node(node)
-            freeze_heap()                 # for the life of the process
-            done = getattr(node, "finished", None)
+            freeze_heap()  # for the life of the process
+            done = getattr(node, 'finished', None)
             # spin_once in a loop rather than spin_until_future_complete: the latter hung with the
-            # EventsExecutor across processes here, and a short timeout keeps the stop flag responsive.
+            # EventsExecutor across processes here, and a short timeout keeps the stop flag
+            # responsive.
             while rclpy.ok() and not stop and not (done is not None and done.done()):
                 executor.spin_once(timeout_sec=0.1)
             if stop and node is not None:
-                node.get_logger().info(f"{stop[0]}: stopping")
-            return 1 if getattr(node, "failed", None) else 0
+                node.get_logger().info(f'{stop[0]}: stopping')
+            return 1 if getattr(node, 'failed', None) else 0
         except ExternalShutdownException:
             return 0
         finally:
             if node is not None:
-                close = getattr(node, "close", None)
+                close = getattr(node, 'close', None)
                 if close is not None:
                     close()
                 node.destroy_node()
@@ -333,11 +450,15 @@ def run(node_factory, args=None) -> int:
 
 
 def parameters_from_dict(params: dict) -> list:
-    """rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
-    doubles written as integers are fixed by declare() at declaration."""
+    """
+    Rclpy Parameters from {name.
+
+    value} (as scenario.load gives). Integers in double arrays and doubles written as integers
+    are fixed by declare() at declaration.
+    """
     out = []
     for name, v in params.items():
         if isinstance(v, list) and len(v) == 0:
-            continue   # an empty array: the parameter keeps its (empty) default
+            continue  # an empty array: the parameter keeps its (empty) default
         out.append(Parameter(name, value=v))
     return out

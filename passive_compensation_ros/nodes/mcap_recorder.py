@@ -1,10 +1,12 @@
-"""mcap_recorder: records topics to a rosbag2-compatible MCAP file (see ..recording).
+"""
+mcap_recorder: records topics to a rosbag2-compatible MCAP file (see ..recording).
 
 Topics are found on the graph (any type whose .msg ships with ROS), subscribed raw (CDR bytes as
 sent, nothing decoded) with a QoS adapted to the publishers' offers, as ``ros2 bag record`` does.
-log_time (= publish_time) is the node's clock: with ``use_sim_time: true`` the sim time of /clock, so that
-``ros2 bag play`` replays a lockstep run at its real-time rate. The parameters of the nodes named in
-``record_parameters_of`` go into MCAP metadata records ``parameters/<node>`` (values as YAML).
+log_time (= publish_time) is the node's clock: with ``use_sim_time: true`` the sim time of /clock,
+so that ``ros2 bag play`` replays a lockstep run at its real-time rate. The parameters of the nodes
+named in ``record_parameters_of`` go into MCAP metadata records ``parameters/<node>`` (values as
+YAML).
 """
 
 from __future__ import annotations
@@ -14,83 +16,124 @@ import os
 import re
 import time
 
-import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import yaml
 
+from .common import check_no_unknown_parameters, ConfigError, declare, run, value
 from ..recording import BagWriter, share_directories
-from .common import ConfigError, check_no_unknown_parameters, declare, run, value
 
-DEFAULT_TOPICS = ["joint_states", "effort_controller/commands", "passive_controller/energy", "disturbance",
-                  "/clock", "/parameter_events"]
+DEFAULT_TOPICS = [
+    'joint_states',
+    'effort_controller/commands',
+    'passive_controller/energy',
+    'disturbance',
+    '/clock',
+    '/parameter_events',
+]
 
 
-_MSG_TYPE = re.compile(r"^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$")
+_MSG_TYPE = re.compile(r'^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$')
 
 
 def message_class(type_name: str):
-    """The Python class of an installed ROS message type 'pkg/msg/Type'; LookupError otherwise.
+    """
+    The Python class of an installed ROS message type 'pkg/msg/Type'; LookupError otherwise.
 
     A recording's schema name decides nothing about what code runs: the name must be of ROS's form,
-    and ``pkg`` an installed interface package (its share/pkg/msg/Type.msg exists where rosidl put it:
-    AMENT_PREFIX_PATH or this interpreter's prefix) before ``pkg.msg`` is imported."""
-    m = _MSG_TYPE.match(type_name or "")
+    and ``pkg`` an installed interface package (its share/pkg/msg/Type.msg exists where rosidl put
+    it: AMENT_PREFIX_PATH or this interpreter's prefix) before ``pkg.msg`` is imported.
+    """
+    m = _MSG_TYPE.match(type_name or '')
     if m is None:
         raise LookupError(f"'{type_name}' is not a ROS message type name (pkg/msg/Type)")
     pkg, name = m.groups()
-    if not any(os.path.isfile(os.path.join(share, pkg, "msg", f"{name}.msg")) for share in share_directories()):
-        raise LookupError(f"{type_name} is not an installed message type")
+    if not any(
+        os.path.isfile(os.path.join(share, pkg, 'msg', f'{name}.msg'))
+        for share in share_directories()
+    ):
+        raise LookupError(f'{type_name} is not an installed message type')
     try:
-        cls = getattr(importlib.import_module(f"{pkg}.msg"), name, None)
+        cls = getattr(importlib.import_module(f'{pkg}.msg'), name, None)
     except ImportError as exc:
-        raise LookupError(f"{type_name}: its Python module does not import ({exc})") from None
-    if not (isinstance(cls, type) and hasattr(cls, "get_fields_and_field_types")):
-        raise LookupError(f"{type_name} is not a generated message class")
+        raise LookupError(f'{type_name}: its Python module does not import ({exc})') from None
+    if not (isinstance(cls, type) and hasattr(cls, 'get_fields_and_field_types')):
+        raise LookupError(f'{type_name} is not a generated message class')
     return cls
 
 
-def default_path(directory: str = "runs") -> str:
+def default_path(directory: str = 'runs') -> str:
     """runs/recording-YYYYmmdd-HHMMSS.mcap, with -2, -3, ... if that exists already."""
-    stem = os.path.join(directory, time.strftime("recording-%Y%m%d-%H%M%S"))
-    path, i = f"{stem}.mcap", 2
+    stem = os.path.join(directory, time.strftime('recording-%Y%m%d-%H%M%S'))
+    path, i = f'{stem}.mcap', 2
     while os.path.exists(path):
-        path, i = f"{stem}-{i}.mcap", i + 1
+        path, i = f'{stem}-{i}.mcap', i + 1
     return path
 
 
 class McapRecorder(Node):
+
     def __init__(self, **kwargs):
-        super().__init__("mcap_recorder", **kwargs)
-        declare(self, "path", "", "output MCAP file; '' = runs/recording-<date>-<time>.mcap (an existing file is "
-                "never overwritten by the default)", read_only=True)
-        declare(self, "topics", list(DEFAULT_TOPICS), "topics to record (relative names resolve in the node's "
-                "namespace)", read_only=True, array_of=str)
-        declare(self, "compression", "zstd", "chunk compression: zstd, lz4 or none", read_only=True)
-        declare(self, "chunk_size", 256 * 1024, "bytes per chunk: a hard kill loses at most one chunk",
-                read_only=True)
-        declare(self, "record_parameters_of", ["robot_sim", "passive_controller"], "nodes whose parameters are "
-                "stored as metadata", read_only=True, array_of=str)
+        super().__init__('mcap_recorder', **kwargs)
+        declare(
+            self,
+            'path',
+            '',
+            "output MCAP file; '' = runs/recording-<date>-<time>.mcap (an existing file is "
+            'never overwritten by the default)',
+            read_only=True,
+        )
+        declare(
+            self,
+            'topics',
+            list(DEFAULT_TOPICS),
+            "topics to record (relative names resolve in the node's namespace)",
+            read_only=True,
+            array_of=str,
+        )
+        declare(
+            self, 'compression', 'zstd', 'chunk compression: zstd, lz4 or none', read_only=True
+        )
+        declare(
+            self,
+            'chunk_size',
+            256 * 1024,
+            'bytes per chunk: a hard kill loses at most one chunk',
+            read_only=True,
+        )
+        declare(
+            self,
+            'record_parameters_of',
+            ['robot_sim', 'passive_controller'],
+            'nodes whose parameters are stored as metadata',
+            read_only=True,
+            array_of=str,
+        )
         check_no_unknown_parameters(self)
-        path = value(self, "path") or default_path()
+        path = value(self, 'path') or default_path()
         try:
-            self.bag = BagWriter(path, chunk_size=value(self, "chunk_size"),
-                                 compression=value(self, "compression"))
+            self.bag = BagWriter(
+                path, chunk_size=value(self, 'chunk_size'), compression=value(self, 'compression')
+            )
         except (OSError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
-        self.failed = None        # why writing stopped (a full disk), else None
-        self.wanted = {self.resolve_topic_name(t): t for t in value(self, "topics")}
+        self.failed = None  # why writing stopped (a full disk), else None
+        self.wanted = {self.resolve_topic_name(t): t for t in value(self, 'topics')}
         self.subscribed = {}
-        self.problems = {}        # topic -> why it cannot be recorded
-        self.param_clients = {n: AsyncParameterClient(self, n) for n in value(self, "record_parameters_of")}
+        self.problems = {}  # topic -> why it cannot be recorded
+        self.param_clients = {
+            n: AsyncParameterClient(self, n) for n in value(self, 'record_parameters_of')
+        }
         self.param_pending = {}
         self.parameters_recorded = set()
         self._discover()
-        # Discovery runs on the steady clock: on sim time it would wait for the /clock it is to find.
+        # Discovery runs on the steady clock: on sim time it would wait for the /clock it is to
+        # find.
         self.create_timer(0.1, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"recording {sorted(self.wanted)} to {self.bag.path}")
+        self.get_logger().info(f'recording {sorted(self.wanted)} to {self.bag.path}')
 
     # ------------------------------------------------------------------ topics
     def _discover(self):
@@ -102,43 +145,60 @@ class McapRecorder(Node):
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
-                continue     # only subscribers so far (e.g. our own /clock clock): wait for a publisher
+                continue  # only subscribers so far (e.g. our own /clock clock): wait for a publisher
             type_name = types[topic][0]
             try:
                 cls = message_class(type_name)
                 offered = [i.qos_profile for i in infos]
-                type_hash = str(infos[0].topic_type_hash) if infos and hasattr(infos[0], "topic_type_hash") else ""
+                type_hash = (
+                    str(infos[0].topic_type_hash)
+                    if infos and hasattr(infos[0], 'topic_type_hash')
+                    else ''
+                )
                 cid = self.bag.channel(topic, type_name, offered, type_hash)
             except OSError as exc:
-                if isinstance(exc, FileNotFoundError):      # no .msg definition found: not recordable
-                    self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
-                    self.problems[topic] = f"{type_name}: {exc}"
+                if isinstance(exc, FileNotFoundError):  # no .msg definition found: not recordable
+                    self.get_logger().error(f'cannot record {topic} ({type_name}): {exc}')
+                    self.problems[topic] = f'{type_name}: {exc}'
                     self.subscribed[topic] = None
                     continue
                 return self._write_failed(exc)
             except LookupError as exc:
-                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
-                self.problems[topic] = f"{type_name}: {exc}"
+                self.get_logger().error(f'cannot record {topic} ({type_name}): {exc}')
+                self.problems[topic] = f'{type_name}: {exc}'
                 self.subscribed[topic] = None
                 continue
             qos = self._adapted_qos(offered)
             self.subscribed[topic] = self.create_subscription(
-                cls, topic, lambda data, cid=cid: self._on_message(cid, data), qos, raw=True)
-            self.get_logger().info(f"recording {topic} [{type_name}]")
+                cls, topic, lambda data, cid=cid: self._on_message(cid, data), qos, raw=True
+            )
+            self.get_logger().info(f'recording {topic} [{type_name}]')
         self._record_parameters()
 
     @staticmethod
     def _adapted_qos(offered):
-        """Reliable only if every publisher offers it; transient-local likewise (ros2 bag record).
-        Keep-all history: a burst never overwrites a sample the recorder has not taken yet."""
-        reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
-        latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-        return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
-                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        """
+        Reliable only if every publisher offers it.
+
+        transient-local likewise (ros2 bag record). Keep-all history: a burst never
+        overwrites a sample the recorder has not taken yet.
+        """
+        reliable = bool(offered) and all(
+            p.reliability == ReliabilityPolicy.RELIABLE for p in offered
+        )
+        latched = bool(offered) and all(
+            p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered
+        )
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            depth=1000,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
 
     def _on_message(self, cid, data):
-        # publish_time = log_time: the EventsExecutor does not pass the DDS source timestamp to Python.
+        # publish_time = log_time: the EventsExecutor does not pass the DDS source timestamp to
+        # Python.
         if self.bag.closed or self.failed:
             return
         now = self.get_clock().now().nanoseconds
@@ -148,17 +208,23 @@ class McapRecorder(Node):
             self._write_failed(exc)
 
     def _write_failed(self, exc: OSError):
-        """A full disk (or any write error): stop recording, keep the process and the file, say which file,
-        what was kept and how to make it complete."""
-        self.failed = f"cannot write {self.bag.path}: {exc.strerror or exc}"
+        """
+        A full disk (or any write error).
+
+        stop recording, keep the process and the file, say which file, what was kept and
+        how to make it complete.
+        """
+        self.failed = f'cannot write {self.bag.path}: {exc.strerror or exc}'
         for sub in self.subscribed.values():
             if sub is not None:
                 self.destroy_subscription(sub)
-        self.subscribed = {t: None for t in self.subscribed}
+        self.subscribed = dict.fromkeys(self.subscribed)
         self.get_logger().error(
-            f"{self.failed} after {self.bag.count} messages; recording stopped. The completed chunks are "
-            f"readable; a complete file from them: mcap_replay --recover {self.bag.path} "
-            f"{os.path.splitext(self.bag.path)[0]}.recovered.mcap")
+            f'{self.failed} after {self.bag.count} messages; recording stopped. The completed '
+            'chunks are '
+            f'readable; a complete file from them: mcap_replay --recover {self.bag.path} '
+            f'{os.path.splitext(self.bag.path)[0]}.recovered.mcap'
+        )
 
     def ready(self, topics) -> bool:
         """True once each of ``topics`` is subscribed and matched with its publishers."""
@@ -185,11 +251,15 @@ class McapRecorder(Node):
         get.add_done_callback(lambda f: self._got_values(node_name, names, f))
 
     def _got_values(self, node_name, names, fut):
-        values = {n: yaml.safe_dump(_plain(parameter_value_to_python(v)), default_flow_style=True).strip()
-                  for n, v in zip(names, fut.result().values)}
+        values = {
+            n: yaml.safe_dump(
+                _plain(parameter_value_to_python(v)), default_flow_style=True
+            ).strip()
+            for n, v in zip(names, fut.result().values)
+        }
         if not self.bag.closed and not self.failed:
             try:
-                self.bag.metadata(f"parameters/{node_name}", values)
+                self.bag.metadata(f'parameters/{node_name}', values)
             except OSError as exc:
                 self._write_failed(exc)
         self.parameters_recorded.add(node_name)
@@ -205,11 +275,11 @@ class McapRecorder(Node):
                 self._write_failed(exc)
             return
         if not self.failed:
-            self.get_logger().info(f"closed {self.bag.path}: {self.bag.count} messages")
+            self.get_logger().info(f'closed {self.bag.path}: {self.bag.count} messages')
 
 
 def _plain(v):
-    if hasattr(v, "tolist"):
+    if hasattr(v, 'tolist'):
         return v.tolist()
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]
@@ -222,5 +292,5 @@ def main(args=None):
     raise SystemExit(run(McapRecorder, args))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

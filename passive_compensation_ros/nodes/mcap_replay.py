@@ -1,10 +1,13 @@
-"""mcap_replay: publishes the messages of an MCAP file back on their topics, with the recorded timing
-(log_time) scaled by ``rate``, raw (the recorded CDR bytes, nothing re-encoded).
+"""
+mcap_replay.
 
-Options: ``topics`` selects (default: all but /parameter_events), ``remap`` renames ("from:=to"; the
-standard ``-r`` remapping works too), ``publish_clock`` publishes /clock from the recording's time (and
-then does not replay the recorded /clock), ``loop`` starts over at the end. A truncated or corrupt
-file replays what is readable, after a warning.
+publishes the messages of an MCAP file back on their topics, with the recorded timing (log_time)
+scaled by ``rate``, raw (the recorded CDR bytes, nothing re-encoded).
+
+Options: ``topics`` selects (default: all but /parameter_events), ``remap`` renames ("from:=to";
+the standard ``-r`` remapping works too), ``publish_clock`` publishes /clock from the recording's
+time (and then does not replay the recorded /clock), ``loop`` starts over at the end. A truncated
+or corrupt file replays what is readable, after a warning.
 """
 
 from __future__ import annotations
@@ -12,32 +15,43 @@ from __future__ import annotations
 import sys
 import time
 
-import yaml
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
+import yaml
 
-from ..recording import Recording
-from .common import ConfigError, check_no_unknown_parameters, declare, enforce_declared_ranges, ns_to_stamp, run, value
+from .common import (
+    check_no_unknown_parameters,
+    ConfigError,
+    declare,
+    enforce_declared_ranges,
+    ns_to_stamp,
+    run,
+    value,
+)
 from .mcap_recorder import message_class
-
+from ..recording import Recording
 
 MAX_BURST = 8
 
 
 def _offered_qos(metadata: dict) -> QoSProfile:
     """The first recorded offer (reliability, durability, depth), or reliable/volatile/10."""
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
     try:
-        offers = yaml.safe_load(metadata.get("offered_qos_profiles", "") or "[]") or []
+        offers = yaml.safe_load(metadata.get('offered_qos_profiles', '') or '[]') or []
         if offers:
             o = offers[0]
-            qos.depth = max(int(o.get("depth", 10)), 10)
-            if o.get("reliability") == "best_effort":
+            qos.depth = max(int(o.get('depth', 10)), 10)
+            if o.get('reliability') == 'best_effort':
                 qos.reliability = ReliabilityPolicy.BEST_EFFORT
-            if o.get("durability") == "transient_local":
+            if o.get('durability') == 'transient_local':
                 qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
     except (yaml.YAMLError, AttributeError, TypeError, ValueError):
         pass
@@ -45,65 +59,107 @@ def _offered_qos(metadata: dict) -> QoSProfile:
 
 
 class McapReplay(Node):
+
     def __init__(self, **kwargs):
-        super().__init__("mcap_replay", **kwargs)
-        declare(self, "path", "run.mcap", "MCAP file to replay", read_only=True)
-        declare(self, "rate", 1.0, "time scale: 2.0 = twice as fast as recorded", read_only=True, constraints="> 0")
-        declare(self, "topics", [], "topics to replay; [] = all but /parameter_events", read_only=True, array_of=str)
-        declare(self, "remap", [], "renames, each 'from:=to' (recorded name := published name)", read_only=True,
-                array_of=str)
-        declare(self, "publish_clock", False, "publish /clock from the recording's time", read_only=True)
-        declare(self, "loop", False, "start over at the end", read_only=True)
-        declare(self, "start_delay", 0.5, "wall seconds to wait for subscribers before the first message",
-                read_only=True, constraints=">= 0")
+        super().__init__('mcap_replay', **kwargs)
+        declare(self, 'path', 'run.mcap', 'MCAP file to replay', read_only=True)
+        declare(
+            self,
+            'rate',
+            1.0,
+            'time scale: 2.0 = twice as fast as recorded',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'topics',
+            [],
+            'topics to replay; [] = all but /parameter_events',
+            read_only=True,
+            array_of=str,
+        )
+        declare(
+            self,
+            'remap',
+            [],
+            "renames, each 'from:=to' (recorded name := published name)",
+            read_only=True,
+            array_of=str,
+        )
+        declare(
+            self,
+            'publish_clock',
+            False,
+            "publish /clock from the recording's time",
+            read_only=True,
+        )
+        declare(self, 'loop', False, 'start over at the end', read_only=True)
+        declare(
+            self,
+            'start_delay',
+            0.5,
+            'wall seconds to wait for subscribers before the first message',
+            read_only=True,
+            constraints='>= 0',
+        )
         check_no_unknown_parameters(self)
         enforce_declared_ranges(self)
-        self.rate = value(self, "rate")
+        self.rate = value(self, 'rate')
         try:
-            rec = Recording(value(self, "path"))
+            rec = Recording(value(self, 'path'))
         except FileNotFoundError as exc:
             raise ConfigError(str(exc)) from None
         if not rec.complete:
-            lost = f", {rec.lost} message(s) lost" if rec.lost else ""
-            self.get_logger().warning(f"{rec.path} is truncated or corrupt ({rec.problem}{lost}): replaying the "
-                                      f"{len(rec.messages)} readable messages")
+            lost = f', {rec.lost} message(s) lost' if rec.lost else ''
+            self.get_logger().warning(
+                f'{rec.path} is truncated or corrupt ({rec.problem}{lost}): replaying the '
+                f'{len(rec.messages)} readable messages'
+            )
         remap = {}
-        for rule in value(self, "remap"):
-            src, sep, dst = rule.partition(":=")
+        for rule in value(self, 'remap'):
+            src, sep, dst = rule.partition(':=')
             if not sep or not src or not dst:
                 raise ConfigError(f"parameter 'remap': '{rule}' is not 'from:=to'")
-            remap[src if src.startswith("/") else "/" + src] = dst
-        wanted = value(self, "topics")
-        wanted = {t if t.startswith("/") else "/" + t for t in wanted}
-        self.publish_clock = value(self, "publish_clock")
+            remap[src if src.startswith('/') else '/' + src] = dst
+        wanted = value(self, 'topics')
+        wanted = {t if t.startswith('/') else '/' + t for t in wanted}
+        self.publish_clock = value(self, 'publish_clock')
         self.publishers_by_channel = {}
         for cid, ch in rec.channels.items():
             topic = ch.topic
-            if (wanted and topic not in wanted) or (not wanted and topic == "/parameter_events"):
+            if (wanted and topic not in wanted) or (not wanted and topic == '/parameter_events'):
                 continue
-            if self.publish_clock and topic == "/clock":
+            if self.publish_clock and topic == '/clock':
                 continue
             try:
                 cls = message_class(rec.type_name(cid))
             except LookupError as exc:
-                self.get_logger().warning(f"not replaying {topic!r}: {exc}")
+                self.get_logger().warning(f'not replaying {topic!r}: {exc}')
                 continue
-            self.publishers_by_channel[cid] = self.create_publisher(cls, remap.get(topic, topic),
-                                                                    _offered_qos(ch.metadata))
+            self.publishers_by_channel[cid] = self.create_publisher(
+                cls, remap.get(topic, topic), _offered_qos(ch.metadata)
+            )
         self.messages = [m for m in rec.messages if m.channel_id in self.publishers_by_channel]
         if not self.messages:
-            raise ConfigError(f"{rec.path}: nothing to replay (topics {sorted(c.topic for c in rec.channels.values())})")
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
+            raise ConfigError(
+                f'{rec.path}: nothing to replay (topics '
+                f'{sorted(c.topic for c in rec.channels.values())})'
+            )
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10) if self.publish_clock else None
         self.clock = Clock()
         self.t0_log = self.messages[0].log_time
         self.index = 0
         self.published = 0
         self.loops = 0
         self.finished = Future()
-        self.t0_wall = time.monotonic() + value(self, "start_delay")
+        self.t0_wall = time.monotonic() + value(self, 'start_delay')
         self.create_timer(0.001, self._tick)
-        self.get_logger().info(f"replaying {len(self.messages)} messages on "
-                               f"{sorted(p.topic_name for p in self.publishers_by_channel.values())} at rate {self.rate:g}")
+        self.get_logger().info(
+            f'replaying {len(self.messages)} messages on '
+            f'{sorted(p.topic_name for p in self.publishers_by_channel.values())} at rate '
+            f'{self.rate:g}'
+        )
 
     def _tick(self):
         if self.finished.done():
@@ -112,11 +168,15 @@ class McapReplay(Node):
         if now < self.t0_wall:
             return
         due = self.t0_log + (now - self.t0_wall) * self.rate * 1e9
-        # Publish what is due, in recorded order, at most MAX_BURST per tick: a late tick must not flood
-        # subscribers past their queue depth (10 is common). A replay that cannot keep up runs late.
+        # Publish what is due, in recorded order, at most MAX_BURST per tick: a late tick must not
+        # flood subscribers past their queue depth (10 is common). A replay that cannot keep up
+        # runs late.
         burst = 0
-        while (self.index < len(self.messages) and self.messages[self.index].log_time <= due
-               and burst < MAX_BURST):
+        while (
+            self.index < len(self.messages)
+            and self.messages[self.index].log_time <= due
+            and burst < MAX_BURST
+        ):
             burst += 1
             m = self.messages[self.index]
             if self.clock_pub is not None:
@@ -126,21 +186,26 @@ class McapReplay(Node):
             self.index += 1
             self.published += 1
         if self.index >= len(self.messages):
-            if value(self, "loop"):
+            if value(self, 'loop'):
                 self.loops += 1
                 self.index = 0
                 self.t0_wall = now
             else:
-                self.get_logger().info(f"replayed {self.published} messages")
+                self.get_logger().info(f'replayed {self.published} messages')
                 self.finished.set_result(True)
 
 
-RECOVER_USAGE = "usage: mcap_replay --recover IN.mcap OUT.mcap"
+RECOVER_USAGE = 'usage: mcap_replay --recover IN.mcap OUT.mcap'
 
 
 def recover_main(argv) -> int:
-    """``mcap_replay --recover IN OUT``: write the readable part of IN as a complete file OUT (no ROS)."""
+    """
+    ``mcap_replay --recover IN OUT``.
+
+    write the readable part of IN as a complete file OUT (no ROS).
+    """
     from ..recording import recover
+
     if len(argv) != 2:
         print(RECOVER_USAGE, file=sys.stderr)
         return 2
@@ -148,19 +213,22 @@ def recover_main(argv) -> int:
     try:
         n, problem = recover(src, dst)
     except (OSError, ValueError) as exc:
-        print(f"[ERROR] {exc}", file=sys.stderr)
+        print(f'[ERROR] {exc}', file=sys.stderr)
         return 2
-    print(f"{dst}: {n} messages recovered from {src}" + (f" ({problem})" if problem else " (it was complete)"))
+    print(
+        f'{dst}: {n} messages recovered from {src}'
+        + (f' ({problem})' if problem else ' (it was complete)')
+    )
     return 0
 
 
 def main(args=None):
     argv = sys.argv[1:] if args is None else list(args)
-    if "--recover" in argv:
-        i = argv.index("--recover")
-        raise SystemExit(recover_main(argv[i + 1:]))
+    if '--recover' in argv:
+        i = argv.index('--recover')
+        raise SystemExit(recover_main(argv[i + 1 :]))
     raise SystemExit(run(McapReplay, args))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,5 +1,8 @@
-"""passive_controller: on each joint_states message, tau = PassiveController.torque(q, qdot) (eq. 12 or
-14) published on effort_controller/commands in the order of the ``joints`` parameter, plus one
+"""
+passive_controller.
+
+on each joint_states message, tau = PassiveController.torque(q, qdot) (eq. 12 or 14) published on
+effort_controller/commands in the order of the ``joints`` parameter, plus one
 passive_controller/energy message per sample.
 
 The energy message is a std_msgs/Float64MultiArray whose layout.dim[0].label lists the field names
@@ -8,9 +11,9 @@ The energy message is a std_msgs/Float64MultiArray whose layout.dim[0].label lis
 
 from __future__ import annotations
 
+from array import array
 import math
 import time
-from array import array
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -18,180 +21,364 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..control import DEFAULT_W_MIN, PassiveController, all_finite
+from .common import (
+    as_float64_array,
+    check_declared_ranges,
+    check_no_unknown_parameters,
+    command_label,
+    COMMAND_QOS,
+    ConfigError,
+    declare,
+    declare_model_parameters,
+    guard_declared_ranges,
+    model_from_parameters,
+    run,
+    stamp_to_ns,
+    STATE_QOS,
+    value,
+)
+from ..control import all_finite, DEFAULT_W_MIN, PassiveController
 from ..fields import ConstantField, PotentialField
-from ..sampled import DEFAULT_MAX_SPEED_CHANGE, DEFAULTS as SAMPLED, SampledPassiveController
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, as_float64_array, check_no_unknown_parameters, command_label,
-                     declare,
-                     check_declared_ranges, guard_declared_ranges,
-                     declare_model_parameters, model_from_parameters, run, stamp_to_ns, value)
+from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
+from ..sampled import DEFAULTS as SAMPLED
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
 ENERGY_FIELDS = (
-    "t",             # header.stamp of the joint_states sample [s]
-    "kinetic",       # U_k = 1/2 <qdot, qdot>, eq. (7), in the controller's model
-    "kinetic_w",     # 1/2 alpha^2 <w, w>: along w (NaN where |w| < w_min)
-    "kinetic_p",     # 1/2 <p, p>: across w (NaN where |w| < w_min)
-    "potential",     # U
-    "total",         # U_k + U
-    "power",         # <tau | qdot> of the published command
-    "power_a",       # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
-                     # mode): zero by eq. (12) (power continuity), up to rounding
-    "beta0",         # beta_0(q), eq. (13) (inf where |w| < w_min)
-    "beta",          # the beta in use
-    "w_norm",        # |w|
-    "switched_off",  # 1 if |w| < w_min (footnote 1) where the law was evaluated: tau_a = 0
-    "limited",       # 1 if the torque limit scaled the law's command
-    "enabled",       # 1 if tau_a is on
+    't',  # header.stamp of the joint_states sample [s]
+    'kinetic',  # U_k = 1/2 <qdot, qdot>, eq. (7), in the controller's model
+    'kinetic_w',  # 1/2 alpha^2 <w, w>: along w (NaN where |w| < w_min)
+    'kinetic_p',  # 1/2 <p, p>: across w (NaN where |w| < w_min)
+    'potential',  # U
+    'total',  # U_k + U
+    'power',  # <tau | qdot> of the published command
+    'power_a',  # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
+    # mode): zero by eq. (12) (power continuity), up to rounding
+    'beta0',  # beta_0(q), eq. (13) (inf where |w| < w_min)
+    'beta',  # the beta in use
+    'w_norm',  # |w|
+    'switched_off',  # 1 if |w| < w_min (footnote 1) where the law was evaluated: tau_a = 0
+    'limited',  # 1 if the torque limit scaled the law's command
+    'enabled',  # 1 if tau_a is on
     # discrete-time power continuity (energy_correction.*, passive_compensation_ros.sampled)
-    "energy_error",  # e: energy sampling has put in (> 0) or taken out of (< 0) the robot so far [J]
-    "tank",          # max(0, -e): energy the loop lost that the correction may give back [J]
-    "correction",    # lambda of tau + lambda g qdot [1/s]
-    "steering",      # scale kept of tau_a by the steering bound (1 = all)
-    "clipped",       # 1 if the correction was bounded (part deferred)
-    "correcting",    # 1 if energy_correction.enabled
+    'energy_error',  # e: energy sampling has put in (> 0) or taken out of (< 0) the robot so far [J]
+    'tank',  # max(0, -e): energy the loop lost that the correction may give back [J]
+    'correction',  # lambda of tau + lambda g qdot [1/s]
+    'steering',  # scale kept of tau_a by the steering bound (1 = all)
+    'clipped',  # 1 if the correction was bounded (part deferred)
+    'correcting',  # 1 if energy_correction.enabled
     # the real-time loop as the mode sees it (passive_compensation_ros.sampled)
-    "fallback",      # 1 while the supervisor holds the plain law (the mode is off for now)
-    "delay",         # D: the longest age of an applied command seen [samples]; the plan removes 1/(D+1) of e
-    "hold",          # H: the most intervals a command was held after its first [samples]
-    "skipped",       # 1 if the interval that ended at this sample was left out of e as implausible
-    "uncertainty",   # the most energy e may have missed over gaps of lost states since it began [J]
+    'fallback',  # 1 while the supervisor holds the plain law (the mode is off for now)
+    'delay',  # D: the longest age of an applied command seen [samples]; the plan removes 1/(D+1) of e
+    'hold',  # H: the most intervals a command was held after its first [samples]
+    'skipped',  # 1 if the interval that ended at this sample was left out of e as implausible
+    'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
 )
 
 #: A JointState with more names than this is refused at once (no robot has that many joints).
 MAX_JOINT_NAMES = 10_000
 
-PARAMETERS_LIVE = ("beta", "field.type", "field.w", "potential.target", "potential.mu", "w_min", "torque_limit",
-                   "enabled")
-CORRECTION_LIVE = ("energy_correction.enabled", "energy_correction.max_speed_change", "energy_correction.period",
-                   "energy_correction.midpoint", "energy_correction.hold_memory", "energy_correction.steering_tolerance",
-                   "energy_correction.assumed_delay", "energy_correction.fallback_error",
-                   "energy_correction.resume_after")
+PARAMETERS_LIVE = (
+    'beta',
+    'field.type',
+    'field.w',
+    'potential.target',
+    'potential.mu',
+    'w_min',
+    'torque_limit',
+    'enabled',
+)
+CORRECTION_LIVE = (
+    'energy_correction.enabled',
+    'energy_correction.max_speed_change',
+    'energy_correction.period',
+    'energy_correction.midpoint',
+    'energy_correction.hold_memory',
+    'energy_correction.steering_tolerance',
+    'energy_correction.assumed_delay',
+    'energy_correction.fallback_error',
+    'energy_correction.resume_after',
+)
 
 
 class PassiveControllerNode(Node):
+
     def __init__(self, **kwargs):
-        super().__init__("passive_controller", **kwargs)
+        super().__init__('passive_controller', **kwargs)
         declare_model_parameters(self)
-        # Ranges a physical system can mean: beyond them the law is numerically off or every state refused.
-        declare(self, "beta", 1.5, "convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)",
-                constraints="> 0, <= 1e4")
-        declare(self, "field.type", "constant", "'constant' (eq. 12 with w = field.w) or 'potential' (eq. 14, "
-                "w = g^-1 dU)")
-        declare(self, "field.w", [1.0, -2.0], "constant field w, one entry per joint, nonzero [rad/s]",
-                array_of=float, constraints=">= -1e3, <= 1e3")
-        declare(self, "potential.target", [0.0, 1.0], "task-space minimum of U [m] (tip x, y)", array_of=float,
-                constraints=">= -1e3, <= 1e3")
-        declare(self, "potential.mu", 1.0, "Hessian of U at the minimum = mu g (Section V) [1/s^2]",
-                constraints="> 0, <= 1e6")
-        declare(self, "w_min", DEFAULT_W_MIN, "|w| below which tau_a is switched off (paper footnote 1)",
-                constraints=">= 0, <= 1e3")
-        declare(self, "torque_limit", 0.0, "max |tau_i| [N m]; 0 = the model's: its smallest URDF effort limit, "
-                "or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)",
-                constraints=">= 0, <= 1e6")
-        declare(self, "enabled", True, "false: tau_a off, only -dU (and gravity compensation) commanded")
-        declare(self, "joints", [], "command order (the effort controller's joints); [] = the model's joints",
-                read_only=True, array_of=str)
-        declare(self, "state_timeout", 0.5, "no joint_states for this long [s, wall]: report it (never a stale "
-                "command)", read_only=True, constraints="> 0")
-        declare(self, "energy_correction.enabled", True, "keep <tau|qdot> = 0 (or U_k + U constant) between "
-                "samples: correct the zero-order-hold energy error along qdot (false = plain hold)")
-        declare(self, "energy_correction.max_speed_change", DEFAULT_MAX_SPEED_CHANGE, "the correction changes "
-                "|qdot| by at most this fraction per sample", constraints="> 0, <= 1")
-        declare(self, "energy_correction.period", 0.0, "sample period [s] for the first command's correction; "
-                "0 = learned from the joint_states stamps", constraints=">= 0")
-        declare(self, "energy_correction.midpoint", True, "evaluate the law at the state predicted for the "
-                "middle of the hold interval (zero-order hold delays a command by h/2 on average)")
-        declare(self, "energy_correction.hold_memory", SAMPLED["hold_memory"], "how long the longest command age "
-                "and hold seen (read off the reported effort) are remembered [s]", constraints="> 0")
-        declare(self, "energy_correction.steering_tolerance", SAMPLED["steering_tolerance"], "with delay or held "
-                "commands (D > 0): the steering is scaled so that (D + 1) times its one-sample work stays within "
-                "this fraction of the kinetic energy", constraints="> 0")
-        declare(self, "energy_correction.assumed_delay", SAMPLED["assumed_delay"], "the delay and hold [samples] "
-                "assumed when the reported effort matches none of the commands (e.g. measured torque)",
-                constraints=">= 0, <= 1000")
-        declare(self, "energy_correction.fallback_error", SAMPLED["fallback_error"], "fall back to plain hold "
-                "when |e| exceeds this fraction of the largest energy seen", constraints="> 0")
-        declare(self, "energy_correction.resume_after", SAMPLED["resume_after"], "resume the mode after this "
-                "long without a fault [s] (doubled for each fallback after the first)", constraints="> 0")
-        declare(self, "joint_limit_tolerance", 0.1, "states further than this outside the model's position "
-                "limits [rad or m] are refused (wrong calibration, joint map or model)", read_only=True,
-                constraints=">= 0")
-        declare(self, "publish_energy", True, "publish passive_controller/energy once per sample", read_only=True)
+        # Ranges a physical system can mean: beyond them the law is numerically off or every state
+        # refused.
+        declare(
+            self,
+            'beta',
+            1.5,
+            'convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)',
+            constraints='> 0, <= 1e4',
+        )
+        declare(
+            self,
+            'field.type',
+            'constant',
+            "'constant' (eq. 12 with w = field.w) or 'potential' (eq. 14, w = g^-1 dU)",
+        )
+        declare(
+            self,
+            'field.w',
+            [1.0, -2.0],
+            'constant field w, one entry per joint, nonzero [rad/s]',
+            array_of=float,
+            constraints='>= -1e3, <= 1e3',
+        )
+        declare(
+            self,
+            'potential.target',
+            [0.0, 1.0],
+            'task-space minimum of U [m] (tip x, y)',
+            array_of=float,
+            constraints='>= -1e3, <= 1e3',
+        )
+        declare(
+            self,
+            'potential.mu',
+            1.0,
+            'Hessian of U at the minimum = mu g (Section V) [1/s^2]',
+            constraints='> 0, <= 1e6',
+        )
+        declare(
+            self,
+            'w_min',
+            DEFAULT_W_MIN,
+            '|w| below which tau_a is switched off (paper footnote 1)',
+            constraints='>= 0, <= 1e3',
+        )
+        declare(
+            self,
+            'torque_limit',
+            0.0,
+            "max |tau_i| [N m]; 0 = the model's: its smallest URDF effort limit, "
+            'or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)',
+            constraints='>= 0, <= 1e6',
+        )
+        declare(
+            self,
+            'enabled',
+            True,
+            'false: tau_a off, only -dU (and gravity compensation) commanded',
+        )
+        declare(
+            self,
+            'joints',
+            [],
+            "command order (the effort controller's joints); [] = the model's joints",
+            read_only=True,
+            array_of=str,
+        )
+        declare(
+            self,
+            'state_timeout',
+            0.5,
+            'no joint_states for this long [s, wall]: report it (never a stale command)',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'energy_correction.enabled',
+            True,
+            'keep <tau|qdot> = 0 (or U_k + U constant) between '
+            'samples: correct the zero-order-hold energy error along qdot (false = plain hold)',
+        )
+        declare(
+            self,
+            'energy_correction.max_speed_change',
+            DEFAULT_MAX_SPEED_CHANGE,
+            'the correction changes |qdot| by at most this fraction per sample',
+            constraints='> 0, <= 1',
+        )
+        declare(
+            self,
+            'energy_correction.period',
+            0.0,
+            "sample period [s] for the first command's correction; "
+            '0 = learned from the joint_states stamps',
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'energy_correction.midpoint',
+            True,
+            'evaluate the law at the state predicted for the '
+            'middle of the hold interval (zero-order hold delays a command by h/2 on average)',
+        )
+        declare(
+            self,
+            'energy_correction.hold_memory',
+            SAMPLED['hold_memory'],
+            'how long the longest command age '
+            'and hold seen (read off the reported effort) are remembered [s]',
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'energy_correction.steering_tolerance',
+            SAMPLED['steering_tolerance'],
+            'with delay or held '
+            'commands (D > 0): the steering is scaled so that (D + 1) times its one-sample work '
+            'stays within '
+            'this fraction of the kinetic energy',
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'energy_correction.assumed_delay',
+            SAMPLED['assumed_delay'],
+            'the delay and hold [samples] '
+            'assumed when the reported effort matches none of the commands (e.g. measured torque)',
+            constraints='>= 0, <= 1000',
+        )
+        declare(
+            self,
+            'energy_correction.fallback_error',
+            SAMPLED['fallback_error'],
+            'fall back to plain hold when |e| exceeds this fraction of the largest energy seen',
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'energy_correction.resume_after',
+            SAMPLED['resume_after'],
+            'resume the mode after this '
+            'long without a fault [s] (doubled for each fallback after the first)',
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'joint_limit_tolerance',
+            0.1,
+            "states further than this outside the model's position "
+            'limits [rad or m] are refused (wrong calibration, joint map or model)',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'publish_energy',
+            True,
+            'publish passive_controller/energy once per sample',
+            read_only=True,
+        )
         check_no_unknown_parameters(self)
         check_declared_ranges(self)
 
         self.model = model_from_parameters(self)
-        self.joints = value(self, "joints") or list(self.model.joint_names)
+        self.joints = value(self, 'joints') or list(self.model.joint_names)
         unknown = [j for j in self.joints if j not in self.model.joint_names]
         if unknown or sorted(self.joints) != sorted(self.model.joint_names):
-            raise ConfigError(f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
-                              f"{self.model.joint_names}")
+            raise ConfigError(
+                f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
+                f'{self.model.joint_names}'
+            )
         # Command order -> model index.
         self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
         self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
-        self.state_timeout = value(self, "state_timeout")
-        self.limit_tolerance = value(self, "joint_limit_tolerance")
+        self.state_timeout = value(self, 'state_timeout')
+        self.limit_tolerance = value(self, 'joint_limit_tolerance')
         try:
-            self.sampled = SampledPassiveController(self._build({}), max_gap=self.state_timeout,
-                                                    **self._correction_settings({}))
+            self.sampled = SampledPassiveController(
+                self._build({}), max_gap=self.state_timeout, **self._correction_settings({})
+            )
         except ValueError as exc:
-            raise ConfigError(f"parameter {exc}") from None
+            raise ConfigError(f'parameter {exc}') from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_declared_ranges(self)
 
-        self.publish_energy = value(self, "publish_energy")
+        self.publish_energy = value(self, 'publish_energy')
         self.beta0_seen, self.beta_warned = 0.0, False
-        self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", COMMAND_QOS)
-        self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)   # /<node name>/energy
-        self.create_subscription(JointState, "joint_states", self._on_state, STATE_QOS)
+        self.cmd_pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
+        self.energy_pub = self.create_publisher(
+            Float64MultiArray, '~/energy', 10
+        )  # /<node name>/energy
+        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.cmd = Float64MultiArray()
-        self.cmd.layout.dim = [MultiArrayDimension(label=command_label(self.joints) + "0", size=len(self.joints),
-                                                   stride=len(self.joints))]
+        self.cmd.layout.dim = [
+            MultiArrayDimension(
+                label=command_label(self.joints) + '0',
+                size=len(self.joints),
+                stride=len(self.joints),
+            )
+        ]
         self.cmd_dim, self.cmd_label = self.cmd.layout.dim[0], command_label(self.joints)
         self.energy = Float64MultiArray()
-        self.energy.layout.dim = [MultiArrayDimension(label=",".join(ENERGY_FIELDS), size=len(ENERGY_FIELDS),
-                                                      stride=len(ENERGY_FIELDS))]
-        self._name_map = (None, None)     # (names tuple, index array) of the last JointState layout
+        self.energy.layout.dim = [
+            MultiArrayDimension(
+                label=','.join(ENERGY_FIELDS), size=len(ENERGY_FIELDS), stride=len(ENERGY_FIELDS)
+            )
+        ]
+        self._name_map = (None, None)  # (names tuple, index array) of the last JointState layout
         self.last_stamp_ns = None
         self.last_state_wall = None
         self.silent = False
-        self.stats = {"commands": 0, "refused": 0, "internal": 0}
+        self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
         self.create_timer(self.state_timeout / 2, self._watch_state)
-        self.get_logger().info(f"{self.model.describe()}; field {self.controller.field!r}, beta = "
-                               f"{self.controller.beta:g}, torque limit {self.controller.torque_limit:g} N m"
-                               + (" (the model's; raise it with torque_limit)" if not value(self, "torque_limit")
-                                  else "") + f"; commands in order {self.joints}")
+        self.get_logger().info(
+            f'{self.model.describe()}; field {self.controller.field!r}, beta = '
+            f'{self.controller.beta:g}, torque limit {self.controller.torque_limit:g} N m'
+            + (
+                " (the model's; raise it with torque_limit)"
+                if not value(self, 'torque_limit')
+                else ''
+            )
+            + f'; commands in order {self.joints}'
+        )
 
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:
-        """A new PassiveController from the current parameters overlaid with ``changes``; raises
-        ValueError with a reason a person understands."""
-        p = {name: changes[name] if name in changes else value(self, name) for name in PARAMETERS_LIVE}
-        kind = p["field.type"]
-        if kind not in ("constant", "potential"):
+        """
+        A new PassiveController from the current parameters overlaid with ``changes``.
+
+        raises ValueError with a reason a person understands.
+        """
+        p = {
+            name: changes[name] if name in changes else value(self, name)
+            for name in PARAMETERS_LIVE
+        }
+        kind = p['field.type']
+        if kind not in ('constant', 'potential'):
             raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
-        # A value is refused when it is set, not later when field.type switches to it: field.w is always
-        # validated, the potential whenever it is in use or being changed.
-        constant = ConstantField(p["field.w"])
+        # A value is refused when it is set, not later when field.type switches to it: field.w is
+        # always validated, the potential whenever it is in use or being changed.
+        constant = ConstantField(p['field.w'])
         constant.check(self.model)
         field = constant
-        if kind == "potential" or any(k.startswith("potential.") for k in changes):
-            potential = PotentialField.task_space_quadratic(self.model, p["potential.target"], p["potential.mu"])
-            if kind == "potential":
+        if kind == 'potential' or any(k.startswith('potential.') for k in changes):
+            potential = PotentialField.task_space_quadratic(
+                self.model, p['potential.target'], p['potential.mu']
+            )
+            if kind == 'potential':
                 field = potential
         # Every ValueError of the core names the parameter it is about (field.w, beta, ...).
-        return PassiveController(self.model, field, p["beta"], w_min=p["w_min"],
-                                 torque_limit=p["torque_limit"] or self.model.default_torque_limit,
-                                 enabled=p["enabled"])
+        return PassiveController(
+            self.model,
+            field,
+            p['beta'],
+            w_min=p['w_min'],
+            torque_limit=p['torque_limit'] or self.model.default_torque_limit,
+            enabled=p['enabled'],
+        )
 
     def _correction_settings(self, changes: dict) -> dict:
-        p = {name: changes[name] if name in changes else value(self, name) for name in CORRECTION_LIVE}
-        period = p["energy_correction.period"]
+        p = {
+            name: changes[name] if name in changes else value(self, name)
+            for name in CORRECTION_LIVE
+        }
+        period = p['energy_correction.period']
         if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
-            raise ValueError(f"energy_correction.period must be a finite number >= 0, got {period!r}")
-        out = {name.split(".", 1)[1]: v for name, v in p.items()}
-        out.update(correct=out.pop("enabled"), period=period or None)
+            raise ValueError(
+                f'energy_correction.period must be a finite number >= 0, got {period!r}'
+            )
+        out = {name.split('.', 1)[1]: v for name, v in p.items()}
+        out.update(correct=out.pop('enabled'), period=period or None)
         return out
 
     @property
@@ -204,54 +391,67 @@ class PassiveControllerNode(Node):
             return SetParametersResult(successful=True)
         for name, v in changes.items():
             if isinstance(v, float) and not math.isfinite(v):
-                return SetParametersResult(successful=False, reason=f"{name} must be finite, got {v}")
+                return SetParametersResult(
+                    successful=False, reason=f'{name} must be finite, got {v}'
+                )
         law = {k: v for k, v in changes.items() if k in PARAMETERS_LIVE}
         # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
         # energy account goes on: e is energy in the robot, whatever law put it there.
         try:
             ctrl = self._build(law) if law else self.controller
-            self.sampled.configure(**self._correction_settings(changes))   # validates before it changes
+            self.sampled.configure(
+                **self._correction_settings(changes)
+            )  # validates before it changes
         except ValueError as exc:
-            self.get_logger().warning(f"parameter change refused: {exc}")
+            self.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self.sampled.controller = ctrl
-        self.get_logger().info("parameters set: " + ", ".join(f"{k} = {v}" for k, v in changes.items()))
-        if "beta" in changes:
-            self.beta_warned = False              # a new beta is judged again
+        self.get_logger().info(
+            'parameters set: ' + ', '.join(f'{k} = {v}' for k, v in changes.items())
+        )
+        if 'beta' in changes:
+            self.beta_warned = False  # a new beta is judged again
             self._check_beta(ctrl.beta, math.nan)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ the loop
     def _indices(self, names):
-        """Model-order indices of the model's joints in a JointState's name list (by name, not position)."""
+        """
+        Model-order indices of the model's joints in a JointState's name list (by name, not
+        position).
+        """
         key = tuple(names)
         if key == self._name_map[0]:
             return self._name_map[1]
         missing = [j for j in self.model.joint_names if j not in key]
         if missing:
-            return f"joint_states lacks joint(s) {missing} (has {list(key)})"
+            return f'joint_states lacks joint(s) {missing} (has {list(key)})'
         if len(set(key)) != len(key):
-            return f"joint_states has duplicate names {list(key)}"
+            return f'joint_states has duplicate names {list(key)}'
         idx = np.array([key.index(j) for j in self.model.joint_names])
         if len(key) == len(idx) and np.all(idx == np.arange(len(idx))):
-            idx = None                    # the model's order: no reordering
+            idx = None  # the model's order: no reordering
         self._name_map = (key, idx)
         return idx
 
     def _refuse(self, problem: str):
-        self.stats["refused"] += 1
-        self.get_logger().error(f"refused joint_states: {_short(problem)}; no command published",
-                                throttle_duration_sec=1.0)
+        self.stats['refused'] += 1
+        self.get_logger().error(
+            f'refused joint_states: {_short(problem)}; no command published',
+            throttle_duration_sec=1.0,
+        )
 
     def _internal(self, problem: str):
-        self.stats["internal"] += 1
-        self.get_logger().error(f"internal error, not the input's: {problem}; no command published",
-                                throttle_duration_sec=1.0)
+        self.stats['internal'] += 1
+        self.get_logger().error(
+            f"internal error, not the input's: {problem}; no command published",
+            throttle_duration_sec=1.0,
+        )
 
     def _log_event(self, kind: str, text: str):
-        if kind == "skipped":            # one per bad interval: a rogue publisher makes many
+        if kind == 'skipped':  # one per bad interval: a rogue publisher makes many
             self.get_logger().warning(text, throttle_duration_sec=1.0)
-        elif kind == "warning":          # fallbacks: one per transition
+        elif kind == 'warning':  # fallbacks: one per transition
             self.get_logger().warning(text)
         else:
             self.get_logger().info(text)
@@ -259,39 +459,53 @@ class PassiveControllerNode(Node):
     def _on_state(self, msg: JointState):
         if len(msg.name) > MAX_JOINT_NAMES:
             # Refused before anything is looked at or kept (a 1e6-name message was ~290 MB cached).
-            return self._refuse(f"joint_states has {len(msg.name)} names (more than {MAX_JOINT_NAMES})")
+            return self._refuse(
+                f'joint_states has {len(msg.name)} names (more than {MAX_JOINT_NAMES})'
+            )
         idx = self._indices(msg.name)
         if isinstance(idx, str):
             return self._refuse(idx)
         n_names = len(msg.name)
         if len(msg.position) != n_names or len(msg.velocity) != n_names:
-            return self._refuse(f"{n_names} names but {len(msg.position)} positions and {len(msg.velocity)} "
-                                "velocities (the controller needs both)")
+            return self._refuse(
+                f'{n_names} names but {len(msg.position)} positions and {len(msg.velocity)} '
+                'velocities (the controller needs both)'
+            )
         q, qdot = _take(msg.position, idx), _take(msg.velocity, idx)
         if not _finite(q) or not _finite(qdot):
-            return self._refuse(f"non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}")
+            return self._refuse(f'non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}')
         outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
-            return self._refuse(f"state beyond the model's joint limits (+ joint_limit_tolerance = "
-                                f"{self.limit_tolerance:g}): {outside}")
+            return self._refuse(
+                f"state beyond the model's joint limits (+ joint_limit_tolerance = "
+                f'{self.limit_tolerance:g}): {outside}'
+            )
         stamp = stamp_to_ns(msg.header.stamp)
         now = time.monotonic()
-        if (self.last_stamp_ns is not None and stamp < self.last_stamp_ns
-                and now - self.last_state_wall < self.state_timeout):
-            return self._refuse(f"stamp {stamp * 1e-9:.6f} s is older than the last one "
-                                f"({self.last_stamp_ns * 1e-9:.6f} s)")
+        if (
+            self.last_stamp_ns is not None
+            and stamp < self.last_stamp_ns
+            and now - self.last_state_wall < self.state_timeout
+        ):
+            return self._refuse(
+                f'stamp {stamp * 1e-9:.6f} s is older than the last one '
+                f'({self.last_stamp_ns * 1e-9:.6f} s)'
+            )
         self.last_stamp_ns = stamp
         self.last_state_wall = now
         if self.silent:
             self.silent = False
-            self.get_logger().info("joint_states resumed: commanding again")
+            self.get_logger().info('joint_states resumed: commanding again')
 
-        # The actuator torque applied over the interval that ends at this stamp (the sim's effort; a
-        # robot without effort: our own last command).
+        # The actuator torque applied over the interval that ends at this stamp (the sim's effort;
+        # a robot without effort: our own last command).
         applied = _take(msg.effort, idx) if len(msg.effort) == n_names else None
         if applied is not None and not _finite(applied):
-            self.get_logger().warning(f"joint_states effort is not finite ({applied.tolist()}): energy account "
-                                      "uses the last command instead", throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'joint_states effort is not finite ({applied.tolist()}): energy account '
+                'uses the last command instead',
+                throttle_duration_sec=1.0,
+            )
             applied = None
         s = self.sampled
         try:
@@ -303,50 +517,92 @@ class PassiveControllerNode(Node):
         for level, text in out.events:
             self._log_event(level, text)
         tau = out.tau if self.cmd_identity else out.tau[self.cmd_index]
-        if not _finite(tau):             # the mode and the law check this; a last guard on the topic
-            return self._internal(f"non-finite command {tau.tolist()}")
+        if not _finite(tau):  # the mode and the law check this; a last guard on the topic
+            return self._internal(f'non-finite command {tau.tolist()}')
         self.cmd.data = as_float64_array(tau)
-        self.cmd_dim.label = self.cmd_label + str(stamp)     # the state it answers: robot_sim checks
+        self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
-        self.stats["commands"] += 1
+        self.stats['commands'] += 1
         if self.publish_energy:
             self._publish_energy(s, stamp, q, qdot, out)
 
     def _check_beta(self, beta: float, beta0: float) -> None:
-        """Theorem 2 needs beta > beta_0(q) along the motion: say so once when beta is below the largest
-        beta_0 seen (the law stays passive; p may then grow)."""
+        """
+        Theorem 2 needs beta > beta_0(q) along the motion.
+
+        say so once when beta is below the largest beta_0 seen (the law stays passive; p
+        may then grow).
+        """
         if math.isfinite(beta0):
             self.beta0_seen = max(self.beta0_seen, beta0)
         if beta < self.beta0_seen and not self.beta_warned:
             self.beta_warned = True
-            self.get_logger().warning(f"beta = {beta:g} is below beta_0 = {self.beta0_seen:.3g} seen along the motion "
-                                      "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed")
+            self.get_logger().warning(
+                f'beta = {beta:g} is below beta_0 = {self.beta0_seen:.3g} seen along the motion '
+                "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed"
+            )
 
     def _publish_energy(self, s, stamp_ns, q, qdot, out):
-        ctrl, at = s.controller, out.state          # the sample's own state (the law may be at the midpoint)
+        ctrl, at = (
+            s.controller,
+            out.state,
+        )  # the sample's own state (the law may be at the midpoint)
         e = ctrl.energies(q, qdot, at)
         beta0 = ctrl.beta0(q, at)
         self._check_beta(ctrl.beta, beta0)
-        self.energy.data = array("d", [stamp_ns * 1e-9, e.kinetic, e.kinetic_w, e.kinetic_p, e.potential, e.total,
-                            float(out.tau @ qdot), float(out.law.tau_a @ out.law.qdot), beta0, ctrl.beta, at.w_norm,
-                            float(out.law.switched_off), float(out.law.limited), float(ctrl.enabled),
-                            out.energy_error, out.tank, out.correction, out.steering, float(out.clipped),
-                            float(s.correct), float(out.fallback), float(out.delay), float(out.hold),
-                            float(out.skipped is not None), s.uncertainty])
+        self.energy.data = array(
+            'd',
+            [
+                stamp_ns * 1e-9,
+                e.kinetic,
+                e.kinetic_w,
+                e.kinetic_p,
+                e.potential,
+                e.total,
+                float(out.tau @ qdot),
+                float(out.law.tau_a @ out.law.qdot),
+                beta0,
+                ctrl.beta,
+                at.w_norm,
+                float(out.law.switched_off),
+                float(out.law.limited),
+                float(ctrl.enabled),
+                out.energy_error,
+                out.tank,
+                out.correction,
+                out.steering,
+                float(out.clipped),
+                float(s.correct),
+                float(out.fallback),
+                float(out.delay),
+                float(out.hold),
+                float(out.skipped is not None),
+                s.uncertainty,
+            ],
+        )
         self.energy_pub.publish(self.energy)
 
     def _watch_state(self):
-        if (not self.silent and self.last_state_wall is not None
-                and time.monotonic() - self.last_state_wall > self.state_timeout):
+        if (
+            not self.silent
+            and self.last_state_wall is not None
+            and time.monotonic() - self.last_state_wall > self.state_timeout
+        ):
             self.silent = True
-            self.get_logger().warning(f"no joint_states for {self.state_timeout:g} s: not commanding until they "
-                                      "resume")
+            self.get_logger().warning(
+                f'no joint_states for {self.state_timeout:g} s: not commanding until they resume'
+            )
 
 
 def _short(text: str, limit: int = 500) -> str:
-    """A log line stays a line: a refused message's contents are cut (a 1e6-name message was echoed
-    into one 10.9 MB line)."""
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text) - limit} more characters)"
+    """
+    A log line stays a line.
+
+    a refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
+    """
+    return (
+        text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
+    )
 
 
 def _take(values, idx) -> np.ndarray:
@@ -362,5 +618,5 @@ def main(args=None):
     raise SystemExit(run(PassiveControllerNode, args))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,10 +1,15 @@
-"""robot_sim: the simulated arm. Integrates M(q) qddot + C(q, qdot) qdot = tau_cmd + tau_e (eqs. 8-9)
-with the core's RK4, holding each command over one step (zero-order hold), and publishes
+"""
+robot_sim.
+
+the simulated arm. Integrates M(q) qddot + C(q, qdot) qdot = tau_cmd + tau_e (eqs. 8-9) with the
+core's RK4, holding each command over one step (zero-order hold), and publishes
 sensor_msgs/JointState and /clock.
 
 Modes
-  lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic and as
-            fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero torque, warn.
+  lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic and
+  as
+            fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero torque,
+            warn.
   realtime  a wall-clock timer at ``rate_hz`` steps with the latest command; a command older than
             ``command_timeout`` is replaced by zero torque.
 Both start at t = 0 once ``wait_for_subscribers`` subscribers hear joint_states and a command
@@ -24,180 +29,359 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .common import (
+    answered_stamp,
+    as_float64_array,
+    check_no_unknown_parameters,
+    COMMAND_QOS,
+    ConfigError,
+    declare,
+    declare_model_parameters,
+    enforce_declared_ranges,
+    finite_array,
+    model_from_parameters,
+    ns_to_stamp,
+    run,
+    STATE_QOS,
+    value,
+)
 from .. import scenario
 from ..channel import CommandChannel
 from ..control import all_finite
 from ..integration import RK4Integrator
-from .common import (COMMAND_QOS, STATE_QOS, ConfigError, answered_stamp, as_float64_array,
-                     check_no_unknown_parameters, declare,
-                     enforce_declared_ranges,
-                     declare_model_parameters, finite_array, model_from_parameters, ns_to_stamp, run, value)
 
 
 class RobotSim(Node):
+
     def __init__(self, **kwargs):
-        super().__init__("robot_sim", **kwargs)
+        super().__init__('robot_sim', **kwargs)
         declare_model_parameters(self)
-        declare(self, "initial.q", [], "initial joint positions [rad]; [] = zeros", read_only=True, array_of=float)
-        declare(self, "initial.qdot", [], "initial joint velocities [rad/s]; [] = zeros", read_only=True,
-                array_of=float)
-        declare(self, "rate_hz", 1000.0, "integration and publishing rate [Hz]", read_only=True, constraints="> 0")
-        declare(self, "substeps", 1, "RK4 steps per sample", read_only=True, constraints=">= 1")
-        declare(self, "mode", "lockstep", "'lockstep' (wait for each command) or 'realtime' (wall-clock timer)",
-                read_only=True)
-        declare(self, "duration", 0.0, "stop after this much sim time [s]; 0 = run until shut down",
-                read_only=True, constraints=">= 0")
-        declare(self, "lockstep_timeout", 1.0, "lockstep: wall time to wait for a command before stepping with "
-                "zero torque [s]", read_only=True, constraints="> 0")
-        declare(self, "command_timeout", 0.05, "realtime: a command older than this (wall) [s] is replaced by "
-                "zero torque", read_only=True, constraints="> 0")
-        declare(self, "max_command", 1000.0, "commands with any |tau_i| above this [N m] are refused (zero torque "
-                "applied)", read_only=True, constraints="> 0")
-        declare(self, "max_disturbance", 0.0, "external torques (scripted or on 'disturbance') with any |tau_i| "
-                "above this [N m] are refused; 0 = max_command", read_only=True, constraints=">= 0")
-        declare(self, "disturbance.start", [], "scripted pulses: start times [s]", read_only=True, array_of=float)
-        declare(self, "disturbance.duration", [], "scripted pulses: durations [s]", read_only=True, array_of=float)
-        declare(self, "disturbance.torque", [], "scripted pulses: n torques per pulse, concatenated [N m]",
-                read_only=True, array_of=float)
-        declare(self, "wait_for_subscribers", 1, "start once joint_states has this many subscribers (the "
-                "controller, plus e.g. a recorder) and a command publisher is matched; 0 = start at once",
-                read_only=True, constraints=">= 0")
-        declare(self, "wait_for_clock_subscribers", 0, "... and /clock this many (a recorder on sim time)",
-                read_only=True, constraints=">= 0")
-        declare(self, "report_path", "", "write the run's statistics (steps, timeouts; realtime: commands on time, "
-                "state->command latency) as JSON here at the end; '' = none", read_only=True)
-        declare(self, "command_delay", 0, "lockstep: the answer to a state is first applied this many samples "
-                "later (a transport delay)", read_only=True, constraints=">= 0")
-        declare(self, "late_probability", 0.0, "lockstep: at a tick, the newest command is late with this "
-                "probability and the last applied one is held (seeded: late_seed)", read_only=True,
-                constraints=">= 0, < 1")
-        declare(self, "late_burst", 1, "lockstep: a late command holds the last one for 1..late_burst ticks "
-                "(uniform; a busy machine)", read_only=True, constraints=">= 1")
-        declare(self, "late_seed", 0, "lockstep: seed of the late-command draws (the same run every time)",
-                read_only=True)
-        declare(self, "disturbance_topic.enabled", True, "accept external torques on the 'disturbance' topic")
-        declare(self, "disturbance_topic.hold", 0.1, "a 'disturbance' message acts for this much sim time [s]",
-                constraints="> 0")
+        declare(
+            self,
+            'initial.q',
+            [],
+            'initial joint positions [rad]; [] = zeros',
+            read_only=True,
+            array_of=float,
+        )
+        declare(
+            self,
+            'initial.qdot',
+            [],
+            'initial joint velocities [rad/s]; [] = zeros',
+            read_only=True,
+            array_of=float,
+        )
+        declare(
+            self,
+            'rate_hz',
+            1000.0,
+            'integration and publishing rate [Hz]',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(self, 'substeps', 1, 'RK4 steps per sample', read_only=True, constraints='>= 1')
+        declare(
+            self,
+            'mode',
+            'lockstep',
+            "'lockstep' (wait for each command) or 'realtime' (wall-clock timer)",
+            read_only=True,
+        )
+        declare(
+            self,
+            'duration',
+            0.0,
+            'stop after this much sim time [s]; 0 = run until shut down',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'lockstep_timeout',
+            1.0,
+            'lockstep: wall time to wait for a command before stepping with zero torque [s]',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'command_timeout',
+            0.05,
+            'realtime: a command older than this (wall) [s] is replaced by zero torque',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'max_command',
+            1000.0,
+            'commands with any |tau_i| above this [N m] are refused (zero torque applied)',
+            read_only=True,
+            constraints='> 0',
+        )
+        declare(
+            self,
+            'max_disturbance',
+            0.0,
+            "external torques (scripted or on 'disturbance') with any |tau_i| "
+            'above this [N m] are refused; 0 = max_command',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'disturbance.start',
+            [],
+            'scripted pulses: start times [s]',
+            read_only=True,
+            array_of=float,
+        )
+        declare(
+            self,
+            'disturbance.duration',
+            [],
+            'scripted pulses: durations [s]',
+            read_only=True,
+            array_of=float,
+        )
+        declare(
+            self,
+            'disturbance.torque',
+            [],
+            'scripted pulses: n torques per pulse, concatenated [N m]',
+            read_only=True,
+            array_of=float,
+        )
+        declare(
+            self,
+            'wait_for_subscribers',
+            1,
+            'start once joint_states has this many subscribers (the '
+            'controller, plus e.g. a recorder) and a command publisher is matched; 0 = start at '
+            'once',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'wait_for_clock_subscribers',
+            0,
+            '... and /clock this many (a recorder on sim time)',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'report_path',
+            '',
+            "write the run's statistics (steps, timeouts; realtime: commands on time, "
+            "state->command latency) as JSON here at the end; '' = none",
+            read_only=True,
+        )
+        declare(
+            self,
+            'command_delay',
+            0,
+            'lockstep: the answer to a state is first applied this many samples '
+            'later (a transport delay)',
+            read_only=True,
+            constraints='>= 0',
+        )
+        declare(
+            self,
+            'late_probability',
+            0.0,
+            'lockstep: at a tick, the newest command is late with this '
+            'probability and the last applied one is held (seeded: late_seed)',
+            read_only=True,
+            constraints='>= 0, < 1',
+        )
+        declare(
+            self,
+            'late_burst',
+            1,
+            'lockstep: a late command holds the last one for 1..late_burst ticks '
+            '(uniform; a busy machine)',
+            read_only=True,
+            constraints='>= 1',
+        )
+        declare(
+            self,
+            'late_seed',
+            0,
+            'lockstep: seed of the late-command draws (the same run every time)',
+            read_only=True,
+        )
+        declare(
+            self,
+            'disturbance_topic.enabled',
+            True,
+            "accept external torques on the 'disturbance' topic",
+        )
+        declare(
+            self,
+            'disturbance_topic.hold',
+            0.1,
+            "a 'disturbance' message acts for this much sim time [s]",
+            constraints='> 0',
+        )
         check_no_unknown_parameters(self)
 
         enforce_declared_ranges(self)
         self.model = model_from_parameters(self)
         n = self.n = self.model.n
         try:
-            self.q = finite_array("initial.q", value(self, "initial.q") or [0.0] * n, n)
-            self.qdot = finite_array("initial.qdot", value(self, "initial.qdot") or [0.0] * n, n)
+            self.q = finite_array('initial.q', value(self, 'initial.q') or [0.0] * n, n)
+            self.qdot = finite_array('initial.qdot', value(self, 'initial.qdot') or [0.0] * n, n)
         except ValueError as exc:
-            raise ConfigError(f"parameter {exc}") from None
-        self.rate_hz = value(self, "rate_hz")
+            raise ConfigError(f'parameter {exc}') from None
+        self.rate_hz = value(self, 'rate_hz')
         self.dt = 1.0 / self.rate_hz
-        self.mode = value(self, "mode")
-        if self.mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"parameter 'mode' must be 'lockstep' or 'realtime', got '{self.mode}'")
-        self.duration = value(self, "duration")
+        self.mode = value(self, 'mode')
+        if self.mode not in ('lockstep', 'realtime'):
+            raise ConfigError(
+                f"parameter 'mode' must be 'lockstep' or 'realtime', got '{self.mode}'"
+            )
+        self.duration = value(self, 'duration')
         self.steps_total = int(round(self.duration * self.rate_hz)) if self.duration > 0 else None
-        self.max_command = value(self, "max_command")
-        self.max_disturbance = value(self, "max_disturbance") or self.max_command
+        self.max_command = value(self, 'max_command')
+        self.max_disturbance = value(self, 'max_disturbance') or self.max_command
         self.pulses = self._pulses_from_parameters()
         try:
-            self.integrator = RK4Integrator(self.model, self.dt, value(self, "substeps"))
-            self.channel = CommandChannel(n, value(self, "command_delay"), value(self, "late_probability"),
-                                          value(self, "late_burst"), value(self, "late_seed"))
+            self.integrator = RK4Integrator(self.model, self.dt, value(self, 'substeps'))
+            self.channel = CommandChannel(
+                n,
+                value(self, 'command_delay'),
+                value(self, 'late_probability'),
+                value(self, 'late_burst'),
+                value(self, 'late_seed'),
+            )
         except ValueError as exc:
-            raise ConfigError(f"parameter {exc}") from None
-        if self.channel.active and self.mode != "lockstep":
-            raise ConfigError("parameters command_delay and late_probability reproduce a realtime loop's timing "
-                              "in lockstep; in realtime the machine's own timing applies (set them to 0)")
+            raise ConfigError(f'parameter {exc}') from None
+        if self.channel.active and self.mode != 'lockstep':
+            raise ConfigError(
+                "parameters command_delay and late_probability reproduce a realtime loop's timing "
+                "in lockstep; in realtime the machine's own timing applies (set them to 0)"
+            )
 
-        self.k = 0                        # sample index: t_k = k / rate_hz
-        self.applied = np.zeros(n)        # actuator torque over the step that ended at t_k
-        self.latest = None                # realtime: (torque, wall time received)
+        self.k = 0  # sample index: t_k = k / rate_hz
+        self.applied = np.zeros(n)  # actuator torque over the step that ended at t_k
+        self.latest = None  # realtime: (torque, wall time received)
         self.topic_disturbance = np.zeros(n)
         self.topic_disturbance_until = -1  # sample index until which it acts (exclusive)
-        self.waiting_since = None         # lockstep: wall time the pending state was published
+        self.waiting_since = None  # lockstep: wall time the pending state was published
         self.finished = Future()
-        self.stats = {"steps": 0, "timeouts": 0, "rejected": 0, "disturbances_refused": 0, "foreign": 0,
-                      "commanders": 0}
-        self.tagged = None                # commands carry the stamp of the state they answer (decided by the first)
-        self.latest_answer = -1           # realtime: the stamp the newest applied command answered [ns]
+        self.stats = {
+            'steps': 0,
+            'timeouts': 0,
+            'rejected': 0,
+            'disturbances_refused': 0,
+            'foreign': 0,
+            'commanders': 0,
+        }
+        self.tagged = (
+            None  # commands carry the stamp of the state they answer (decided by the first)
+        )
+        self.latest_answer = -1  # realtime: the stamp the newest applied command answered [ns]
         self._commanders = []
-        self.failed = None                # why the sim stopped before its duration (its own state went bad)
+        self.failed = None  # why the sim stopped before its duration (its own state went bad)
         # realtime: was the last state answered before the next tick, and how fast (wall)
         self.state_wall = None
         self.answered = True
         self.latencies = []
-        self.budgets = []                 # per tick: (time the last state had for its answer [s], answered)
+        self.budgets = []  # per tick: (time the last state had for its answer [s], answered)
 
-        self.state_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self.cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self._on_command,
-                                                COMMAND_QOS)
-        self.create_subscription(Float64MultiArray, "disturbance", self._on_disturbance, 10)
+        self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.cmd_sub = self.create_subscription(
+            Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
+        )
+        self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance, 10)
         self.msg = JointState()
         self.msg.name = list(self.model.joint_names)
         self.clock = Clock()
 
-        if self.mode == "lockstep":
-            self.lockstep_timeout = value(self, "lockstep_timeout")
+        if self.mode == 'lockstep':
+            self.lockstep_timeout = value(self, 'lockstep_timeout')
             self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
         else:
-            self.command_timeout = value(self, "command_timeout")
+            self.command_timeout = value(self, 'command_timeout')
         self._start_timer = self.create_timer(0.01, self._try_start)
         self.create_timer(0.5, self._watch_commanders)
         self.get_logger().info(
-            f"{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz"
-            + (f" for {self.duration:g} s" if self.steps_total else "") + f"; {len(self.pulses)} scripted pulse(s)"
-            + (f"; commands {self.channel.delay} sample(s) late, held with probability "
-               f"{self.channel.late_probability:g} for up to {self.channel.late_burst} tick(s)"
-               if self.channel.active else ""))
+            f'{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz'
+            + (f' for {self.duration:g} s' if self.steps_total else '')
+            + f'; {len(self.pulses)} scripted pulse(s)'
+            + (
+                f'; commands {self.channel.delay} sample(s) late, held with probability '
+                f'{self.channel.late_probability:g} for up to {self.channel.late_burst} tick(s)'
+                if self.channel.active
+                else ''
+            )
+        )
 
     # ------------------------------------------------------------------ parameters
     def _pulses_from_parameters(self):
-        params = {name: value(self, name) for name in ("disturbance.start", "disturbance.duration",
-                                                      "disturbance.torque")}
+        params = {
+            name: value(self, name)
+            for name in ('disturbance.start', 'disturbance.duration', 'disturbance.torque')
+        }
         try:
             pulses = scenario.pulses_from_params(params, self.n)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
         for i, (_, _, tau) in enumerate(pulses):
             if np.abs(tau).max() > self.max_disturbance:
-                raise ConfigError(f"disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = "
-                                  f"{self.max_disturbance:g} N m")
+                raise ConfigError(
+                    f'disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = '
+                    f'{self.max_disturbance:g} N m'
+                )
         return scenario.pulse_steps(pulses, self.rate_hz)
 
     # ------------------------------------------------------------------ inputs
     def _check_command(self, data):
         if len(data) != self.n:
-            return None, f"command has {len(data)} entries, expected {self.n} ({', '.join(self.model.joint_names)})"
+            return (
+                None,
+                f'command has {len(data)} entries, expected {self.n} '
+                f'({", ".join(self.model.joint_names)})',
+            )
         values = list(data)
         if not all(map(math.isfinite, values)):
-            return None, f"command is not finite: {values}"
+            return None, f'command is not finite: {values}'
         if max(map(abs, values)) > self.max_command:
-            return None, f"command {values} exceeds max_command = {self.max_command:g} N m"
+            return None, f'command {values} exceeds max_command = {self.max_command:g} N m'
         return np.array(values), None
 
     def _on_command(self, msg: Float64MultiArray):
         if self.finished.done():
-            return      # the answer to the final state, or the run has stopped
+            return  # the answer to the final state, or the run has stopped
         answers = answered_stamp(msg)
         if not self._from_the_commander(answers):
-            self.stats["foreign"] += 1
-            self.get_logger().warning("command ignored: it answers no state this sim published (another "
-                                      "commander on the topic?)", throttle_duration_sec=1.0)
+            self.stats['foreign'] += 1
+            self.get_logger().warning(
+                'command ignored: it answers no state this sim published (another '
+                'commander on the topic?)',
+                throttle_duration_sec=1.0,
+            )
             return
         tau, problem = self._check_command(msg.data)
         if problem is not None:
-            # Refused, and it costs the loop nothing: no step, the last good command stays (a rogue's
-            # malformed message used to be applied as a zero-torque step).
-            self.stats["rejected"] += 1
-            self.get_logger().error(f"refused: {problem}; ignored", throttle_duration_sec=1.0)
+            # Refused, and it costs the loop nothing: no step, the last good command stays (a
+            # rogue's malformed message used to be applied as a zero-torque step).
+            self.stats['rejected'] += 1
+            self.get_logger().error(f'refused: {problem}; ignored', throttle_duration_sec=1.0)
             return
         if self.tagged is None:
-            self.tagged = answers is not None      # the first good command decides the protocol
+            self.tagged = answers is not None  # the first good command decides the protocol
             if self.tagged:
-                self.get_logger().info("commands carry the stamp of the state they answer: others are ignored")
-        if self.mode == "realtime":
+                self.get_logger().info(
+                    'commands carry the stamp of the state they answer: others are ignored'
+                )
+        if self.mode == 'realtime':
             now = time.monotonic()
-            self.latest = (tau, now)     # before the start: the handshake (_try_start)
+            self.latest = (tau, now)  # before the start: the handshake (_try_start)
             if answers is not None:
                 self.latest_answer = answers
             if not self.answered and self.state_wall is not None:
@@ -205,9 +389,11 @@ class RobotSim(Node):
                 self.latencies.append(now - self.state_wall)
             return
         if self.waiting_since is None:
-            self.stats["foreign"] += 1
-            self.get_logger().warning("lockstep: command without a pending state (more than one controller?); "
-                                      "ignored", throttle_duration_sec=1.0)
+            self.stats['foreign'] += 1
+            self.get_logger().warning(
+                'lockstep: command without a pending state (more than one controller?); ignored',
+                throttle_duration_sec=1.0,
+            )
             return
         if self.channel.active:
             self.channel.offer(self.k, tau)
@@ -215,15 +401,18 @@ class RobotSim(Node):
         self._step(tau)
 
     def _from_the_commander(self, answers) -> bool:
-        """Is this command an answer of the loop's controller? Once the first good command carried the
-        stamp of the state it answers (passive_controller does), only such answers count: in lockstep to
-        the pending state, in realtime to a state published since the last one applied. rclpy gives a
-        subscriber no publisher identity per message, so the stamp is what tells a rogue apart."""
-        if not self.tagged:           # undecided, or a controller that does not say (any ros2_control one)
+        """
+        Is this command an answer of the loop's controller? Once the first good command carried the
+        stamp of the state it answers (passive_controller does), only such answers count: in
+        lockstep to the pending state, in realtime to a state published since the last one applied.
+        rclpy gives a subscriber no publisher identity per message, so the stamp is what tells a
+        rogue apart.
+        """
+        if not self.tagged:  # undecided, or a controller that does not say (any ros2_control one)
             return True
         if answers is None:
             return False
-        if self.mode == "lockstep":
+        if self.mode == 'lockstep':
             return self.waiting_since is not None and answers == self._stamp_ns(self.k)
         return self.latest_answer <= answers <= self._stamp_ns(self.k)
 
@@ -231,69 +420,107 @@ class RobotSim(Node):
         return round(k * 1e9 / self.rate_hz)
 
     def _watch_commanders(self):
-        """More than one publisher on the command topic is worth saying (once per change), by node and GID."""
+        """
+        More than one publisher on the command topic is worth saying (once per change), by node and
+        GID.
+        """
         infos = self.cmd_sub.get_publisher_count() > 1 and self.get_publishers_info_by_topic(
-            self.cmd_sub.topic_name)
-        pubs = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name} ({i.endpoint_gid})" for i in infos or ()})
-        self.stats["commanders"] = max(self.stats["commanders"], len(pubs) or self.cmd_sub.get_publisher_count())
+            self.cmd_sub.topic_name
+        )
+        pubs = sorted(
+            {
+                f'{i.node_namespace.rstrip("/")}/{i.node_name} ({i.endpoint_gid})'
+                for i in infos or ()
+            }
+        )
+        self.stats['commanders'] = max(
+            self.stats['commanders'], len(pubs) or self.cmd_sub.get_publisher_count()
+        )
         if pubs != self._commanders:
             self._commanders = pubs
             if len(pubs) > 1:
-                how = ("only answers to its own states are applied" if self.tagged else
-                       "their commands cannot be told apart: run one controller per sim")
-                self.get_logger().warning(f"{len(pubs)} publishers on {self.cmd_sub.topic_name}: "
-                                          f"{', '.join(pubs)}; {how}")
+                how = (
+                    'only answers to its own states are applied'
+                    if self.tagged
+                    else 'their commands cannot be told apart: run one controller per sim'
+                )
+                self.get_logger().warning(
+                    f'{len(pubs)} publishers on {self.cmd_sub.topic_name}: '
+                    f'{", ".join(pubs)}; {how}'
+                )
 
     def _on_disturbance(self, msg: Float64MultiArray):
-        if not value(self, "disturbance_topic.enabled"):
-            self.get_logger().warning("'disturbance' message ignored: disturbance_topic.enabled is false",
-                                      throttle_duration_sec=5.0)
+        if not value(self, 'disturbance_topic.enabled'):
+            self.get_logger().warning(
+                "'disturbance' message ignored: disturbance_topic.enabled is false",
+                throttle_duration_sec=5.0,
+            )
             return
         try:
-            tau = finite_array("disturbance", msg.data, self.n)
+            tau = finite_array('disturbance', msg.data, self.n)
             if np.abs(tau).max() > self.max_disturbance:
-                raise ValueError(f"disturbance {tau.tolist()} exceeds max_disturbance = {self.max_disturbance:g} N m")
+                raise ValueError(
+                    f'disturbance {tau.tolist()} exceeds max_disturbance = '
+                    f'{self.max_disturbance:g} N m'
+                )
         except ValueError as exc:
-            self.stats["disturbances_refused"] += 1
-            self.get_logger().error(f"refused: {exc}", throttle_duration_sec=1.0)
+            self.stats['disturbances_refused'] += 1
+            self.get_logger().error(f'refused: {exc}', throttle_duration_sec=1.0)
             return
         self.topic_disturbance = tau
-        self.topic_disturbance_until = self.k + max(1, int(round(value(self, "disturbance_topic.hold") * self.rate_hz)))
+        self.topic_disturbance_until = self.k + max(
+            1, int(round(value(self, 'disturbance_topic.hold') * self.rate_hz))
+        )
 
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
-        """Start once the controller is matched both ways (it hears the state, we hear it), so that no
-        step runs before the loop can close: t = 0 is the first state the controller can answer."""
-        wanted = value(self, "wait_for_subscribers")
-        if (self.state_pub.get_subscription_count() >= wanted
-                and self.clock_pub.get_subscription_count() >= value(self, "wait_for_clock_subscribers")
-                and (wanted == 0 or self.cmd_sub.get_publisher_count() >= 1)):
-            if self.mode == "realtime" and wanted and self.latest is None:
-                # Matched on our side is not matched on the controller's (discovery is per endpoint and
-                # asymmetric): offer the initial state until a command answers it, then start the clock.
+        """
+        Start once the controller is matched both ways (it hears the state, we hear it), so that no
+        step runs before the loop can close: t = 0 is the first state the controller can answer.
+        """
+        wanted = value(self, 'wait_for_subscribers')
+        if (
+            self.state_pub.get_subscription_count() >= wanted
+            and self.clock_pub.get_subscription_count()
+            >= value(self, 'wait_for_clock_subscribers')
+            and (wanted == 0 or self.cmd_sub.get_publisher_count() >= 1)
+        ):
+            if self.mode == 'realtime' and wanted and self.latest is None:
+                # Matched on our side is not matched on the controller's (discovery is per endpoint
+                # and asymmetric): offer the initial state until a command answers it, then start
+                # the clock.
                 self._publish_state()
                 return
             self._start_timer.cancel()
-            why = "wait_for_subscribers = 0" if not wanted else (
-                "controller answered" if self.mode == "realtime" else "controller matched")
-            self.get_logger().info(f"{why}: starting {self.mode}")
-            if self.mode == "realtime":
+            why = (
+                'wait_for_subscribers = 0'
+                if not wanted
+                else ('controller answered' if self.mode == 'realtime' else 'controller matched')
+            )
+            self.get_logger().info(f'{why}: starting {self.mode}')
+            if self.mode == 'realtime':
                 self.latencies.clear()
                 self.budgets.clear()
                 self._tick_timer = self.create_timer(self.dt, self._realtime_tick)
             self._publish_state()
 
     def _watchdog(self):
-        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.lockstep_timeout:
-            self.stats["timeouts"] += 1
-            self.get_logger().warning(f"lockstep: no command within {self.lockstep_timeout:g} s at t = "
-                                      f"{self.k * self.dt:.3f} s; stepping with zero torque", throttle_duration_sec=2.0)
+        if (
+            self.waiting_since is not None
+            and time.monotonic() - self.waiting_since > self.lockstep_timeout
+        ):
+            self.stats['timeouts'] += 1
+            self.get_logger().warning(
+                f'lockstep: no command within {self.lockstep_timeout:g} s at t = '
+                f'{self.k * self.dt:.3f} s; stepping with zero torque',
+                throttle_duration_sec=2.0,
+            )
             self._step(np.zeros(self.n))
 
     def _realtime_tick(self):
         now = time.monotonic()
-        # What the last state had for its answer: from its publication to this tick (the period, less
-        # what this node's own timer was late by before publishing it).
+        # What the last state had for its answer: from its publication to this tick (the period,
+        # less what this node's own timer was late by before publishing it).
         self.budgets.append((now - self.state_wall, self.answered))
         tau = np.zeros(self.n)
         if self.latest is not None:
@@ -301,13 +528,20 @@ class RobotSim(Node):
             if age <= self.command_timeout:
                 tau = self.latest[0]
             else:
-                self.stats["timeouts"] += 1
-                self.get_logger().warning(f"realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); "
-                                          "applying zero torque", throttle_duration_sec=2.0)
+                self.stats['timeouts'] += 1
+                self.get_logger().warning(
+                    f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
+                    'applying zero torque',
+                    throttle_duration_sec=2.0,
+                )
         self._step(tau)
 
     def external_torque(self, k: int) -> np.ndarray | None:
-        """tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance (None: none)."""
+        """
+        tau_e over the step starting at t_k.
+
+        scripted pulses plus the topic's disturbance (None: none).
+        """
         tau_e = None
         for k0, k1, tau in self.pulses:
             if k0 <= k < k1:
@@ -323,21 +557,29 @@ class RobotSim(Node):
         tau_e = self.external_torque(self.k)
         q, qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
         if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
-            return self._fail(f"the state went non-finite over the step from t = {self.k * self.dt:.6f} s (q = "
-                              f"{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = "
-                              f"{None if tau_e is None else tau_e.tolist()}); nothing more is published")
+            return self._fail(
+                f'the state went non-finite over the step from t = {self.k * self.dt:.6f} s (q = '
+                f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
+                f'{None if tau_e is None else tau_e.tolist()}); nothing more is published'
+            )
         self.q, self.qdot = q, qdot
         self.applied = tau
         self.k += 1
-        self.stats["steps"] += 1
+        self.stats['steps'] += 1
         self._publish_state()
         if self.steps_total is not None and self.k >= self.steps_total:
-            self.get_logger().info(f"duration {self.duration:g} s reached after {self.k} steps "
-                                   f"({self.stats['timeouts']} timeouts, {self.stats['rejected']} refused commands"
-                                   + (f", {self.channel.stats['held']} held by command_delay/late_probability"
-                                      if self.channel.active else "") + ")")
+            self.get_logger().info(
+                f'duration {self.duration:g} s reached after {self.k} steps '
+                f'({self.stats["timeouts"]} timeouts, {self.stats["rejected"]} refused commands'
+                + (
+                    f', {self.channel.stats["held"]} held by command_delay/late_probability'
+                    if self.channel.active
+                    else ''
+                )
+                + ')'
+            )
             self.finished.set_result(True)
-            if self.mode == "realtime":
+            if self.mode == 'realtime':
                 self._tick_timer.cancel()
             self._watch_commanders()
             self._write_report()
@@ -345,8 +587,8 @@ class RobotSim(Node):
     def _fail(self, why: str):
         """Stop stepping for good, say why once, and finish (the console script then exits 1)."""
         self.failed = why
-        self.get_logger().error(f"stopped: {why}")
-        if self.mode == "realtime":
+        self.get_logger().error(f'stopped: {why}')
+        if self.mode == 'realtime':
             self._tick_timer.cancel()
         self.finished.set_result(False)
         self._write_report()
@@ -354,26 +596,39 @@ class RobotSim(Node):
     def report(self) -> dict:
         out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
         if self.failed:
-            out["failed"] = self.failed
+            out['failed'] = self.failed
         if self.channel.active:
-            out.update(held=self.channel.stats["held"], overwritten=self.channel.stats["overwritten"])
-        if self.mode == "realtime" and self.stats["steps"]:
+            out.update(
+                held=self.channel.stats['held'], overwritten=self.channel.stats['overwritten']
+            )
+        if self.mode == 'realtime' and self.stats['steps']:
             lat = np.array(self.latencies) * 1e3
             budget = np.array([b for b, _ in self.budgets])
             ok = np.array([a for _, a in self.budgets], dtype=bool)
-            full = budget >= 0.75 * self.dt     # states this node published on time (its own step ~0.15 ms)
-            out.update(on_time_fraction=float(ok.mean()), answered=len(lat),
-                       budget_ms_p1=float(np.percentile(budget, 1)) * 1e3, full_period_fraction=float(full.mean()),
-                       on_time_fraction_full_period=float(ok[full].mean()) if full.any() else float("nan"))
+            full = (
+                budget >= 0.75 * self.dt
+            )  # states this node published on time (its own step ~0.15 ms)
+            out.update(
+                on_time_fraction=float(ok.mean()),
+                answered=len(lat),
+                budget_ms_p1=float(np.percentile(budget, 1)) * 1e3,
+                full_period_fraction=float(full.mean()),
+                on_time_fraction_full_period=float(ok[full].mean())
+                if full.any()
+                else float('nan'),
+            )
             if lat.size:
-                out.update(latency_ms_p50=float(np.median(lat)), latency_ms_p99=float(np.percentile(lat, 99)),
-                           latency_ms_max=float(lat.max()))
+                out.update(
+                    latency_ms_p50=float(np.median(lat)),
+                    latency_ms_p99=float(np.percentile(lat, 99)),
+                    latency_ms_max=float(lat.max()),
+                )
         return out
 
     def _write_report(self):
-        path = value(self, "report_path")
+        path = value(self, 'report_path')
         if path:
-            with open(path, "w") as f:
+            with open(path, 'w') as f:
                 json.dump(self.report(), f, indent=2)
 
     def _publish_state(self):
@@ -384,10 +639,12 @@ class RobotSim(Node):
         self.msg.effort = as_float64_array(self.applied)
         ns_to_stamp(ns, self.clock.clock)
         self.clock_pub.publish(self.clock)
-        if self.mode == "lockstep" and not (self.steps_total is not None and self.k >= self.steps_total):
+        if self.mode == 'lockstep' and not (
+            self.steps_total is not None and self.k >= self.steps_total
+        ):
             self.waiting_since = time.monotonic()
         self.state_pub.publish(self.msg)
-        if self.mode == "realtime":
+        if self.mode == 'realtime':
             self.state_wall = time.monotonic()
             self.answered = False
 
@@ -396,5 +653,5 @@ def main(args=None):
     raise SystemExit(run(RobotSim, args))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,8 +1,12 @@
-"""run_scenario: the main job. robot_sim + passive_controller + mcap_recorder in one process, in
-lockstep (as fast as the loop allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the
-figures and metrics.json, and prints a metrics summary.
+"""
+run_scenario.
 
-  run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000] [--duration 20]
+the main job. robot_sim + passive_controller + mcap_recorder in one process, in lockstep (as fast
+as the loop allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the figures and
+metrics.json, and prints a metrics summary.
+
+  run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000]
+  [--duration 20]
                [--set passive_controller:energy_correction.enabled=false]
 """
 
@@ -17,11 +21,11 @@ import random
 import sys
 import time
 
-import yaml
 from rclpy.parameter import Parameter
+import yaml
 
-from .. import analysis, runs, scenario
 from .common import ConfigError, frozen_heap, isolated_graph, parameters_from_dict, stop_signals
+from .. import analysis, runs, scenario
 
 
 def _spin_until(executor, predicate, timeout):
@@ -33,12 +37,24 @@ def _spin_until(executor, predicate, timeout):
     return True
 
 
-def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, duration: float | None = None,
-        domain_id: int | None = None, figures: bool = True, quiet: bool = False,
-        overrides: dict | None = None, stop: list | None = None) -> dict:
-    """Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a
-    list that a signal handler appends to (common.stop_signals): the loop then ends early and the
-    recording is closed as a complete file, with no metrics or figures ({'stopped': ...})."""
+def run(
+    config: str,
+    out_dir: str | None = None,
+    rate_hz: float | None = None,
+    duration: float | None = None,
+    domain_id: int | None = None,
+    figures: bool = True,
+    quiet: bool = False,
+    overrides: dict | None = None,
+    stop: list | None = None,
+) -> dict:
+    """
+    Run one scenario.
+
+    ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a
+    signal handler appends to (common.stop_signals): the loop then ends early and the recording
+    is closed as a complete file, with no metrics or figures ({'stopped': ...}).
+    """
     stop = [] if stop is None else stop
     from .mcap_recorder import McapRecorder
     from .passive_controller import PassiveControllerNode
@@ -47,49 +63,66 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
     params = scenario.load(config)
     _check_sections(config, params)
     for node, values in (overrides or {}).items():
-        if node not in ("robot_sim", "passive_controller"):
+        if node not in ('robot_sim', 'passive_controller'):
             raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
         params.setdefault(node, {}).update(values)
     name = os.path.splitext(os.path.basename(config))[0]
-    out_dir = out_dir or os.path.join("runs", name)
+    out_dir = out_dir or os.path.join('runs', name)
     os.makedirs(out_dir, exist_ok=True)
-    bag_path = os.path.join(out_dir, "run.mcap")
+    bag_path = os.path.join(out_dir, 'run.mcap')
     if os.path.exists(bag_path):
         os.remove(bag_path)
-    sim_p = dict(params.get("robot_sim", {}))
-    sim_p["mode"] = "lockstep"
+    sim_p = dict(params.get('robot_sim', {}))
+    sim_p['mode'] = 'lockstep'
     if rate_hz is not None:
-        sim_p["rate_hz"] = float(rate_hz)
+        sim_p['rate_hz'] = float(rate_hz)
     if duration is not None:
-        sim_p["duration"] = float(duration)
-    ctl_p = dict(params.get("passive_controller", {}))
-    # The controller learns the period from the stamps; told it, it corrects the very first command too.
-    ctl_p.setdefault("energy_correction.period", 1.0 / float(sim_p.get("rate_hz", 1000.0)))
-    if not sim_p.get("duration", 0) > 0:
-        raise ConfigError(f"{config}: robot_sim.duration must be > 0 for a run")
-    # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or --domain-id
-    # override it), so concurrent runs and other ROS graphs never cross-talk.
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        sim_p['duration'] = float(duration)
+    ctl_p = dict(params.get('passive_controller', {}))
+    # The controller learns the period from the stamps; told it, it corrects the very first command
+    # too.
+    ctl_p.setdefault('energy_correction.period', 1.0 / float(sim_p.get('rate_hz', 1000.0)))
+    if not sim_p.get('duration', 0) > 0:
+        raise ConfigError(f'{config}: robot_sim.duration must be > 0 for a run')
+    # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or
+    # --domain-id override it), so concurrent runs and other ROS graphs never cross-talk.
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if domain_id is None:
-        domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(120, 230))
+        domain_id = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(120, 230))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     with isolated_graph(domain_id) as (ctx, executor, nodes):
         ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
-        rec = McapRecorder(context=ctx, parameter_overrides=[
-            Parameter("path", value=bag_path), Parameter("use_sim_time", value=True)])
+        rec = McapRecorder(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('path', value=bag_path),
+                Parameter('use_sim_time', value=True),
+            ],
+        )
         nodes += [ctl, rec]
         for n in nodes:
             executor.add_node(n)
-        if not _spin_until(executor, lambda: stop or rec.ready(["effort_controller/commands",
-                                                                 "passive_controller/energy"]), 20):
-            raise RunFailed("the recorder did not match the controller's topics within 20 s"
-                            + (f": {rec.problems}" if rec.problems else ""))
+        if not _spin_until(
+            executor,
+            lambda: stop or rec.ready(['effort_controller/commands', 'passive_controller/energy']),
+            20,
+        ):
+            raise RunFailed(
+                "the recorder did not match the controller's topics within 20 s"
+                + (f': {rec.problems}' if rec.problems else '')
+            )
         if stop:
-            say(f"{name}: {stop[0]} before the run started; {bag_path} is complete and empty")
-            return {"stopped": stop[0], "t": 0.0, "path": bag_path}
+            say(f'{name}: {stop[0]} before the run started; {bag_path} is complete and empty')
+            return {'stopped': stop[0], 't': 0.0, 'path': bag_path}
         # The recorder subscribes to joint_states and /clock, and its sim-time clock to /clock too.
-        sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
-            Parameter("wait_for_subscribers", value=2), Parameter("wait_for_clock_subscribers", value=2)])
+        sim = RobotSim(
+            context=ctx,
+            parameter_overrides=parameters_from_dict(sim_p)
+            + [
+                Parameter('wait_for_subscribers', value=2),
+                Parameter('wait_for_clock_subscribers', value=2),
+            ],
+        )
         nodes.append(sim)
         executor.add_node(sim)
         t_wall = time.monotonic()
@@ -101,53 +134,67 @@ def run(config: str, out_dir: str | None = None, rate_hz: float | None = None, d
         n_states = sim.k + 1
 
         def complete():
-            return (all(rec.bag.messages_on(t) >= n_states for t in
-                        ("/joint_states", "/effort_controller/commands", "/passive_controller/energy"))
-                    and {"passive_controller", "robot_sim"} <= rec.parameters_recorded)
+            return (
+                all(
+                    rec.bag.messages_on(t) >= n_states
+                    for t in (
+                        '/joint_states',
+                        '/effort_controller/commands',
+                        '/passive_controller/energy',
+                    )
+                )
+                and {'passive_controller', 'robot_sim'} <= rec.parameters_recorded
+            )
 
         if stop:
-            _spin_until(executor, lambda: False, 0.2)      # the messages on their way, then close
+            _spin_until(executor, lambda: False, 0.2)  # the messages on their way, then close
         elif not sim.failed and not _spin_until(executor, complete, 10):
-            say("  warning: the recording may lack the last messages or the parameters")
+            say('  warning: the recording may lack the last messages or the parameters')
         rec.close()
     if stop:
-        say(f"{name}: {stop[0]} at t = {sim.k / sim.rate_hz:.3f} s: stopped; {bag_path} is complete "
-            f"({rec.bag.count} messages)")
-        return {"stopped": stop[0], "t": sim.k / sim.rate_hz, "path": bag_path}
+        say(
+            f'{name}: {stop[0]} at t = {sim.k / sim.rate_hz:.3f} s: stopped; {bag_path} is '
+            'complete '
+            f'({rec.bag.count} messages)'
+        )
+        return {'stopped': stop[0], 't': sim.k / sim.rate_hz, 'path': bag_path}
     if sim.failed:
-        raise RunFailed(f"robot_sim {sim.failed}; the recording up to then is {bag_path}")
+        raise RunFailed(f'robot_sim {sim.failed}; the recording up to then is {bag_path}')
 
     run_ = runs.load(bag_path)
     s = analysis.series(run_)
     m = analysis.metrics(run_, s)
-    m["wall_time_s"] = wall
-    m["real_time_factor"] = (sim.k / sim.rate_hz) / wall
-    m["steps_per_second"] = sim.k / wall
-    m["rate_hz"] = sim.rate_hz
-    m["lockstep_timeouts"] = sim.stats["timeouts"]
-    with open(os.path.join(out_dir, "metrics.json"), "w") as f:
+    m['wall_time_s'] = wall
+    m['real_time_factor'] = (sim.k / sim.rate_hz) / wall
+    m['steps_per_second'] = sim.k / wall
+    m['rate_hz'] = sim.rate_hz
+    m['lockstep_timeouts'] = sim.stats['timeouts']
+    with open(os.path.join(out_dir, 'metrics.json'), 'w') as f:
         json.dump(m, f, indent=2)
     paths = analysis.plot(run_, out_dir, name, s)[0] if figures else []
-    say(f"{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {rec.bag.count} messages)")
+    say(f'{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {rec.bag.count} messages)')
     for p in paths:
-        say(f"  figure {p}")
+        say(f'  figure {p}')
     say(analysis.format_metrics(m))
     return m
 
 
-
-RUN_NODES = ("robot_sim", "passive_controller")
+RUN_NODES = ('robot_sim', 'passive_controller')
 
 
 def _check_sections(config: str, params: dict) -> None:
-    """Every node section of the file must be one the run starts ('/**' applies to all of them, as
-    in ROS): a misspelled one would otherwise be ignored and the run use the defaults."""
-    wildcard = params.pop("**", None)
+    """
+    Every node section of the file must be one the run starts ('/**' applies to all of them, as
+    in ROS): a misspelled one would otherwise be ignored and the run use the defaults.
+    """
+    wildcard = params.pop('**', None)
     for node in params:
         if node not in RUN_NODES:
             near = difflib.get_close_matches(node, RUN_NODES, n=1)
-            raise ConfigError(f"{config}: node section '{node}' is not a node of the run ({', '.join(RUN_NODES)})"
-                              + (f"; did you mean '{near[0]}'?" if near else ""))
+            raise ConfigError(
+                f"{config}: node section '{node}' is not a node of the run "
+                f'({", ".join(RUN_NODES)})' + (f"; did you mean '{near[0]}'?" if near else '')
+            )
     if wildcard:
         for node in RUN_NODES:
             params[node] = dict(wildcard, **params.get(node, {}))
@@ -166,56 +213,73 @@ def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
         now = time.monotonic()
         if now - last_report > 2.0:
             last_report = now
-            say(f"  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p['duration']:g} s "
-                f"({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real time)")
-        if sim.stats["timeouts"] > 10:
-            raise RunFailed("the loop is not closing (more than 10 lockstep timeouts)")
+            say(
+                f'  {name}: t = {sim.k / sim.rate_hz:6.2f} / {sim_p["duration"]:g} s '
+                f'({100 * sim.k / total:3.0f}%, {sim.k / sim.rate_hz / (now - t_wall):.1f}x real '
+                'time)'
+            )
+        if sim.stats['timeouts'] > 10:
+            raise RunFailed('the loop is not closing (more than 10 lockstep timeouts)')
 
 
 def _positive(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f'must be a number, got {text!r}') from None
     if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
     return v
 
 
 def free_folder(path: str) -> str:
     """``path`` if it holds no run yet, else the first of path-2, path-3, ... that does not exist."""
-    if not os.path.exists(os.path.join(path, "run.mcap")):
+    if not os.path.exists(os.path.join(path, 'run.mcap')):
         return path
     i = 2
-    while os.path.exists(f"{path}-{i}"):
+    while os.path.exists(f'{path}-{i}'):
         i += 1
-    return f"{path}-{i}"
+    return f'{path}-{i}'
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="run_scenario", description=__doc__, allow_abbrev=False,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("config", nargs="+", help="scenario YAML file(s), e.g. config/fig6_lines.yaml")
-    ap.add_argument("--out", help="output folder (default runs/<scenario>; one scenario only)")
-    ap.add_argument("--force", action="store_true", help="overwrite the output folder's run (default: a new "
-                    "numbered folder next to it)")
-    ap.add_argument("--rate-hz", type=_positive, help="override robot_sim.rate_hz")
-    ap.add_argument("--duration", type=_positive, help="override robot_sim.duration [s]")
-    ap.add_argument("--domain-id", type=int, help="ROS domain id of the run (default: ROS_DOMAIN_ID or random)")
-    ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME=VALUE",
-                    help="override a parameter, e.g. passive_controller:energy_correction.enabled=false")
-    ap.add_argument("--no-figures", action="store_true")
+    ap = argparse.ArgumentParser(
+        prog='run_scenario',
+        description=__doc__,
+        allow_abbrev=False,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument('config', nargs='+', help='scenario YAML file(s), e.g. config/fig6_lines.yaml')
+    ap.add_argument('--out', help='output folder (default runs/<scenario>; one scenario only)')
+    ap.add_argument(
+        '--force',
+        action='store_true',
+        help="overwrite the output folder's run (default: a new numbered folder next to it)",
+    )
+    ap.add_argument('--rate-hz', type=_positive, help='override robot_sim.rate_hz')
+    ap.add_argument('--duration', type=_positive, help='override robot_sim.duration [s]')
+    ap.add_argument(
+        '--domain-id', type=int, help='ROS domain id of the run (default: ROS_DOMAIN_ID or random)'
+    )
+    ap.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='NODE:NAME=VALUE',
+        help='override a parameter, e.g. passive_controller:energy_correction.enabled=false',
+    )
+    ap.add_argument('--no-figures', action='store_true')
     a = ap.parse_args(argv)
     overrides = {}
     for item in a.set:
-        node, sep, rest = item.partition(":")
-        name, eq, text = rest.partition("=")
+        node, sep, rest = item.partition(':')
+        name, eq, text = rest.partition('=')
         if not (sep and eq and name):
-            ap.error(f"--set {item!r}: expected NODE:NAME=VALUE")
+            ap.error(f'--set {item!r}: expected NODE:NAME=VALUE')
         overrides.setdefault(node, {})[name] = yaml.safe_load(text)
     if a.out and len(a.config) > 1:
-        ap.error("--out takes one scenario")
-    with stop_signals() as stop:           # SIGINT/SIGTERM: finish the file, exit 0
+        ap.error('--out takes one scenario')
+    with stop_signals() as stop:  # SIGINT/SIGTERM: finish the file, exit 0
         return _run_all(a, overrides, stop)
 
 
@@ -223,22 +287,33 @@ def _run_all(a, overrides, stop) -> int:
     for cfg in a.config:
         if stop:
             break
-        out = a.out or os.path.join("runs", os.path.splitext(os.path.basename(cfg))[0])
+        out = a.out or os.path.join('runs', os.path.splitext(os.path.basename(cfg))[0])
         if not a.force:
             free = free_folder(out)
             if free != out:
-                print(f"{out} holds a run already: writing {free} (--force overwrites)", flush=True)
+                print(
+                    f'{out} holds a run already: writing {free} (--force overwrites)', flush=True
+                )
                 out = free
         try:
-            run(cfg, out, a.rate_hz, a.duration, a.domain_id, not a.no_figures, overrides=overrides, stop=stop)
+            run(
+                cfg,
+                out,
+                a.rate_hz,
+                a.duration,
+                a.domain_id,
+                not a.no_figures,
+                overrides=overrides,
+                stop=stop,
+            )
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
-            print(f"[ERROR] {exc}", file=sys.stderr)
+            print(f'[ERROR] {exc}', file=sys.stderr)
             return 2
         except RunFailed as exc:
-            print(f"[ERROR] {exc}", file=sys.stderr)
+            print(f'[ERROR] {exc}', file=sys.stderr)
             return 1
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())
