@@ -1,6 +1,7 @@
 # Two commands on a fresh machine (Python 3.10-3.13, no ROS needed):
 #   make demo   -> builds .venv with pinned versions, runs the Fig. 6 scenario through the ROS nodes
 #   make test   -> the whole test suite
+# For developers: make test-fast (the ROS-free core, under a minute), make lint (as ament does).
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -8,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test figures bench clean
+.PHONY: setup demo test test-fast lint figures bench clean
 
 setup: $(STAMP)
 
@@ -34,6 +35,25 @@ bench: setup
 
 test: setup
 	$(PY) -m pytest -q test
+
+# The ROS-free core: no DDS, no wall clock, nothing slow.
+test-fast: setup
+	$(PY) -m pytest -q -m "not ros and not slow" test
+
+LINT_STAMP := $(VENV)/.lint-$(shell cksum < requirements-lint.txt | cut -d' ' -f1)
+# ament_pep257's selection: every pydocstyle check but these; properties are checked like methods.
+PEP257_IGNORE := D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404
+LINTED := passive_compensation_ros test setup.py
+
+$(LINT_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements-lint.txt
+	rm -f $(VENV)/.lint-*
+	touch $@
+
+# flake8 with ament_flake8's plugins and configuration (setup.cfg), pydocstyle as ament_pep257 runs it.
+lint: $(LINT_STAMP)
+	$(PY) -m flake8 $(LINTED)
+	$(PY) -m pydocstyle --ignore=$(PEP257_IGNORE) --property-decorators=_none_ $(LINTED)
 
 clean:
 	rm -rf $(VENV) runs build install log *.egg-info

@@ -56,7 +56,7 @@ def tip_direction_spreads(t, tip, windows=((5, 10), (18, 20))) -> dict:
 
 def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
     """
-    The energy the paper promises constant, as relative peak-to-peak drift.
+    Return the energy the paper promises constant, as relative peak-to-peak drift.
 
     U_k + U for a potential field, else U_k; with pushes, U_k before the first and after the
     last, and the change they made.
@@ -96,7 +96,7 @@ def energy_deviation(t, energy, external_work, pulses) -> dict:
 
 
 def series(run: Run) -> dict:
-    """Time series from the recording, energies of the true arm from joint_states (the plant's model)."""
+    """Time series of the recording; the true arm's energies (plant model) from joint_states."""
     t, q, qdot, effort, names = run.joint_states()
     plant = run.plant_model()
     true_ctrl = run.controller(model=plant)  # the field, evaluated in the true metric
@@ -156,7 +156,7 @@ def metrics(run: Run, s: dict | None = None) -> dict:
 
 
 def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
-    """Write tip_path.png and energies.png into out_dir; returns (paths, figures) for inspection."""
+    """Write tip_path.png and energies.png into out_dir; return (paths, figures) to inspect."""
     import os
 
     import matplotlib

@@ -146,7 +146,7 @@ def _ceiling_nodes(ctx, n, energy_fields):
     from .nodes.passive_controller import ENERGY_FIELDS
 
     class EchoSim(Node):
-        """robot_sim's topics with an empty step: each command answered by the next state + /clock."""
+        """Offer robot_sim's topics with an empty step: a command gets the next state + /clock."""
 
         def __init__(self):
             super().__init__('robot_sim', context=ctx)
@@ -171,7 +171,7 @@ def _ceiling_nodes(ctx, n, energy_fields):
             self.state_pub.publish(self.msg)
 
     class EchoController(Node):
-        """passive_controller's topics with an empty law: each state answered by a command + energy."""
+        """Offer passive_controller's topics with an empty law: a state gets a command + energy."""
 
         def __init__(self):
             super().__init__('passive_controller', context=ctx)
@@ -336,7 +336,7 @@ def bench_closed_loop_features(steps: int = 5000, rounds: int = 2):
 
 # ---------------------------------------------------------------------- 3. real time
 def _echo_main():
-    """A bare answerer: each joint_states gets a zero command at once (bench section 3's baseline)."""
+    """Answer each joint_states with a zero command at once (bench section 3's baseline)."""
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -509,6 +509,8 @@ def _realtime_run_recorded(
     name: str, rate: float, correction: bool, seconds: float, domain_id: int
 ) -> dict:
     """
+    Run a scenario in realtime across two processes and measure its energy.
+
     A scenario in realtime (Fig. 6: its push moved to half time): robot_sim and a recorder in this
     process, passive_controller in its own. The energy the controller keeps (U_k, or U_k + U) is
     taken from every recorded state, against its start value plus the push's work.
@@ -604,6 +606,8 @@ def _realtime_run_recorded(
 
 def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), load: int = 2):
     """
+    Run Fig. 6 and Fig. 7 in realtime beside busy loops.
+
     Fig. 6 and Fig. 7 in realtime at each rate, energy mode and plain hold, ``load`` busy loops
     beside.
     """

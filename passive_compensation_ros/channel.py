@@ -64,7 +64,7 @@ class CommandChannel:
 
     @property
     def active(self) -> bool:
-        """The channel changes anything (else the loop applies each answer at once)."""
+        """Tell whether the channel changes anything (else each answer applies at once)."""
         return self.delay > 0 or self.late_probability > 0.0
 
     def offer(self, j: int, tau) -> None:

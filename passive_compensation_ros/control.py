@@ -271,7 +271,7 @@ class PassiveController:
         return StateTerms(M, w, gw, math.sqrt(ww) if ww > 0.0 else 0.0, q, qdot, gq, qq)
 
     def torque(self, q, qdot) -> np.ndarray:
-        """The commanded joint torque, eq. (12) or (14)."""
+        """Return the commanded joint torque, eq. (12) or (14)."""
         return self.evaluate(q, qdot).tau
 
     def tau_n(self, q, qdot) -> np.ndarray:
@@ -284,9 +284,8 @@ class PassiveController:
         beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
 
         <nabla_v w, v> = v' S v with S = sym(g nabla w), so the maximum over <v, v> = 1 is the
-        largest
-        |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's evaluate(),
-        to reuse g and w.
+        largest |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's
+        evaluate(), to reuse g and w.
         """
         if terms is None:
             q = self._check_vector('q', q)
@@ -301,7 +300,7 @@ class PassiveController:
         return _pencil_spectral_radius(S, M) / w_norm
 
     def energies(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> Energies:
-        """The energies at (q, qdot); ``terms``: this sample's evaluate(), to reuse g and w."""
+        """Return the energies at (q, qdot); ``terms``: this sample's evaluate(), reused."""
         model = self.model
         if terms is None:
             q, qdot = self._check_state(q, qdot)

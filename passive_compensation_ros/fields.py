@@ -140,7 +140,7 @@ class TaskSpaceQuadratic:
         return self.gradient_parts(model, q)[0]
 
     def gradient_parts(self, model, q):
-        """(dU = J' K e, (J, K e)) from one kinematics pass; the parts serve hessian_vector at this q."""
+        """Return (dU = J' K e, (J, K e)) from one kinematics pass (for hessian_vector)."""
         x, J = model.tip_kinematics(q)
         m = self.m
         J = J[:m]
@@ -217,6 +217,8 @@ class PotentialField(CurveField):
         cls, model: RobotModel, target, mu: float = 1.0, q_guess=None
     ) -> 'PotentialField':
         """
+        Make the tip-distance potential of Section VI.
+
         Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]), scaled and rotated
         so that its Hessian at the minimum q* equals mu g(q*): K = mu J^-T M(q*) J^-1 (Section VI).
 
@@ -281,7 +283,7 @@ class PotentialField(CurveField):
         return model.inverse_mass_times(q, self.potential.gradient(model, q))
 
     def jacobian(self, model, q):
-        """dw/dq = M^-1 (H - B), B = d(M(q) w)/dq with w held fixed (RNEA derivative at v = 0, a = w)."""
+        """Return dw/dq = M^-1 (H - B), B = d(M(q) w)/dq with w fixed (RNEA derivative)."""
         M = model.mass_matrix(q)
         dU = self.potential.gradient(model, q)
         w = np.linalg.solve(M, dU)
@@ -293,7 +295,8 @@ class PotentialField(CurveField):
         dU, parts = self.potential.gradient_parts(model, q)
         w = model.inverse_mass_times(q, dU)  # (15)
         # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
-        # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w), C + C' = dM/dt.
+        # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w),
+        # C + C' = dM/dt.
         Hw = self.potential.hessian_vector(model, q, w, parts)
         return w, dU, dU, Hw - model.coriolis_matrix(q, w).T.dot(w)
 
@@ -312,7 +315,7 @@ def _positive(name, value):
 
 
 def _inverse_kinematics(model: RobotModel, target: np.ndarray, q_guess=None) -> np.ndarray:
-    """Newton's method on x(q) = target (square case), from q_guess or a closed-form two-link start."""
+    """Solve x(q) = target by Newton (square case) from q_guess or a closed-form two-link start."""
     m = target.size
     if q_guess is not None:
         q = _finite_vector('potential.q_guess', q_guess, model.n)

@@ -13,7 +13,7 @@ from .model import RobotModel
 
 
 class RK4Integrator:
-    """Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per call to step()."""
+    """Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per step()."""
 
     def __init__(self, model: RobotModel, dt: float, substeps: int = 1):
         if not (dt > 0 and np.isfinite(dt)):

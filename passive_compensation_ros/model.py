@@ -56,7 +56,7 @@ def _owned(a: np.ndarray) -> np.ndarray:
 
 
 class RobotModel:
-    """Pinocchio-backed model of a fixed-base robot with n single-DOF joints (revolute/prismatic)."""
+    """Pinocchio-backed model of a fixed-base robot, n single-DOF (revolute/prismatic) joints."""
 
     def __init__(
         self,
@@ -112,7 +112,7 @@ class RobotModel:
     @property
     def default_torque_limit(self) -> float:
         """
-        The controller's torque bound when none is given [N m].
+        Return the controller's torque bound when none is given [N m].
 
         the smallest effort limit of the URDF, else DEFAULT_TORQUE_LIMIT (the benchmark
         arm: about 4x the largest torque of the paper's scenarios at 1 kHz, 12 N m, and
@@ -135,7 +135,7 @@ class RobotModel:
         gravity: bool = False,
     ) -> 'RobotModel':
         """
-        The benchmark arm (contract defaults).
+        Build the benchmark arm (contract defaults).
 
         Joints rotate about z; the arm moves in the x-y plane.
         """
@@ -150,6 +150,8 @@ class RobotModel:
     @classmethod
     def planar(cls, lengths, masses, inertias=None, *, gravity: bool = False) -> 'RobotModel':
         """
+        Build a planar serial arm of uniform slender rods.
+
         A planar serial arm of uniform slender rods (n = len(lengths)), joints about z, each joint
         angle relative to the previous link; ``inertias`` (about each centre of mass) default m
         l^2/12.
@@ -231,11 +233,13 @@ class RobotModel:
         return _owned(pin.rnea(self._model0, self._data0, q, qdot, self._zero))
 
     def coriolis_matrix(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Pinocchio's C(q, qdot): C qdot = coriolis(q, qdot) and dM/dt = C + C' (M_dot - 2C skew)."""
+        """Return Pinocchio's C(q, qdot): C qdot = coriolis, dM/dt = C + C' (skew M_dot - 2C)."""
         return _owned(pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot))
 
     def christoffel(self, q: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """
+        Return the lowered symmetric contraction Gamma_ijk u^j v^k.
+
         Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
         u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k).
         """
@@ -253,7 +257,7 @@ class RobotModel:
         return _owned(pin.computeGeneralizedGravity(self.model, self.data, q))
 
     def inverse_mass_times(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """g^-1 tau = M(q)^-1 tau (ABA at zero velocity without gravity: no factorization in Python)."""
+        """Return g^-1 tau = M(q)^-1 tau (ABA at zero velocity, no gravity: no factorization)."""
         return _owned(pin.aba(self._model0, self._data0, q, self._zero, tau))
 
     def gravity_potential(self, q: np.ndarray) -> float:
@@ -313,6 +317,8 @@ class RobotModel:
 
     def limit_violation(self, q: np.ndarray, tolerance: float) -> str | None:
         """
+        Say which joints are outside the position limits, if any.
+
         None if q is within the model's position limits widened by ``tolerance`` [rad or m], else
         which joints are outside and by how much (a wrong calibration, joint map or model).
         """

@@ -1,4 +1,4 @@
-"""plot_run: MCAP -> PNG figures like the paper's (tip path with arm snapshots; energies over time)."""
+"""plot_run: MCAP -> PNG figures like the paper's (tip path with arm snapshots; energies)."""
 
 from __future__ import annotations
 

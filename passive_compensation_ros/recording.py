@@ -1,5 +1,7 @@
-"""
-rosbag2-compatible MCAP files (ROS-free part): what rosbag2 Jazzy's MCAP storage plugin writes.
+r"""
+rosbag2-compatible MCAP files, the ROS-free part.
+
+What rosbag2 Jazzy's MCAP storage plugin writes:
 
 - Header profile ``ros2``; one Schema per type: name ``pkg/msg/Type``, encoding ``ros2msg``, data =
   the root .msg text verbatim, then each dependency once, depth-first in sorted order, each
@@ -101,7 +103,7 @@ def _duration(ns: int) -> dict:
 
 
 def qos_yaml(profiles) -> str:
-    """``offered_qos_profiles`` for rclpy QoSProfiles, every key rosbag2 parses, policies as strings."""
+    """Return ``offered_qos_profiles`` of rclpy QoSProfiles: each key rosbag2 parses, as text."""
     import yaml
 
     def name(policy):
@@ -239,6 +241,8 @@ class BagWriter:
 
 def recover(src: str, dst: str) -> tuple[int, str]:
     """
+    Rewrite what is readable of ``src`` into ``dst``, a complete MCAP file.
+
     Rewrite what is readable of ``src`` (a recording cut short by SIGKILL or a full disk, or a
     damaged one) into ``dst``, a complete MCAP file (summary, statistics, end magic) that the
     official reader and rosbags open: schemas, channels, metadata and every readable message, in
@@ -277,6 +281,8 @@ def recover(src: str, dst: str) -> tuple[int, str]:
 
 class Recording:
     """
+    Yield every record of an MCAP file, read front to back.
+
     Every record of an MCAP file, read front to back, so that a truncated file (hard kill) or a
     corrupt one yields what precedes the damage: ``complete`` False and ``problem`` the reason.
     """
@@ -294,7 +300,8 @@ class Recording:
         self.metadata = {}  # name -> dict
         self.complete = False
         self.problem = ''
-        self.skipped = []  # (chunk start time [ns], end time [ns], why) of chunks that did not decode
+        # (chunk start time [ns], end time [ns], why) of the chunks that did not decode
+        self.skipped = []
         self.expected = None  # the message count the file's statistics give, if they could be read
         try:
             with open(path, 'rb') as f:
@@ -328,7 +335,7 @@ class Recording:
 
     @property
     def lost(self) -> int | None:
-        """Messages the file says it holds but that could not be read (None: the count is unknown)."""
+        """Return the messages the file says it holds that could not be read (None: unknown)."""
         return None if self.expected is None else max(0, self.expected - len(self.messages))
 
     def _chunk(self, chunk) -> None:

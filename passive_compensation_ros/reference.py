@@ -52,6 +52,8 @@ def simulate_continuous(
     method: str = 'DOP853',
 ) -> Trajectory:
     """
+    Integrate the continuous-time loop with DOP853.
+
     Integrate M qddot + C qdot = tau(q, qdot) + tau_e(t) with DOP853, stopping at the push edges
     and at the |w| = w_min switch events; sampled at ``samples_per_second`` (plus every segment
     edge).
@@ -135,7 +137,7 @@ def _switch_event(controller, n):
 
 def _load_scenario(config: str, duration: float | None):
     """
-    What both runs of a scenario YAML need.
+    Load what both runs of a scenario YAML need.
 
     (robot_sim and passive_controller parameters, plant, controller, q0, qdot0, duration,
     pulses).
@@ -160,7 +162,7 @@ def scenario_reference(
     samples_per_second: float = 1000.0,
     rtol: float = 1e-10,
 ):
-    """The continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
+    """Run the continuous-time reference of a scenario YAML: (trajectory, plant, controller)."""
     _, _, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
     return (
         simulate_continuous(
@@ -188,6 +190,8 @@ def scenario_sampled(
     push_at: float | None = None,
 ):
     """
+    Run the sampled (zero-order-hold) loop of a scenario YAML offline.
+
     The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
     (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant,
     controller). ``correction``: the discrete-time power-continuous mode

@@ -61,7 +61,7 @@ class Run:
         return scenario.model_from_params(self.parameters.get('robot_sim', {}))
 
     def controller(self, model: RobotModel | None = None) -> PassiveController:
-        """The controller as configured at the start (its own model unless ``model`` is given)."""
+        """Build the controller as configured at the start (its own model unless ``model``)."""
         return scenario.controller_from_params(
             self.parameters.get('passive_controller', {}), model
         )

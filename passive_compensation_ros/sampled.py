@@ -203,10 +203,10 @@ class SampledTerms:
     @property
     def state(self):
         """
-        The metric quantities at the sample's state (for energies() and beta0()).
+        Return the metric quantities at the sample's state, for energies() and beta0().
 
-        from ``terms`` if the law was evaluated there, else computed on first use without
-        the law.
+        They come from ``terms`` if the law was evaluated there, else they are computed on first
+        use, without the law.
         """
         if self._terms is not None:
             return self._terms
@@ -216,9 +216,9 @@ class SampledTerms:
     @property
     def terms(self) -> ControlTerms:
         """
-        The law at the sample's own state (q, qdot).
+        Return the law at the sample's own state (q, qdot).
 
-        the same as ``law`` unless the law was evaluated elsewhere (the midpoint of the
+        It is the same as ``law`` unless the law was evaluated elsewhere (the midpoint of the
         hold interval); then computed on first use (diagnostics, after the command is out).
         """
         if self._terms is None:
@@ -330,7 +330,7 @@ class SampledPassiveController:
 
     @property
     def h(self) -> float | None:
-        """The sample period: the median of the recent accounted stamp steps, else the one given."""
+        """Return the sample period: the median of recent accounted stamp steps, else as given."""
         return self._median_step if self._median_step is not None else self.period
 
     def _learn_step(self, dt: float) -> None:
@@ -361,7 +361,7 @@ class SampledPassiveController:
     # ------------------------------------------------------------------ the loop
     def command(self, t: float, q, qdot, applied=None) -> SampledTerms:
         """
-        The command for the sample at time t [s].
+        Return the command for the sample at time t [s].
 
         ``applied``: the actuator torque the robot applied over the interval that ends at t (a
         JointState's effort); None = the command returned at the previous sample.
@@ -424,7 +424,7 @@ class SampledPassiveController:
 
     def _plan(self, ctrl, q, qdot, metric, phi, h, D, K, accounted):
         """
-        The law and the correction for the interval the command will be held over.
+        Plan the law and the correction for the interval the command will be held over.
 
         it starts d h after the sample (d the median first-application age, at most D).
         """
@@ -506,7 +506,7 @@ class SampledPassiveController:
 
     def _gap_uncertainty(self, dt, tau, a, b, j_before, j) -> float:
         """
-        The most energy the account may have missed over a gap (states lost.
+        Return the most energy the account may have missed over a gap of lost states.
 
         dt spans m > 1 intervals). The effort covers the last interval only; each of the m
         - 1 before it held one of the commands c from the one applied before the gap
@@ -562,6 +562,8 @@ class SampledPassiveController:
 
     def _identify(self, t: float, applied):
         """
+        Identify the recent command the robot applied, and its age.
+
         Which recent command the robot applied over the interval that ended at t, and how old it
         was (applied None: our last command, on time); returns the stamp it answered, None if none
         matched.
@@ -653,6 +655,8 @@ class SampledPassiveController:
     # ------------------------------------------------------------------ the plan
     def _limit_steering(self, ctrl, q, terms, h, D):
         """
+        Bound the work of the held steering torque tau_a.
+
         Held for h, tau_a does the work W = 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous
         zero, whichever way it steers. Scale tau_a as a whole vector (still power continuous) so
         that
@@ -687,6 +691,8 @@ class SampledPassiveController:
 
     def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq, K, D):
         """
+        Solve for lambda of the correction tau' = tau + lambda g qdot.
+
         Lambda for tau' = tau + lambda g qdot (qq = <qdot, qdot> = 2 U_k), removing K of e and all
         of the interval's own predicted error; returns (lambda, clipped).
         """
@@ -713,7 +719,8 @@ class SampledPassiveController:
         lam = -2.0 * c / (b + math.sqrt(disc)) if disc >= 0.0 else -c / b
         lo, hi = -lam_max, lam_max
         if ctrl.torque_limit is not None:
-            # |tau_i + lambda (g qdot)_i| <= max(limit, |tau_i|): the correction never adds to an excess.
+            # |tau_i + lambda (g qdot)_i| <= max(limit, |tau_i|): the correction never adds to
+            # an excess.
             limit = ctrl.torque_limit
             for t_i, g_i in zip(tl, g_qdot.tolist()):
                 if g_i != 0.0:
@@ -744,7 +751,7 @@ class _WindowMax:
 
 
 def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: list, s: float):
-    """The state s seconds on: q + s qdot + 1/2 s^2 qddot, qdot + s qddot."""
+    """Return the state s seconds on: q + s qdot + 1/2 s^2 qddot, qdot + s qddot."""
     v, hs = qdot.tolist(), 0.5 * s * s
     return (
         np.array([x + s * y + hs * a for x, y, a in zip(q.tolist(), v, qddot)]),

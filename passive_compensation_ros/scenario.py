@@ -58,7 +58,7 @@ def flatten(tree: dict, prefix: str = '') -> dict:
 
 def share_path(relative: str) -> str:
     """
-    A package file such as 'urdf/two_link.urdf'.
+    Return the path of a package file such as 'urdf/two_link.urdf'.
 
     in the installed share directory (ROS install), else in the source tree (venv).
     """
@@ -76,7 +76,7 @@ def share_path(relative: str) -> str:
 
 
 def model_from_params(p: dict):
-    """RobotModel from a node's parameters ({'model.urdf': ..., 'model.link_masses': ...})."""
+    """Build the RobotModel from a node's parameters ({'model.urdf': ..., ...})."""
     from .model import RobotModel
 
     urdf = p.get('model.urdf', '') or ''
@@ -100,7 +100,7 @@ def model_from_params(p: dict):
 
 def controller_from_params(p: dict, model=None):
     """
-    PassiveController from passive_controller parameters.
+    Build the PassiveController from passive_controller parameters.
 
     The field (w = g^-1 dU for a potential) is always defined with the controller's own model;
     ``model`` (e.g. the true arm) only replaces the metric used to evaluate the law, for
@@ -146,7 +146,7 @@ def pulses_from_params(p: dict, n: int):
         )
     pulses = []
     for i, (s, d) in enumerate(zip(start, dur)):
-        tau = np.array(torque[i * n : (i + 1) * n], dtype=float)
+        tau = np.array(torque[i * n:][:n], dtype=float)
         if not (np.isfinite(s) and np.isfinite(d) and d > 0 and np.all(np.isfinite(tau))):
             raise ValueError(
                 f'disturbance pulse {i}: start {s}, duration {d} (> 0), torque {tau.tolist()} '

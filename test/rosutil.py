@@ -1,4 +1,4 @@
-"""In-process ROS helpers for the tests: an isolated context, an executor, spinning until a condition."""
+"""In-process ROS helpers for the tests: an isolated context, an executor, spinning until."""
 
 import os
 import time
@@ -11,7 +11,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
 def ros_context():
-    """A context of its own on the session's domain id (conftest), shut down afterwards."""
+    """Yield a context of its own on the session's domain id (conftest), shut down after."""
     return isolated_graph(int(os.environ['ROS_DOMAIN_ID']))
 
 

@@ -24,7 +24,7 @@ def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
     np.testing.assert_allclose(
         kin[:, 1], [0.5 * v @ arm.mass_matrix(x) @ v for x, v in zip(q, qdot)], rtol=1e-12
     )
-    labels = [l.get_label() for l in fig2.axes[0].lines]
+    labels = [line.get_label() for line in fig2.axes[0].lines]
     assert labels[:3] == [
         'kinetic $U_k$',
         'kinetic along w',

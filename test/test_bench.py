@@ -1,4 +1,4 @@
-"""The benchmark's own parts run (their figures are printed by `make bench`, never asserted here)."""
+"""The benchmark's own parts run (`make bench` prints their figures; never asserted here)."""
 
 import os
 

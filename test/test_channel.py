@@ -1,4 +1,4 @@
-"""CommandChannel: the lockstep stand-in for a realtime loop's timing (delay, late and held commands)."""
+"""CommandChannel: the lockstep stand-in for a realtime loop's timing (delay, late, held)."""
 
 import numpy as np
 from passive_compensation_ros.channel import CommandChannel
@@ -6,7 +6,7 @@ import pytest
 
 
 def run(channel, steps=2000):
-    """Offer the answer to each state k (torque [k, k]) and record which answer each step applied."""
+    """Offer the answer to each state k (torque [k, k]); record which answer each step applied."""
     applied = []
     for k in range(steps):
         channel.offer(k, [float(k), float(k)])
@@ -54,10 +54,10 @@ def test_the_same_seed_gives_the_same_run():
 @pytest.mark.parametrize(
     'kwargs, match',
     [
-        (dict(delay=-1), 'command_delay'),
-        (dict(late_probability=1.0), 'late_probability'),
-        (dict(late_probability=-0.1), 'late_probability'),
-        (dict(late_burst=0), 'late_burst'),
+        ({'delay': -1}, 'command_delay'),
+        ({'late_probability': 1.0}, 'late_probability'),
+        ({'late_probability': -0.1}, 'late_probability'),
+        ({'late_burst': 0}, 'late_burst'),
     ],
 )
 def test_bad_settings_name_the_parameter(kwargs, match):

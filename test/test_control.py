@@ -146,6 +146,8 @@ def test_fused_law_equals_eqs_11_12_as_printed(rng):
 
 def test_pencil_closed_form_matches_the_general_eigensolver(rng):
     """
+    Check beta_0's 2x2 fast path and the reuse of a sample's terms.
+
     beta_0's 2x2 fast path (the roots of det(S - lambda g) = 0) against Cholesky + eigvalsh, and
     the reuse of this sample's terms against a fresh evaluation, for both field kinds and n = 3.
     """
@@ -164,7 +166,8 @@ def test_pencil_closed_form_matches_the_general_eigensolver(rng):
         terms = ctrl.evaluate(q, v)
         assert ctrl.beta0(q, terms) == pytest.approx(ctrl.beta0(q), rel=1e-12)
         # Reusing the sample's terms gives the same energies to rounding (g w is dU itself there).
-        # ... and so do the metric terms alone (what the energy topic uses when the law ran at the midpoint).
+        # ... and so do the metric terms alone (what the energy topic uses when the law ran at the
+        # midpoint).
         state = ctrl.state(q, v)
         assert ctrl.beta0(q, state) == pytest.approx(ctrl.beta0(q), rel=1e-12)
         fresh = ctrl.energies(q, v)

@@ -55,7 +55,7 @@ def _recorder(ctx, path):
 
 
 def _recorded_states(path, steps):
-    """The recorded joint_states: every one of the sim's states, t_k = k / RATE for k = 0..steps."""
+    """Return the recorded joint_states: every state, t_k = k / RATE for k = 0..steps."""
     run = runs.load(path)
     assert run.complete, run.problem
     t, Q, V, effort, _ = run.joint_states()
@@ -139,18 +139,20 @@ def test_controller_killed_then_restarted(tmp_path):
     # bound).
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q[off:on], V[off:on])])
     assert np.ptp(ek) / ek[0] < 1e-8
-    # ... and without tau_a the velocity leaves w (free motion is not along the field's curves: 26 deg
-    # 1.5 s after losing the controller offline) ...
+    # ... and without tau_a the velocity leaves w (free motion is not along the field's curves:
+    # 26 deg 1.5 s after losing the controller offline) ...
     angle = np.degrees([law.angle(q, v) for q, v in zip(Q, V)])
     assert angle[k_kill] < 1.0 and angle[off:on].max() > 10.0, (angle[k_kill], angle[off:on].max())
     # ... until the restarted controller steers it back (offline: < 1 deg 2.5 s after resuming).
     assert on + 3 * RATE < steps, 'the restarted controller answered too late to judge tracking'
-    assert angle[on + int(3 * RATE) :].max() < 1.0
+    assert angle[on:][int(3 * RATE):].max() < 1.0
     assert active[on:].mean() > 0.99
 
 
 class LossyRelay(Node):
     """
+    Relay joint_states and commands, dropping a seeded fifth of them.
+
     Forwards joint_states and commands between the sim and the controller, dropping each message
     with probability ``drop`` (a seeded generator: the same messages are dropped every run).
     """
@@ -190,6 +192,8 @@ class LossyRelay(Node):
 @pytest.mark.parametrize('correction', [True, False], ids=['energy_mode', 'plain_hold'])
 def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     """
+    Lose a fifth of the states and commands in realtime: the loop stays passive.
+
     Realtime at 500 Hz for 4 s, Fig. 6 with its push moved to t = 1 s; 20 % of the states and 20 %
     of the commands lost. A lost state means no command for that step, a lost command that the sim
     holds the previous one: either way the effort it reports is what it applied, and the controller
@@ -278,11 +282,11 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # Passivity: the energy stays at the initial energy plus what the disturbance supplied, up to
     # that transient ...
     assert np.max(excess) < bound
-    # ... and between losses the controller has given no net energy: back to ~1e-9 e0 (one interval's
-    # prediction error, ~h^3) unless the account itself missed something. It can, over a gap of
-    # lost states: the effort of the state after the gap covers only its last interval, and the
-    # intervals before held that command or, if it came late, an older one. The account takes the
-    # last one and adds the most the choice can miss to `uncertainty`; what it missed must lie
+    # ... and between losses the controller has given no net energy: back to ~1e-9 e0 (one
+    # interval's prediction error, ~h^3) unless the account itself missed something. It can, over a
+    # gap of lost states: the effort of the state after the gap covers only its last interval, and
+    # the intervals before held that command or, if it came late, an older one. The account takes
+    # the last one and adds the most the choice can miss to `uncertainty`; what it missed must lie
     # within that. Measured: missed 3e-9 .. 9e-6 e0 with two cores busy elsewhere, 9.2e-5 e0 once
     # in CI, against an uncertainty of ~1.25e-3 e0. Over the last second (no push) the median, so
     # that the last loss's excess, not yet corrected, does not count; 1e-6 e0 for the prediction

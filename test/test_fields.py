@@ -11,7 +11,8 @@ import numpy as np
 from passive_compensation_ros import ConstantField, PotentialField, RobotModel
 import pytest
 
-EPS = 1e-6  # central differences: truncation ~EPS^2 ~ 1e-12, rounding ~1e-16/EPS ~ 1e-10 -> compare at 1e-7
+# central differences: truncation ~EPS^2 ~ 1e-12, rounding ~1e-16/EPS ~ 1e-10 -> compare at 1e-7
+EPS = 1e-6
 
 
 def fd(f, q, v, eps=EPS):

@@ -78,7 +78,7 @@ def test_300_bit_flipped_copies_never_crash_a_reader(fig6_recording, tmp_path):
     ],
 )
 def test_a_schema_name_never_chooses_what_is_imported(name, capsys):
-    """Before: the schema name 'this/msg/X' imported the module 'this' (it printed the Zen of Python)."""
+    """Before: the schema name 'this/msg/X' imported the module 'this' (it printed its Zen)."""
     with pytest.raises(LookupError):
         message_class(name)
     assert 'Zen of Python' not in capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""RobotModel: Pinocchio against closed forms, and the geometric identities the controller relies on."""
+"""RobotModel: Pinocchio against closed forms, and the geometric identities the law relies on."""
 
 import math
 
@@ -78,6 +78,8 @@ def test_coriolis_matrix_identities(rng):
 
 def levi_civita_fd(model, q, u, v, eps=1e-6):
     """
+    Compute Gamma_ljk u^j v^k from the Christoffel formula by central differences.
+
     Gamma_ljk u^j v^k from the standard formula 1/2 (dg_lj/dq^k + dg_lk/dq^j - dg_jk/dq^l),
     with dg/dq^k by central differences.
     """
@@ -88,10 +90,10 @@ def levi_civita_fd(model, q, u, v, eps=1e-6):
         e[k] = eps
         dg[k] = (model.mass_matrix(q + e) - model.mass_matrix(q - e)) / (2 * eps)
     out = np.zeros(n)
-    for l in range(n):
+    for i in range(n):
         for j in range(n):
             for k in range(n):
-                out[l] += 0.5 * (dg[k][l, j] + dg[j][l, k] - dg[l][j, k]) * u[j] * v[k]
+                out[i] += 0.5 * (dg[k][i, j] + dg[j][i, k] - dg[i][j, k]) * u[j] * v[k]
     return out
 
 
@@ -155,7 +157,7 @@ def test_bad_models(tmp_path):
 
 
 def limited_two_link(tmp_path, lower=-2.5, upper=2.5):
-    """The benchmark arm's URDF with real joint stops (the shipped one has none)."""
+    """Return the benchmark arm's URDF with real joint stops (the shipped one has none)."""
     text = (ROOT / 'urdf' / 'two_link.urdf').read_text()
     path = tmp_path / 'two_link_limited.urdf'
     path.write_text(

@@ -100,6 +100,8 @@ def test_fig6_closed_loop_lockstep():
 
 def test_torque_limit_in_the_loop_keeps_power_continuity():
     """
+    Limit the torque: the whole vector is scaled, so tau_a stays workless.
+
     Fig. 6 with torque_limit 0.5 N m (the law asks up to 1.3 N m at the start): the limit scales
     the whole vector, so tau_a stays workless and the kinetic energy constant while the limit acts.
     """
@@ -503,6 +505,8 @@ def test_console_script_with_a_bad_params_file(tmp_path, text):
 
 class WrappingSim(Node):
     """
+    Leave an encoder wrap out of the energy account.
+
     A lockstep two-link plant whose state message for t = 0.2 s reports joint1 one turn on (an
     encoder wrap): the node must leave that interval (and the one back) out of its energy account.
     """

@@ -1,4 +1,6 @@
 """
+Section VI through the continuous-time reference and the sampled ROS loop.
+
 Section VI through the continuous-time reference (what the theory predicts) and through the sampled
 ROS loop at two rates (what the implementation does, converging to the reference).
 """
@@ -83,6 +85,8 @@ def test_fig8_reference():
 )
 def test_sampled_ros_loop_converges_to_the_reference(name, duration, tmp_path):
     """
+    Plain zero-order hold breaks power continuity at first order in the period.
+
     Plain zero-order hold (the energy correction off) breaks power continuity at first order in the
     period: 10x the rate, ~10x less drift; tracking approaches the continuous reference.
     """

@@ -29,6 +29,8 @@ TIMING = {'command_delay': 2, 'late_probability': 0.2, 'late_burst': 5, 'late_se
 )
 def test_lockstep_is_the_offline_sampled_loop(correction, timing):
     """
+    The lockstep nodes equal the offline zero-order-hold loop to rounding.
+
     Through the nodes, 1 s of Fig. 6 with a push at 0.5 s must be the offline zero-order-hold run
     (same RK4, same held torques, the same energy correction or plain hold, the same delayed and
     held commands) to rounding: CDR carries doubles exactly.
@@ -61,7 +63,10 @@ def test_lockstep_is_the_offline_sampled_loop(correction, timing):
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     if correction:
         ctrl = SampledPassiveController(ctrl)  # the period learned from the stamps, like the node
-    pulse = lambda t: np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
+
+    def pulse(t):
+        return np.array([0.0, 2.0]) if 0.5 - 1e-9 <= t < 0.6 - 1e-9 else np.zeros(2)
+
     channel = (
         CommandChannel(
             2,
@@ -142,7 +147,7 @@ def test_bad_commands_are_refused_and_never_integrated(bad):
 
 
 class Rogue(Node):
-    """Another commander on the sim's topic: a plausible torque, or a malformed one, at a fast rate."""
+    """Another commander on the sim's topic: a plausible torque, or a malformed one, fast."""
 
     def __init__(self, ctx, data):
         super().__init__('rogue', context=ctx)
@@ -253,6 +258,8 @@ def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
 
 def _pushed(torque, duration=0.1, **params):
     """
+    Run robot_sim in lockstep with one disturbance message at t = 10 ms.
+
     robot_sim in lockstep (zero-torque controller) that gets one 'disturbance' message at t = 10
     ms.
     """
@@ -282,8 +289,8 @@ def test_disturbance_topic_acts_for_a_bounded_time():
     # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free
     # motion: kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
     assert np.all(ek[: start + 1] == 0.0)
-    assert np.all(np.diff(ek[start : start + 51]) > 0)
-    after = ek[start + 50 :]
+    assert np.all(np.diff(ek[start:][:51]) > 0)
+    after = ek[start:][50:]
     assert after[0] > 1e-4 and np.ptp(after) < 1e-10 * after[0]
     # effort excludes the external torque (contract): the actuator applied zero throughout.
     assert all(max(abs(x) for x in m.effort) == 0.0 for m in states)

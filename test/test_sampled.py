@@ -253,6 +253,8 @@ def test_at_100hz_never_worse_than_plain_hold(name):
 
 def test_potential_field_energy_is_kept_from_the_first_sample():
     """
+    Keep U_k + U put over the first 0.5 s of Fig. 7.
+
     Fig. 7 start through the mode: U_k + U stays put over the first 0.5 s (the transient with the
     largest torques).
     """
@@ -261,7 +263,10 @@ def test_potential_field_energy_is_kept_from_the_first_sample():
     s = SampledPassiveController(PassiveController(arm, field, 2.0), period=1e-3)
     integ = RK4Integrator(arm, 1e-3)
     q, v = FIG7_Q0.copy(), FIG7_QDOT0.copy()
-    E = lambda q, v: arm.kinetic_energy(q, v) + field.U(arm, q)
+
+    def E(q, v):
+        return arm.kinetic_energy(q, v) + field.U(arm, q)
+
     e0, applied, worst = E(q, v), None, 0.0
     for k in range(500):
         out = s.command(k * 1e-3, q, v, applied)

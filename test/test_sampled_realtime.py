@@ -35,6 +35,8 @@ CASES = {
 @functools.lru_cache(maxsize=None)
 def fig(name, case, correction):
     """
+    Run 4 s of a scenario at 1 kHz under one of robot_sim's lockstep timings.
+
     4 s of the scenario at 1 kHz (Fig. 6: the push moved to t = 2 s), as robot_sim's lockstep with
     the case's timing runs it.
     """
@@ -120,6 +122,8 @@ NOT_MET = {
 @pytest.mark.parametrize('case', list(CASES))
 def test_delay_and_held_commands_keep_the_energy(case):
     """
+    Keep the energy under each of robot_sim's lockstep timings.
+
     Fig. 6 and Fig. 7 (4 s at 1 kHz) under each of robot_sim's lockstep timings: the energy the
     paper keeps constant stays within 1e-4 of its start value plus the push's work, before and
     after the push, except where NOT_MET says; and it never strays more than under plain hold in
@@ -143,6 +147,8 @@ K0 = 300  # the attack's sample
 
 def _loop(correct, steps=1500, attack=None, hidden_delay=0, sign=1.0):
     """
+    Run Fig. 6 at 1 kHz in lockstep under an attack on the messages.
+
     Fig. 6 at 1 kHz in lockstep; ``attack(k, t, q, v, effort)`` returns the messages the controller
     gets instead of the true state (the last answer is what the robot applies; none: it holds the
     last one). ``hidden_delay``: the robot applies each command that many samples late but reports
@@ -264,6 +270,8 @@ def test_a_miswired_actuator_trips_the_supervisor():
 
 def test_an_effort_that_echoes_the_command_blinds_the_account_but_is_no_worse_than_plain_hold():
     """
+    An effort that echoes the command blinds the account, no worse than plain hold.
+
     A robot that applies each command 3 samples late but reports it as applied at once (an effort
     interface that echoes the command): the account sees no error and the true energy drifts as
     under plain hold, never more (measured 6.4e-3 against 7.5e-3 over 4 s). The effort must be what
@@ -279,6 +287,8 @@ def test_an_effort_that_echoes_the_command_blinds_the_account_but_is_no_worse_th
 @pytest.mark.parametrize('late', [False, True], ids=['on time', 'late before each gap'])
 def test_what_a_gap_of_lost_states_may_hide_is_within_the_reported_uncertainty(late):
     """
+    What a gap of lost states may hide stays within the reported uncertainty.
+
     Fig. 6 at 1 kHz for 2 s in lockstep, every fifth state lost (the controller never sees it). The
     effort after the gap covers its last interval only; the first one held the gap's command (on
     time) or, late, the one before it. The true energy error, summed from what was applied (a

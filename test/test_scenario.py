@@ -90,7 +90,7 @@ def test_malformed_urdf_is_a_clear_error(tmp_path, capfd):
 
 
 def test_a_wildcard_section_applies_to_every_node_as_in_ros(tmp_path):
-    """'/**:' is how a ROS params file addresses every node (also namespaced ones): both nodes get it."""
+    """'/**:' is how a ROS params file addresses every node (namespaced ones too): both get it."""
     text = (
         ROOT / 'config' / 'fig6_lines.yaml'
     ).read_text() + '/**:\n  ros__parameters:\n    model:\n      link_masses: [2.0, 2.0]\n'

@@ -73,7 +73,7 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
     ]
     for batch in range(0, TRIALS, 2):
         running = []
-        for i, target, sig, delay in trials[batch : batch + 2]:
+        for i, target, sig, delay in trials[batch:][:2]:
             domain = (base + 1 + i) % 100 + 1  # own graph per trial
             sim, ctl = _node('robot_sim', mode, domain), _node('passive_controller', mode, domain)
             running.append((i, target, sig, delay, sim, ctl))

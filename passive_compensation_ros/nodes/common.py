@@ -46,7 +46,7 @@ class ConfigError(Exception):
 
 def make_executor(context=None):
     """
-    The one place the executor is chosen.
+    Make the executor (the one place it is chosen).
 
     EventsExecutor ran a two-node ping-pong ~7x faster than SingleThreadedExecutor here; set
     PCR_EXECUTOR=single to compare.
@@ -61,7 +61,7 @@ def make_executor(context=None):
 @contextlib.contextmanager
 def isolated_graph(domain_id: int):
     """
-    An rclpy context of its own on ``domain_id`` and its executor.
+    Yield an rclpy context of its own on ``domain_id`` and its executor.
 
     yields (context, executor, nodes): the nodes appended to the list are closed (a recorder
     finalises its file, also after an error), removed and destroyed on exit, then the context
@@ -224,7 +224,7 @@ def _range_problems(node, params) -> str | None:
 
 
 def check_declared_ranges(node) -> None:
-    """Every declared parameter within its constraints at start-up, else a ConfigError naming it."""
+    """Check every declared parameter against its constraints at start-up (a ConfigError)."""
     why = _range_problems(node, [node.get_parameter(n) for n in node._parameters])
     if why:
         raise ConfigError(why)
@@ -232,6 +232,8 @@ def check_declared_ranges(node) -> None:
 
 def guard_declared_ranges(node) -> None:
     """
+    Refuse every later set outside the declared constraints, with the reason.
+
     Refuse every later set outside the constraints, with the reason, before the node's own callback
     sees it: rclpy runs the last registered callback first, so call this after the node added its
     own.
@@ -245,19 +247,19 @@ def guard_declared_ranges(node) -> None:
 
 
 def enforce_declared_ranges(node) -> None:
-    """check_declared_ranges and guard_declared_ranges, for a node without a callback of its own."""
+    """Check and guard the declared ranges, for a node without a parameter callback of its own."""
     check_declared_ranges(node)
     guard_declared_ranges(node)
 
 
 def value(node, name: str):
-    """A parameter's value, arrays as lists."""
+    """Return a parameter's value, arrays as lists."""
     v = node.get_parameter(name).value
     return list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v
 
 
 def check_no_unknown_parameters(node) -> None:
-    """Rclpy silently ignores overrides for undeclared names; a typo in a YAML file should not be."""
+    """Refuse overrides of undeclared names (rclpy ignores them; a YAML typo should not be)."""
     overrides = getattr(node, '_parameter_overrides', {})
     unknown = sorted(n for n in overrides if not node.has_parameter(n))
     if unknown:
@@ -337,6 +339,8 @@ def finite_array(name: str, values, n: int) -> np.ndarray:
 
 def as_float64_array(x: np.ndarray) -> array:
     """
+    Return a float64 ndarray as the array.array('d') a float64[] field stores.
+
     A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
     not checked element by element, as a list is).
     """
@@ -351,12 +355,12 @@ ANSWERS = ';answers:'
 
 
 def command_label(joints) -> str:
-    """The label of a command up to the answered stamp (append str(stamp_ns))."""
+    """Return the label of a command up to the answered stamp (append str(stamp_ns))."""
     return 'joints:' + ','.join(joints) + ANSWERS
 
 
 def answered_stamp(msg) -> int | None:
-    """The stamp [ns] of the state a command answers, from its layout label; None if it says none."""
+    """Return the stamp [ns] of the state a command answers (from its label), or None."""
     dims = msg.layout.dim
     if not dims:
         return None
@@ -365,7 +369,7 @@ def answered_stamp(msg) -> int | None:
     if i < 0:
         return None
     try:
-        return int(label[i + len(ANSWERS) :])
+        return int(label[i:].removeprefix(ANSWERS))
     except ValueError:
         return None
 
@@ -382,6 +386,8 @@ def ns_to_stamp(ns: int, stamp) -> None:
 @contextlib.contextmanager
 def stop_signals():
     """
+    Stop on SIGINT and SIGTERM cleanly.
+
     SIGINT and SIGTERM only set a flag (the yielded list gets the signal's name) while the block
     runs: the loop that checks it ends, then everything is closed in order. rclpy's own handler
     shuts the context down from the signal, under callbacks still running: 'publisher's context is

@@ -41,7 +41,7 @@ _MSG_TYPE = re.compile(r'^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$')
 
 def message_class(type_name: str):
     """
-    The Python class of an installed ROS message type 'pkg/msg/Type'; LookupError otherwise.
+    Return the Python class of an installed ROS message type 'pkg/msg/Type' (LookupError if none).
 
     A recording's schema name decides nothing about what code runs: the name must be of ROS's form,
     and ``pkg`` an installed interface package (its share/pkg/msg/Type.msg exists where rosidl put
@@ -145,7 +145,8 @@ class McapRecorder(Node):
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
-                continue  # only subscribers so far (e.g. our own /clock clock): wait for a publisher
+                # only subscribers so far (e.g. our own /clock clock): wait for a publisher
+                continue
             type_name = types[topic][0]
             try:
                 cls = message_class(type_name)
@@ -209,7 +210,7 @@ class McapRecorder(Node):
 
     def _write_failed(self, exc: OSError):
         """
-        A full disk (or any write error).
+        Stop recording on a full disk (or any write error).
 
         stop recording, keep the process and the file, say which file, what was kept and
         how to make it complete.
@@ -227,7 +228,7 @@ class McapRecorder(Node):
         )
 
     def ready(self, topics) -> bool:
-        """True once each of ``topics`` is subscribed and matched with its publishers."""
+        """Tell whether each of ``topics`` is subscribed and matched with its publishers."""
         for t in topics:
             sub = self.subscribed.get(self.resolve_topic_name(t))
             if sub is None or sub.get_publisher_count() < 1:

@@ -37,7 +37,7 @@ MAX_BURST = 8
 
 
 def _offered_qos(metadata: dict) -> QoSProfile:
-    """The first recorded offer (reliability, durability, depth), or reliable/volatile/10."""
+    """Return the first recorded offer (reliability, durability, depth), else reliable/volatile."""
     qos = QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=10,
@@ -226,7 +226,7 @@ def main(args=None):
     argv = sys.argv[1:] if args is None else list(args)
     if '--recover' in argv:
         i = argv.index('--recover')
-        raise SystemExit(recover_main(argv[i + 1 :]))
+        raise SystemExit(recover_main(argv[i:][1:]))
     raise SystemExit(run(McapReplay, args))
 
 

@@ -51,7 +51,8 @@ ENERGY_FIELDS = (
     'potential',  # U
     'total',  # U_k + U
     'power',  # <tau | qdot> of the published command
-    'power_a',  # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
+    # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
+    'power_a',
     # mode): zero by eq. (12) (power continuity), up to rounding
     'beta0',  # beta_0(q), eq. (13) (inf where |w| < w_min)
     'beta',  # the beta in use
@@ -60,7 +61,7 @@ ENERGY_FIELDS = (
     'limited',  # 1 if the torque limit scaled the law's command
     'enabled',  # 1 if tau_a is on
     # discrete-time power continuity (energy_correction.*, passive_compensation_ros.sampled)
-    'energy_error',  # e: energy sampling has put in (> 0) or taken out of (< 0) the robot so far [J]
+    'energy_error',  # e: energy sampling put in (> 0) or took out of (< 0) the robot so far [J]
     'tank',  # max(0, -e): energy the loop lost that the correction may give back [J]
     'correction',  # lambda of tau + lambda g qdot [1/s]
     'steering',  # scale kept of tau_a by the steering bound (1 = all)
@@ -68,7 +69,7 @@ ENERGY_FIELDS = (
     'correcting',  # 1 if energy_correction.enabled
     # the real-time loop as the mode sees it (passive_compensation_ros.sampled)
     'fallback',  # 1 while the supervisor holds the plain law (the mode is off for now)
-    'delay',  # D: the longest age of an applied command seen [samples]; the plan removes 1/(D+1) of e
+    'delay',  # D: the longest age of an applied command seen [samples]; the plan removes e/(D+1)
     'hold',  # H: the most intervals a command was held after its first [samples]
     'skipped',  # 1 if the interval that ended at this sample was left out of e as implausible
     'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
@@ -335,7 +336,7 @@ class PassiveControllerNode(Node):
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:
         """
-        A new PassiveController from the current parameters overlaid with ``changes``.
+        Build a PassiveController from the current parameters overlaid with ``changes``.
 
         raises ValueError with a reason a person understands.
         """
@@ -417,6 +418,8 @@ class PassiveControllerNode(Node):
     # ------------------------------------------------------------------ the loop
     def _indices(self, names):
         """
+        Map a JointState's name list to the model's joints.
+
         Model-order indices of the model's joints in a JointState's name list (by name, not
         position).
         """
@@ -596,7 +599,7 @@ class PassiveControllerNode(Node):
 
 def _short(text: str, limit: int = 500) -> str:
     """
-    A log line stays a line.
+    Keep a log line a line.
 
     a refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
     """
@@ -606,7 +609,7 @@ def _short(text: str, limit: int = 500) -> str:
 
 
 def _take(values, idx) -> np.ndarray:
-    """A JointState array field in model order (idx None: it is already)."""
+    """Return a JointState array field in model order (idx None: it is already)."""
     return np.array(values, dtype=float) if idx is None else np.asarray(values, dtype=float)[idx]
 
 

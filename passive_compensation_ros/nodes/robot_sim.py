@@ -402,6 +402,8 @@ class RobotSim(Node):
 
     def _from_the_commander(self, answers) -> bool:
         """
+        Tell whether this command is an answer of the loop's controller.
+
         Is this command an answer of the loop's controller? Once the first good command carried the
         stamp of the state it answers (passive_controller does), only such answers count: in
         lockstep to the pending state, in realtime to a state published since the last one applied.
@@ -421,6 +423,8 @@ class RobotSim(Node):
 
     def _watch_commanders(self):
         """
+        Report more than one publisher on the command topic, by node and GID.
+
         More than one publisher on the command topic is worth saying (once per change), by node and
         GID.
         """
@@ -475,6 +479,8 @@ class RobotSim(Node):
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
         """
+        Start once the controller is matched both ways.
+
         Start once the controller is matched both ways (it hears the state, we hear it), so that no
         step runs before the loop can close: t = 0 is the first state the controller can answer.
         """

@@ -184,6 +184,8 @@ RUN_NODES = ('robot_sim', 'passive_controller')
 
 def _check_sections(config: str, params: dict) -> None:
     """
+    Refuse node sections of the file that the run does not start.
+
     Every node section of the file must be one the run starts ('/**' applies to all of them, as
     in ROS): a misspelled one would otherwise be ignored and the run use the defaults.
     """
@@ -201,11 +203,11 @@ def _check_sections(config: str, params: dict) -> None:
 
 
 class RunFailed(RuntimeError):
-    """The run could not go on (the sim's state went bad, the loop did not close); exit status 1."""
+    """The run could not go on (the sim's state went bad, the loop did not close): exit 1."""
 
 
 def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
-    """Spin until the sim's duration is reached (or a stop signal), with a progress line every 2 s."""
+    """Spin until the sim's duration is reached (or a stop signal); a progress line every 2 s."""
     last_report = t_wall
     total = sim.steps_total
     while not sim.finished.done() and not stop:
@@ -233,7 +235,7 @@ def _positive(text: str) -> float:
 
 
 def free_folder(path: str) -> str:
-    """``path`` if it holds no run yet, else the first of path-2, path-3, ... that does not exist."""
+    """Return ``path`` if it holds no run yet, else the first free one of path-2, path-3, ..."""
     if not os.path.exists(os.path.join(path, 'run.mcap')):
         return path
     i = 2
