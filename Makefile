@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test test-fast lint figures bench clean
+.PHONY: setup demo test test-fast lint docs figures bench clean
 
 setup: $(STAMP)
 
@@ -29,6 +29,10 @@ figures: setup
 	  $(VENV)/bin/run_scenario --force config/$$s.yaml || exit 1; \
 	  mkdir -p docs/$$s && cp runs/$$s/*.png runs/$$s/metrics.json docs/$$s/; \
 	done
+
+# The parameter reference, from the nodes' schema files.
+docs: setup
+	$(PY) -m passive_compensation_ros.parameter_schema > docs/parameters.md
 
 bench: setup
 	$(PY) -m passive_compensation_ros.bench

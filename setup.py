@@ -9,6 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    # The nodes' parameter schemas (parameter_schema.py reads them beside itself).
+    package_data={package_name: ['parameters/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
         (f'share/{package_name}', ['package.xml']),
@@ -19,8 +21,9 @@ setup(
     zip_safe=True,
     maintainer='passive_compensation_ros maintainers',
     maintainer_email='maintainers@passive-compensation-ros.invalid',
-    description='Passive compensation of nonlinear robot dynamics (Duindam et al. 2004) for ROS '
-    '2 Jazzy',
+    description=(
+        'Passive compensation of nonlinear robot dynamics (Duindam et al. 2004) for ROS 2 Jazzy'
+    ),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

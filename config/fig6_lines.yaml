@@ -1,5 +1,5 @@
 # Paper Fig. 6: straight tip lines through the origin (constant w = [1, -2]), push on joint 2 at t = 10 s.
-# The paper gives no numbers; these are ours (issue 5). q1 absolute, q2 relative; SI units.
+# The paper gives no numbers; these are ours. q1 absolute, q2 relative; SI units.
 # beta = 1.5 > sup_q beta_0 = 1.21 for this w on this arm (Theorem 2 needs beta > beta_0).
 robot_sim:
   ros__parameters:

@@ -28,9 +28,10 @@ def _rel_ptp(x):
 
 def tip_direction_deg(tip):
     """
-    atan2(y, x) modulo 180 deg.
+    Return the direction of the tip, atan2(y, x) modulo 180 deg.
 
-    a line through the origin has one direction whichever side the tip is.
+    atan2(y, x) modulo 180 deg: a line through the origin has one direction whichever side the tip
+    is.
     """
     d = np.degrees(np.mod(np.arctan2(tip[:, 1], tip[:, 0]), math.pi))
     # Unwrap across 0/180 so that a line near the x axis does not look like a 180 deg spread.
@@ -77,12 +78,12 @@ def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
 
 def energy_deviation(t, energy, external_work, pulses) -> dict:
     """
-    How far the energy the controller keeps (U_k, or U_k + U) strays from what it should be.
+    Measure how far the energy the controller keeps strays from what it should be.
 
-    its start value plus the work the environment did on the robot (``external_work``,
-    cumulative, one per sample: a push changes the energy, the controller must not). max |E -
-    E_0 - W_ext| / E_0: {'deviation'} without pushes, else {'deviation_before_push',
-    'deviation_after_push'}.
+    How far the energy the controller keeps (U_k, or U_k + U) strays from what it should be: its
+    start value plus the work the environment did on the robot (``external_work``, cumulative, one
+    per sample: a push changes the energy, the controller must not). max |E - E_0 - W_ext| / E_0:
+    {'deviation'} without pushes, else {'deviation_before_push', 'deviation_after_push'}.
     """
     stray = np.abs(energy - energy[0] - external_work) / abs(energy[0])
     if pulses:

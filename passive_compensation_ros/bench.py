@@ -1,8 +1,7 @@
 """
-Benchmarks (issue 7).
+Benchmarks: each figure a ratio against a baseline run side by side.
 
-every figure is a ratio against a baseline run side by side in the same process, so it means
-something on a noisy shared machine.
+The baseline runs in the same process, so a figure means something on a noisy shared machine.
 
   python -m passive_compensation_ros.bench [--only 1,2,3,4] [--steps N] [--realtime-seconds S]
 
@@ -210,9 +209,10 @@ def _loop_rate(
     kind: str, steps: int, recorder: bool, domain_id: int, controller: dict | None = None
 ) -> float:
     """
-    Lockstep steps per second.
+    Measure lockstep steps per second.
 
-    kind 'ceiling' (empty callbacks) or 'closed' (robot_sim + passive_controller).
+    Lockstep steps per second: kind 'ceiling' (empty callbacks) or 'closed' (robot_sim +
+    passive_controller).
     """
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
@@ -466,10 +466,10 @@ DELAY_CASES = (
 
 def bench_delays(duration: float = 20.0):
     """
-    Rows (case, scenario, metrics of the energy mode, of plain hold).
+    Run the delay and jitter cases of section 5 offline.
 
-    the offline lockstep loop, which equals robot_sim's lockstep with the same channel to
-    rounding (test_robot_sim).
+    Rows (case, scenario, metrics of the energy mode, of plain hold): the offline lockstep loop,
+    which equals robot_sim's lockstep with the same channel to rounding (test_robot_sim).
     """
     from .reference import scenario_sampled
 

@@ -42,8 +42,8 @@ class ControlTerms:
     w_norm        |w|
     switched_off  |w| < w_min: tau_a = 0 (footnote 1)
     limited       the torque limit acted
-    M, gw, g_qdot g(q), g w and g qdot, and qq = <qdot, qdot>, for reuse (energies, beta_0, the
-                  sampled mode)
+    M, gw, g_qdot g(q), g w and g qdot, and qq = <qdot, qdot>, for reuse (energies, beta_0,
+                  the sampled mode)
     q, qdot       the state the law was evaluated at
     """
 
@@ -242,9 +242,10 @@ class PassiveController:
 
     def metric_terms(self, q, qdot):
         """
-        (q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays.
+        Return the metric part of evaluate() alone.
 
-        the metric part of evaluate() alone.
+        (q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays: the metric part of
+        evaluate() alone.
         """
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
@@ -358,9 +359,10 @@ def _dot(a: list, b: list) -> float:
 
 def all_finite(values) -> bool:
     """
-    No NaN/inf among the floats (the sum is the cheap test.
+    Tell whether no NaN/inf is among the floats.
 
-    a sum that only overflows is told apart by the exact one).
+    No NaN/inf among the floats (the sum is the cheap test; a sum that only overflows is told apart
+    by the exact one).
     """
     return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 

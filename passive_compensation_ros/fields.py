@@ -155,10 +155,10 @@ class TaskSpaceQuadratic:
 
     def hessian(self, model, q):
         """
-        d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2.
+        Return d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2.
 
-        column k of the second term is (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time
-        variation along e_k.
+        d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2; column k of the second term is (dJ/dq^k)'
+        K e, and dJ/dq^k is the Jacobian time variation along e_k.
         """
         e = self.error(model, q)
         J = model.tip_jacobian(q)[: self.m]

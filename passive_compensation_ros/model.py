@@ -48,9 +48,10 @@ class TwoLinkParameters:
 
 def _owned(a: np.ndarray) -> np.ndarray:
     """
-    Pinocchio 4 returns results as new arrays.
+    Copy a result only if Pinocchio returned a view of Data.
 
-    older bindings may return views of Data. Copy only then.
+    Pinocchio 4 returns results as new arrays; older bindings may return views of Data. Copy only
+    then.
     """
     return a if a.flags.owndata else a.copy()
 
@@ -114,7 +115,7 @@ class RobotModel:
         """
         Return the controller's torque bound when none is given [N m].
 
-        the smallest effort limit of the URDF, else DEFAULT_TORQUE_LIMIT (the benchmark
+        The smallest effort limit of the URDF, else DEFAULT_TORQUE_LIMIT (the benchmark
         arm: about 4x the largest torque of the paper's scenarios at 1 kHz, 12 N m, and
         above plain hold's 44 N m at 100 Hz).
         """

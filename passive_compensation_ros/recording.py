@@ -50,10 +50,10 @@ INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 
 def share_directories():
     """
-    Where .msg files live.
+    Return where .msg files live.
 
-    a ROS install's AMENT_PREFIX_PATH, then this interpreter's prefix (the PyPI wheels install
-    share/<pkg>/msg/ there).
+    Where .msg files live: a ROS install's AMENT_PREFIX_PATH, then this interpreter's prefix (the
+    PyPI wheels install share/<pkg>/msg/ there).
     """
     dirs = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     dirs += [sys.prefix, os.path.join(sys.prefix, 'local')]
@@ -129,10 +129,11 @@ def qos_yaml(profiles) -> str:
 
 class _Sink:
     """
-    A file that hands every write to the OS at once (no user-space buffer).
+    A file that hands every write to the OS at once.
 
-    after a SIGKILL the file holds every record written so far. (mcap's Writer would wrap a raw
-    file in a BufferedWriter.)
+    A file that hands every write to the OS at once (no user-space buffer): after a SIGKILL the
+    file holds every record written so far. (mcap's Writer would wrap a raw file in a
+    BufferedWriter.)
     """
 
     def __init__(self, path: str):

@@ -1,8 +1,8 @@
 """
-Reading a recorded run back (ROS-free.
+Read a recorded run back (ROS-free).
 
-mcap + mcap_ros2): arrays of the state, commands and energy topics, the parameters each node ran
-with, and the models rebuilt from them.
+Reading a recorded run back (ROS-free: mcap + mcap_ros2): arrays of the state, commands and energy
+topics, the parameters each node ran with, and the models rebuilt from them.
 """
 
 from __future__ import annotations

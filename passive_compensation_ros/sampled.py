@@ -1,5 +1,5 @@
 """
-Keeping the energy promise between samples: a discrete-time power-continuous mode (issue 6).
+Keeping the energy promise between samples: a discrete-time power-continuous mode.
 
 The paper's guarantee, <tau_a | qdot> = 0 (eq. 12) and hence a constant U_k (or U_k + U with eq.
 14), is continuous-time. A sampled loop holds each command tau_k over [t_k, t_k+1) (zero-order
@@ -8,9 +8,8 @@ not.
 
 Under zero-order hold the energy the actuator exchanged with the robot over the interval is exactly
 
-    E_k = tau_k . (q_k+1 - q_k)                      (Stramigioli, Secchi, van der Schaft,
-    Fantuzzi,
-                                                      IEEE T-RO 21(4), 2005)
+    E_k = tau_k . (q_k+1 - q_k)              (Stramigioli, Secchi, van der Schaft, Fantuzzi,
+                                              IEEE T-RO 21(4), 2005)
 
 whatever the dynamics did inside it, and the continuous controller would have exchanged exactly
 
@@ -241,21 +240,24 @@ class SampledPassiveController:
     """
     PassiveController for a sampled loop with zero-order hold.
 
-    Parameters ---------- controller : the continuous law; may be replaced between samples (live
-    parameters). correct : False accounts e (it is still reported) but commands the plain law
-    (plain hold). max_speed_change : bound on |lambda| h (D + 1), in (0, 1]. midpoint : evaluate
-    the law at the predicted middle of the hold interval (with ``correct`` only:
-        plain hold stays the plain law at the sample).
-    max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g. the
-        controller was silent and the robot applied something else).
+    Parameters
+    ----------
+    controller : the continuous law; may be replaced between samples (live parameters).
+    correct : False accounts e (it is still reported) but commands the plain law (plain hold).
+    max_speed_change : bound on |lambda| h (D + 1), in (0, 1].
+    midpoint : evaluate the law at the predicted middle of the hold interval (with ``correct``
+        only: plain hold stays the plain law at the sample).
+    max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g.
+        the controller was silent and the robot applied something else).
     period : the sample period h [s] if known, so that the very first command is corrected too;
         None = learned from the stamps (the median of recent steps), from the second sample on.
-    hold_memory : how long [s] the longest command age seen is remembered (D). steering_tolerance :
-    with delay or held commands (D > 0), the steering is scaled so that (D + 1)
-        times its one-interval sampling work stays within this fraction of the kinetic energy.
+    hold_memory : how long [s] the longest command age seen is remembered (D).
+    steering_tolerance : with delay or held commands (D > 0), the steering is scaled so that
+        (D + 1) times its one-interval sampling work stays within this fraction of the kinetic
+        energy.
     assumed_delay : D where the reported efforts identify none of the commands [samples].
-    fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of the
-        largest energy seen.
+    fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of
+        the largest energy seen.
     resume_after : seconds without a trip before the mode resumes, with a new account.
 
     """
@@ -290,10 +292,10 @@ class SampledPassiveController:
 
     def configure(self, **settings) -> None:
         """
-        Set the mode's settings (live parameters.
+        Set the mode's settings (live parameters).
 
-        from the next sample on; the energy account goes on). Validates all of them before
-        changing any; a setting not given keeps its value.
+        Set the mode's settings (live parameters: from the next sample on; the energy account goes
+        on). Validates all of them before changing any; a setting not given keeps its value.
         """
         cur = {k: getattr(self, k, DEFAULTS[k]) for k in DEFAULTS}
         unknown = set(settings) - set(DEFAULTS)
@@ -426,7 +428,7 @@ class SampledPassiveController:
         """
         Plan the law and the correction for the interval the command will be held over.
 
-        it starts d h after the sample (d the median first-application age, at most D).
+        It starts d h after the sample (d the median first-application age, at most D).
         """
         prev = self._prev
         d = min(
@@ -461,7 +463,8 @@ class SampledPassiveController:
         """
         Add the interval that ended at t to e if the states explain it.
 
-        returns (accounted, why not).
+        Add the interval that ended at t to e if the states explain it; returns (accounted, why
+        not).
         """
         prev = self._prev
         if prev is None:
@@ -765,10 +768,10 @@ def _has_phi(ctrl: PassiveController) -> bool:
 
 def _phi(ctrl: PassiveController, q) -> float:
     """
-    Phi = U - V.
+    Return Phi = U - V.
 
-    minus the potential of the energy the continuous law exchanges (U of the field, V the
-    gravity the model compensates); zero for a pure curve field without gravity.
+    Phi = U - V: minus the potential of the energy the continuous law exchanges (U of the field, V
+    the gravity the model compensates); zero for a pure curve field without gravity.
     """
     if not _has_phi(ctrl):
         return 0.0

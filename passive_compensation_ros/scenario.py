@@ -1,8 +1,8 @@
 """
-Scenario files.
+Scenario files (ROS-free, PyYAML only).
 
-one YAML per scenario in the standard ``node_name: ros__parameters:`` form, usable as ``--ros-args
---params-file`` for each node. ROS-free (PyYAML only).
+Scenario files: one YAML per scenario in the standard ``node_name: ros__parameters:`` form, usable
+as ``--ros-args --params-file`` for each node. ROS-free (PyYAML only).
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def share_path(relative: str) -> str:
     """
     Return the path of a package file such as 'urdf/two_link.urdf'.
 
-    in the installed share directory (ROS install), else in the source tree (venv).
+    In the installed share directory (ROS install), else in the source tree (venv).
     """
     if os.path.isabs(relative):
         return relative
@@ -158,10 +158,10 @@ def pulses_from_params(p: dict, n: int):
 
 def pulse_steps(pulses, rate_hz: float):
     """
-    [(k0, k1, torque)].
+    Return the steps each disturbance pulse acts on, [(k0, k1, torque)].
 
-    a pulse acts on the steps k0 <= k < k1 whose start t_k = k / rate_hz lies in [start, start
-    + duration) (robot_sim's rule; 1e-6 of a step forgives rounding in the YAML).
+    [(k0, k1, torque)]: a pulse acts on the steps k0 <= k < k1 whose start t_k = k / rate_hz lies
+    in [start, start + duration) (robot_sim's rule; 1e-6 of a step forgives rounding in the YAML).
     """
     import numpy as np
 

@@ -1,8 +1,8 @@
 """
 Shared fixtures.
 
-DDS isolation: every test session gets its own domain id and localhost-only discovery, so runs on
-the same machine (or network) never see each other.
+DDS isolation: every test session gets its own domain id and localhost-only
+discovery, so runs on the same machine (or network) never see each other.
 """
 
 import os
@@ -23,7 +23,7 @@ if 'PCR_TEST_DOMAIN_ID' not in os.environ:
     )
 os.environ['ROS_DOMAIN_ID'] = os.environ['PCR_TEST_DOMAIN_ID']
 
-# The paper-reproduction scenarios (issue 5): q1 absolute, q2 relative, SI units.
+# The paper-reproduction scenarios: q1 absolute, q2 relative, SI units.
 FIG6_Q0 = np.array([-0.39082085365120567, 2.636232143305636])
 FIG6_QDOT0 = np.array([-0.26619171407038844, -1.9939784398750986])
 FIG7_Q0 = np.array([0.034321619544536386, 1.0121957614520958])
@@ -56,3 +56,13 @@ def fig6_recording(tmp_path_factory):
         quiet=True,
     )
     return out / 'run.mcap', metrics
+
+
+#: Fixtures that run the nodes: a test that uses one needs ROS, whatever its module.
+ROS_FIXTURES = {'fig6_recording'}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if ROS_FIXTURES & set(item.fixturenames):
+            item.add_marker(pytest.mark.ros)

@@ -52,11 +52,11 @@ def controllers():
 @pytest.mark.parametrize('name', list(controllers()))
 def test_power_continuity(name, rng):
     """
-    <tau_a | qdot> = 0 for every state (Theorem 2.
+    <tau_a | qdot> = 0 for every state (Theorem 2).
 
-    Remark 2: for any model). 1000 random states. tau_a . qdot is a sum of terms that cancel
-    exactly, so only rounding (~1e-16 of their size) remains; 1e-13 of the terms' size leaves
-    room for the few dozen operations that produce them.
+    <tau_a | qdot> = 0 for every state (Theorem 2; Remark 2: for any model). 1000 random states.
+    tau_a . qdot is a sum of terms that cancel exactly, so only rounding (~1e-16 of their size)
+    remains; 1e-13 of the terms' size leaves room for the few dozen operations that produce them.
     """
     ctrl = controllers()[name]
     n = ctrl.n
@@ -106,8 +106,8 @@ def test_beta0_matches_brute_force_and_known_supremum():
         assert ctrl.beta0(q) == pytest.approx(
             best, rel=1e-6
         )  # grid of 2e4 angles: error ~ (pi/2e4)^2
-    # M depends on q2 only, so sup over q2 is sup over Q; the issue quotes sup beta_0 ~ 1.21 for w
-    # = [1, -2].
+    # M depends on q2 only, so sup over q2 is sup over Q; the scenarios quote sup beta_0 ~ 1.21
+    # for w = [1, -2].
     sup = max(ctrl.beta0(np.array([0.0, x])) for x in np.linspace(-math.pi, math.pi, 3601))
     assert sup == pytest.approx(1.2118, abs=5e-4)
     assert ctrl.beta > sup
@@ -115,10 +115,11 @@ def test_beta0_matches_brute_force_and_known_supremum():
 
 def test_fused_law_equals_eqs_11_12_as_printed(rng):
     """
-    evaluate() builds tau_a from g nabla_w w, g w and g qdot (the fast path).
+    The fast law equals eqs. (11)-(12) as printed.
 
-    here eqs. (11)-(12) term by term with p and g p, as the paper prints them. Rounding: a few
-    ulps of the terms' sizes.
+    evaluate() builds tau_a from g nabla_w w, g w and g qdot (the fast path); here eqs. (11)-(12)
+    term by term with p and g p, as the paper prints them. Rounding: a few ulps of the terms'
+    sizes.
     """
     for name, ctrl in controllers().items():
         if ctrl.torque_limit is not None:

@@ -1,9 +1,9 @@
 """
-Faults of the running loop (issue 8).
+Faults of the running loop.
 
-the controller process dies and comes back; a lossy network drops a fifth of the states and of the
-commands. Whatever happens, the controller must not pump energy into the robot, and the recording
-keeps every state the sim published.
+The controller process dies and comes back; a lossy network drops a fifth of the states and of
+the commands. Whatever happens, the controller must not pump
+energy into the robot, and the recording keeps every state the sim published.
 """
 
 import os
@@ -24,6 +24,8 @@ from rclpy.parameter import Parameter
 from rosutil import add, ros_context, scenario_parameters, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+pytestmark = pytest.mark.ros
 
 RATE = 500.0
 FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
@@ -73,6 +75,8 @@ def _recorded_states(path, steps):
     return t, Q, V, effort
 
 
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_controller_killed_then_restarted(tmp_path):
     """
     Realtime at 500 Hz.
@@ -189,6 +193,8 @@ class LossyRelay(Node):
             pub.publish(msg)
 
 
+@pytest.mark.realtime
+@pytest.mark.slow
 @pytest.mark.parametrize('correction', [True, False], ids=['energy_mode', 'plain_hold'])
 def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     """
@@ -255,7 +261,7 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     assert sim.stats['steps'] == steps and sim.stats['timeouts'] <= 0.02 * steps
 
     # Energy exchanged over each step, exact under zero-order hold: tau . (q_k+1 - q_k) (the
-    # issue-6 account).
+    # interval account).
     dq = np.diff(Q, axis=0)
     w_ctl = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', effort[1:], dq))])
     k0, k1 = int(np.ceil(push[0] * RATE - 1e-6)), int(np.ceil((push[0] + push[1]) * RATE - 1e-6))

@@ -1,8 +1,8 @@
 """
 Curve fields.
 
-w, dU, the Hessian and nabla_w w are exact — checked against finite differences and against each
-other (the control path and the generic geometric path are different code).
+Curve fields: w, dU, the Hessian and nabla_w w are exact — checked against finite differences and
+against each other (the control path and the generic geometric path are different code).
 """
 
 import math

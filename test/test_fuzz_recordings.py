@@ -1,8 +1,8 @@
 """
 Damaged recordings (recording.Recording, runs.load, mcap_replay).
 
-whatever a file holds, reading it never crashes and never decides what code runs; what is readable
-is kept, the rest is reported.
+Damaged recordings (recording.Recording, runs.load, mcap_replay): whatever a file holds, reading it
+never crashes and never decides what code runs; what is readable is kept, the rest is reported.
 """
 
 import random
@@ -20,14 +20,15 @@ from rosutil import ros_context
 COPIES = 300
 
 
+@pytest.mark.slow
 def test_300_bit_flipped_copies_never_crash_a_reader(fig6_recording, tmp_path):
     """
-    Before.
+    300 bit-flipped copies never crash a reader.
 
-    92 of 300 copies ended in a traceback (ZstdError, OverflowError, MemoryError). Each copy
-    has one random bit flipped (seeded); reading it, resolving its types, decoding it for the
-    analysis and (every 10th) starting mcap_replay on it end in data or a one-line error,
-    nothing else.
+    Before: 92 of 300 copies ended in a traceback (ZstdError, OverflowError, MemoryError). Each
+    copy has one random bit flipped (seeded); reading it, resolving its types, decoding it for the
+    analysis and (every 10th) starting mcap_replay on it end in data or a one-line error, nothing
+    else.
     """
     good = fig6_recording[0].read_bytes()
     n_good = len(Recording(str(fig6_recording[0])).messages)

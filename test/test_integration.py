@@ -47,7 +47,7 @@ def test_zero_order_hold_work_is_tau_dot_dq(arm):
 
 
 def test_sampled_closed_loop_drift_is_first_order_in_the_period(arm):
-    """Zero-order hold breaks power continuity at O(h): 10x the rate, ~10x less drift (issue 5)."""
+    """Zero-order hold breaks power continuity at O(h): 10x the rate, ~10x less drift."""
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     drift = {}
     for rate in (100.0, 1000.0):
@@ -64,10 +64,11 @@ def test_bad_step():
 
 def test_rk4_step_is_the_textbook_scheme(rng):
     """
-    RK4Integrator combines the stages in Python floats (faster for small n).
+    The RK4 step is the textbook scheme.
 
-    the same scheme written with numpy vectors, as in a textbook, gives the same step to
-    rounding (also for 7 joints).
+    RK4Integrator combines the stages in Python floats (faster for small n); the same scheme
+    written with numpy vectors, as in a textbook, gives the same step to rounding (also for 7
+    joints).
     """
     for model in (RobotModel.two_link(), RobotModel.planar([0.4] * 7, [1.0] * 7)):
         fd, n, h = model.forward_dynamics, model.n, 1e-2

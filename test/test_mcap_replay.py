@@ -1,8 +1,8 @@
 """
 mcap_replay.
 
-a recording's joint_states replayed into a fresh controller give the recorded commands again
-(regression check); timing, clock, and damaged files.
+mcap_replay: a recording's joint_states replayed into a fresh controller give the recorded commands
+again (regression check); timing, clock, and damaged files.
 """
 
 import time
@@ -18,6 +18,8 @@ from rosgraph_msgs.msg import Clock
 from rosutil import add, Collector, ros_context, scenario_parameters, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+pytestmark = pytest.mark.ros
 
 
 def test_replayed_states_reproduce_the_recorded_commands(fig6_recording):

@@ -112,9 +112,9 @@ def test_christoffel_symbols_are_levi_civita(rng):
 
 def test_metric_compatibility_identity_5(rng):
     """
-    (5).
+    Identity (5): the Levi-Civita connection is compatible with the metric.
 
-    L_u <v, w> = <nabla_u v, w> + <v, nabla_u w> for coordinate-constant v, w, for which
+    (5): L_u <v, w> = <nabla_u v, w> + <v, nabla_u w> for coordinate-constant v, w, for which
     nabla_u v = Gamma(u, v); the left side is v' (D_u M) w. Exact algebra: 1e-12.
     """
     model = RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])

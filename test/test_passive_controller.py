@@ -1,8 +1,8 @@
 """
 passive_controller node.
 
-the Fig. 6 closed loop, live parameter changes through the parameter service (what `ros2 param set`
-calls), bad input, and the two nodes as separate processes.
+passive_controller node: the Fig. 6 closed loop, live parameter changes through the parameter
+service (what `ros2 param set` calls), bad input, and the two nodes as separate processes.
 """
 
 import math
@@ -24,6 +24,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+pytestmark = pytest.mark.ros
 
 F = {name: i for i, name in enumerate(ENERGY_FIELDS)}
 
@@ -56,6 +58,7 @@ def run_loop(scenario, sim_overrides=None, ctl_overrides=None, timeout=120):
     return sim, ctl, col
 
 
+@pytest.mark.slow
 def test_fig6_closed_loop_lockstep():
     sim, ctl, col = run_loop('fig6_lines')
     assert sim.k == 20000 and sim.stats['timeouts'] == 0
@@ -65,7 +68,7 @@ def test_fig6_closed_loop_lockstep():
     t, ek, kp = E[:, F['t']], E[:, F['kinetic']], E[:, F['kinetic_p']]
     before, after = (t < 10.0), (t > 10.1)
     # Kinetic energy constant on each side of the push. The sampled loop (zero-order hold at 1 kHz)
-    # breaks power continuity at first order in the period: ~1e-3 measured (issue 6); 5e-3 bounds
+    # breaks power continuity at first order in the period: ~1e-3 measured; 5e-3 bounds
     # it.
     assert np.ptp(ek[before]) / ek[0] < 5e-3
     assert np.ptp(ek[after]) / ek[after][0] < 5e-3
@@ -176,7 +179,11 @@ def test_live_parameter_changes_through_the_service():
             # Huge finite values used to be accepted and quietly switch the law off or refuse every
             # state.
             'beta_huge': (Parameter('beta', value=1e308), "'beta' must be > 0, <= 1e4"),
-            'w_min_huge': (Parameter('w_min', value=1e308), "'w_min' must be >= 0, <= 1e3"),
+            # Inclusive bounds are rclpy's FloatingPointRange too: it refuses first, in its words.
+            'w_min_huge': (
+                Parameter('w_min', value=1e308),
+                'Parameter w_min out of range Min: 0.0, Max: 1000.0',
+            ),
             'w_huge': (
                 Parameter('field.w', value=[1e154, 1e154]),
                 "'field.w' must be >= -1e3, <= 1e3",
@@ -188,7 +195,7 @@ def test_live_parameter_changes_through_the_service():
             'w_zero': (Parameter('field.w', value=[0.0, 0.0]), 'field.w must be nonzero'),
             'type': (
                 Parameter('field.type', value='spline'),
-                "field.type must be 'constant' or 'potential'",
+                "'field.type' must be 'constant' or 'potential'",
             ),
             'target': (Parameter('potential.target', value=[5.0, 0.0]), "out of the arm's reach"),
             'mu': (Parameter('potential.mu', value=-1.0), "'potential.mu' must be > 0"),
@@ -224,9 +231,9 @@ def test_live_parameter_changes_through_the_service():
                 Parameter('energy_correction.max_speed_change', value=1.5),
                 'must be > 0, <= 1',
             ),
-            'delay': (
+            'delay': (  # an inclusive range: rclpy's IntegerRange refuses it, in its words
                 Parameter('energy_correction.assumed_delay', value=-1),
-                'must be >= 0, <= 1000',
+                'out of range. Min: 0, Max: 1000',
             ),
             'fallback': (Parameter('energy_correction.fallback_error', value=0.0), 'must be > 0'),
             'period': (Parameter('energy_correction.period', value=-1.0), '>= 0'),
@@ -368,6 +375,7 @@ def test_no_state_means_no_command_and_one_report():
         assert spin_until(ex, lambda: len(src.commands) == 2 and not ctl.silent, 5)
 
 
+@pytest.mark.realtime
 def test_realtime_closed_loop():
     """robot_sim on its wall-clock timer (200 Hz) with the controller: the loop closes."""
     with ros_context() as (ctx, ex, nodes):
@@ -392,7 +400,7 @@ def test_bad_start_parameters_name_the_parameter(tmp_path):
         for overrides, msg in [
             ([Parameter('beta', value=-1.0)], "'beta' must be > 0"),
             ([Parameter('field.w', value=[1.0])], 'field.w has 1 entries but the model has 2'),
-            ([Parameter('field.type', value='x')], 'field.type must be'),
+            ([Parameter('field.type', value='x')], "'field.type' must be"),
             ([Parameter('joints', value=['joint1', 'wrist'])], "'joints'"),
             ([Parameter('beta', value=[1.0])], "'beta' must be of type double"),
             ([Parameter('fiel.w', value=[1.0, 2.0])], 'unknown parameter.*fiel.w'),
@@ -556,10 +564,10 @@ class WrappingSim(Node):
 
 def test_a_wrapped_state_is_left_out_of_the_account_and_said_on_the_energy_topic():
     """
-    Before.
+    A wrapped state is left out of the account and said on the energy topic.
 
-    one state with q1 + 2 pi took the arm 0.64 -> 20 J through the realtime sim. Now the two
-    intervals it spoils are reported (skipped = 1 on the energy topic) and not accounted; the
+    Before: one state with q1 + 2 pi took the arm 0.64 -> 20 J through the realtime sim. Now the
+    two intervals it spoils are reported (skipped = 1 on the energy topic) and not accounted; the
     true energy stays within the mode's usual 1e-7 (measured 2e-9 without the wrap).
     """
     with ros_context() as (ctx, ex, nodes):
@@ -594,11 +602,11 @@ def test_a_wrapped_state_is_left_out_of_the_account_and_said_on_the_energy_topic
 
 def test_the_torque_is_bounded_by_default():
     """
-    Before.
+    The torque is bounded by default.
 
-    no bound by default, and a state with qdot = 1e5 gave a command of 9.7e8 N m. Now the
-    model's bound applies unless torque_limit is set: the built-in arm's stated 50 N m (its
-    URDF says the same), the smallest effort limit of another URDF.
+    Before: no bound by default, and a state with qdot = 1e5 gave a command of 9.7e8 N m. Now the
+    model's bound applies unless torque_limit is set: the built-in arm's stated 50 N m (its URDF
+    says the same), the smallest effort limit of another URDF.
     """
     with ros_context() as (ctx, ex, nodes):
         ctl = PassiveControllerNode(context=ctx)
@@ -620,10 +628,10 @@ def test_the_torque_is_bounded_by_default():
 
 def test_the_energy_topic_follows_the_node_name():
     """
-    The contract's `passive_controller/energy` is the node's ~/energy.
+    The energy topic follows the node name.
 
-    renamed (-r __node:=arm_ctl) or namespaced, it moves with the node (before: always
-    /passive_controller/energy).
+    The contract's `passive_controller/energy` is the node's ~/energy: renamed (-r __node:=arm_ctl)
+    or namespaced, it moves with the node (before: always /passive_controller/energy).
     """
     with ros_context() as (ctx, ex, nodes):
         plain = PassiveControllerNode(context=ctx)

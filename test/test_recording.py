@@ -1,8 +1,8 @@
 """
 MCAP recording.
 
-what rosbag2 Jazzy writes and reads, checked with two independent readers (mcap + mcap_ros2, and
-rosbags' rosbag2 reader), and kill-safety of the recorder.
+MCAP recording: what rosbag2 Jazzy writes and reads, checked with two independent readers (mcap +
+mcap_ros2, and rosbags' rosbag2 reader), and kill-safety of the recorder.
 """
 
 import os
@@ -149,6 +149,7 @@ def test_recording_reads_back_with_mcap_ros2_and_rosbags(fig6_recording):
     assert metrics['samples'] == 501
 
 
+@pytest.mark.ros
 def test_unwritable_path_is_a_clear_error_at_start_up():
     with ros_context() as (ctx, ex, nodes):
         with pytest.raises(ConfigError, match='cannot write MCAP file'):
@@ -184,13 +185,14 @@ class Flood(Node):
             self.pub.publish(m)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('sig', [signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
 def test_recorder_survives_kill(sig, tmp_path):
     """
-    SIGKILL.
+    The recording survives SIGKILL, SIGINT and SIGTERM.
 
-    every completed chunk reads back, in order, nothing invented. SIGINT, SIGTERM: a complete
-    file (summary, statistics).
+    SIGKILL: every completed chunk reads back, in order, nothing invented. SIGINT, SIGTERM: a
+    complete file (summary, statistics).
     """
     path = tmp_path / 'kill.mcap'
     rec = subprocess.Popen(
@@ -253,11 +255,12 @@ def test_recorder_survives_kill(sig, tmp_path):
             assert bag.message_count == len(k)
 
 
+@pytest.mark.ros
 def test_a_full_disk_stops_the_recording_says_so_and_leaves_a_recoverable_file(tmp_path):
     """
-    Before.
+    A full disk stops the recording, says so and leaves a recoverable file.
 
-    the recorder died with '[FATAL] ... [Errno 28] No space left on device' and two chained
+    Before: the recorder died with '[FATAL] ... [Errno 28] No space left on device' and two chained
     tracebacks naming neither the file nor what was kept. The disk here is full after 64 KiB.
     """
     import errno
@@ -307,11 +310,13 @@ def JointState_position0(data: bytes) -> int:
     return int(deserialize_message(data, JointState).position[0])
 
 
+@pytest.mark.ros
 def test_the_recorder_without_a_path_writes_under_runs(tmp_path, monkeypatch):
     """
-    Before.
+    The recorder without a path writes under runs/.
 
-    ./run.mcap in whatever folder it was started in (the repository root, not ignored by git).
+    Before: ./run.mcap in whatever folder it was started in (the repository root, not ignored by
+    git).
     """
     monkeypatch.chdir(tmp_path)
     with ros_context() as (ctx, ex, nodes):
@@ -325,12 +330,13 @@ def test_the_recorder_without_a_path_writes_under_runs(tmp_path, monkeypatch):
         assert other.bag.path != rec.bag.path
 
 
+@pytest.mark.ros
 def test_an_empty_list_on_the_command_line_empties_an_array_parameter(tmp_path):
     """
-    `-p record_parameters_of:=[]` arrives untyped.
+    An empty list on the command line empties an array parameter.
 
-    it used to crash the recorder at start-up (ParameterUninitializedException, a traceback);
-    it is the empty list.
+    `-p record_parameters_of:=[]` arrives untyped: it used to crash the recorder at start-up
+    (ParameterUninitializedException, a traceback); it is the empty list.
     """
     with ros_context() as (ctx, ex, nodes):
         rec = McapRecorder(

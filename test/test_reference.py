@@ -83,6 +83,8 @@ def test_fig8_reference():
 @pytest.mark.parametrize(
     'name, duration', [('fig6_lines', 9.9), ('fig7_potential', 5.0), ('fig8_mismatch', 5.0)]
 )
+@pytest.mark.ros
+@pytest.mark.slow
 def test_sampled_ros_loop_converges_to_the_reference(name, duration, tmp_path):
     """
     Plain zero-order hold breaks power continuity at first order in the period.

@@ -19,6 +19,8 @@ from rosutil import add, Collector, realtime_fig6, ros_context, scenario_paramet
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+pytestmark = pytest.mark.ros
+
 TIMING = {'command_delay': 2, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 7}
 
 
@@ -168,10 +170,10 @@ class Rogue(Node):
 )
 def test_a_second_commander_never_reaches_the_plant(data):
     """
-    Before.
+    A second commander never reaches the plant.
 
-    in lockstep every rogue message stepped the sim (a plausible torque applied on 1 567 of 8
-    000 steps, silently); a malformed one was a zero-torque step. passive_controller's commands
+    Before: in lockstep every rogue message stepped the sim (a plausible torque applied on 1 567 of
+    8 000 steps, silently); a malformed one was a zero-torque step. passive_controller's commands
     name the state they answer, so the sim applies only those: the run is the offline loop to
     rounding, as without the rogue, and the rogue's messages are counted and reported.
     """
@@ -233,6 +235,7 @@ def test_lockstep_timeout_steps_with_zero_torque():
     np.testing.assert_array_equal(sim.applied, 0.0)
 
 
+@pytest.mark.realtime
 def test_realtime_mode_runs_on_the_wall_clock_and_zeroes_stale_commands():
     with ros_context() as (ctx, ex, nodes):
         sim = RobotSim(
@@ -299,10 +302,10 @@ def test_disturbance_topic_acts_for_a_bounded_time():
 @pytest.mark.parametrize('torque', [[1e9, 0.0], [0.0, -1e300], [1001.0, 0.0]])
 def test_a_disturbance_beyond_max_disturbance_is_refused(torque):
     """
-    Before.
+    A disturbance beyond max_disturbance is refused.
 
-    one 1e9 N m message made the state NaN for good. max_disturbance defaults to max_command
-    (1000 N m): refused, counted, and the run goes on at rest.
+    Before: one 1e9 N m message made the state NaN for good. max_disturbance defaults to
+    max_command (1000 N m): refused, counted, and the run goes on at rest.
     """
     sim, states = _pushed(torque)
     assert sim.failed is None and sim.stats['disturbances_refused'] == 1 and sim.k == 100
@@ -311,10 +314,11 @@ def test_a_disturbance_beyond_max_disturbance_is_refused(torque):
 
 def test_a_state_that_goes_non_finite_stops_the_sim_and_says_why():
     """
-    If the sim's own state is not finite after a step (here.
+    A state that goes non-finite stops the sim, and it says why.
 
-    a 1e300 N m push the user allowed), it stops stepping, publishes nothing more, and the run
-    ends as failed (the console script exits 1).
+    If the sim's own state is not finite after a step (here: a 1e300 N m push the user allowed), it
+    stops stepping, publishes nothing more, and the run ends as failed (the console script exits
+    1).
     """
     sim, states = _pushed([1e300, 1e300], max_disturbance=1e301)
     assert sim.failed and 'non-finite' in sim.failed and sim.finished.result() is False
@@ -364,6 +368,7 @@ def test_bad_start_parameters_name_the_parameter():
                 RobotSim(context=ctx, parameter_overrides=overrides)
 
 
+@pytest.mark.realtime
 def test_a_second_commander_is_ignored_in_realtime():
     """Before: in realtime a plausible rogue torque was applied on 1 061 steps, silently."""
     with ros_context() as (ctx, ex, nodes):

@@ -1,5 +1,5 @@
 """
-The discrete-time power-continuous mode (passive_compensation_ros.sampled, issue 6).
+The discrete-time power-continuous mode (passive_compensation_ros.sampled).
 
 The targets run the sampled loop offline (reference.scenario_sampled): the same RK4, law and
 zero-order hold as the lockstep ROS loop, which equals it to 1e-12 (test_robot_sim,
@@ -36,10 +36,10 @@ def sampled(name, rate, correction):
 # ---------------------------------------------------------------------- the energy account
 def test_interval_energy_is_exact_under_zero_order_hold(arm, rng):
     """
-    E_k = tau .
+    The interval energy is exact under zero-order hold.
 
-    (q_k+1 - q_k) is the energy a held torque puts in, whatever the dynamics did: the plant's
-    kinetic energy changes by exactly that (RK4 with 50 substeps: ~1e-13).
+    E_k = tau . (q_k+1 - q_k) is the energy a held torque puts in, whatever the dynamics did: the
+    plant's kinetic energy changes by exactly that (RK4 with 50 substeps: ~1e-13).
     """
     integ = RK4Integrator(arm, 1e-2, substeps=50)
     for _ in range(20):
@@ -51,10 +51,10 @@ def test_interval_energy_is_exact_under_zero_order_hold(arm, rng):
 
 def test_energy_error_accounts_what_the_plant_received(arm):
     """
-    E is the plant's energy change beyond the continuous law's, measured.
+    The energy error accounts what the plant received.
 
-    for a constant field (and the plant = the model) U_k(t_k) - U_k(0) = e_k at every sample,
-    with or without correction.
+    e is the plant's energy change beyond the continuous law's, measured: for a constant field (and
+    the plant = the model) U_k(t_k) - U_k(0) = e_k at every sample, with or without correction.
     """
     for correct in (False, True):
         s = SampledPassiveController(
@@ -95,9 +95,10 @@ def test_the_correction_is_along_qdot_bounded_and_defers_at_rest(arm):
 
 def test_the_plan_never_gives_back_more_than_was_lost(arm):
     """
-    With e < 0 (the loop lost energy), the interval is planned to end at e <= 0, never above.
+    The plan never gives back more than was lost.
 
-    the measured e after it is at most the one-step prediction error (~1e-9 J here).
+    With e < 0 (the loop lost energy), the interval is planned to end at e <= 0, never above: the
+    measured e after it is at most the one-step prediction error (~1e-9 J here).
     """
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     integ = RK4Integrator(arm, 1e-3)
@@ -133,11 +134,11 @@ def test_bad_applied_torque_is_refused(arm):
 
 def test_lost_commands_are_accounted_with_the_torque_applied(arm):
     """
-    A robot that held something else (a lost command.
+    Lost commands are accounted with the torque applied.
 
-    zero torque on every 5th step) still ends with the continuous law's energy when the
-    accounting uses the applied torque (effort); with the controller's own commands instead it
-    cannot see the error.
+    A robot that held something else (a lost command: zero torque on every 5th step) still ends
+    with the continuous law's energy when the accounting uses the applied torque (effort); with the
+    controller's own commands instead it cannot see the error.
     """
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     drift = {}
@@ -162,11 +163,12 @@ def test_lost_commands_are_accounted_with_the_torque_applied(arm):
 @pytest.mark.parametrize('field_name', ['constant', 'potential'])
 def test_the_held_torque_is_the_interval_average_of_the_law(arm, field_name):
     """
-    Zero-order hold applies one torque over [t, t + h].
+    The held torque is the interval average of the law.
 
-    the continuous law would have applied tau(t') along the way. The law at the sample is off
-    its interval average by O(h); at the predicted midpoint (the mode's default) by O(h^2):
-    halving h divides the error by ~2 and ~4 (measured 2.0 and 4.0).
+    Zero-order hold applies one torque over [t, t + h]; the continuous law would have applied
+    tau(t') along the way. The law at the sample is off its interval average by O(h); at the
+    predicted midpoint (the mode's default) by O(h^2): halving h divides the error by ~2 and ~4
+    (measured 2.0 and 4.0).
     """
     if field_name == 'constant':
         field, beta, q0, v0 = ConstantField([1.0, -2.0]), 1.5, FIG6_Q0, FIG6_QDOT0
@@ -277,6 +279,7 @@ def test_potential_field_energy_is_kept_from_the_first_sample():
 
 
 # ---------------------------------------------------------------------- through the ROS loop
+@pytest.mark.ros
 def test_ros_loop_keeps_the_energy_and_reports_the_account(tmp_path):
     """
     run_scenario (lockstep, the mode on by default).

@@ -1,9 +1,10 @@
 """
-The energy mode in a real-time loop (passive_compensation_ros.sampled, 'Real-time loops').
+The energy mode in a real-time loop.
 
-commands applied late or held, a supervisor that falls back to plain hold, and an account no single
-message can poison. The loops run offline with robot_sim's own CommandChannel (test_robot_sim
-checks that the lockstep node equals them).
+The energy mode in a real-time loop (passive_compensation_ros.sampled, 'Real-time loops'): commands
+applied late or held, a supervisor that falls back to plain hold, and an account no single message
+can poison. The loops run offline with robot_sim's own CommandChannel (test_robot_sim checks that
+the lockstep node equals them).
 """
 
 import functools
@@ -54,12 +55,12 @@ def fig(name, case, correction):
 @pytest.mark.parametrize('D', [1, 2, 5, 20])
 def test_removing_one_over_d_plus_one_of_e_is_stable_for_any_hold_up_to_d(D):
     """
-    e_k+1 = e_k - K e_k-a_k.
+    Removing 1/(D + 1) of e per sample is stable for any hold up to D.
 
-    the error each command corrects reaches the robot a_k <= D samples late (held commands: a_k
-    grows by one per tick). With K (D + 1) = 1 < 3/2 + 1/(2(D + 1)) it decays for any such
-    delay sequence; the deadbeat K = 1 does not (a fixed delay of 2: a root of z^3 - z^2 + 1 =
-    0 has |z| = 1.15).
+    e_k+1 = e_k - K e_k-a_k: the error each command corrects reaches the robot a_k <= D samples
+    late (held commands: a_k grows by one per tick). With K (D + 1) = 1 < 3/2 + 1/(2(D + 1)) it
+    decays for any such delay sequence; the deadbeat K = 1 does not (a fixed delay of 2: a root of
+    z^3 - z^2 + 1 = 0 has |z| = 1.15).
     """
     rng = np.random.default_rng(D)
 
@@ -219,12 +220,13 @@ def _clean(correct):
 @pytest.mark.parametrize('attack', list(ATTACKS))
 def test_no_single_message_poisons_the_account(attack):
     """
-    Each message, sent once (or a persistent offset from then on) at t = 0.3 s.
+    No single message poisons the account.
 
-    the true kinetic energy moves from the unattacked run's by no more than plain hold's does
-    under the same message, plus 1e-7 e0 (a left-out interval's own sampling error stays
-    uncorrected: ~1e-9 e0 measured), and no command is non-finite. Before: e = +1e10 J (braked
-    to rest), 770 J, 7.2 J, a NaN command.
+    Each message, sent once (or a persistent offset from then on) at t = 0.3 s: the true kinetic
+    energy moves from the unattacked run's by no more than plain hold's does under the same
+    message, plus 1e-7 e0 (a left-out interval's own sampling error stays uncorrected: ~1e-9 e0
+    measured), and no command is non-finite. Before: e = +1e10 J (braked to rest), 770 J, 7.2 J, a
+    NaN command.
     """
     ek_mode, s, _, _ = _loop(True, attack=ATTACKS[attack])
     ek_plain = _loop(False, attack=ATTACKS[attack])[0]
@@ -250,13 +252,13 @@ def test_a_non_finite_account_is_reported_as_internal_and_falls_back(arm):
 
 def test_a_miswired_actuator_trips_the_supervisor():
     """
-    A robot that applies (and reports) every torque with the wrong sign.
+    A miswired actuator trips the supervisor.
 
-    each correction adds to e instead of removing it. The supervisor falls back to plain hold
-    once |e| passes fallback_error (1 %) of the energy and grew, says so, resumes after
-    resume_after and trips again, each wait twice the last: what the mode puts in beyond plain
-    hold is about fallback_error per trip (measured 1.1 %: the trip comes one sample after |e|
-    crosses it).
+    A robot that applies (and reports) every torque with the wrong sign: each correction adds to e
+    instead of removing it. The supervisor falls back to plain hold once |e| passes fallback_error
+    (1 %) of the energy and grew, says so, resumes after resume_after and trips again, each wait
+    twice the last: what the mode puts in beyond plain hold is about fallback_error per trip
+    (measured 1.1 %: the trip comes one sample after |e| crosses it).
     """
     ek, s, _, events = _loop(True, steps=8000, sign=-1.0)
     ek_plain = _loop(False, steps=8000, sign=-1.0)[0]

@@ -37,6 +37,7 @@ def test_bad_scenario_files(tmp_path, capfd, text, reason):
     assert err.startswith('[ERROR]') and reason.split("'")[0] in err and 'Traceback' not in err
 
 
+@pytest.mark.ros
 def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
     base = (ROOT / 'config' / 'fig6_lines.yaml').read_text()
     for bad, reason in [
@@ -71,6 +72,7 @@ def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
         assert reason in err and 'Traceback' not in err, err
 
 
+@pytest.mark.ros
 def test_malformed_urdf_is_a_clear_error(tmp_path, capfd):
     urdf = tmp_path / 'bad.urdf'
     urdf.write_text("<robot name='x'><link name='a'></robot")
@@ -125,12 +127,13 @@ def test_command_line_values_are_checked_as_themselves(tmp_path, capsys, args, r
     assert exc.value.code == 2 and reason in capsys.readouterr().err
 
 
+@pytest.mark.ros
 def test_a_second_run_does_not_overwrite_the_first(tmp_path, capfd):
     """
-    Before.
+    A second run does not overwrite the first.
 
-    a second run replaced runs/<scenario>/ without a word. Now it goes to <folder>-2 and says
-    so; --force overwrites.
+    Before: a second run replaced runs/<scenario>/ without a word. Now it goes to <folder>-2 and
+    says so; --force overwrites.
     """
     cfg, out = str(ROOT / 'config' / 'fig6_lines.yaml'), tmp_path / 'fig6'
     base = [cfg, '--out', str(out), '--duration', '0.05', '--no-figures']

@@ -1,8 +1,8 @@
 """
 A clean stop.
 
-SIGINT (Ctrl-C) or SIGTERM at any moment of either node, in either mode, ends the process with
-status 0, no FATAL line and no traceback.
+A clean stop: SIGINT (Ctrl-C) or SIGTERM at any moment of either node, in either mode, ends the
+process with status 0, no FATAL line and no traceback.
 """
 
 import os
@@ -14,6 +14,8 @@ import time
 
 from conftest import ROOT
 import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
 TRIALS = 20  # per mode: each a fresh pair of processes, one of them signalled
@@ -107,11 +109,12 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
 
 def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
     """
-    SIGTERM or SIGINT to run_scenario at 10 random moments of its loop.
+    run_scenario stopped at random moments leaves complete files.
 
-    each time it exits 0 without a traceback and leaves an MCAP file that the official reader
-    opens whole (summary and end magic) and rosbags reads. Before: SIGTERM left "File end magic
-    is invalid"; SIGINT a traceback and -2.
+    SIGTERM or SIGINT to run_scenario at 10 random moments of its loop: each time it exits 0
+    without a traceback and leaves an MCAP file that the official reader opens whole (summary and
+    end magic) and rosbags reads. Before: SIGTERM left "File end magic is invalid"; SIGINT a
+    traceback and -2.
     """
     from mcap.reader import make_reader
 

@@ -1,9 +1,9 @@
 """
 What the node shells share.
 
-parameter declaration, the robot model from parameters, the executor, QoS, message checks, and the
-console-script runner. Everything here translates between ROS and the ROS-free core; no control
-math.
+Parameter declaration, the robot model from parameters, the executor,
+QoS, message checks, and the console-script runner. Everything here translates between ROS and the
+ROS-free core; no control math.
 """
 
 from __future__ import annotations
@@ -19,14 +19,19 @@ import signal
 import sys
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 import rclpy
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .. import scenario
+from .. import parameter_schema, scenario
 from ..model import RobotModel
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
@@ -63,7 +68,7 @@ def isolated_graph(domain_id: int):
     """
     Yield an rclpy context of its own on ``domain_id`` and its executor.
 
-    yields (context, executor, nodes): the nodes appended to the list are closed (a recorder
+    Yields (context, executor, nodes): the nodes appended to the list are closed (a recorder
     finalises its file, also after an error), removed and destroyed on exit, then the context
     is shut down.
     """
@@ -86,11 +91,12 @@ def isolated_graph(domain_id: int):
 
 def freeze_heap() -> None:
     """
-    Everything built before a loop (modules, models, nodes) outlives it.
+    Move everything built so far out of the garbage collector's view.
 
-    move it out of the garbage collector's view, so that a full collection during the loop
-    scans only what the loop allocates (~7 ms for the ~34 000 objects of a node process here
-    otherwise: the latency tail of a 1 kHz loop).
+    Everything built before a loop (modules, models, nodes) outlives it: move it out of the garbage
+    collector's view, so that a full collection during the loop scans only what the loop allocates
+    (~7 ms for the ~34 000 objects of a node process here otherwise: the latency tail of a 1 kHz
+    loop).
     """
     gc.collect()
     gc.freeze()
@@ -124,12 +130,14 @@ def declare(
     read_only: bool = False,
     constraints: str = '',
     array_of=None,
+    value_range=None,
 ):
     """
     Declare a statically typed parameter.
 
     An integer in YAML where a double is expected (``beta: 2``, ``w: [1, -2]``) is accepted as
     the double it means; any other type mismatch is a ConfigError that names the parameter.
+    ``value_range`` (low, high), inclusive, becomes rclpy's FloatingPointRange or IntegerRange.
     """
     if array_of is not None:
         ptype = {float: Parameter.Type.DOUBLE_ARRAY, str: Parameter.Type.STRING_ARRAY}[array_of]
@@ -138,7 +146,9 @@ def declare(
     desc = ParameterDescriptor(
         description=description, read_only=read_only, additional_constraints=constraints
     )
-    overrides = getattr(node, '_parameter_overrides', {})
+    if value_range is not None:
+        _set_range(desc, ptype, *value_range)
+    overrides = node._parameter_overrides
     ov = overrides.get(name)
     if ov is not None:
         if ptype == Parameter.Type.DOUBLE and ov.type_ == Parameter.Type.INTEGER:
@@ -154,29 +164,16 @@ def declare(
         or (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, 'tolist'))
         and len(ov.value) == 0
     )
-    if array_of is not None and empty_override:
-        overrides[name] = Parameter(name, value=[])
+    empty = array_of is not None and (empty_override or (ov is None and not default))
     try:
-        if array_of is not None and (not default or empty_override):
-            # rclpy cannot hold a typed empty array ([] is a BYTE_ARRAY) and a type-only
-            # declaration stays uninitialized, which breaks the get_parameters service (`ros2 param
-            # dump`). So an empty-by-default array is dynamically typed, and value() checks its
-            # element type.
-            desc.dynamic_typing = True
-            node.declare_parameter(name, [], desc)
-            v = node.get_parameter(name).value
-            if (
-                v is not None
-                and len(v)
-                and not all(
-                    isinstance(x, (int, float) if array_of is float else str)
-                    and not isinstance(x, bool)
-                    for x in v
-                )
-            ):
-                raise ConfigError(
-                    f"parameter '{name}' must be a list of {array_of.__name__}, got {list(v)!r}"
-                )
+        if empty:
+            # rclpy infers [] as a byte array (`ros2 param get` says "Byte values are: []") and
+            # its API declares no typed empty value: declare the type, then give it the value.
+            overrides.pop(name, None)
+            node.declare_parameter(name, ptype, desc)
+            node._parameters[name] = Parameter(name, ptype, [])
+        elif name in overrides:
+            node.declare_parameter(name, ptype, desc)  # the override's value, of this type
         else:
             node.declare_parameter(name, default, desc)
     except InvalidParameterTypeException:
@@ -186,6 +183,40 @@ def declare(
             f'{got.type_.name.lower() if got is not None else "?"} '
             f'{got.value if got is not None else ""!r}'
         ) from None
+    except InvalidParameterValueException:
+        got = overrides.get(name)
+        raise ConfigError(
+            f"parameter '{name}' must be {constraints}, got {got.value if got else default!r}"
+        ) from None
+
+
+def _set_range(desc, ptype, low: float, high: float) -> None:
+    if ptype == Parameter.Type.DOUBLE:
+        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    elif ptype == Parameter.Type.INTEGER:
+        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+
+
+def declare_from_schema(node, schema: str) -> None:
+    """
+    Declare every parameter of a node's schema (parameter_schema), in its order.
+
+    The schema's validators are then what check_declared_ranges and guard_declared_ranges
+    enforce; ``schema`` names the file set, not the node (a node may be renamed).
+    """
+    specs = parameter_schema.node_schema(schema)
+    node.parameter_schema = specs
+    for spec in specs.values():
+        declare(
+            node,
+            spec.name,
+            spec.default,
+            spec.description,
+            read_only=spec.read_only,
+            constraints=spec.constraints,
+            array_of=spec.element_type if spec.is_array else None,
+            value_range=spec.inclusive_range,
+        )
 
 
 _BOUND = re.compile(r'^(>=|<=|>|<)\s*([-+]?[0-9.]+(?:e[-+]?[0-9]+)?)$')
@@ -194,10 +225,11 @@ _OPS = {'>': operator.gt, '>=': operator.ge, '<': operator.lt, '<=': operator.le
 
 def range_problem(name: str, constraints: str, v) -> str | None:
     """
-    Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1'.
+    Say why ``v`` is outside ``constraints``, or return None.
 
-    the text declared with the parameter, so what `ros2 param describe` shows is what is
-    enforced), or None. Numbers must be finite; for an array every element is checked.
+    Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1': the text declared with the parameter,
+    so what `ros2 param describe` shows is what is enforced), or None. Numbers must be finite; for
+    an array every element is checked.
     """
     items = [v] if isinstance(v, (str, bytes)) or not hasattr(v, '__len__') else list(v)
     for x in items:
@@ -213,13 +245,19 @@ def range_problem(name: str, constraints: str, v) -> str | None:
 
 
 def _range_problems(node, params) -> str | None:
+    schema = getattr(node, 'parameter_schema', {})
     for p in params:
-        if node.has_parameter(p.name):
+        spec = schema.get(p.name)
+        if spec is not None:
+            why = spec.problem(p.value)
+        elif node.has_parameter(p.name):
             why = range_problem(
                 p.name, node.describe_parameter(p.name).additional_constraints, p.value
             )
-            if why:
-                return why
+        else:
+            why = None
+        if why:
+            return why
     return None
 
 
@@ -403,12 +441,28 @@ def stop_signals():
             signal.signal(sig, h)
 
 
-def run(node_factory, args=None) -> int:
+def wants_help(argv) -> bool:
+    """Tell whether a command line asks for help (-h or --help, also after --ros-args)."""
+    return any(a in ('-h', '--help') for a in list(argv)[1:])
+
+
+def print_help(schema: str, doc: str | None, extra: str = '') -> int:
+    """Print a node's --help from its module docstring and parameter schema; return 0."""
+    summary = (doc or '').strip().split('\n\n')
+    text = '\n\n'.join(p for p in summary[:2] if p) + (f'\n\n{extra}' if extra else '')
+    print(parameter_schema.help_text(schema, text))
+    return 0
+
+
+def run(node_factory, args=None, schema: str | None = None, doc: str | None = None) -> int:
     """
     Start a node from its console script and spin until it is done, SIGINT/SIGTERM, or shutdown.
 
     A ConfigError prints one clear line and exits 2 (no traceback); a stop signal exits 0.
+    ``-h``/``--help`` prints the node's parameters from ``schema`` and starts nothing.
     """
+    if schema is not None and wants_help(sys.argv if args is None else args):
+        return print_help(schema, doc)
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -457,10 +511,10 @@ def run(node_factory, args=None) -> int:
 
 def parameters_from_dict(params: dict) -> list:
     """
-    Rclpy Parameters from {name.
+    Return rclpy Parameters from {name: value}.
 
-    value} (as scenario.load gives). Integers in double arrays and doubles written as integers
-    are fixed by declare() at declaration.
+    Rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
+    doubles written as integers are fixed by declare() at declaration.
     """
     out = []
     for name, v in params.items():

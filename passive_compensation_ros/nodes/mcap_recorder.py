@@ -23,7 +23,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
-from .common import check_no_unknown_parameters, ConfigError, declare, run, value
+from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
 from ..recording import BagWriter, share_directories
 
 DEFAULT_TOPICS = [
@@ -78,40 +78,7 @@ class McapRecorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__('mcap_recorder', **kwargs)
-        declare(
-            self,
-            'path',
-            '',
-            "output MCAP file; '' = runs/recording-<date>-<time>.mcap (an existing file is "
-            'never overwritten by the default)',
-            read_only=True,
-        )
-        declare(
-            self,
-            'topics',
-            list(DEFAULT_TOPICS),
-            "topics to record (relative names resolve in the node's namespace)",
-            read_only=True,
-            array_of=str,
-        )
-        declare(
-            self, 'compression', 'zstd', 'chunk compression: zstd, lz4 or none', read_only=True
-        )
-        declare(
-            self,
-            'chunk_size',
-            256 * 1024,
-            'bytes per chunk: a hard kill loses at most one chunk',
-            read_only=True,
-        )
-        declare(
-            self,
-            'record_parameters_of',
-            ['robot_sim', 'passive_controller'],
-            'nodes whose parameters are stored as metadata',
-            read_only=True,
-            array_of=str,
-        )
+        declare_from_schema(self, 'mcap_recorder')
         check_no_unknown_parameters(self)
         path = value(self, 'path') or default_path()
         try:
@@ -179,10 +146,10 @@ class McapRecorder(Node):
     @staticmethod
     def _adapted_qos(offered):
         """
-        Reliable only if every publisher offers it.
+        Return the QoS to record a topic with, adapted to its publishers.
 
-        transient-local likewise (ros2 bag record). Keep-all history: a burst never
-        overwrites a sample the recorder has not taken yet.
+        Reliable only if every publisher offers it; transient-local likewise (ros2 bag record).
+        Keep-all history: a burst never overwrites a sample the recorder has not taken yet.
         """
         reliable = bool(offered) and all(
             p.reliability == ReliabilityPolicy.RELIABLE for p in offered
@@ -212,7 +179,7 @@ class McapRecorder(Node):
         """
         Stop recording on a full disk (or any write error).
 
-        stop recording, keep the process and the file, say which file, what was kept and
+        Stop recording, keep the process and the file, say which file, what was kept and
         how to make it complete.
         """
         self.failed = f'cannot write {self.bag.path}: {exc.strerror or exc}'
@@ -290,7 +257,7 @@ def _plain(v):
 
 
 def main(args=None):
-    raise SystemExit(run(McapRecorder, args))
+    raise SystemExit(run(McapRecorder, args, schema='mcap_recorder', doc=__doc__))
 
 
 if __name__ == '__main__':

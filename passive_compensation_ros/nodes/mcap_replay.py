@@ -1,8 +1,8 @@
 """
-mcap_replay.
+mcap_replay: publish the messages of an MCAP file back on their topics.
 
-publishes the messages of an MCAP file back on their topics, with the recorded timing (log_time)
-scaled by ``rate``, raw (the recorded CDR bytes, nothing re-encoded).
+The recorded timing (log_time) is scaled by ``rate``; messages go out raw (the recorded CDR
+bytes, nothing re-encoded).
 
 Options: ``topics`` selects (default: all but /parameter_events), ``remap`` renames ("from:=to";
 the standard ``-r`` remapping works too), ``publish_clock`` publishes /clock from the recording's
@@ -24,11 +24,13 @@ import yaml
 from .common import (
     check_no_unknown_parameters,
     ConfigError,
-    declare,
+    declare_from_schema,
     enforce_declared_ranges,
     ns_to_stamp,
+    print_help,
     run,
     value,
+    wants_help,
 )
 from .mcap_recorder import message_class
 from ..recording import Recording
@@ -62,47 +64,7 @@ class McapReplay(Node):
 
     def __init__(self, **kwargs):
         super().__init__('mcap_replay', **kwargs)
-        declare(self, 'path', 'run.mcap', 'MCAP file to replay', read_only=True)
-        declare(
-            self,
-            'rate',
-            1.0,
-            'time scale: 2.0 = twice as fast as recorded',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'topics',
-            [],
-            'topics to replay; [] = all but /parameter_events',
-            read_only=True,
-            array_of=str,
-        )
-        declare(
-            self,
-            'remap',
-            [],
-            "renames, each 'from:=to' (recorded name := published name)",
-            read_only=True,
-            array_of=str,
-        )
-        declare(
-            self,
-            'publish_clock',
-            False,
-            "publish /clock from the recording's time",
-            read_only=True,
-        )
-        declare(self, 'loop', False, 'start over at the end', read_only=True)
-        declare(
-            self,
-            'start_delay',
-            0.5,
-            'wall seconds to wait for subscribers before the first message',
-            read_only=True,
-            constraints='>= 0',
-        )
+        declare_from_schema(self, 'mcap_replay')
         check_no_unknown_parameters(self)
         enforce_declared_ranges(self)
         self.rate = value(self, 'rate')
@@ -195,14 +157,18 @@ class McapReplay(Node):
                 self.finished.set_result(True)
 
 
-RECOVER_USAGE = 'usage: mcap_replay --recover IN.mcap OUT.mcap'
+RECOVER_USAGE = (
+    'usage: mcap_replay --recover IN.mcap OUT.mcap  (write the readable part of IN as a complete '
+    'file OUT; no ROS)'
+)
 
 
 def recover_main(argv) -> int:
     """
-    ``mcap_replay --recover IN OUT``.
+    Write the readable part of a recording as a complete file (mcap_replay --recover).
 
-    write the readable part of IN as a complete file OUT (no ROS).
+    ``mcap_replay --recover IN OUT``: write the readable part of IN as a complete file OUT (no
+    ROS).
     """
     from ..recording import recover
 
@@ -224,6 +190,8 @@ def recover_main(argv) -> int:
 
 def main(args=None):
     argv = sys.argv[1:] if args is None else list(args)
+    if wants_help(['mcap_replay', *argv]):
+        raise SystemExit(print_help('mcap_replay', __doc__, RECOVER_USAGE))
     if '--recover' in argv:
         i = argv.index('--recover')
         raise SystemExit(recover_main(argv[i:][1:]))

@@ -1,8 +1,8 @@
 """
-passive_controller.
+passive_controller: the law of eq. (12) or (14) as a ROS node.
 
-on each joint_states message, tau = PassiveController.torque(q, qdot) (eq. 12 or 14) published on
-effort_controller/commands in the order of the ``joints`` parameter, plus one
+On each joint_states message, tau = PassiveController.torque(q, qdot) (eq. 12
+or 14) published on effort_controller/commands in the order of the ``joints`` parameter, plus one
 passive_controller/energy message per sample.
 
 The energy message is a std_msgs/Float64MultiArray whose layout.dim[0].label lists the field names
@@ -28,8 +28,7 @@ from .common import (
     command_label,
     COMMAND_QOS,
     ConfigError,
-    declare,
-    declare_model_parameters,
+    declare_from_schema,
     guard_declared_ranges,
     model_from_parameters,
     run,
@@ -37,10 +36,9 @@ from .common import (
     STATE_QOS,
     value,
 )
-from ..control import all_finite, DEFAULT_W_MIN, PassiveController
+from ..control import all_finite, PassiveController
 from ..fields import ConstantField, PotentialField
-from ..sampled import DEFAULT_MAX_SPEED_CHANGE, SampledPassiveController
-from ..sampled import DEFAULTS as SAMPLED
+from ..sampled import SampledPassiveController
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
 ENERGY_FIELDS = (
@@ -105,168 +103,7 @@ class PassiveControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('passive_controller', **kwargs)
-        declare_model_parameters(self)
-        # Ranges a physical system can mean: beyond them the law is numerically off or every state
-        # refused.
-        declare(
-            self,
-            'beta',
-            1.5,
-            'convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)',
-            constraints='> 0, <= 1e4',
-        )
-        declare(
-            self,
-            'field.type',
-            'constant',
-            "'constant' (eq. 12 with w = field.w) or 'potential' (eq. 14, w = g^-1 dU)",
-        )
-        declare(
-            self,
-            'field.w',
-            [1.0, -2.0],
-            'constant field w, one entry per joint, nonzero [rad/s]',
-            array_of=float,
-            constraints='>= -1e3, <= 1e3',
-        )
-        declare(
-            self,
-            'potential.target',
-            [0.0, 1.0],
-            'task-space minimum of U [m] (tip x, y)',
-            array_of=float,
-            constraints='>= -1e3, <= 1e3',
-        )
-        declare(
-            self,
-            'potential.mu',
-            1.0,
-            'Hessian of U at the minimum = mu g (Section V) [1/s^2]',
-            constraints='> 0, <= 1e6',
-        )
-        declare(
-            self,
-            'w_min',
-            DEFAULT_W_MIN,
-            '|w| below which tau_a is switched off (paper footnote 1)',
-            constraints='>= 0, <= 1e3',
-        )
-        declare(
-            self,
-            'torque_limit',
-            0.0,
-            "max |tau_i| [N m]; 0 = the model's: its smallest URDF effort limit, "
-            'or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)',
-            constraints='>= 0, <= 1e6',
-        )
-        declare(
-            self,
-            'enabled',
-            True,
-            'false: tau_a off, only -dU (and gravity compensation) commanded',
-        )
-        declare(
-            self,
-            'joints',
-            [],
-            "command order (the effort controller's joints); [] = the model's joints",
-            read_only=True,
-            array_of=str,
-        )
-        declare(
-            self,
-            'state_timeout',
-            0.5,
-            'no joint_states for this long [s, wall]: report it (never a stale command)',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'energy_correction.enabled',
-            True,
-            'keep <tau|qdot> = 0 (or U_k + U constant) between '
-            'samples: correct the zero-order-hold energy error along qdot (false = plain hold)',
-        )
-        declare(
-            self,
-            'energy_correction.max_speed_change',
-            DEFAULT_MAX_SPEED_CHANGE,
-            'the correction changes |qdot| by at most this fraction per sample',
-            constraints='> 0, <= 1',
-        )
-        declare(
-            self,
-            'energy_correction.period',
-            0.0,
-            "sample period [s] for the first command's correction; "
-            '0 = learned from the joint_states stamps',
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'energy_correction.midpoint',
-            True,
-            'evaluate the law at the state predicted for the '
-            'middle of the hold interval (zero-order hold delays a command by h/2 on average)',
-        )
-        declare(
-            self,
-            'energy_correction.hold_memory',
-            SAMPLED['hold_memory'],
-            'how long the longest command age '
-            'and hold seen (read off the reported effort) are remembered [s]',
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'energy_correction.steering_tolerance',
-            SAMPLED['steering_tolerance'],
-            'with delay or held '
-            'commands (D > 0): the steering is scaled so that (D + 1) times its one-sample work '
-            'stays within '
-            'this fraction of the kinetic energy',
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'energy_correction.assumed_delay',
-            SAMPLED['assumed_delay'],
-            'the delay and hold [samples] '
-            'assumed when the reported effort matches none of the commands (e.g. measured torque)',
-            constraints='>= 0, <= 1000',
-        )
-        declare(
-            self,
-            'energy_correction.fallback_error',
-            SAMPLED['fallback_error'],
-            'fall back to plain hold when |e| exceeds this fraction of the largest energy seen',
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'energy_correction.resume_after',
-            SAMPLED['resume_after'],
-            'resume the mode after this '
-            'long without a fault [s] (doubled for each fallback after the first)',
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'joint_limit_tolerance',
-            0.1,
-            "states further than this outside the model's position "
-            'limits [rad or m] are refused (wrong calibration, joint map or model)',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'publish_energy',
-            True,
-            'publish passive_controller/energy once per sample',
-            read_only=True,
-        )
+        declare_from_schema(self, 'passive_controller')
         check_no_unknown_parameters(self)
         check_declared_ranges(self)
 
@@ -338,7 +175,7 @@ class PassiveControllerNode(Node):
         """
         Build a PassiveController from the current parameters overlaid with ``changes``.
 
-        raises ValueError with a reason a person understands.
+        Raises ValueError with a reason a person understands.
         """
         p = {
             name: changes[name] if name in changes else value(self, name)
@@ -531,10 +368,10 @@ class PassiveControllerNode(Node):
 
     def _check_beta(self, beta: float, beta0: float) -> None:
         """
-        Theorem 2 needs beta > beta_0(q) along the motion.
+        Warn once when beta is below the largest beta_0 seen (eq. 13).
 
-        say so once when beta is below the largest beta_0 seen (the law stays passive; p
-        may then grow).
+        Theorem 2 needs beta > beta_0(q) along the motion: say so once when beta is below the
+        largest beta_0 seen (the law stays passive; p may then grow).
         """
         if math.isfinite(beta0):
             self.beta0_seen = max(self.beta0_seen, beta0)
@@ -601,7 +438,7 @@ def _short(text: str, limit: int = 500) -> str:
     """
     Keep a log line a line.
 
-    a refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
+    A refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
     """
     return (
         text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
@@ -618,7 +455,7 @@ def _finite(x: np.ndarray) -> bool:
 
 
 def main(args=None):
-    raise SystemExit(run(PassiveControllerNode, args))
+    raise SystemExit(run(PassiveControllerNode, args, schema='passive_controller', doc=__doc__))
 
 
 if __name__ == '__main__':

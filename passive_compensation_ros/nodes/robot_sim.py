@@ -1,15 +1,14 @@
 """
-robot_sim.
+robot_sim: the simulated arm (eqs. 8-9) as a ROS node.
 
-the simulated arm. Integrates M(q) qddot + C(q, qdot) qdot = tau_cmd + tau_e (eqs. 8-9) with the
-core's RK4, holding each command over one step (zero-order hold), and publishes
+Integrates M(q) qddot + C(q, qdot) qdot = tau_cmd + tau_e (eqs. 8-9)
+with the core's RK4, holding each command over one step (zero-order hold), and publishes
 sensor_msgs/JointState and /clock.
 
 Modes
-  lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic and
-  as
-            fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero torque,
-            warn.
+  lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic
+            and as fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero
+            torque, warn.
   realtime  a wall-clock timer at ``rate_hz`` steps with the latest command; a command older than
             ``command_timeout`` is replaced by zero torque.
 Both start at t = 0 once ``wait_for_subscribers`` subscribers hear joint_states and a command
@@ -35,8 +34,7 @@ from .common import (
     check_no_unknown_parameters,
     COMMAND_QOS,
     ConfigError,
-    declare,
-    declare_model_parameters,
+    declare_from_schema,
     enforce_declared_ranges,
     finite_array,
     model_from_parameters,
@@ -55,177 +53,7 @@ class RobotSim(Node):
 
     def __init__(self, **kwargs):
         super().__init__('robot_sim', **kwargs)
-        declare_model_parameters(self)
-        declare(
-            self,
-            'initial.q',
-            [],
-            'initial joint positions [rad]; [] = zeros',
-            read_only=True,
-            array_of=float,
-        )
-        declare(
-            self,
-            'initial.qdot',
-            [],
-            'initial joint velocities [rad/s]; [] = zeros',
-            read_only=True,
-            array_of=float,
-        )
-        declare(
-            self,
-            'rate_hz',
-            1000.0,
-            'integration and publishing rate [Hz]',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(self, 'substeps', 1, 'RK4 steps per sample', read_only=True, constraints='>= 1')
-        declare(
-            self,
-            'mode',
-            'lockstep',
-            "'lockstep' (wait for each command) or 'realtime' (wall-clock timer)",
-            read_only=True,
-        )
-        declare(
-            self,
-            'duration',
-            0.0,
-            'stop after this much sim time [s]; 0 = run until shut down',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'lockstep_timeout',
-            1.0,
-            'lockstep: wall time to wait for a command before stepping with zero torque [s]',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'command_timeout',
-            0.05,
-            'realtime: a command older than this (wall) [s] is replaced by zero torque',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'max_command',
-            1000.0,
-            'commands with any |tau_i| above this [N m] are refused (zero torque applied)',
-            read_only=True,
-            constraints='> 0',
-        )
-        declare(
-            self,
-            'max_disturbance',
-            0.0,
-            "external torques (scripted or on 'disturbance') with any |tau_i| "
-            'above this [N m] are refused; 0 = max_command',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'disturbance.start',
-            [],
-            'scripted pulses: start times [s]',
-            read_only=True,
-            array_of=float,
-        )
-        declare(
-            self,
-            'disturbance.duration',
-            [],
-            'scripted pulses: durations [s]',
-            read_only=True,
-            array_of=float,
-        )
-        declare(
-            self,
-            'disturbance.torque',
-            [],
-            'scripted pulses: n torques per pulse, concatenated [N m]',
-            read_only=True,
-            array_of=float,
-        )
-        declare(
-            self,
-            'wait_for_subscribers',
-            1,
-            'start once joint_states has this many subscribers (the '
-            'controller, plus e.g. a recorder) and a command publisher is matched; 0 = start at '
-            'once',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'wait_for_clock_subscribers',
-            0,
-            '... and /clock this many (a recorder on sim time)',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'report_path',
-            '',
-            "write the run's statistics (steps, timeouts; realtime: commands on time, "
-            "state->command latency) as JSON here at the end; '' = none",
-            read_only=True,
-        )
-        declare(
-            self,
-            'command_delay',
-            0,
-            'lockstep: the answer to a state is first applied this many samples '
-            'later (a transport delay)',
-            read_only=True,
-            constraints='>= 0',
-        )
-        declare(
-            self,
-            'late_probability',
-            0.0,
-            'lockstep: at a tick, the newest command is late with this '
-            'probability and the last applied one is held (seeded: late_seed)',
-            read_only=True,
-            constraints='>= 0, < 1',
-        )
-        declare(
-            self,
-            'late_burst',
-            1,
-            'lockstep: a late command holds the last one for 1..late_burst ticks '
-            '(uniform; a busy machine)',
-            read_only=True,
-            constraints='>= 1',
-        )
-        declare(
-            self,
-            'late_seed',
-            0,
-            'lockstep: seed of the late-command draws (the same run every time)',
-            read_only=True,
-        )
-        declare(
-            self,
-            'disturbance_topic.enabled',
-            True,
-            "accept external torques on the 'disturbance' topic",
-        )
-        declare(
-            self,
-            'disturbance_topic.hold',
-            0.1,
-            "a 'disturbance' message acts for this much sim time [s]",
-            constraints='> 0',
-        )
+        declare_from_schema(self, 'robot_sim')
         check_no_unknown_parameters(self)
 
         enforce_declared_ranges(self)
@@ -544,9 +372,10 @@ class RobotSim(Node):
 
     def external_torque(self, k: int) -> np.ndarray | None:
         """
-        tau_e over the step starting at t_k.
+        Return tau_e over the step starting at t_k.
 
-        scripted pulses plus the topic's disturbance (None: none).
+        tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance (None:
+        none).
         """
         tau_e = None
         for k0, k1, tau in self.pulses:
@@ -656,7 +485,7 @@ class RobotSim(Node):
 
 
 def main(args=None):
-    raise SystemExit(run(RobotSim, args))
+    raise SystemExit(run(RobotSim, args, schema='robot_sim', doc=__doc__))
 
 
 if __name__ == '__main__':

@@ -1,13 +1,12 @@
 """
-run_scenario.
+run_scenario: the main job, one scenario YAML run through the nodes.
 
-the main job. robot_sim + passive_controller + mcap_recorder in one process, in lockstep (as fast
-as the loop allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the figures and
-metrics.json, and prints a metrics summary.
+robot_sim + passive_controller + mcap_recorder in one process, in lockstep (as fast as the loop
+allows), for one scenario YAML; writes runs/<scenario>/run.mcap, the figures and metrics.json, and
+prints a metrics summary.
 
   run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000]
-  [--duration 20]
-               [--set passive_controller:energy_correction.enabled=false]
+               [--duration 20] [--set passive_controller:energy_correction.enabled=false]
 """
 
 from __future__ import annotations
@@ -51,9 +50,9 @@ def run(
     """
     Run one scenario.
 
-    ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a
-    signal handler appends to (common.stop_signals): the loop then ends early and the recording
-    is closed as a complete file, with no metrics or figures ({'stopped': ...}).
+    Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a
+    list that a signal handler appends to (common.stop_signals): the loop then ends early and the
+    recording is closed as a complete file, with no metrics or figures ({'stopped': ...}).
     """
     stop = [] if stop is None else stop
     from .mcap_recorder import McapRecorder

@@ -1,0 +1,33 @@
+# Parameters of mcap_recorder, in generate_parameter_library's form.
+# Read by passive_compensation_ros.parameter_schema: the nodes declare from it, --help and the
+# README's parameter reference are made from it. Validators: gpl's gt<>, gt_eq<>, lt<>, lt_eq<>,
+# lower_element_bounds<>, upper_element_bounds<>, one_of<>; element_gt<> (a strict lower bound on
+# every element) is ours.
+mcap_recorder:
+  path:
+    type: string
+    default_value: ''
+    description: 'output MCAP file; '''' = runs/recording-<date>-<time>.mcap (an existing file is never overwritten by the default)'
+    read_only: true
+  topics:
+    type: string_array
+    default_value: ['joint_states', 'effort_controller/commands', 'passive_controller/energy', 'disturbance', '/clock', '/parameter_events']
+    description: 'topics to record (relative names resolve in the node''s namespace)'
+    read_only: true
+  compression:
+    type: string
+    default_value: 'zstd'
+    description: 'chunk compression: zstd, lz4 or none'
+    read_only: true
+    validation:
+      one_of<>: [['zstd', 'lz4', 'none']]
+  chunk_size:
+    type: int
+    default_value: 262144
+    description: 'bytes per chunk: a hard kill loses at most one chunk'
+    read_only: true
+  record_parameters_of:
+    type: string_array
+    default_value: ['robot_sim', 'passive_controller']
+    description: 'nodes whose parameters are stored as metadata'
+    read_only: true

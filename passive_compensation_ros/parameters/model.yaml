@@ -1,0 +1,35 @@
+# Parameters of model (robot_sim and passive_controller), in generate_parameter_library's form.
+# Read by passive_compensation_ros.parameter_schema: the nodes declare from it, --help and the
+# README's parameter reference are made from it. Validators: gpl's gt<>, gt_eq<>, lt<>, lt_eq<>,
+# lower_element_bounds<>, upper_element_bounds<>, one_of<>; element_gt<> (a strict lower bound on
+# every element) is ours.
+model:
+  model.urdf:
+    type: string
+    default_value: ''
+    description: 'URDF of the robot; '''' = the built-in benchmark two-link arm'
+    read_only: true
+  model.tip_frame:
+    type: string
+    default_value: ''
+    description: 'frame whose position the task-space potential uses; '''' = the last frame'
+    read_only: true
+  model.link_lengths:
+    type: double_array
+    default_value: [1.0, 1.0]
+    description: 'built-in arm: link lengths [m]'
+    read_only: true
+    validation:
+      element_gt<>: [0.0]
+  model.link_masses:
+    type: double_array
+    default_value: [1.0, 1.0]
+    description: 'built-in arm: link masses [kg] (uniform rods, I = m l^2/12)'
+    read_only: true
+    validation:
+      element_gt<>: [0.0]
+  model.gravity:
+    type: bool
+    default_value: false
+    description: 'gravity along -z in the model (eq. 8 assumes it compensated)'
+    read_only: true

@@ -1,0 +1,151 @@
+# Parameters of passive_controller, in generate_parameter_library's form.
+# Read by passive_compensation_ros.parameter_schema: the nodes declare from it, --help and the
+# README's parameter reference are made from it. Validators: gpl's gt<>, gt_eq<>, lt<>, lt_eq<>,
+# lower_element_bounds<>, upper_element_bounds<>, one_of<>; element_gt<> (a strict lower bound on
+# every element) is ours.
+passive_controller:
+  beta:
+    type: double
+    default_value: 1.5
+    description: 'convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [10000.0]
+  field.type:
+    type: string
+    default_value: 'constant'
+    description: '''constant'' (eq. 12 with w = field.w) or ''potential'' (eq. 14, w = g^-1 dU)'
+    read_only: false
+    validation:
+      one_of<>: [['constant', 'potential']]
+  field.w:
+    type: double_array
+    default_value: [1.0, -2.0]
+    description: 'constant field w, one entry per joint, nonzero [rad/s]'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  potential.target:
+    type: double_array
+    default_value: [0.0, 1.0]
+    description: 'task-space minimum of U [m] (tip x, y)'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  potential.mu:
+    type: double
+    default_value: 1.0
+    description: 'Hessian of U at the minimum = mu g (Section V) [1/s^2]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000000.0]
+  w_min:
+    type: double
+    default_value: 1e-06
+    description: '|w| below which tau_a is switched off (paper footnote 1)'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000.0]
+  torque_limit:
+    type: double
+    default_value: 0.0
+    description: 'max |tau_i| [N m]; 0 = the model''s: its smallest URDF effort limit, or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  enabled:
+    type: bool
+    default_value: true
+    description: 'false: tau_a off, only -dU (and gravity compensation) commanded'
+    read_only: false
+  joints:
+    type: string_array
+    default_value: []
+    description: 'command order (the effort controller''s joints); [] = the model''s joints'
+    read_only: true
+  state_timeout:
+    type: double
+    default_value: 0.5
+    description: 'no joint_states for this long [s, wall]: report it (never a stale command)'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  energy_correction.enabled:
+    type: bool
+    default_value: true
+    description: 'keep <tau|qdot> = 0 (or U_k + U constant) between samples: correct the zero-order-hold energy error along qdot (false = plain hold)'
+    read_only: false
+  energy_correction.max_speed_change:
+    type: double
+    default_value: 0.05
+    description: 'the correction changes |qdot| by at most this fraction per sample'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1.0]
+  energy_correction.period:
+    type: double
+    default_value: 0.0
+    description: 'sample period [s] for the first command''s correction; 0 = learned from the joint_states stamps'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+  energy_correction.midpoint:
+    type: bool
+    default_value: true
+    description: 'evaluate the law at the state predicted for the middle of the hold interval (zero-order hold delays a command by h/2 on average)'
+    read_only: false
+  energy_correction.hold_memory:
+    type: double
+    default_value: 10.0
+    description: 'how long the longest command age and hold seen (read off the reported effort) are remembered [s]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+  energy_correction.steering_tolerance:
+    type: double
+    default_value: 0.0001
+    description: 'with delay or held commands (D > 0): the steering is scaled so that (D + 1) times its one-sample work stays within this fraction of the kinetic energy'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+  energy_correction.assumed_delay:
+    type: int
+    default_value: 2
+    description: 'the delay and hold [samples] assumed when the reported effort matches none of the commands (e.g. measured torque)'
+    read_only: false
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [1000]
+  energy_correction.fallback_error:
+    type: double
+    default_value: 0.01
+    description: 'fall back to plain hold when |e| exceeds this fraction of the largest energy seen'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+  energy_correction.resume_after:
+    type: double
+    default_value: 1.0
+    description: 'resume the mode after this long without a fault [s] (doubled for each fallback after the first)'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+  joint_limit_tolerance:
+    type: double
+    default_value: 0.1
+    description: 'states further than this outside the model''s position limits [rad or m] are refused (wrong calibration, joint map or model)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+  publish_energy:
+    type: bool
+    default_value: true
+    description: 'publish passive_controller/energy once per sample'
+    read_only: true

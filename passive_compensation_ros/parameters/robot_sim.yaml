@@ -1,0 +1,145 @@
+# Parameters of robot_sim, in generate_parameter_library's form.
+# Read by passive_compensation_ros.parameter_schema: the nodes declare from it, --help and the
+# README's parameter reference are made from it. Validators: gpl's gt<>, gt_eq<>, lt<>, lt_eq<>,
+# lower_element_bounds<>, upper_element_bounds<>, one_of<>; element_gt<> (a strict lower bound on
+# every element) is ours.
+robot_sim:
+  initial.q:
+    type: double_array
+    default_value: []
+    description: 'initial joint positions [rad]; [] = zeros'
+    read_only: true
+  initial.qdot:
+    type: double_array
+    default_value: []
+    description: 'initial joint velocities [rad/s]; [] = zeros'
+    read_only: true
+  rate_hz:
+    type: double
+    default_value: 1000.0
+    description: 'integration and publishing rate [Hz]'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  substeps:
+    type: int
+    default_value: 1
+    description: 'RK4 steps per sample'
+    read_only: true
+    validation:
+      gt_eq<>: [1]
+  mode:
+    type: string
+    default_value: 'lockstep'
+    description: '''lockstep'' (wait for each command) or ''realtime'' (wall-clock timer)'
+    read_only: true
+    validation:
+      one_of<>: [['lockstep', 'realtime']]
+  duration:
+    type: double
+    default_value: 0.0
+    description: 'stop after this much sim time [s]; 0 = run until shut down'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+  lockstep_timeout:
+    type: double
+    default_value: 1.0
+    description: 'lockstep: wall time to wait for a command before stepping with zero torque [s]'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  command_timeout:
+    type: double
+    default_value: 0.05
+    description: 'realtime: a command older than this (wall) [s] is replaced by zero torque'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  max_command:
+    type: double
+    default_value: 1000.0
+    description: 'commands with any |tau_i| above this [N m] are refused (zero torque applied)'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  max_disturbance:
+    type: double
+    default_value: 0.0
+    description: 'external torques (scripted or on ''disturbance'') with any |tau_i| above this [N m] are refused; 0 = max_command'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+  disturbance.start:
+    type: double_array
+    default_value: []
+    description: 'scripted pulses: start times [s]'
+    read_only: true
+  disturbance.duration:
+    type: double_array
+    default_value: []
+    description: 'scripted pulses: durations [s]'
+    read_only: true
+  disturbance.torque:
+    type: double_array
+    default_value: []
+    description: 'scripted pulses: n torques per pulse, concatenated [N m]'
+    read_only: true
+  wait_for_subscribers:
+    type: int
+    default_value: 1
+    description: 'start once joint_states has this many subscribers (the controller, plus e.g. a recorder) and a command publisher is matched; 0 = start at once'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+  wait_for_clock_subscribers:
+    type: int
+    default_value: 0
+    description: '... and /clock this many (a recorder on sim time)'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+  report_path:
+    type: string
+    default_value: ''
+    description: 'write the run''s statistics (steps, timeouts; realtime: commands on time, state->command latency) as JSON here at the end; '''' = none'
+    read_only: true
+  command_delay:
+    type: int
+    default_value: 0
+    description: 'lockstep: the answer to a state is first applied this many samples later (a transport delay)'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+  late_probability:
+    type: double
+    default_value: 0.0
+    description: 'lockstep: at a tick, the newest command is late with this probability and the last applied one is held (seeded: late_seed)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt<>: [1.0]
+  late_burst:
+    type: int
+    default_value: 1
+    description: 'lockstep: a late command holds the last one for 1..late_burst ticks (uniform; a busy machine)'
+    read_only: true
+    validation:
+      gt_eq<>: [1]
+  late_seed:
+    type: int
+    default_value: 0
+    description: 'lockstep: seed of the late-command draws (the same run every time)'
+    read_only: true
+  disturbance_topic.enabled:
+    type: bool
+    default_value: true
+    description: 'accept external torques on the ''disturbance'' topic'
+    read_only: false
+  disturbance_topic.hold:
+    type: double
+    default_value: 0.1
+    description: 'a ''disturbance'' message acts for this much sim time [s]'
+    read_only: false
+    validation:
+      gt<>: [0.0]

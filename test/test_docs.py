@@ -1,0 +1,40 @@
+"""The README and docs/: the API snippet runs, links resolve, nothing points outside a clone."""
+
+import re
+import subprocess
+import sys
+
+from conftest import ROOT
+
+README = (ROOT / 'README.md').read_text()
+
+
+def test_the_readme_api_snippet_runs_and_shows_a_workless_steering_torque():
+    (snippet,) = re.findall(r'```python\n(.*?)```', README, re.S)
+    out = subprocess.run([sys.executable, '-c', snippet], capture_output=True, text=True,
+                         timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    power = float(out.stdout.split()[-1])
+    assert abs(power) < 1e-12  # <tau_a | qdot> = 0 (eq. 12) to rounding
+
+
+def test_the_readme_is_short_and_its_links_resolve():
+    assert len(README.splitlines()) <= 160
+    first_figure = next(i for i, line in enumerate(README.splitlines()) if line.startswith('!['))
+    assert first_figure < 40
+    docs = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
+    for doc in docs:
+        for target in re.findall(r'\]\(([^)#\s]+)\)', doc.read_text()):
+            if not target.startswith('http'):
+                assert (doc.parent / target).exists(), (doc.name, target)
+
+
+def test_nothing_points_outside_a_clone():
+    """No ../shared paths (they exist only in the developers' workspace) and no issue numbers."""
+    files = [ROOT / 'README.md', *(ROOT / 'docs').glob('*.md'), *(ROOT / 'config').glob('*.yaml'),
+             *(ROOT / 'passive_compensation_ros').rglob('*.py'), *(ROOT / 'test').glob('*.py')]
+    for f in files:
+        text = f.read_text()
+        assert '../shared' not in text or f.name == 'test_docs.py', f
+        found = re.search(r'.{0,30}\b[Ii]ssue \d+.{0,30}', text)
+        assert not found, (f, found and found.group())
