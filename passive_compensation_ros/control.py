@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from operator import mul
 
 import numpy as np
 
 from .fields import _positive, CurveField
+from .floats import all_finite, combine, dot, minus, peak, scaled
 from .model import RobotModel
 
 #: Default |w| (metric norm) below which tau_a is switched off (paper footnote 1): the robot then
@@ -69,6 +69,7 @@ class ControlTerms:
 
     def __init__(
         self,
+        *,
         tau,
         tau_a,
         dU,
@@ -174,14 +175,17 @@ class PassiveController:
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
+        """
+        Return every term of the law at (q, qdot), validated: eq. (11), (12), the limit, (14).
+
+        The fast form of tau_a_as_printed: the same equations on Python floats (test_control
+        checks the two agree to rounding).
+        """
         q, qdot, M, gq, qq = self.metric_terms(q, qdot)  # validated; g, g qdot, <qdot, qdot>
-        model = self.model
-        w, gw, dU, g_nww = self.field.evaluate(model, q, M)  # g w, and g nabla_w w
-        # The scalars of (11)-(12) in Python floats: n multiply-adds each, where a numpy call costs
-        # ~1 us.
+        w, gw, dU, g_nww = self.field.evaluate(self.model, q, M)  # g w, and g nabla_w w
         v, gwl, gql = qdot.tolist(), gw.tolist(), gq.tolist()
-        ww = _dot(w.tolist(), gwl)  # <w, w>
-        qw = _dot(v, gwl)  # <qdot, w>
+        ww = dot(w.tolist(), gwl)  # <w, w>
+        qw = dot(v, gwl)  # <qdot, w>
         w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
         alpha = qw / ww if ww > 0.0 else 0.0
         switched_off = w_norm < self.w_min
@@ -189,56 +193,65 @@ class PassiveController:
         tau_a = None
         if not switched_off:
             nwl = g_nww.tolist()
-            a = qw * qw / (ww * ww)
-            b = qw * _dot(nwl, v) / (ww * ww)  # (11): tau_n = a g nabla_w w - b g w
+            a, b = _nominal(qw, ww, nwl, v)  # (11)
             if self.enabled:
-                # <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, and g p = g qdot - alpha g w, so
-                # (12) is tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g
-                # w - k_p g qdot, k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term
-                # with this <p, p>.
-                pp = max(qq - qw * alpha, 0.0)
-                sign_qw = (qw > 0.0) - (qw < 0.0)
-                k_p = self.beta * abs(qw) / w_norm
-                c = self.beta * pp * sign_qw / w_norm - b + k_p * alpha
-                tau_a = [a * x + c * y - k_p * z for x, y, z in zip(nwl, gwl, gql)]  # (12)
+                tau_a = self._steering(a, b, qw, alpha, w_norm, qq, nwl, gwl, gql)  # (12)
         if tau_a is None:
             tau_a = [0.0] * self.n
-        limited = False
-        if self.torque_limit is not None:
-            peak = max(map(abs, tau_a))
-            if peak > self.torque_limit:
-                tau_a = [x * (self.torque_limit / peak) for x in tau_a]
-                limited = True
-        tau = tau_a if dU is None else [x - y for x, y in zip(tau_a, dU.tolist())]  # (14)
-        if self.torque_limit is not None:
-            peak = max(map(abs, tau))
-            if peak > self.torque_limit:
-                tau = [x * (self.torque_limit / peak) for x in tau]
-                limited = True
+        tau_a, tau, limited = self._limit(tau_a, dU)  # (14) within the torque limit
         if not all_finite(tau):
             raise FloatingPointError(f'non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}')
         tau = np.array(tau)
-        if model.gravity_enabled:
-            tau += model.gravity_torque(q)
+        if self.model.gravity_enabled:
+            tau += self.model.gravity_torque(q)
         return ControlTerms(
-            tau,
-            np.array(tau_a),
-            self._zero_dU if dU is None else dU,
-            w,
-            alpha,
-            w_norm,
-            switched_off,
-            limited,
-            M,
-            gw,
-            q,
-            qdot,
-            gq,
-            qq,
-            g_nww,
-            a,
-            b,
+            tau=tau,
+            tau_a=np.array(tau_a),
+            dU=self._zero_dU if dU is None else dU,
+            w=w,
+            alpha=alpha,
+            w_norm=w_norm,
+            switched_off=switched_off,
+            limited=limited,
+            M=M,
+            gw=gw,
+            q=q,
+            qdot=qdot,
+            g_qdot=gq,
+            qq=qq,
+            g_nww=g_nww,
+            a=a,
+            b=b,
         )
+
+    def _steering(self, a, b, qw, alpha, w_norm, qq, nwl, gwl, gql) -> list:
+        """
+        Return tau_a of eq. (12) from tau_n = a g nabla_w w - b g w (11).
+
+        With <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w> and g p = g qdot - alpha g w, (12) is
+        tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w - k_p g qdot,
+        k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term with this <p, p>.
+        """
+        pp = max(qq - qw * alpha, 0.0)
+        sign_qw = (qw > 0.0) - (qw < 0.0)
+        k_p = self.beta * abs(qw) / w_norm
+        c = self.beta * pp * sign_qw / w_norm - b + k_p * alpha
+        return combine(a, nwl, c, gwl, k_p, gql)
+
+    def _limit(self, tau_a: list, dU) -> tuple[list, list, bool]:
+        """
+        Return (tau_a, tau = tau_a - dU (14), limited) within the torque limit.
+
+        tau_a is scaled as a whole vector first (still power continuous); if tau_a - dU still
+        exceeds the limit the whole command is scaled. Never clipped per component.
+        """
+        limit, limited = self.torque_limit, False
+        if limit is not None and peak(tau_a) > limit:
+            tau_a, limited = scaled(tau_a, limit / peak(tau_a)), True
+        tau = tau_a if dU is None else minus(tau_a, dU.tolist())  # (14)
+        if limit is not None and peak(tau) > limit:
+            tau, limited = scaled(tau, limit / peak(tau)), True
+        return tau_a, tau, limited
 
     def metric_terms(self, q, qdot):
         """
@@ -253,7 +266,7 @@ class PassiveController:
             self._check_state(q, qdot)  # raises, naming the argument
         M = self.model.mass_matrix(q)
         gq = M.dot(qdot)
-        qq = _dot(qdot.tolist(), gq.tolist())
+        qq = dot(qdot.tolist(), gq.tolist())
         if not math.isfinite(qq + sum(q.tolist())):  # NaN/inf in q or qdot (qq sums qdot's)
             self._check_state(q, qdot)
         return q, qdot, M, gq, qq
@@ -268,7 +281,7 @@ class PassiveController:
         model = self.model
         w = self.field.w(model, q)
         gw = M.dot(w)
-        ww = _dot(w.tolist(), gw.tolist())
+        ww = dot(w.tolist(), gw.tolist())
         return StateTerms(M, w, gw, math.sqrt(ww) if ww > 0.0 else 0.0, q, qdot, gq, qq)
 
     def torque(self, q, qdot) -> np.ndarray:
@@ -313,11 +326,11 @@ class PassiveController:
             w, gw, qdot, gq, qq = terms.w, terms.gw, terms.qdot, terms.g_qdot, terms.qq
         kinetic = 0.5 * qq
         wl, gwl, v = w.tolist(), gw.tolist(), qdot.tolist()
-        ww = _dot(wl, gwl)
+        ww = dot(wl, gwl)
         if math.sqrt(max(ww, 0.0)) < self.w_min:
             k_w = k_p = math.nan
         else:
-            qw = _dot(v, gwl)
+            qw = dot(v, gwl)
             alpha = qw / ww
             k_w = 0.5 * qw * alpha
             # 1/2 <p, p> with p = qdot - alpha w, g p = g qdot - alpha g w: directly, not kinetic -
@@ -353,18 +366,38 @@ class PassiveController:
         return self._check_vector('q', q), self._check_vector('qdot', qdot)
 
 
-def _dot(a: list, b: list) -> float:
-    return sum(map(mul, a, b))
+def _nominal(qw: float, ww: float, nwl: list, v: list) -> tuple[float, float]:
+    """Return (a, b) of eq. (11), tau_n = a g nabla_w w - b g w."""
+    return qw * qw / (ww * ww), qw * dot(nwl, v) / (ww * ww)
 
 
-def all_finite(values) -> bool:
+def tau_a_as_printed(M: np.ndarray, w, g_nabla_w_w, qdot, beta: float):
     """
-    Tell whether no NaN/inf is among the floats.
+    Return (tau_n, tau_a, p) of eqs. (11)-(12) as the paper prints them, symbol for symbol.
 
-    No NaN/inf among the floats (the sum is the cheap test; a sum that only overflows is told apart
-    by the exact one).
+    numpy on the metric g = M(q): the reference evaluate() is tested against, not the fast path.
     """
-    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
+    g = M
+
+    def inner(x, y):
+        return x @ g @ y  # <x, y>, eq. (1)
+
+    def norm(x):
+        return np.sqrt(inner(x, x))  # |x|, eq. (2)
+
+    w, qdot = np.asarray(w, dtype=float), np.asarray(qdot, dtype=float)
+    nabla_w_w = np.linalg.solve(g, g_nabla_w_w)
+    p = qdot - inner(qdot, w) / inner(w, w) * w  # qdot = alpha w + p, <w, p> = 0
+    tau_n = (
+        g @ (inner(qdot, w) ** 2 / inner(w, w) ** 2 * nabla_w_w)
+        - g @ (inner(qdot, w) * inner(nabla_w_w, qdot) / inner(w, w) ** 2 * w)
+    )  # (11)
+    tau_a = (
+        tau_n
+        + beta * (g @ (inner(p, p) * np.sign(inner(qdot, w)) / norm(w) * w))
+        - beta * (g @ (abs(inner(qdot, w)) / norm(w) * p))
+    )  # (12)
+    return tau_n, tau_a, p
 
 
 def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:

@@ -1,14 +1,20 @@
 """
-Fixed-step integration of the plant M(q) qddot + C(q, qdot) qdot (+ G) = tau, eqs. (8)-(9).
+The simulated robot: M(q) qddot + C(q, qdot) qdot (+ G) = tau + tau_e, eqs. (8)-(9), ROS-free.
 
-The sim node and the offline runs share this code. The torque is held constant over a step
-(zero-order hold, as a drive applies a sampled command).
+RK4Integrator steps the plant with the torque held constant over a step (zero-order hold, as a
+drive applies a sampled command). SimulatedRobot is the whole plant a step needs: the state, the
+held command, the checks a command must pass, the disturbance pulses with their one time rule
+(scenario.pulse_steps). robot_sim wraps it in topics and clocks; simulate() drives it in a plain
+loop. Both step the same object, so "lockstep equals the offline loop" holds by construction.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .floats import all_finite
 from .model import RobotModel
 
 
@@ -52,6 +58,115 @@ class RK4Integrator:
         return np.array(q), np.array(v)
 
 
+class SimulatedRobot:
+    """
+    A robot arm integrated at a fixed rate: t_k = k / rate_hz.
+
+    ``pulses``: [(k0, k1, torque)] from scenario.pulse_steps (tau_e on the steps k0 <= k < k1);
+    ``disturbance``: tau_e(t) as a function of the step's start time, added to the pulses.
+    ``max_command`` / ``max_disturbance``: larger torques are refused (max_disturbance None: as
+    max_command).
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        rate_hz: float,
+        q0=None,
+        qdot0=None,
+        *,
+        substeps: int = 1,
+        max_command: float = math.inf,
+        max_disturbance: float | None = None,
+        pulses=(),
+        disturbance=None,
+    ):
+        n = self.n = model.n
+        self.model = model
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.integrator = RK4Integrator(model, self.dt, substeps)
+        self.q = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
+        self.qdot = np.zeros(n) if qdot0 is None else np.array(qdot0, dtype=float)
+        self.max_command = max_command
+        self.max_disturbance = max_disturbance or max_command
+        for i, (_, _, tau) in enumerate(pulses):
+            if np.abs(tau).max() > self.max_disturbance:
+                raise ValueError(
+                    f'disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = '
+                    f'{self.max_disturbance:g} N m'
+                )
+        self.pulses = list(pulses)
+        self.disturbance = disturbance
+        self.k = 0  # sample index
+        self.applied = np.zeros(n)  # actuator torque over the step that ended at t_k
+        self._push = np.zeros(n)  # a disturbance given while running (push) ...
+        self.push_until = -1  # ... acts until this sample index (exclusive)
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def check_command(self, data) -> tuple[np.ndarray | None, str | None]:
+        """Return (the command as an array, None) or (None, why it is refused)."""
+        if len(data) != self.n:
+            return (
+                None,
+                f'command has {len(data)} entries, expected {self.n} '
+                f'({", ".join(self.model.joint_names)})',
+            )
+        values = list(data)
+        if not all(map(math.isfinite, values)):
+            return None, f'command is not finite: {values}'
+        if max(map(abs, values)) > self.max_command:
+            return None, f'command {values} exceeds max_command = {self.max_command:g} N m'
+        return np.array(values), None
+
+    def push(self, data, steps: int) -> str | None:
+        """Apply a disturbance torque over the next ``steps`` steps; return why not, or None."""
+        if len(data) != self.n or not all(map(math.isfinite, data)):
+            return f'disturbance must be {self.n} finite torques, got {list(data)}'
+        if max(map(abs, data)) > self.max_disturbance:
+            return (
+                f'disturbance {list(data)} exceeds max_disturbance = {self.max_disturbance:g} N m'
+            )
+        self._push = np.array(data, dtype=float)
+        self.push_until = self.k + steps
+        return None
+
+    def external_torque(self, k: int) -> np.ndarray | None:
+        """Return tau_e over the step starting at t_k (pulses, pushes, disturbance(t)), or None."""
+        tau_e = None
+        for k0, k1, tau in self.pulses:
+            if k0 <= k < k1:
+                tau_e = tau if tau_e is None else tau_e + tau
+        if k < self.push_until:
+            tau_e = self._push if tau_e is None else tau_e + self._push
+        if self.disturbance is not None:
+            d = self.disturbance(k * self.dt)
+            tau_e = d if tau_e is None else tau_e + d
+        return tau_e
+
+    def step(self, tau: np.ndarray) -> str | None:
+        """
+        Hold ``tau`` over [t_k, t_k+1) and integrate; return why the state went bad, or None.
+
+        A state that goes non-finite is not taken: the robot stays at t_k (its caller stops).
+        """
+        tau_e = self.external_torque(self.k)
+        q, qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
+        if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
+            return (
+                f'the state went non-finite over the step from t = {self.t:.6f} s (q = '
+                f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
+                f'{None if tau_e is None else tau_e.tolist()})'
+            )
+        self.q, self.qdot = q, qdot
+        self.applied = tau
+        self.k += 1
+        return None
+
+
 def simulate(
     model: RobotModel,
     controller,
@@ -81,19 +196,17 @@ def simulate(
     Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] the actuator torque applied
     over [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
     """
-    dt = 1.0 / rate_hz
     steps = int(round(duration * rate_hz))
-    integ = RK4Integrator(model, dt, substeps)
+    robot = SimulatedRobot(model, rate_hz, q0, qdot0, substeps=substeps, disturbance=disturbance)
     n = model.n
-    t = np.arange(steps + 1) * dt
+    t = np.arange(steps + 1) * robot.dt
     Q = np.empty((steps + 1, n))
     V = np.empty((steps + 1, n))
     T = np.zeros((steps + 1, n))
-    q = np.array(q0, dtype=float)
-    v = np.array(qdot0, dtype=float)
-    Q[0], V[0] = q, v
+    Q[0], V[0] = robot.q, robot.qdot
     sampled = hasattr(controller, 'command')
     for k in range(steps):
+        q, v = robot.q, robot.qdot
         if controller is None:
             tau = np.zeros(n)
         elif sampled:
@@ -104,7 +217,8 @@ def simulate(
             channel.offer(k, tau)
             tau = channel.take(k)[0]
         T[k] = tau
-        applied = tau if disturbance is None else tau + disturbance(t[k])
-        q, v = integ.step(q, v, applied)
-        Q[k + 1], V[k + 1] = q, v
+        why = robot.step(tau)
+        if why is not None:
+            raise FloatingPointError(why)
+        Q[k + 1], V[k + 1] = robot.q, robot.qdot
     return t, Q, V, T

@@ -102,7 +102,8 @@ import math
 
 import numpy as np
 
-from .control import _dot, all_finite, ControlTerms, PassiveController
+from .control import ControlTerms, PassiveController
+from .floats import all_finite, dot
 
 #: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
 DEFAULT_MAX_SPEED_CHANGE = 0.05
@@ -714,8 +715,8 @@ class SampledPassiveController:
         dq0 = [h * x + hh2 * y for x, y in zip(v, model.forward_dynamics(q, qdot, tau).tolist())]
         dphi0 = _phi(ctrl, q + np.array(dq0)) - phi if _has_phi(ctrl) else 0.0
         a = hh2 * qq
-        b = _dot(g_qdot.tolist(), dq0) + hh2 * _dot(tl, v) + 0.5 * h * dphi0
-        c = _dot(tl, dq0) + dphi0 + K * e  # solve K e + f(lambda) = 0
+        b = dot(g_qdot.tolist(), dq0) + hh2 * dot(tl, v) + 0.5 * h * dphi0
+        c = dot(tl, dq0) + dphi0 + K * e  # solve K e + f(lambda) = 0
         if not b > 0.0:
             return 0.0, True
         disc = b * b - 4.0 * a * c

@@ -117,10 +117,12 @@ def test_fused_law_equals_eqs_11_12_as_printed(rng):
     """
     The fast law equals eqs. (11)-(12) as printed.
 
-    evaluate() builds tau_a from g nabla_w w, g w and g qdot (the fast path); here eqs. (11)-(12)
-    term by term with p and g p, as the paper prints them. Rounding: a few ulps of the terms'
-    sizes.
+    evaluate() builds tau_a from g nabla_w w, g w and g qdot on Python floats (the fast path);
+    control.tau_a_as_printed writes eqs. (11)-(12) term by term with p, <.,.> and |.| in numpy, as
+    the paper prints them. Rounding: a few ulps of the terms' sizes.
     """
+    from passive_compensation_ros.control import tau_a_as_printed
+
     for name, ctrl in controllers().items():
         if ctrl.torque_limit is not None:
             continue  # the limit's scaling: test_torque_limit_scales_the_whole_vector
@@ -129,20 +131,13 @@ def test_fused_law_equals_eqs_11_12_as_printed(rng):
             q, qdot = rng.uniform(-2, 2, ctrl.n), rng.uniform(-2, 2, ctrl.n)
             M = model.mass_matrix(q)
             w, gw, _, g_nww = ctrl.field.evaluate(model, q, M)
-            ww, qw = w @ gw, qdot @ gw
-            p = qdot - qw / ww * w
-            gp, pp = M @ p, p @ M @ p
-            tau_n = qw**2 / ww**2 * g_nww - qw * (g_nww @ qdot) / ww**2 * w @ M  # (11)
-            tau_a = (
-                tau_n
-                + ctrl.beta * pp * np.sign(qw) / np.sqrt(ww) * gw
-                - ctrl.beta * abs(qw) / np.sqrt(ww) * gp
-            )  # (12)
+            tau_n, tau_a, p = tau_a_as_printed(M, w, g_nww, qdot, ctrl.beta)
             terms = ctrl.evaluate(q, qdot)
             scale = power_scale(ctrl, q, qdot) / np.linalg.norm(qdot)
             assert np.abs(terms.tau_a - tau_a).max() <= 1e-13 * scale, name
             assert np.abs(terms.tau_n - tau_n).max() <= 1e-13 * scale, name
             np.testing.assert_allclose(terms.p, p, rtol=0, atol=1e-14 * np.abs(qdot).max())
+            assert abs(tau_a @ qdot) <= 1e-13 * scale * np.linalg.norm(qdot)  # Remark 2
 
 
 def test_pencil_closed_form_matches_the_general_eigensolver(rng):

@@ -83,3 +83,35 @@ def test_rk4_step_is_the_textbook_scheme(rng):
             q2, v2 = RK4Integrator(model, h).step(q, v, tau)
             np.testing.assert_allclose(q2, q1, rtol=0, atol=1e-13)
             np.testing.assert_allclose(v2, v1, rtol=0, atol=1e-12)
+
+
+def test_the_simulated_robot_refuses_what_a_drive_would_and_keeps_its_state():
+    """SimulatedRobot: the one plant of robot_sim and simulate()."""
+    from passive_compensation_ros.integration import SimulatedRobot
+    from passive_compensation_ros.scenario import pulse_steps
+
+    arm = RobotModel.two_link()
+    pulses = pulse_steps([(0.002, 0.002, np.array([0.0, 2.0]))], 1000.0)  # steps 2 and 3
+    robot = SimulatedRobot(arm, 1000.0, [0.1, 0.2], [0.0, 0.0], max_command=10.0, pulses=pulses)
+    assert robot.check_command([1.0])[1] == 'command has 1 entries, expected 2 (joint1, joint2)'
+    assert 'not finite' in robot.check_command([float('nan'), 0.0])[1]
+    assert 'exceeds max_command = 10' in robot.check_command([11.0, 0.0])[1]
+    assert 'exceeds max_disturbance = 10' in robot.push([0.0, 20.0], 5)  # defaults to max_command
+    ok, why = robot.check_command([0.5, -0.5])
+    assert why is None
+    # Each step is the RK4 step with tau + tau_e held over it, tau_e on steps 2 and 3 only.
+    integ = RK4Integrator(arm, 1e-3)
+    q, v = np.array([0.1, 0.2]), np.zeros(2)
+    for k in range(5):
+        tau_e = np.array([0.0, 2.0]) if k in (2, 3) else np.zeros(2)
+        q, v = integ.step(q, v, ok + tau_e)
+        assert robot.step(ok) is None
+        np.testing.assert_array_equal(robot.q, q)
+        np.testing.assert_array_equal(robot.qdot, v)
+    assert robot.k == 5 and robot.t == 0.005 and robot.applied.tolist() == [0.5, -0.5]
+    # A state that would go non-finite is not taken: the robot stays where it was and says why.
+    robot.max_disturbance = float('inf')
+    assert robot.push([0.0, 1e300], 1) is None
+    why = robot.step(ok)
+    assert 'went non-finite over the step from t = 0.005000 s' in why
+    assert robot.k == 5 and np.all(np.isfinite(robot.q))

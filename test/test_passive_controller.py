@@ -321,7 +321,7 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
         src.send(['joint1', 'joint2'], list(q), list(v))
         spin_until(ex, lambda: ctl.stats['refused'] > len(bad), 5)
     assert ctl.stats['refused'] == len(bad) + 1
-    assert len(ctl._name_map[0]) <= 3  # the 20 002-name layout was never cached
+    assert len(ctl.reader._names) <= 3  # the 20 002-name layout was never cached
     assert len(src.commands) == 1
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 

@@ -288,7 +288,7 @@ def test_disturbance_topic_acts_for_a_bounded_time():
     sim, states = _pushed([1.0, 0.0], duration=0.3, **{'disturbance_topic.hold': 0.05})
     arm = RobotModel.two_link()
     ek = np.array([arm.kinetic_energy(np.array(m.position), np.array(m.velocity)) for m in states])
-    start = sim.topic_disturbance_until - 50
+    start = sim.robot.push_until - 50
     # At rest until the message, then tau_e = [1, 0] for exactly 50 steps (0.05 s), then free
     # motion: kinetic energy constant again (RK4: ~1e-12), supplied by the environment alone.
     assert np.all(ek[: start + 1] == 0.0)

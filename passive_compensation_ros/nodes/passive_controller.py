@@ -36,8 +36,10 @@ from .common import (
     STATE_QOS,
     value,
 )
-from ..control import all_finite, PassiveController
+from ..control import PassiveController
 from ..fields import ConstantField, PotentialField
+from ..floats import all_finite
+from ..joint_state import JointStateReader
 from ..sampled import SampledPassiveController
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
@@ -73,8 +75,6 @@ ENERGY_FIELDS = (
     'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
 )
 
-#: A JointState with more names than this is refused at once (no robot has that many joints).
-MAX_JOINT_NAMES = 10_000
 
 PARAMETERS_LIVE = (
     'beta',
@@ -153,7 +153,7 @@ class PassiveControllerNode(Node):
                 label=','.join(ENERGY_FIELDS), size=len(ENERGY_FIELDS), stride=len(ENERGY_FIELDS)
             )
         ]
-        self._name_map = (None, None)  # (names tuple, index array) of the last JointState layout
+        self.reader = JointStateReader(self.model, self.limit_tolerance)
         self.last_stamp_ns = None
         self.last_state_wall = None
         self.silent = False
@@ -253,27 +253,6 @@ class PassiveControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ the loop
-    def _indices(self, names):
-        """
-        Map a JointState's name list to the model's joints.
-
-        Model-order indices of the model's joints in a JointState's name list (by name, not
-        position).
-        """
-        key = tuple(names)
-        if key == self._name_map[0]:
-            return self._name_map[1]
-        missing = [j for j in self.model.joint_names if j not in key]
-        if missing:
-            return f'joint_states lacks joint(s) {missing} (has {list(key)})'
-        if len(set(key)) != len(key):
-            return f'joint_states has duplicate names {list(key)}'
-        idx = np.array([key.index(j) for j in self.model.joint_names])
-        if len(key) == len(idx) and np.all(idx == np.arange(len(idx))):
-            idx = None  # the model's order: no reordering
-        self._name_map = (key, idx)
-        return idx
-
     def _refuse(self, problem: str):
         self.stats['refused'] += 1
         self.get_logger().error(
@@ -297,29 +276,9 @@ class PassiveControllerNode(Node):
             self.get_logger().info(text)
 
     def _on_state(self, msg: JointState):
-        if len(msg.name) > MAX_JOINT_NAMES:
-            # Refused before anything is looked at or kept (a 1e6-name message was ~290 MB cached).
-            return self._refuse(
-                f'joint_states has {len(msg.name)} names (more than {MAX_JOINT_NAMES})'
-            )
-        idx = self._indices(msg.name)
-        if isinstance(idx, str):
-            return self._refuse(idx)
-        n_names = len(msg.name)
-        if len(msg.position) != n_names or len(msg.velocity) != n_names:
-            return self._refuse(
-                f'{n_names} names but {len(msg.position)} positions and {len(msg.velocity)} '
-                'velocities (the controller needs both)'
-            )
-        q, qdot = _take(msg.position, idx), _take(msg.velocity, idx)
-        if not _finite(q) or not _finite(qdot):
-            return self._refuse(f'non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}')
-        outside = self.model.limit_violation(q, self.limit_tolerance)
-        if outside is not None:
-            return self._refuse(
-                f"state beyond the model's joint limits (+ joint_limit_tolerance = "
-                f'{self.limit_tolerance:g}): {outside}'
-            )
+        r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
+        if isinstance(r, str):
+            return self._refuse(r)
         stamp = stamp_to_ns(msg.header.stamp)
         now = time.monotonic()
         if (
@@ -336,17 +295,12 @@ class PassiveControllerNode(Node):
         if self.silent:
             self.silent = False
             self.get_logger().info('joint_states resumed: commanding again')
-
+        if r.effort_problem:
+            self.get_logger().warning(r.effort_problem, throttle_duration_sec=1.0)
+        q, qdot = r.q, r.qdot
         # The actuator torque applied over the interval that ends at this stamp (the sim's effort;
         # a robot without effort: our own last command).
-        applied = _take(msg.effort, idx) if len(msg.effort) == n_names else None
-        if applied is not None and not _finite(applied):
-            self.get_logger().warning(
-                f'joint_states effort is not finite ({applied.tolist()}): energy account '
-                'uses the last command instead',
-                throttle_duration_sec=1.0,
-            )
-            applied = None
+        applied = r.effort
         s = self.sampled
         try:
             out = s.command(stamp * 1e-9, q, qdot, applied)
@@ -443,11 +397,6 @@ def _short(text: str, limit: int = 500) -> str:
     return (
         text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
     )
-
-
-def _take(values, idx) -> np.ndarray:
-    """Return a JointState array field in model order (idx None: it is already)."""
-    return np.array(values, dtype=float) if idx is None else np.asarray(values, dtype=float)[idx]
 
 
 def _finite(x: np.ndarray) -> bool:

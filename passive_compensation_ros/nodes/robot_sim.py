@@ -18,7 +18,6 @@ publisher is matched; realtime also offers the initial state until a command ans
 from __future__ import annotations
 
 import json
-import math
 import time
 
 import numpy as np
@@ -45,8 +44,7 @@ from .common import (
 )
 from .. import scenario
 from ..channel import CommandChannel
-from ..control import all_finite
-from ..integration import RK4Integrator
+from ..integration import SimulatedRobot
 
 
 class RobotSim(Node):
@@ -55,49 +53,37 @@ class RobotSim(Node):
         super().__init__('robot_sim', **kwargs)
         declare_from_schema(self, 'robot_sim')
         check_no_unknown_parameters(self)
-
         enforce_declared_ranges(self)
         self.model = model_from_parameters(self)
-        n = self.n = self.model.n
-        try:
-            self.q = finite_array('initial.q', value(self, 'initial.q') or [0.0] * n, n)
-            self.qdot = finite_array('initial.qdot', value(self, 'initial.qdot') or [0.0] * n, n)
-        except ValueError as exc:
-            raise ConfigError(f'parameter {exc}') from None
+        self.n = self.model.n
         self.rate_hz = value(self, 'rate_hz')
         self.dt = 1.0 / self.rate_hz
         self.mode = value(self, 'mode')
-        if self.mode not in ('lockstep', 'realtime'):
-            raise ConfigError(
-                f"parameter 'mode' must be 'lockstep' or 'realtime', got '{self.mode}'"
-            )
         self.duration = value(self, 'duration')
         self.steps_total = int(round(self.duration * self.rate_hz)) if self.duration > 0 else None
-        self.max_command = value(self, 'max_command')
-        self.max_disturbance = value(self, 'max_disturbance') or self.max_command
-        self.pulses = self._pulses_from_parameters()
-        try:
-            self.integrator = RK4Integrator(self.model, self.dt, value(self, 'substeps'))
-            self.channel = CommandChannel(
-                n,
-                value(self, 'command_delay'),
-                value(self, 'late_probability'),
-                value(self, 'late_burst'),
-                value(self, 'late_seed'),
-            )
-        except ValueError as exc:
-            raise ConfigError(f'parameter {exc}') from None
-        if self.channel.active and self.mode != 'lockstep':
-            raise ConfigError(
-                "parameters command_delay and late_probability reproduce a realtime loop's timing "
-                "in lockstep; in realtime the machine's own timing applies (set them to 0)"
-            )
+        self.robot, self.channel = self._plant_from_parameters()
+        self.max_command = self.robot.max_command
+        self._init_loop_state()
+        self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.cmd_sub = self.create_subscription(
+            Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
+        )
+        self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance, 10)
+        self.msg = JointState()
+        self.msg.name = list(self.model.joint_names)
+        self.clock = Clock()
+        if self.mode == 'lockstep':
+            self.lockstep_timeout = value(self, 'lockstep_timeout')
+            self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
+        else:
+            self.command_timeout = value(self, 'command_timeout')
+        self._start_timer = self.create_timer(0.01, self._try_start)
+        self.create_timer(0.5, self._watch_commanders)
+        self.get_logger().info(self._describe())
 
-        self.k = 0  # sample index: t_k = k / rate_hz
-        self.applied = np.zeros(n)  # actuator torque over the step that ended at t_k
+    def _init_loop_state(self):
         self.latest = None  # realtime: (torque, wall time received)
-        self.topic_disturbance = np.zeros(n)
-        self.topic_disturbance_until = -1  # sample index until which it acts (exclusive)
         self.waiting_since = None  # lockstep: wall time the pending state was published
         self.finished = Future()
         self.stats = {
@@ -108,9 +94,8 @@ class RobotSim(Node):
             'foreign': 0,
             'commanders': 0,
         }
-        self.tagged = (
-            None  # commands carry the stamp of the state they answer (decided by the first)
-        )
+        # Commands carry the stamp of the state they answer (decided by the first good one).
+        self.tagged = None
         self.latest_answer = -1  # realtime: the stamp the newest applied command answered [ns]
         self._commanders = []
         self.failed = None  # why the sim stopped before its duration (its own state went bad)
@@ -120,68 +105,65 @@ class RobotSim(Node):
         self.latencies = []
         self.budgets = []  # per tick: (time the last state had for its answer [s], answered)
 
-        self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
-        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
-        self.cmd_sub = self.create_subscription(
-            Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
-        )
-        self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance, 10)
-        self.msg = JointState()
-        self.msg.name = list(self.model.joint_names)
-        self.clock = Clock()
-
-        if self.mode == 'lockstep':
-            self.lockstep_timeout = value(self, 'lockstep_timeout')
-            self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
-        else:
-            self.command_timeout = value(self, 'command_timeout')
-        self._start_timer = self.create_timer(0.01, self._try_start)
-        self.create_timer(0.5, self._watch_commanders)
-        self.get_logger().info(
+    def _describe(self) -> str:
+        ch = self.channel
+        return (
             f'{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz'
             + (f' for {self.duration:g} s' if self.steps_total else '')
-            + f'; {len(self.pulses)} scripted pulse(s)'
+            + f'; {len(self.robot.pulses)} scripted pulse(s)'
             + (
-                f'; commands {self.channel.delay} sample(s) late, held with probability '
-                f'{self.channel.late_probability:g} for up to {self.channel.late_burst} tick(s)'
-                if self.channel.active
+                f'; commands {ch.delay} sample(s) late, held with probability '
+                f'{ch.late_probability:g} for up to {ch.late_burst} tick(s)'
+                if ch.active
                 else ''
             )
         )
 
+    # The plant's state lives in the SimulatedRobot; these read it (tests and reports use them).
+    k = property(lambda self: self.robot.k)
+    q = property(lambda self: self.robot.q)
+    qdot = property(lambda self: self.robot.qdot)
+    applied = property(lambda self: self.robot.applied)
+
     # ------------------------------------------------------------------ parameters
-    def _pulses_from_parameters(self):
-        params = {
-            name: value(self, name)
-            for name in ('disturbance.start', 'disturbance.duration', 'disturbance.torque')
-        }
+    def _plant_from_parameters(self):
+        n = self.n
         try:
-            pulses = scenario.pulses_from_params(params, self.n)
+            q0 = finite_array('initial.q', value(self, 'initial.q') or [0.0] * n, n)
+            qdot0 = finite_array('initial.qdot', value(self, 'initial.qdot') or [0.0] * n, n)
+            params = {
+                name: value(self, name)
+                for name in ('disturbance.start', 'disturbance.duration', 'disturbance.torque')
+            }
+            pulses = scenario.pulse_steps(scenario.pulses_from_params(params, n), self.rate_hz)
+            robot = SimulatedRobot(
+                self.model,
+                self.rate_hz,
+                q0,
+                qdot0,
+                substeps=value(self, 'substeps'),
+                max_command=value(self, 'max_command'),
+                max_disturbance=value(self, 'max_disturbance'),
+                pulses=pulses,
+            )
+            channel = CommandChannel(
+                n,
+                value(self, 'command_delay'),
+                value(self, 'late_probability'),
+                value(self, 'late_burst'),
+                value(self, 'late_seed'),
+            )
         except ValueError as exc:
-            raise ConfigError(str(exc)) from None
-        for i, (_, _, tau) in enumerate(pulses):
-            if np.abs(tau).max() > self.max_disturbance:
-                raise ConfigError(
-                    f'disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = '
-                    f'{self.max_disturbance:g} N m'
-                )
-        return scenario.pulse_steps(pulses, self.rate_hz)
+            text = str(exc)
+            raise ConfigError(text if text.startswith('disturbance') else f'parameter {exc}')
+        if channel.active and self.mode != 'lockstep':
+            raise ConfigError(
+                "parameters command_delay and late_probability reproduce a realtime loop's timing "
+                "in lockstep; in realtime the machine's own timing applies (set them to 0)"
+            )
+        return robot, channel
 
     # ------------------------------------------------------------------ inputs
-    def _check_command(self, data):
-        if len(data) != self.n:
-            return (
-                None,
-                f'command has {len(data)} entries, expected {self.n} '
-                f'({", ".join(self.model.joint_names)})',
-            )
-        values = list(data)
-        if not all(map(math.isfinite, values)):
-            return None, f'command is not finite: {values}'
-        if max(map(abs, values)) > self.max_command:
-            return None, f'command {values} exceeds max_command = {self.max_command:g} N m'
-        return np.array(values), None
-
     def _on_command(self, msg: Float64MultiArray):
         if self.finished.done():
             return  # the answer to the final state, or the run has stopped
@@ -194,7 +176,7 @@ class RobotSim(Node):
                 throttle_duration_sec=1.0,
             )
             return
-        tau, problem = self._check_command(msg.data)
+        tau, problem = self.robot.check_command(msg.data)
         if problem is not None:
             # Refused, and it costs the loop nothing: no step, the last good command stays (a
             # rogue's malformed message used to be applied as a zero-torque step).
@@ -288,21 +270,11 @@ class RobotSim(Node):
                 throttle_duration_sec=5.0,
             )
             return
-        try:
-            tau = finite_array('disturbance', msg.data, self.n)
-            if np.abs(tau).max() > self.max_disturbance:
-                raise ValueError(
-                    f'disturbance {tau.tolist()} exceeds max_disturbance = '
-                    f'{self.max_disturbance:g} N m'
-                )
-        except ValueError as exc:
+        steps = max(1, int(round(value(self, 'disturbance_topic.hold') * self.rate_hz)))
+        why = self.robot.push(list(msg.data), steps)
+        if why is not None:
             self.stats['disturbances_refused'] += 1
-            self.get_logger().error(f'refused: {exc}', throttle_duration_sec=1.0)
-            return
-        self.topic_disturbance = tau
-        self.topic_disturbance_until = self.k + max(
-            1, int(round(value(self, 'disturbance_topic.hold') * self.rate_hz))
-        )
+            self.get_logger().error(f'refused: {why}', throttle_duration_sec=1.0)
 
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
@@ -371,35 +343,16 @@ class RobotSim(Node):
         self._step(tau)
 
     def external_torque(self, k: int) -> np.ndarray | None:
-        """
-        Return tau_e over the step starting at t_k.
-
-        tau_e over the step starting at t_k: scripted pulses plus the topic's disturbance (None:
-        none).
-        """
-        tau_e = None
-        for k0, k1, tau in self.pulses:
-            if k0 <= k < k1:
-                tau_e = tau if tau_e is None else tau_e + tau
-        if k < self.topic_disturbance_until:
-            tau_e = self.topic_disturbance if tau_e is None else tau_e + self.topic_disturbance
-        return tau_e
+        """Return tau_e over the step starting at t_k (scripted pulses and the topic's)."""
+        return self.robot.external_torque(k)
 
     def _step(self, tau: np.ndarray):
         if self.finished.done():
             return
         self.waiting_since = None
-        tau_e = self.external_torque(self.k)
-        q, qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
-        if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
-            return self._fail(
-                f'the state went non-finite over the step from t = {self.k * self.dt:.6f} s (q = '
-                f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
-                f'{None if tau_e is None else tau_e.tolist()}); nothing more is published'
-            )
-        self.q, self.qdot = q, qdot
-        self.applied = tau
-        self.k += 1
+        why = self.robot.step(tau)
+        if why is not None:
+            return self._fail(why + '; nothing more is published')
         self.stats['steps'] += 1
         self._publish_state()
         if self.steps_total is not None and self.k >= self.steps_total:

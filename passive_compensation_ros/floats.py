@@ -1,0 +1,45 @@
+"""
+Arithmetic on short lists of Python floats.
+
+For the few joints of an arm a numpy call costs ~1 us where a Python multiply-add costs ~0.05 us,
+so the per-sample scalars of the law and of the energy mode are done here, on lists.
+"""
+
+from __future__ import annotations
+
+import math
+from operator import mul
+
+
+def dot(a: list, b: list) -> float:
+    """Return sum_i a_i b_i."""
+    return sum(map(mul, a, b))
+
+
+def combine(a: float, x: list, c: float, y: list, k: float, z: list) -> list:
+    """Return a x + c y - k z, element by element."""
+    return [a * xi + c * yi - k * zi for xi, yi, zi in zip(x, y, z)]
+
+
+def scaled(x: list, s: float) -> list:
+    """Return s x."""
+    return [xi * s for xi in x]
+
+
+def minus(x: list, y: list) -> list:
+    """Return x - y."""
+    return [xi - yi for xi, yi in zip(x, y)]
+
+
+def peak(x: list) -> float:
+    """Return max_i |x_i|."""
+    return max(map(abs, x))
+
+
+def all_finite(values) -> bool:
+    """
+    Tell whether no NaN/inf is among the floats.
+
+    The sum is the cheap test; a sum that only overflows is told apart by the exact one.
+    """
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))

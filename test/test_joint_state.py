@@ -1,0 +1,61 @@
+"""JointStateReader: a JointState's fields in the model's joint order, or the reason to refuse."""
+
+import math
+
+from conftest import ROOT
+import numpy as np
+from passive_compensation_ros import RobotModel
+from passive_compensation_ros.joint_state import JointReading, JointStateReader, MAX_JOINT_NAMES
+import pytest
+
+
+@pytest.fixture
+def reader():
+    return JointStateReader(RobotModel.two_link(), limit_tolerance=0.1)
+
+
+def test_names_decide_the_order_and_extra_joints_are_ignored(reader):
+    r = reader.read(['gripper', 'joint2', 'joint1'], [9.0, 2.0, 1.0], [9.0, 0.2, 0.1], [9, 4, 3])
+    assert isinstance(r, JointReading)
+    assert r.q.tolist() == [1.0, 2.0] and r.qdot.tolist() == [0.1, 0.2]
+    assert r.effort.tolist() == [3.0, 4.0] and r.effort_problem is None
+    again = reader.read(['gripper', 'joint2', 'joint1'], [9.0, 2.5, 1.5], [0, 0, 0])
+    assert again.q.tolist() == [1.5, 2.5] and again.effort is None  # no effort given
+
+
+@pytest.mark.parametrize(
+    'names, position, velocity, why',
+    [
+        (['joint1'], [0.0], [0.0], "lacks joint(s) ['joint2']"),
+        (['joint1', 'joint2', 'joint1'], [0, 0, 0], [0, 0, 0], 'duplicate names'),
+        (['joint1', 'joint2'], [0.0, 0.0], [], '2 names but 2 positions and 0 velocities'),
+        (['joint1', 'joint2'], [0.0], [0.0, 0.0], '2 names but 1 positions'),
+        (['joint1', 'joint2'], [math.nan, 0.0], [0.0, 0.0], 'non-finite state'),
+        (['joint1', 'joint2'], [0.0, 0.0], [0.0, math.inf], 'non-finite state'),
+        ([f'j{i}' for i in range(MAX_JOINT_NAMES + 1)], [], [], 'more than 10000'),
+    ],
+)
+def test_a_state_that_is_not_the_robots_is_refused_with_the_reason(
+    reader, names, position, velocity, why
+):
+    r = reader.read(names, position, velocity)
+    assert isinstance(r, str) and why in r, r
+
+
+def test_a_non_finite_effort_is_dropped_with_the_reason_and_the_state_kept(reader):
+    r = reader.read(['joint1', 'joint2'], [0.1, 0.2], [0.0, 0.0], [0.0, math.nan])
+    assert isinstance(r, JointReading) and r.effort is None
+    assert 'effort is not finite' in r.effort_problem
+    np.testing.assert_array_equal(r.q, [0.1, 0.2])
+
+
+def test_a_position_beyond_the_urdf_limits_is_refused(tmp_path):
+    text = (ROOT / 'urdf' / 'two_link.urdf').read_text()
+    urdf = tmp_path / 'limited.urdf'  # the shipped arm has no stops: give it +-1 rad
+    urdf.write_text(text.replace('lower="-10000" upper="10000"', 'lower="-1" upper="1"'))
+    model = RobotModel.from_urdf(urdf)
+    reader = JointStateReader(model, limit_tolerance=0.1)
+    names = model.joint_names
+    assert isinstance(reader.read(names, [1.05, 0.0], [0.0, 0.0]), JointReading)  # in tolerance
+    r = reader.read(names, [1.2, 0.0], [0.0, 0.0])
+    assert isinstance(r, str) and "beyond the model's joint limits" in r and 'joint1 = 1.2' in r
