@@ -167,61 +167,47 @@ def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
 
     s = s or series(run)
     os.makedirs(out_dir, exist_ok=True)
+    fig1, ax = plt.subplots(figsize=(6.4, 6.0))
+    _draw_tip_path(ax, run, s)
+    t = s['t']
+    p1 = _finish(fig1, ax, 'x [m]', 'y [m]', f'{title} — tip path (arm every {t[-1] / 8:.1f} s)',
+                 os.path.join(out_dir, 'tip_path.png'))
+    fig2, ax2 = plt.subplots(figsize=(8.0, 4.0))
+    _draw_energies(ax2, run, s)
+    p2 = _finish(fig2, ax2, 't [s]', 'energy [J]', f'{title} — energies (true arm model)',
+                 os.path.join(out_dir, 'energies.png'))
+    return [p1, p2], (fig1, fig2)
+
+
+def _draw_tip_path(ax, run: Run, s: dict) -> None:
+    """Draw the tip's path, red during pushes, with nine snapshots of the arm."""
     plant = run.plant_model()
     t, tip = s['t'], s['tip']
     push = _push_mask(t, run.pulses())
-
-    fig1, ax = plt.subplots(figsize=(6.4, 6.0))
     ax.plot(tip[:, 0], tip[:, 1], '-', lw=0.8, color='tab:blue', label='tip path')
     if push.any():
         ax.plot(tip[push, 0], tip[push, 1], '-', lw=2.0, color='tab:red', label='during the push')
-    snaps = np.linspace(0, len(t) - 1, 9).astype(int)
-    for i in snaps:
+    for i in np.linspace(0, len(t) - 1, 9).astype(int):
         pts = plant.link_positions(s['q'][i])
-        ax.plot(
-            pts[:, 0],
-            pts[:, 1],
-            '-o',
-            color='0.35',
-            lw=1.5,
-            ms=3,
-            alpha=0.35 + 0.65 * i / max(1, len(t) - 1),
-        )
+        alpha = 0.35 + 0.65 * i / max(1, len(t) - 1)
+        ax.plot(pts[:, 0], pts[:, 1], '-o', color='0.35', lw=1.5, ms=3, alpha=alpha)
     ax.plot([0], [0], 'ks', ms=6)
     ax.plot(tip[0, 0], tip[0, 1], 'g^', ms=8, label=f'start t = {t[0]:g} s')
     ax.set_aspect('equal')
-    p1 = _finish(
-        fig1,
-        ax,
-        'x [m]',
-        'y [m]',
-        f'{title} — tip path (arm every {t[-1] / 8:.1f} s)',
-        os.path.join(out_dir, 'tip_path.png'),
-    )
 
-    fig2, ax2 = plt.subplots(figsize=(8.0, 4.0))
-    ax2.plot(t, s['kinetic'], label='kinetic $U_k$', color='k')
-    ax2.plot(t, s['kinetic_w'], label='kinetic along w', color='tab:blue')
-    ax2.plot(
-        t,
-        s['kinetic_p'],
-        label=r'kinetic in p, $\frac{1}{2}\langle p,p\rangle$',
-        color='tab:orange',
-    )
+
+def _draw_energies(ax, run: Run, s: dict) -> None:
+    """Draw U_k, its parts along w and in p, and U and U_k + U where there is a potential."""
+    t = s['t']
+    ax.plot(t, s['kinetic'], label='kinetic $U_k$', color='k')
+    ax.plot(t, s['kinetic_w'], label='kinetic along w', color='tab:blue')
+    ax.plot(t, s['kinetic_p'], label=r'kinetic in p, $\frac{1}{2}\langle p,p\rangle$',
+            color='tab:orange')
     if np.any(s['potential'] != 0):
-        ax2.plot(t, s['potential'], label='potential U', color='tab:green')
-        ax2.plot(t, s['total'], label='total $U_k + U$', color='tab:red', ls='--')
+        ax.plot(t, s['potential'], label='potential U', color='tab:green')
+        ax.plot(t, s['total'], label='total $U_k + U$', color='tab:red', ls='--')
     for start, dur in run.pulses():
-        ax2.axvspan(start, start + dur, color='tab:red', alpha=0.2, label='disturbance')
-    p2 = _finish(
-        fig2,
-        ax2,
-        't [s]',
-        'energy [J]',
-        f'{title} — energies (true arm model)',
-        os.path.join(out_dir, 'energies.png'),
-    )
-    return [p1, p2], (fig1, fig2)
+        ax.axvspan(start, start + dur, color='tab:red', alpha=0.2, label='disturbance')
 
 
 def _finish(fig, ax, xlabel, ylabel, title, path):

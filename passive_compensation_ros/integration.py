@@ -177,6 +177,7 @@ def simulate(
     disturbance=None,
     substeps: int = 1,
     channel=None,
+    pulses=(),
 ):
     """
     Run the ROS-free sampled closed loop.
@@ -189,6 +190,9 @@ def simulate(
     (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None
     (free motion).
 
+    ``pulses``: [(k0, k1, torque)] of scenario.pulse_steps, tau_e on the steps k0 <= k < k1 (as
+    robot_sim applies a scenario's pulses).
+
     ``channel``: a channel.CommandChannel between the controller and the plant (delays, late and
     held commands), as robot_sim's lockstep applies it; None = each command applied over its own
     interval.
@@ -197,7 +201,9 @@ def simulate(
     over [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
     """
     steps = int(round(duration * rate_hz))
-    robot = SimulatedRobot(model, rate_hz, q0, qdot0, substeps=substeps, disturbance=disturbance)
+    robot = SimulatedRobot(
+        model, rate_hz, q0, qdot0, substeps=substeps, pulses=pulses, disturbance=disturbance
+    )
     n = model.n
     t = np.arange(steps + 1) * robot.dt
     Q = np.empty((steps + 1, n))

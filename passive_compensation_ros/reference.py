@@ -201,7 +201,6 @@ def scenario_sampled(
     recordings' metrics.
     """
     from . import analysis, scenario
-    from .channel import CommandChannel
     from .integration import simulate
     from .sampled import SampledPassiveController
 
@@ -211,30 +210,11 @@ def scenario_sampled(
         pulses = [Pulse(p.start + shift, p.duration, p.torque) for p in pulses]
     n = plant.n
     rate = float(rate_hz or sim.get('rate_hz', 1000.0))
-
-    def tau_e(t):
-        tau = np.zeros(n)
-        for p in pulses:
-            if (
-                p.start - 1e-9 <= t < p.start + p.duration - 1e-9
-            ):  # the sim's rule: steps starting in the pulse
-                tau += p.torque
-        return tau
-
+    # robot_sim's one rule for which steps a pulse acts on
+    steps = scenario.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
-    ch = None
-    if channel:
-        c = dict(channel)
-        ch = CommandChannel(
-            n,
-            c.pop('command_delay', 0),
-            c.pop('late_probability', 0.0),
-            c.pop('late_burst', 1),
-            c.pop('late_seed', 0),
-        )
-        if c:
-            raise ValueError(f'unknown channel parameter(s) {sorted(c)}')
-    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, tau_e if pulses else None, channel=ch)
+    ch = _channel(n, channel) if channel else None
+    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, pulses=steps, channel=ch)
     true = scenario.controller_from_params(ctl_p, plant)
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
@@ -257,13 +237,10 @@ def scenario_sampled(
     # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
     E = total if ctrl.field.has_potential else kinetic
     # The push's work, exact under zero-order hold like the actuator's: tau_e . (q_k+1 - q_k).
-    w_ext = (
-        np.concatenate(
-            [[0.0], np.cumsum([tau_e(a) @ (q1 - q0) for a, q0, q1 in zip(t[:-1], Q[:-1], Q[1:])])]
-        )
-        if pulses
-        else np.zeros_like(E)
-    )
+    tau_e = np.zeros((len(t) - 1, n))
+    for k0, k1, torque in steps:
+        tau_e[k0:k1] += torque
+    w_ext = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
     m.update(
         analysis.energy_deviation(
             t, E, w_ext, [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]]
@@ -273,3 +250,20 @@ def scenario_sampled(
         m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
     m['max_energy_error'] = law.max_energy_error if correction else 0.0
     return m, (t, Q, V, tau), plant, law
+
+
+def _channel(n: int, params: dict):
+    """Return robot_sim's CommandChannel from its lockstep timing parameters."""
+    from .channel import CommandChannel
+
+    c = dict(params)
+    ch = CommandChannel(
+        n,
+        c.pop('command_delay', 0),
+        c.pop('late_probability', 0.0),
+        c.pop('late_burst', 1),
+        c.pop('late_seed', 0),
+    )
+    if c:
+        raise ValueError(f'unknown channel parameter(s) {sorted(c)}')
+    return ch

@@ -382,25 +382,18 @@ class SampledPassiveController:
         self._e_hist.append(abs(self.energy_error))
         h = self.h
         K = 1.0 / (D + 1)
-        terms = law = None
-        lam, clipped, steer = 0.0, False, 1.0
+        law = None
         if self.correct and not self.fallback and h is not None:
             try:
                 law, tau, lam, clipped, steer = self._plan(
                     ctrl, q, qdot, metric, phi, h, D, K, accounted
                 )
-            except (
-                FloatingPointError,
-                ValueError,
-            ) as exc:  # internal: the state itself was checked
-                self._trip(
-                    t,
-                    f'internal: the plan failed ({exc}); the account is reset',
-                    events,
-                    reset=True,
-                )
+            except (FloatingPointError, ValueError) as exc:  # internal: the state was checked
+                msg = f'internal: the plan failed ({exc}); the account is reset'
+                self._trip(t, msg, events, reset=True)
                 law = None
-        if law is None:
+        terms = None
+        if law is None:  # plain hold: the law at the sample
             terms = law = ctrl.evaluate(q, qdot)
             tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
         tl = tau.tolist()
@@ -408,21 +401,8 @@ class SampledPassiveController:
         self._peaks.append(max(map(abs, tl)))
         self._prev = _Sample(t, q.copy(), v, phi, ctrl, tau)
         return SampledTerms(
-            tau,
-            terms,
-            law,
-            self.energy_error,
-            lam,
-            clipped,
-            steer,
-            accounted,
-            (ctrl, metric),
-            skipped=skipped,
-            fallback=self.fallback,
-            delay=D,
-            hold=H,
-            gain=K,
-            events=events,
+            tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
+            skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
         )
 
     def _plan(self, ctrl, q, qdot, metric, phi, h, D, K, accounted):

@@ -149,22 +149,9 @@ def declare(
     if value_range is not None:
         _set_range(desc, ptype, *value_range)
     overrides = node._parameter_overrides
-    ov = overrides.get(name)
-    if ov is not None:
-        if ptype == Parameter.Type.DOUBLE and ov.type_ == Parameter.Type.INTEGER:
-            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
-        elif ptype == Parameter.Type.DOUBLE_ARRAY and ov.type_ == Parameter.Type.INTEGER_ARRAY:
-            overrides[name] = Parameter(
-                name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in ov.value]
-            )
-    # `-p name:=[]` (or `name: []` in YAML) arrives untyped (NOT_SET) or as an empty byte array:
-    # for an array parameter that is the empty list, whatever its default.
-    empty_override = ov is not None and (
-        ov.type_ == Parameter.Type.NOT_SET
-        or (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, 'tolist'))
-        and len(ov.value) == 0
+    empty = _normalize_override(overrides, name, ptype, array_of is not None) or (
+        array_of is not None and name not in overrides and not default
     )
-    empty = array_of is not None and (empty_override or (ov is None and not default))
     try:
         if empty:
             # rclpy infers [] as a byte array (`ros2 param get` says "Byte values are: []") and
@@ -188,6 +175,29 @@ def declare(
         raise ConfigError(
             f"parameter '{name}' must be {constraints}, got {got.value if got else default!r}"
         ) from None
+
+
+def _normalize_override(overrides: dict, name: str, ptype, is_array: bool) -> bool:
+    """
+    Make an override of ``name`` the type it means; return whether it is an empty array.
+
+    An integer where a double is expected is that double. ``-p name:=[]`` (or ``name: []`` in
+    YAML) arrives untyped (NOT_SET) or as an empty byte array: for an array parameter that is the
+    empty list, whatever its default.
+    """
+    ov = overrides.get(name)
+    if ov is None:
+        return False
+    if ptype == Parameter.Type.DOUBLE and ov.type_ == Parameter.Type.INTEGER:
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
+    elif ptype == Parameter.Type.DOUBLE_ARRAY and ov.type_ == Parameter.Type.INTEGER_ARRAY:
+        values = [float(x) for x in ov.value]
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, values)
+    return is_array and (
+        ov.type_ == Parameter.Type.NOT_SET
+        or (isinstance(ov.value, (list, tuple)) or hasattr(ov.value, 'tolist'))
+        and len(ov.value) == 0
+    )
 
 
 def _set_range(desc, ptype, low: float, high: float) -> None:

@@ -106,18 +106,8 @@ class PassiveControllerNode(Node):
         declare_from_schema(self, 'passive_controller')
         check_no_unknown_parameters(self)
         check_declared_ranges(self)
-
         self.model = model_from_parameters(self)
-        self.joints = value(self, 'joints') or list(self.model.joint_names)
-        unknown = [j for j in self.joints if j not in self.model.joint_names]
-        if unknown or sorted(self.joints) != sorted(self.model.joint_names):
-            raise ConfigError(
-                f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
-                f'{self.model.joint_names}'
-            )
-        # Command order -> model index.
-        self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
-        self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
+        self._command_order()
         self.state_timeout = value(self, 'state_timeout')
         self.limit_tolerance = value(self, 'joint_limit_tolerance')
         try:
@@ -128,47 +118,52 @@ class PassiveControllerNode(Node):
             raise ConfigError(f'parameter {exc}') from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_declared_ranges(self)
-
         self.publish_energy = value(self, 'publish_energy')
         self.beta0_seen, self.beta_warned = 0.0, False
+        self._messages()
         self.cmd_pub = self.create_publisher(
             Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
         )
-        self.energy_pub = self.create_publisher(
-            Float64MultiArray, '~/energy', 10
-        )  # /<node name>/energy
+        self.energy_pub = self.create_publisher(Float64MultiArray, '~/energy', 10)  # <node>/energy
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
-        self.cmd = Float64MultiArray()
-        self.cmd.layout.dim = [
-            MultiArrayDimension(
-                label=command_label(self.joints) + '0',
-                size=len(self.joints),
-                stride=len(self.joints),
-            )
-        ]
-        self.cmd_dim, self.cmd_label = self.cmd.layout.dim[0], command_label(self.joints)
-        self.energy = Float64MultiArray()
-        self.energy.layout.dim = [
-            MultiArrayDimension(
-                label=','.join(ENERGY_FIELDS), size=len(ENERGY_FIELDS), stride=len(ENERGY_FIELDS)
-            )
-        ]
         self.reader = JointStateReader(self.model, self.limit_tolerance)
         self.last_stamp_ns = None
         self.last_state_wall = None
         self.silent = False
         self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
         self.create_timer(self.state_timeout / 2, self._watch_state)
+        ctrl = self.controller
         self.get_logger().info(
-            f'{self.model.describe()}; field {self.controller.field!r}, beta = '
-            f'{self.controller.beta:g}, torque limit {self.controller.torque_limit:g} N m'
-            + (
-                " (the model's; raise it with torque_limit)"
-                if not value(self, 'torque_limit')
-                else ''
-            )
+            f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limit '
+            f'{ctrl.torque_limit:g} N m'
+            + ('' if value(self, 'torque_limit') else " (the model's; raise it with torque_limit)")
             + f'; commands in order {self.joints}'
         )
+
+    def _command_order(self):
+        """Read the ``joints`` order of the commands and map it to the model's joints."""
+        self.joints = value(self, 'joints') or list(self.model.joint_names)
+        unknown = [j for j in self.joints if j not in self.model.joint_names]
+        if unknown or sorted(self.joints) != sorted(self.model.joint_names):
+            raise ConfigError(
+                f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
+                f'{self.model.joint_names}'
+            )
+        self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
+        self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
+
+    def _messages(self):
+        """Build the command and energy messages once (they are refilled every sample)."""
+        self.cmd = Float64MultiArray()
+        self.cmd_label = command_label(self.joints)
+        n = len(self.joints)
+        self.cmd.layout.dim = [MultiArrayDimension(label=self.cmd_label + '0', size=n, stride=n)]
+        self.cmd_dim = self.cmd.layout.dim[0]
+        self.energy = Float64MultiArray()
+        k = len(ENERGY_FIELDS)
+        self.energy.layout.dim = [
+            MultiArrayDimension(label=','.join(ENERGY_FIELDS), size=k, stride=k)
+        ]
 
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:

@@ -50,39 +50,19 @@ def run(
     """
     Run one scenario.
 
-    Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a
-    list that a signal handler appends to (common.stop_signals): the loop then ends early and the
-    recording is closed as a complete file, with no metrics or figures ({'stopped': ...}).
+    ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a signal
+    handler appends to (common.stop_signals): the loop then ends early and the recording is closed
+    as a complete file, with no metrics or figures ({'stopped': ...}).
     """
     stop = [] if stop is None else stop
-    from .mcap_recorder import McapRecorder
-    from .passive_controller import PassiveControllerNode
     from .robot_sim import RobotSim
 
-    params = scenario.load(config)
-    _check_sections(config, params)
-    for node, values in (overrides or {}).items():
-        if node not in ('robot_sim', 'passive_controller'):
-            raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
-        params.setdefault(node, {}).update(values)
-    name = os.path.splitext(os.path.basename(config))[0]
+    name, sim_p, ctl_p = _node_parameters(config, overrides, rate_hz, duration)
     out_dir = out_dir or os.path.join('runs', name)
     os.makedirs(out_dir, exist_ok=True)
     bag_path = os.path.join(out_dir, 'run.mcap')
     if os.path.exists(bag_path):
         os.remove(bag_path)
-    sim_p = dict(params.get('robot_sim', {}))
-    sim_p['mode'] = 'lockstep'
-    if rate_hz is not None:
-        sim_p['rate_hz'] = float(rate_hz)
-    if duration is not None:
-        sim_p['duration'] = float(duration)
-    ctl_p = dict(params.get('passive_controller', {}))
-    # The controller learns the period from the stamps; told it, it corrects the very first command
-    # too.
-    ctl_p.setdefault('energy_correction.period', 1.0 / float(sim_p.get('rate_hz', 1000.0)))
-    if not sim_p.get('duration', 0) > 0:
-        raise ConfigError(f'{config}: robot_sim.duration must be > 0 for a run')
     # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or
     # --domain-id override it), so concurrent runs and other ROS graphs never cross-talk.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -90,26 +70,7 @@ def run(
         domain_id = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(120, 230))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     with isolated_graph(domain_id) as (ctx, executor, nodes):
-        ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
-        rec = McapRecorder(
-            context=ctx,
-            parameter_overrides=[
-                Parameter('path', value=bag_path),
-                Parameter('use_sim_time', value=True),
-            ],
-        )
-        nodes += [ctl, rec]
-        for n in nodes:
-            executor.add_node(n)
-        if not _spin_until(
-            executor,
-            lambda: stop or rec.ready(['effort_controller/commands', 'passive_controller/energy']),
-            20,
-        ):
-            raise RunFailed(
-                "the recorder did not match the controller's topics within 20 s"
-                + (f': {rec.problems}' if rec.problems else '')
-            )
+        rec = _start_controller_and_recorder(ctx, executor, nodes, ctl_p, bag_path, stop)
         if stop:
             say(f'{name}: {stop[0]} before the run started; {bag_path} is complete and empty')
             return {'stopped': stop[0], 't': 0.0, 'path': bag_path}
@@ -128,38 +89,86 @@ def run(
         with frozen_heap():
             _spin_loop(executor, sim, say, name, sim_p, t_wall, stop)
         wall = time.monotonic() - t_wall
-        # Let the recorder take the last messages (the final state and its answer) and the nodes'
-        # parameters, then finalise the file.
-        n_states = sim.k + 1
-
-        def complete():
-            return (
-                all(
-                    rec.bag.messages_on(t) >= n_states
-                    for t in (
-                        '/joint_states',
-                        '/effort_controller/commands',
-                        '/passive_controller/energy',
-                    )
-                )
-                and {'passive_controller', 'robot_sim'} <= rec.parameters_recorded
-            )
-
-        if stop:
-            _spin_until(executor, lambda: False, 0.2)  # the messages on their way, then close
-        elif not sim.failed and not _spin_until(executor, complete, 10):
-            say('  warning: the recording may lack the last messages or the parameters')
-        rec.close()
+        _close_recording(executor, sim, rec, stop, say)
     if stop:
-        say(
-            f'{name}: {stop[0]} at t = {sim.k / sim.rate_hz:.3f} s: stopped; {bag_path} is '
-            'complete '
-            f'({rec.bag.count} messages)'
-        )
-        return {'stopped': stop[0], 't': sim.k / sim.rate_hz, 'path': bag_path}
+        t = sim.k / sim.rate_hz
+        say(f'{name}: {stop[0]} at t = {t:.3f} s: stopped; {bag_path} is complete '
+            f'({rec.bag.count} messages)')
+        return {'stopped': stop[0], 't': t, 'path': bag_path}
     if sim.failed:
         raise RunFailed(f'robot_sim {sim.failed}; the recording up to then is {bag_path}')
+    return _report(bag_path, out_dir, name, sim, wall, figures, say, rec.bag.count)
 
+
+def _node_parameters(config, overrides, rate_hz, duration):
+    """Return (scenario name, robot_sim parameters, passive_controller parameters) of a run."""
+    params = scenario.load(config)
+    _check_sections(config, params)
+    for node, values in (overrides or {}).items():
+        if node not in ('robot_sim', 'passive_controller'):
+            raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
+        params.setdefault(node, {}).update(values)
+    name = os.path.splitext(os.path.basename(config))[0]
+    sim_p = dict(params.get('robot_sim', {}))
+    sim_p['mode'] = 'lockstep'
+    if rate_hz is not None:
+        sim_p['rate_hz'] = float(rate_hz)
+    if duration is not None:
+        sim_p['duration'] = float(duration)
+    ctl_p = dict(params.get('passive_controller', {}))
+    # The controller learns the period from the stamps; told it, it corrects the very first
+    # command too.
+    ctl_p.setdefault('energy_correction.period', 1.0 / float(sim_p.get('rate_hz', 1000.0)))
+    if not sim_p.get('duration', 0) > 0:
+        raise ConfigError(f'{config}: robot_sim.duration must be > 0 for a run')
+    return name, sim_p, ctl_p
+
+
+def _start_controller_and_recorder(ctx, executor, nodes, ctl_p, bag_path, stop):
+    """Start passive_controller and the recorder; return the recorder once it hears both."""
+    from .mcap_recorder import McapRecorder
+    from .passive_controller import PassiveControllerNode
+
+    ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
+    rec = McapRecorder(
+        context=ctx,
+        parameter_overrides=[
+            Parameter('path', value=bag_path),
+            Parameter('use_sim_time', value=True),
+        ],
+    )
+    nodes += [ctl, rec]
+    for n in nodes:
+        executor.add_node(n)
+    topics = ['effort_controller/commands', 'passive_controller/energy']
+    if not _spin_until(executor, lambda: stop or rec.ready(topics), 20):
+        raise RunFailed(
+            "the recorder did not match the controller's topics within 20 s"
+            + (f': {rec.problems}' if rec.problems else '')
+        )
+    return rec
+
+
+def _close_recording(executor, sim, rec, stop, say):
+    """Let the recorder take the last messages and the nodes' parameters, then close the file."""
+    n_states = sim.k + 1
+    topics = ('/joint_states', '/effort_controller/commands', '/passive_controller/energy')
+
+    def complete():
+        return all(rec.bag.messages_on(t) >= n_states for t in topics) and {
+            'passive_controller',
+            'robot_sim',
+        } <= rec.parameters_recorded
+
+    if stop:
+        _spin_until(executor, lambda: False, 0.2)  # the messages on their way, then close
+    elif not sim.failed and not _spin_until(executor, complete, 10):
+        say('  warning: the recording may lack the last messages or the parameters')
+    rec.close()
+
+
+def _report(bag_path, out_dir, name, sim, wall, figures, say, count) -> dict:
+    """Write metrics.json and the figures of a finished run; print them; return the metrics."""
     run_ = runs.load(bag_path)
     s = analysis.series(run_)
     m = analysis.metrics(run_, s)
@@ -171,7 +180,7 @@ def run(
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as f:
         json.dump(m, f, indent=2)
     paths = analysis.plot(run_, out_dir, name, s)[0] if figures else []
-    say(f'{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {rec.bag.count} messages)')
+    say(f'{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {count} messages)')
     for p in paths:
         say(f'  figure {p}')
     say(analysis.format_metrics(m))
