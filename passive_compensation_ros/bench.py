@@ -136,13 +136,17 @@ def bench_control_law(repeat: int = 20):
 
 # ---------------------------------------------------------------------- 2. closed loop
 def _ceiling_nodes(ctx, n, energy_fields):
+    """Return the echo nodes of the messaging ceiling: robot_sim's and the controller's topics."""
+    return _echo_sim(ctx, n), _echo_controller(ctx, n, energy_fields)
+
+
+def _echo_sim(ctx, n):
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    from std_msgs.msg import Float64MultiArray
 
     from .nodes.common import COMMAND_QOS, STATE_QOS
-    from .nodes.passive_controller import ENERGY_FIELDS
 
     class EchoSim(Node):
         """Offer robot_sim's topics with an empty step: a command gets the next state + /clock."""
@@ -168,6 +172,17 @@ def _ceiling_nodes(ctx, n, energy_fields):
             self.clock.clock = self.msg.header.stamp
             self.clock_pub.publish(self.clock)
             self.state_pub.publish(self.msg)
+
+    return EchoSim()
+
+
+def _echo_controller(ctx, n, energy_fields):
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from .nodes.common import COMMAND_QOS, STATE_QOS
+    from .nodes.passive_controller import ENERGY_FIELDS
 
     class EchoController(Node):
         """Offer passive_controller's topics with an empty law: a state gets a command + energy."""
@@ -202,54 +217,26 @@ def _ceiling_nodes(ctx, n, energy_fields):
             self.cmd_pub.publish(self.cmd)
             self.energy_pub.publish(self.energy)
 
-    return EchoSim(), EchoController()
+    return EchoController()
 
 
 def _loop_rate(
     kind: str, steps: int, recorder: bool, domain_id: int, controller: dict | None = None
 ) -> float:
-    """
-    Measure lockstep steps per second.
-
-    Lockstep steps per second: kind 'ceiling' (empty callbacks) or 'closed' (robot_sim +
-    passive_controller).
-    """
+    """Measure lockstep steps per second: 'ceiling' (empty callbacks) or 'closed' (the nodes)."""
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
 
-    from . import scenario
-    from .nodes.common import frozen_heap, isolated_graph, parameters_from_dict
-    from .nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
-    from .nodes.robot_sim import RobotSim
+    from .nodes.common import frozen_heap, isolated_graph
+    from .nodes.passive_controller import ENERGY_FIELDS
 
-    params = scenario.load(_config('fig6_lines'))
     with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
         if kind == 'ceiling':
             sim, ctl = _ceiling_nodes(ctx, 2, len(ENERGY_FIELDS))
         else:
-            ctl = PassiveControllerNode(
-                context=ctx,
-                parameter_overrides=parameters_from_dict(
-                    dict(
-                        params['passive_controller'],
-                        **{'energy_correction.period': 1e-3},
-                        **(controller or {}),
-                    )
-                ),
-            )
-            sim_p = {
-                k: v for k, v in params['robot_sim'].items() if not k.startswith('disturbance.')
-            }
-            sim_p['duration'] = 0.0  # no push: the loop's steady cost
-            sim = RobotSim(
-                context=ctx,
-                parameter_overrides=parameters_from_dict(sim_p)
-                + [
-                    Parameter('wait_for_subscribers', value=2 if recorder else 1),
-                    Parameter('wait_for_clock_subscribers', value=2 if recorder else 0),
-                ],
-            )
+            sim, ctl = _closed_loop_nodes(ctx, recorder, controller)
         nodes += [ctl, sim]
+        rec = None
         if recorder:
             from .nodes.mcap_recorder import McapRecorder
 
@@ -264,20 +251,7 @@ def _loop_rate(
         for nd in nodes:
             ex.add_node(nd)
         end = time.monotonic() + 30
-        need = [
-            '/joint_states',
-            '/effort_controller/commands',
-            '/passive_controller/energy',
-            '/clock',
-        ]
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
-            if (
-                sim.cmd_sub.get_publisher_count() >= 1
-                and sim.state_pub.get_subscription_count() >= 1
-                and (not recorder or rec.ready([t.lstrip('/') for t in need]))
-            ):
-                break
+        _wait_matched(ex, sim, rec, end)
         if kind == 'ceiling':
             sim.on_cmd(Float64MultiArray(data=[0.0, 0.0]))
         while sim.k < 20 and time.monotonic() < end:  # warm up (the sim starts on its own)
@@ -287,6 +261,43 @@ def _loop_rate(
             while sim.k - k0 < steps:
                 ex.spin_once(timeout_sec=0.1)
             return (sim.k - k0) / (time.perf_counter() - t0)
+
+
+def _closed_loop_nodes(ctx, recorder: bool, controller: dict | None):
+    """Return robot_sim and passive_controller on Fig. 6 without its push (the steady cost)."""
+    from rclpy.parameter import Parameter
+
+    from . import scenario
+    from .nodes.common import parameters_from_dict
+    from .nodes.passive_controller import PassiveControllerNode
+    from .nodes.robot_sim import RobotSim
+
+    params = scenario.load(_config('fig6_lines'))
+    ctl_p = dict(params['passive_controller'], **{'energy_correction.period': 1e-3})
+    ctl = PassiveControllerNode(
+        context=ctx, parameter_overrides=parameters_from_dict(dict(ctl_p, **(controller or {})))
+    )
+    sim_p = {k: v for k, v in params['robot_sim'].items() if not k.startswith('disturbance.')}
+    sim_p['duration'] = 0.0  # no push: the loop's steady cost
+    waits = [
+        Parameter('wait_for_subscribers', value=2 if recorder else 1),
+        Parameter('wait_for_clock_subscribers', value=2 if recorder else 0),
+    ]
+    sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + waits)
+    return sim, ctl
+
+
+def _wait_matched(ex, sim, rec, end: float) -> None:
+    """Spin until the sim's topics (and the recorder's, if any) are matched, or until ``end``."""
+    need = ['joint_states', 'effort_controller/commands', 'passive_controller/energy', 'clock']
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+        if (
+            sim.cmd_sub.get_publisher_count() >= 1
+            and sim.state_pub.get_subscription_count() >= 1
+            and (rec is None or rec.ready(need))
+        ):
+            return
 
 
 def bench_closed_loop(steps: int = 5000, rounds: int = 2):
@@ -523,36 +534,9 @@ def _realtime_run_recorded(
     from .nodes.robot_sim import RobotSim
 
     cfg = _config(name)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    ctl = subprocess.Popen(
-        [
-            sys.executable,
-            '-m',
-            'passive_compensation_ros.nodes.passive_controller',
-            '--ros-args',
-            '--params-file',
-            cfg,
-            '-p',
-            f'energy_correction.enabled:={str(correction).lower()}',
-            '-p',
-            f'energy_correction.period:={1.0 / rate}',
-        ],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    ctl = _controller_process(cfg, rate, correction, domain_id)
     params = scenario.load(cfg)
-    sim_p = dict(
-        params['robot_sim'],
-        mode='realtime',
-        rate_hz=rate,
-        duration=seconds,
-        wait_for_subscribers=2,
-    )
-    pulses = scenario.pulses_from_params(sim_p, scenario.model_from_params(sim_p).n)
-    if pulses:
-        sim_p['disturbance.start'] = [seconds / 2]
-        pulses = [(seconds / 2, pulses[0][1], pulses[0][2])]
+    sim_p, pulses = _realtime_sim_parameters(params, rate, seconds)
     try:
         with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
             bag = os.path.join(tmp, 'run.mcap')
@@ -579,29 +563,70 @@ def _realtime_run_recorded(
     finally:
         ctl.terminate()
         ctl.wait(10)
-    start = int(np.argmax(t > 0)) - 1  # the handshake repeats the initial state
-    t, Q, V = t[start:], Q[start:], V[start:]
-    law = scenario.controller_from_params(params.get('passive_controller', {}), sim.model)
-    E = np.array(
-        [
-            (lambda e: e.total if law.field.has_potential else e.kinetic)(law.energies(q, v))
-            for q, v in zip(Q, V)
-        ]
-    )
-    tau_e = np.zeros((len(t) - 1, sim.model.n))
-    for k0, k1, tau in scenario.pulse_steps(pulses, rate):
-        tau_e[k0:k1] = tau
-    w = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
-    from .analysis import energy_deviation
-
-    out = energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses])
+    out, n_states = _kept_energy_deviation(params, sim.model, pulses, rate, t, Q, V)
     return dict(
         out,
-        states=len(t),
+        states=n_states,
         steps=report['steps'],
         timeouts=report['timeouts'],
         on_time_fraction=report.get('on_time_fraction', float('nan')),
     )
+
+
+def _realtime_sim_parameters(params: dict, rate: float, seconds: float):
+    """Return robot_sim's parameters for a realtime run and its pulses, the push at half time."""
+    from . import scenario
+
+    sim_p = dict(
+        params['robot_sim'],
+        mode='realtime',
+        rate_hz=rate,
+        duration=seconds,
+        wait_for_subscribers=2,
+    )
+    pulses = scenario.pulses_from_params(sim_p, scenario.model_from_params(sim_p).n)
+    if pulses:
+        sim_p['disturbance.start'] = [seconds / 2]
+        pulses = [(seconds / 2, pulses[0][1], pulses[0][2])]
+    return sim_p, pulses
+
+
+def _controller_process(cfg: str, rate: float, correction: bool, domain_id: int):
+    """Start passive_controller in a process of its own on ``cfg``."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    args = [
+        '--ros-args',
+        '--params-file',
+        cfg,
+        '-p',
+        f'energy_correction.enabled:={str(correction).lower()}',
+        '-p',
+        f'energy_correction.period:={1.0 / rate}',
+    ]
+    return subprocess.Popen(
+        [sys.executable, '-m', 'passive_compensation_ros.nodes.passive_controller', *args],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def _kept_energy_deviation(params, model, pulses, rate, t, Q, V) -> dict:
+    """Return (max |E - E_0 - W_push| / E_0 of the energy the law keeps, states counted)."""
+    from . import scenario
+    from .analysis import energy_deviation
+
+    start = int(np.argmax(t > 0)) - 1  # the handshake repeats the initial state
+    t, Q, V = t[start:], Q[start:], V[start:]
+    law = scenario.controller_from_params(params.get('passive_controller', {}), model)
+    potential = law.field.has_potential
+    E = np.array([(lambda e: e.total if potential else e.kinetic)(law.energies(q, v))
+                  for q, v in zip(Q, V)])
+    tau_e = np.zeros((len(t) - 1, model.n))
+    for k0, k1, tau in scenario.pulse_steps(pulses, rate):
+        tau_e[k0:k1] = tau
+    w = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
+    return energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses]), len(t)
 
 
 def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), load: int = 2):
@@ -649,136 +674,169 @@ def main(argv=None) -> int:
         return 0
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     only = {int(x) for x in a.only.split(',')}
+    unknown = only - set(SECTIONS)
+    if unknown:
+        ap.error(f'--only: no section(s) {sorted(unknown)} (1 to {len(SECTIONS)})')
     print(
         f'machine: {machine()}; executor: {os.environ.get("PCR_EXECUTOR", "events")}', flush=True
     )
-    if 1 in only:
+    for k in sorted(only):
+        SECTIONS[k](a)
+    return 0
+
+
+def _section_1(a) -> None:
+    """Run and print section 1: the control law."""
+    print(
+        '\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot '
+        '(same run)'
+    )
+    print(
+        f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"median":>7s} {"p99":>7s} '
+        f'{"impedance":>9s} {"ratio":>6s}'
+    )
+    for r in bench_control_law():
         print(
-            '\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot '
-            '(same run)'
-        )
-        print(
-            f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"median":>7s} {"p99":>7s} '
-            f'{"impedance":>9s} {"ratio":>6s}'
-        )
-        for r in bench_control_law():
-            print(
-                f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["median_us"]:7.1f} '
-                f'{r["p99_us"]:7.1f} '
-                f'{r["impedance_median_us"]:9.1f} {r["ratio"]:6.2f}',
-                flush=True,
-            )
-    if 2 in only:
-        print(
-            '\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty '
-            'callbacks)'
-        )
-        print(f'   {"recorder":9s} {"ceiling":>9s} {"closed loop":>12s} {"fraction":>9s}')
-        for r in bench_closed_loop(a.steps):
-            print(
-                f'   {str(r["recorder"]):9s} {r["ceiling_steps_per_s"]:9.0f} '
-                f'{r["closed_steps_per_s"]:12.0f} '
-                f'{100 * r["fraction"]:8.0f}%',
-                flush=True,
-            )
-        ceiling, rows = bench_closed_loop_features(a.steps)
-        print(
-            f'   without the recorder, by controller configuration (ceiling {ceiling:.0f} '
-            'steps/s, '
-            f'{1e6 / ceiling:.0f} us/step):'
-        )
-        print(f'   {"configuration":38s} {"steps/s":>8s} {"us/step":>8s} {"fraction":>9s}')
-        for r in rows:
-            print(
-                f'   {r["config"]:38s} {r["steps_per_s"]:8.0f} {r["us_per_step"]:8.0f} '
-                f'{100 * r["fraction"]:8.0f}%',
-                flush=True,
-            )
-    if 3 in only:
-        print(
-            '\n3. real time across processes: robot_sim realtime 1 kHz for '
-            f'{a.realtime_seconds:g} s'
-        )
-        print(
-            f'   {"answerer":20s} {"on time":>9s} {"p50 ms":>7s} {"p99 ms":>7s} {"max ms":>7s} '
-            f'{"timeouts":>8s} '
-            f'{"sim on time":>11s} {"on time then":>12s}'
-        )
-        for kind, r in bench_realtime(a.realtime_seconds).items():
-            print(
-                f'   {kind:20s} {100 * r["on_time_fraction"]:8.2f}% {r["latency_ms_p50"]:7.3f} '
-                f'{r["latency_ms_p99"]:7.3f} {r["latency_ms_max"]:7.2f} {r["timeouts"]:8d} '
-                f'{100 * r["full_period_fraction"]:10.2f}% '
-                f'{100 * r["on_time_fraction_full_period"]:11.2f}%',
-                flush=True,
-            )
-        print(
-            '   (sim on time: states the sim published with >= 0.75 of the period left before its '
-            'next tick;'
-            ' on time then: the answers among those)'
-        )
-    if 4 in only:
-        print(
-            '\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop'
-        )
-        r = bench_energy()
-        print(f'   continuous reference (DOP853, same law): {r["continuous"]:.1e}')
-        print(f'   {"rate":>7s} {"plain hold":>11s} {"energy mode":>12s} {"steps/s":>8s}')
-        for rate in (100.0, 1000.0, 10000.0):
-            print(
-                f'   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} '
-                f'{r[(rate, True, "steps/s")]:8.0f}'
-            )
-        print(
-            "   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): "
-            f'{r["free_motion_rk4"]:.1e}',
+            f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["median_us"]:7.1f} '
+            f'{r["p99_us"]:7.1f} '
+            f'{r["impedance_median_us"]:9.1f} {r["ratio"]:6.2f}',
             flush=True,
         )
-    if 5 in only:
+
+
+def _section_2(a) -> None:
+    """Run and print section 2: the closed loop in lockstep."""
+    print(
+        '\n2. closed loop in lockstep, one process (steps/s; ceiling = the same topics, empty '
+        'callbacks)'
+    )
+    print(f'   {"recorder":9s} {"ceiling":>9s} {"closed loop":>12s} {"fraction":>9s}')
+    for r in bench_closed_loop(a.steps):
         print(
-            '\n5. energy under delay and jitter (robot_sim lockstep timing), Fig. 6 and Fig. 7, '
-            '20 s at 1 kHz:'
+            f'   {str(r["recorder"]):9s} {r["ceiling_steps_per_s"]:9.0f} '
+            f'{r["closed_steps_per_s"]:12.0f} '
+            f'{100 * r["fraction"]:8.0f}%',
+            flush=True,
+        )
+    ceiling, rows = bench_closed_loop_features(a.steps)
+    print(
+        f'   without the recorder, by controller configuration (ceiling {ceiling:.0f} '
+        'steps/s, '
+        f'{1e6 / ceiling:.0f} us/step):'
+    )
+    print(f'   {"configuration":38s} {"steps/s":>8s} {"us/step":>8s} {"fraction":>9s}')
+    for r in rows:
+        print(
+            f'   {r["config"]:38s} {r["steps_per_s"]:8.0f} {r["us_per_step"]:8.0f} '
+            f'{100 * r["fraction"]:8.0f}%',
+            flush=True,
+        )
+
+
+def _section_3(a) -> None:
+    """Run and print section 3: real time across processes."""
+    print(
+        '\n3. real time across processes: robot_sim realtime 1 kHz for '
+        f'{a.realtime_seconds:g} s'
+    )
+    print(
+        f'   {"answerer":20s} {"on time":>9s} {"p50 ms":>7s} {"p99 ms":>7s} {"max ms":>7s} '
+        f'{"timeouts":>8s} '
+        f'{"sim on time":>11s} {"on time then":>12s}'
+    )
+    for kind, r in bench_realtime(a.realtime_seconds).items():
+        print(
+            f'   {kind:20s} {100 * r["on_time_fraction"]:8.2f}% {r["latency_ms_p50"]:7.3f} '
+            f'{r["latency_ms_p99"]:7.3f} {r["latency_ms_max"]:7.2f} {r["timeouts"]:8d} '
+            f'{100 * r["full_period_fraction"]:10.2f}% '
+            f'{100 * r["on_time_fraction_full_period"]:11.2f}%',
+            flush=True,
+        )
+    print(
+        '   (sim on time: states the sim published with >= 0.75 of the period left before its '
+        'next tick;'
+        ' on time then: the answers among those)'
+    )
+
+
+def _section_4(a) -> None:
+    """Run and print section 4: energy accuracy against the rate."""
+    print(
+        '\n4. energy accuracy vs rate: Fig. 6 (no push, 5 s) kinetic drift, lockstep ROS loop'
+    )
+    r = bench_energy()
+    print(f'   continuous reference (DOP853, same law): {r["continuous"]:.1e}')
+    print(f'   {"rate":>7s} {"plain hold":>11s} {"energy mode":>12s} {"steps/s":>8s}')
+    for rate in (100.0, 1000.0, 10000.0):
+        print(
+            f'   {rate:7.0f} {r[(rate, False)]:11.1e} {r[(rate, True)]:12.1e} '
+            f'{r[(rate, True, "steps/s")]:8.0f}'
+        )
+    print(
+        "   the sim's RK4 alone (free motion, tau = 0, 20 s at 1 kHz): "
+        f'{r["free_motion_rk4"]:.1e}',
+        flush=True,
+    )
+
+
+def _section_5(a) -> None:
+    """Run and print section 5: energy under delay and jitter."""
+    print(
+        '\n5. energy under delay and jitter (robot_sim lockstep timing), Fig. 6 and Fig. 7, '
+        '20 s at 1 kHz:'
+    )
+    print(
+        '   max |E - E_0 - W_push| / E_0 (Fig. 6: before / after the push; Fig. 7: U_k + U), '
+        'final angle to w'
+    )
+    print(f'   {"case":20s} {"scenario":15s} {"energy mode":>34s} {"plain hold":>34s}')
+    for case, name, mode, plain in bench_delays():
+        keys = (
+            ('deviation_before_push', 'deviation_after_push')
+            if name == 'fig6_lines'
+            else ('deviation',)
         )
         print(
-            '   max |E - E_0 - W_push| / E_0 (Fig. 6: before / after the push; Fig. 7: U_k + U), '
-            'final angle to w'
+            f'   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} '
+            f'{_delay_cell(plain, keys):>34s}',
+            flush=True,
         )
-        print(f'   {"case":20s} {"scenario":15s} {"energy mode":>34s} {"plain hold":>34s}')
-        for case, name, mode, plain in bench_delays():
-            keys = (
-                ('deviation_before_push', 'deviation_after_push')
-                if name == 'fig6_lines'
-                else ('deviation',)
-            )
-            print(
-                f'   {case:20s} {name:15s} {_delay_cell(mode, keys):>34s} '
-                f'{_delay_cell(plain, keys):>34s}',
-                flush=True,
-            )
-    if 6 in only:
+
+
+def _section_6(a) -> None:
+    """Run and print section 6: real time under load."""
+    print(
+        f'\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy '
+        'loops beside; '
+        'max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. '
+        '7: U_k + U)'
+    )
+    print(
+        f'   {"scenario":15s} {"rate":>6s} {"controller":12s} {"energy":>19s} {"on time":>8s} '
+        f'{"timeouts":>8s}'
+    )
+    for r in bench_realtime_load(a.realtime_seconds):
+        dev = (
+            f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
+            if 'deviation' not in r
+            else f'{r["deviation"]:.1e}'
+        )
         print(
-            f'\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy '
-            'loops beside; '
-            'max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. '
-            '7: U_k + U)'
+            f'   {r["scenario"]:15s} {r["rate"]:6.0f} '
+            f'{"energy mode" if r["correction"] else "plain hold":12s} '
+            f'{dev:>19s} {100 * r["on_time_fraction"]:7.1f}% {r["timeouts"]:8d}',
+            flush=True,
         )
-        print(
-            f'   {"scenario":15s} {"rate":>6s} {"controller":12s} {"energy":>19s} {"on time":>8s} '
-            f'{"timeouts":>8s}'
-        )
-        for r in bench_realtime_load(a.realtime_seconds):
-            dev = (
-                f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
-                if 'deviation' not in r
-                else f'{r["deviation"]:.1e}'
-            )
-            print(
-                f'   {r["scenario"]:15s} {r["rate"]:6.0f} '
-                f'{"energy mode" if r["correction"] else "plain hold":12s} '
-                f'{dev:>19s} {100 * r["on_time_fraction"]:7.1f}% {r["timeouts"]:8d}',
-                flush=True,
-            )
-    return 0
+
+
+SECTIONS = {
+    1: _section_1,
+    2: _section_2,
+    3: _section_3,
+    4: _section_4,
+    5: _section_5,
+    6: _section_6,
+}
 
 
 if __name__ == '__main__':

@@ -182,9 +182,8 @@ def simulate(
     """
     Run the ROS-free sampled closed loop.
 
-    ROS-free sampled closed loop: the controller is evaluated at t_k = k / rate_hz and its torque
-    held over [t_k, t_k+1). ``disturbance(t)`` returns the external torque tau_e for the step
-    starting at t.
+    The controller is evaluated at t_k = k / rate_hz and its torque held over [t_k, t_k+1).
+    ``disturbance(t)`` returns the external torque tau_e for the step starting at t.
 
     ``controller``: a PassiveController (``torque(q, qdot)``), a SampledPassiveController
     (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None

@@ -66,7 +66,8 @@ def simulate_continuous(
                 edges.add(float(e))
     edges = sorted(edges)
     state = np.concatenate([np.asarray(q0, float), np.asarray(qdot0, float)])
-    ts, xs, segs, switches = [], [], [], []
+    out = {'t': [], 'x': [], 'segments': [], 'switches': []}
+    opts = {'method': method, 'rtol': rtol, 'atol': atol}
     for t0, t1 in zip(edges[:-1], edges[1:]):
         mid = 0.5 * (t0 + t1)
         tau_e = sum((p.torque for p in pulses if p.active(mid)), np.zeros(n))
@@ -82,45 +83,50 @@ def simulate_continuous(
             np.concatenate([[t0], np.arange(k0, k1 + 1) / samples_per_second, [t1]])
         )
         t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
-        # Integrate [t0, t1], restarting at every crossing of |w| = w_min (footnote 1 switches
-        # tau_a on or off there), so that no step straddles the discontinuity of the control law.
-        # (Only for a PassiveController; any object with torque(q, qdot) may be integrated.)
         events = _switch_event(controller, n) if getattr(controller, 'w_min', 0.0) > 0 else None
-        ta = t0
-        nudge = 0.0
-        while True:
-            if nudge > 0.0:
-                # Just past a switch the event function is ~0: step over it without events, else
-                # the same root is found again at once.
-                tb = min(t1, ta + nudge)
-                sol = solve_ivp(rhs, (ta, tb), state, method=method, rtol=rtol, atol=atol)
-                state, ta, nudge = sol.y[:, -1], tb, 0.0
-                if t1 - ta <= 0.0:
-                    segs.append((t0, t1))
-                    break
-            te = t_eval[(t_eval >= ta) & (t_eval <= t1)]
-            sol = solve_ivp(
-                rhs, (ta, t1), state, method=method, rtol=rtol, atol=atol, t_eval=te, events=events
-            )
-            if not sol.success and sol.status != 1:
-                raise RuntimeError(f'reference integration failed on [{ta}, {t1}]: {sol.message}')
-            if len(sol.t):
-                ts.append(sol.t)
-                xs.append(np.asarray(sol.y).reshape(2 * n, -1).T)
-            if sol.status == 1 and sol.t_events[0].size:  # a switch: restart just past it
-                t_sw = float(sol.t_events[0][-1])
-                state = sol.y_events[0][-1]
-                switches.append(t_sw)
-                ta, nudge = t_sw, 1e-9
-                continue
-            segs.append((t0, t1))
-            state = sol.y[:, -1]
-            break
-    t = np.concatenate(ts)
-    x = np.concatenate(xs)
+        state = _integrate_segment(rhs, (t0, t1), state, t_eval, events, out, opts)
+    t = np.concatenate(out['t'])
+    x = np.concatenate(out['x'])
     t, keep = np.unique(t, return_index=True)  # segment edges appear twice
     x = x[keep]
-    return Trajectory(t, x[:, :n], x[:, n:], segs, switches)
+    return Trajectory(t, x[:, :n], x[:, n:], out['segments'], out['switches'])
+
+
+def _integrate_segment(rhs, span, state, t_eval, events, out: dict, opts: dict):
+    """
+    Integrate ``span`` = [t0, t1] from ``state``, restarting at every crossing of |w| = w_min.
+
+    Footnote 1 switches tau_a on or off there, so no step may straddle the discontinuity of the
+    law (``events``: None for a law without the switch). Samples go to out['t'] and out['x'], the
+    span to out['segments'], the switch times to out['switches']; returns the end state.
+    """
+    t0, t1 = span
+    ta, nudge = t0, 0.0
+    while True:
+        if nudge > 0.0:
+            # Just past a switch the event function is ~0: step over it without events, else
+            # the same root is found again at once.
+            tb = min(t1, ta + nudge)
+            sol = solve_ivp(rhs, (ta, tb), state, **opts)
+            state, ta, nudge = sol.y[:, -1], tb, 0.0
+            if t1 - ta <= 0.0:
+                out['segments'].append(span)
+                return state
+        te = t_eval[(t_eval >= ta) & (t_eval <= t1)]
+        sol = solve_ivp(rhs, (ta, t1), state, t_eval=te, events=events, **opts)
+        if not sol.success and sol.status != 1:
+            raise RuntimeError(f'reference integration failed on [{ta}, {t1}]: {sol.message}')
+        if len(sol.t):
+            out['t'].append(sol.t)
+            out['x'].append(np.asarray(sol.y).reshape(state.size, -1).T)
+        if sol.status == 1 and sol.t_events[0].size:  # a switch: restart just past it
+            t_sw = float(sol.t_events[0][-1])
+            state = sol.y_events[0][-1]
+            out['switches'].append(t_sw)
+            ta, nudge = t_sw, 1e-9
+            continue
+        out['segments'].append(span)
+        return sol.y[:, -1]
 
 
 def _switch_event(controller, n):
@@ -200,7 +206,7 @@ def scenario_sampled(
     ``push_at``: move the scenario's pushes to start there. Energies are the true arm's, as in the
     recordings' metrics.
     """
-    from . import analysis, scenario
+    from . import scenario
     from .integration import simulate
     from .sampled import SampledPassiveController
 
@@ -215,7 +221,20 @@ def scenario_sampled(
     law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
     ch = _channel(n, channel) if channel else None
     t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, pulses=steps, channel=ch)
-    true = scenario.controller_from_params(ctl_p, plant)
+    m = _sampled_metrics(scenario.controller_from_params(ctl_p, plant), ctrl, plant, pulses,
+                         steps, (t, Q, V, tau))
+    if ch is not None:
+        m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
+    m['max_energy_error'] = law.max_energy_error if correction else 0.0
+    return m, (t, Q, V, tau), plant, law
+
+
+def _sampled_metrics(true, ctrl, plant, pulses, steps, run) -> dict:
+    """Return a sampled run's metrics: energies of the true arm, tracking, the push's work."""
+    from . import analysis
+
+    t, Q, V, tau = run
+    n = plant.n
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
     total = np.array([x.total for x in e])
@@ -246,10 +265,7 @@ def scenario_sampled(
             t, E, w_ext, [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]]
         )
     )
-    if ch is not None:
-        m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
-    m['max_energy_error'] = law.max_energy_error if correction else 0.0
-    return m, (t, Q, V, tau), plant, law
+    return m
 
 
 def _channel(n: int, params: dict):

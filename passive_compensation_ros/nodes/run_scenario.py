@@ -75,14 +75,8 @@ def run(
             say(f'{name}: {stop[0]} before the run started; {bag_path} is complete and empty')
             return {'stopped': stop[0], 't': 0.0, 'path': bag_path}
         # The recorder subscribes to joint_states and /clock, and its sim-time clock to /clock too.
-        sim = RobotSim(
-            context=ctx,
-            parameter_overrides=parameters_from_dict(sim_p)
-            + [
-                Parameter('wait_for_subscribers', value=2),
-                Parameter('wait_for_clock_subscribers', value=2),
-            ],
-        )
+        waits = [Parameter(f'wait_for{x}_subscribers', value=2) for x in ('', '_clock')]
+        sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + waits)
         nodes.append(sim)
         executor.add_node(sim)
         t_wall = time.monotonic()
@@ -92,8 +86,8 @@ def run(
         _close_recording(executor, sim, rec, stop, say)
     if stop:
         t = sim.k / sim.rate_hz
-        say(f'{name}: {stop[0]} at t = {t:.3f} s: stopped; {bag_path} is complete '
-            f'({rec.bag.count} messages)')
+        n = rec.bag.count
+        say(f'{name}: {stop[0]} at t = {t:.3f} s: stopped; {bag_path} is complete ({n} messages)')
         return {'stopped': stop[0], 't': t, 'path': bag_path}
     if sim.failed:
         raise RunFailed(f'robot_sim {sim.failed}; the recording up to then is {bag_path}')
