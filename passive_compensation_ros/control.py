@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +29,16 @@ from .model import RobotModel
 #: flows through the point along a geodesic (plus -dU). At |w| = 1e-6 the rounding error of the
 #: cancelling 1/|w| terms of eq. (11) near a potential minimum is ~1e-16/|w| = 1e-10 N m.
 DEFAULT_W_MIN = 1e-6
+
+
+class Metric(NamedTuple):
+    """What depends on the state alone, computed once per sample: g = M(q), g qdot, <qdot,qdot>."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    M: np.ndarray
+    g_qdot: np.ndarray
+    qq: float
 
 
 class ControlTerms:
@@ -253,13 +264,8 @@ class PassiveController:
             tau, limited = scaled(tau, limit / peak(tau)), True
         return tau_a, tau, limited
 
-    def metric_terms(self, q, qdot):
-        """
-        Return the metric part of evaluate() alone.
-
-        (q, qdot, g, g qdot, <qdot, qdot>), q and qdot as validated arrays: the metric part of
-        evaluate() alone.
-        """
+    def metric_terms(self, q, qdot) -> Metric:
+        """Return the metric part of evaluate() alone, q and qdot validated (once per sample)."""
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
         if q.shape != (self.n,) or qdot.shape != (self.n,):
@@ -269,7 +275,7 @@ class PassiveController:
         qq = dot(qdot.tolist(), gq.tolist())
         if not math.isfinite(qq + sum(q.tolist())):  # NaN/inf in q or qdot (qq sums qdot's)
             self._check_state(q, qdot)
-        return q, qdot, M, gq, qq
+        return Metric(q, qdot, M, gq, qq)
 
     def state(self, q, qdot, metric=None) -> StateTerms:
         """
@@ -301,13 +307,8 @@ class PassiveController:
         largest |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's
         evaluate(), to reuse g and w.
         """
-        if terms is None:
-            q = self._check_vector('q', q)
-            M = self.model.mass_matrix(q)
-            w = self.field.w(self.model, q)
-            w_norm = math.sqrt(max(float(w @ M @ w), 0.0))
-        else:
-            M, w, w_norm = terms.M, terms.w, terms.w_norm
+        t = terms if terms is not None else self.state(q, np.zeros(self.n))
+        q, M, w, w_norm = t.q, t.M, t.w, t.w_norm
         if w_norm < self.w_min:
             return math.inf
         S = self.field.killing_form(self.model, q, M, w)
@@ -316,14 +317,8 @@ class PassiveController:
     def energies(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> Energies:
         """Return the energies at (q, qdot); ``terms``: this sample's evaluate(), reused."""
         model = self.model
-        if terms is None:
-            q, qdot = self._check_state(q, qdot)
-            M = model.mass_matrix(q)
-            w = self.field.w(model, q)
-            gw, gq = M @ w, M @ qdot
-            qq = float(qdot @ gq)
-        else:
-            w, gw, qdot, gq, qq = terms.w, terms.gw, terms.qdot, terms.g_qdot, terms.qq
+        t = terms if terms is not None else self.state(q, qdot)
+        q, w, gw, qdot, gq, qq = t.q, t.w, t.gw, t.qdot, t.g_qdot, t.qq
         kinetic = 0.5 * qq
         wl, gwl, v = w.tolist(), gw.tolist(), qdot.tolist()
         ww = dot(wl, gwl)
@@ -342,16 +337,13 @@ class PassiveController:
         potential = float(self.field.U(model, q))
         return Energies(kinetic, k_w, k_p, potential, kinetic + potential)
 
-    def angle(self, q, qdot) -> float:
+    def angle(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> float:
         """Angle between qdot and w in the metric [rad] (0 or pi once tracking, Objective 1)."""
-        q, qdot = self._check_state(q, qdot)
-        M = self.model.mass_matrix(q)
-        w = self.field.w(self.model, q)
-        num = float(qdot @ M @ w)
-        den = math.sqrt(float(qdot @ M @ qdot) * float(w @ M @ w))
+        t = terms if terms is not None else self.state(q, qdot)
+        den = math.sqrt(t.qq) * t.w_norm
         if den == 0.0:
             return math.nan
-        return math.acos(max(-1.0, min(1.0, num / den)))
+        return math.acos(max(-1.0, min(1.0, dot(t.qdot.tolist(), t.gw.tolist()) / den)))
 
     # ------------------------------------------------------------------ validation
     def _check_vector(self, name, v) -> np.ndarray:

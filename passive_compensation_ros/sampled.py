@@ -211,7 +211,7 @@ class SampledTerms:
         if self._terms is not None:
             return self._terms
         ctrl, metric = self._at
-        return ctrl.state(*metric[:2], metric)
+        return ctrl.state(metric.q, metric.qdot, metric)
 
     @property
     def terms(self) -> ControlTerms:
@@ -223,7 +223,7 @@ class SampledTerms:
         """
         if self._terms is None:
             ctrl, metric = self._at
-            self._terms = ctrl.evaluate(*metric[:2])
+            self._terms = ctrl.evaluate(metric.q, metric.qdot)
         return self._terms
 
 

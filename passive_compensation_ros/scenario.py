@@ -32,6 +32,12 @@ def load(path: str | os.PathLike) -> dict:
     for node, body in doc.items():
         if not isinstance(body, dict) or 'ros__parameters' not in body:
             raise ScenarioError(f"{path}: '{node}' has no 'ros__parameters' section")
+        outside = sorted(set(body) - {'ros__parameters'})
+        if outside:
+            raise ScenarioError(
+                f"{path}: '{node}' has {', '.join(repr(k) for k in outside)} beside "
+                "'ros__parameters' (indent it under 'ros__parameters' for the node to see it)"
+            )
         params = body['ros__parameters'] or {}
         if not isinstance(params, dict):
             raise ScenarioError(f"{path}: '{node}.ros__parameters' must be a mapping")

@@ -20,6 +20,11 @@ def test_the_shipped_scenarios_load():
         ('robot_sim: [unclosed', 'is not valid YAML'),
         ('- a\n- b\n', "expected 'node_name: ros__parameters: ...'"),
         ('robot_sim:\n  rate_hz: 10\n', "'robot_sim' has no 'ros__parameters' section"),
+        # Before: ran silently from rest (the key is not a parameter ROS would see either).
+        (
+            'robot_sim:\n  ros__parameters:\n    rate_hz: 10.0\n  initial:\n    q: [0.1, 0.2]\n',
+            "'robot_sim' has 'initial' beside 'ros__parameters'",
+        ),
         (
             'robot_sim:\n  ros__parameters: [1, 2]\n',
             "'robot_sim.ros__parameters' must be a mapping",

@@ -292,6 +292,11 @@ def _run_all(a, overrides, stop) -> int:
         if stop:
             break
         out = a.out or os.path.join('runs', os.path.splitext(os.path.basename(cfg))[0])
+        try:  # a bad file is said before any folder is chosen
+            _node_parameters(cfg, overrides, a.rate_hz, a.duration)
+        except (ConfigError, scenario.ScenarioError) as exc:
+            print(f'[ERROR] {exc}', file=sys.stderr)
+            return 2
         if not a.force:
             free = free_folder(out)
             if free != out:
