@@ -75,6 +75,17 @@ def _recorded_states(path, steps):
     return t, Q, V, effort
 
 
+def _realtime_sim(ctx, duration, **extra):
+    """Return robot_sim on Fig. 6 in realtime at RATE, started once two nodes hear it."""
+    return RobotSim(
+        context=ctx,
+        parameter_overrides=scenario_parameters(
+            'fig6_lines', 'robot_sim', mode='realtime', rate_hz=RATE, duration=duration,
+            wait_for_subscribers=2, **extra,
+        ),
+    )
+
+
 @pytest.mark.realtime
 @pytest.mark.slow
 def test_controller_killed_then_restarted(tmp_path):
@@ -94,18 +105,7 @@ def test_controller_killed_then_restarted(tmp_path):
         with ros_context() as (ctx, ex, nodes):
             path = tmp_path / 'kill.mcap'
             rec = _recorder(ctx, path)
-            sim = RobotSim(
-                context=ctx,
-                parameter_overrides=scenario_parameters(
-                    'fig6_lines',
-                    'robot_sim',
-                    mode='realtime',
-                    rate_hz=RATE,
-                    duration=duration,
-                    wait_for_subscribers=2,
-                    **{'disturbance.start': [1e6]},
-                ),
-            )
+            sim = _realtime_sim(ctx, duration, **{'disturbance.start': [1e6]})
             add(ex, nodes, sim, rec)
             # The sim starts at t = 0 once the controller process (and the recorder) are matched.
             assert spin_until(ex, lambda: sim.k >= t_kill * RATE, 60), 'the loop did not start'
@@ -233,17 +233,8 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
             ),
             10,
         )
-        sim = RobotSim(
-            context=ctx,
-            parameter_overrides=scenario_parameters(
-                'fig6_lines',
-                'robot_sim',
-                mode='realtime',
-                rate_hz=RATE,
-                duration=duration,
-                wait_for_subscribers=2,
-                **{'disturbance.start': [push[0]], 'disturbance.duration': [push[1]]},
-            ),
+        sim = _realtime_sim(
+            ctx, duration, **{'disturbance.start': [push[0]], 'disturbance.duration': [push[1]]}
         )
         add(ex, nodes, sim)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
