@@ -182,6 +182,11 @@ def defaults(node: str) -> dict:
     return {name: spec.default for name, spec in node_schema(node).items()}
 
 
+def defaults_of(group: str) -> dict:
+    """Return {name: default} of one schema file ('model': the robot model's parameters)."""
+    return {name: spec.default for name, spec in load(group).items()}
+
+
 def help_text(node: str, summary: str = '') -> str:
     """Return the node's ``--help``: how to run it and every parameter from its schema."""
     lines = [

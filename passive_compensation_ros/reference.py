@@ -219,7 +219,7 @@ def scenario_sampled(
     # robot_sim's one rule for which steps a pulse acts on
     steps = scenario.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
-    ch = _channel(n, channel) if channel else None
+    ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, pulses=steps, channel=ch)
     m = _sampled_metrics(scenario.controller_from_params(ctl_p, plant), ctrl, plant, pulses,
                          steps, (t, Q, V, tau))
@@ -269,17 +269,11 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run) -> dict:
 
 
 def _channel(n: int, params: dict):
-    """Return robot_sim's CommandChannel from its lockstep timing parameters."""
-    from .channel import CommandChannel
+    """Return robot_sim's CommandChannel from its lockstep timing parameters (build.channel)."""
+    from . import build
 
-    c = dict(params)
-    ch = CommandChannel(
-        n,
-        c.pop('command_delay', 0),
-        c.pop('late_probability', 0.0),
-        c.pop('late_burst', 1),
-        c.pop('late_seed', 0),
-    )
-    if c:
-        raise ValueError(f'unknown channel parameter(s) {sorted(c)}')
-    return ch
+    names = ('command_delay', 'late_probability', 'late_burst', 'late_seed')
+    unknown = sorted(set(params) - set(names))
+    if unknown:
+        raise ValueError(f'unknown channel parameter(s) {unknown}')
+    return build.channel(params, n)

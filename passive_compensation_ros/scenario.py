@@ -82,54 +82,23 @@ def share_path(relative: str) -> str:
 
 
 def model_from_params(p: dict):
-    """Build the RobotModel from a node's parameters ({'model.urdf': ..., ...})."""
-    from .model import RobotModel
+    """Build the RobotModel from a node's parameters ({'model.urdf': ..., ...}): build.model."""
+    from . import build
 
-    urdf = p.get('model.urdf', '') or ''
-    gravity = bool(p.get('model.gravity', False))
-    if urdf:
-        path = urdf if os.path.exists(urdf) else share_path(urdf)
-        return RobotModel.from_urdf(path, p.get('model.tip_frame') or None, gravity=gravity)
-    lengths = [float(x) for x in p.get('model.link_lengths', [1.0, 1.0])]
-    masses = [float(x) for x in p.get('model.link_masses', [1.0, 1.0])]
-    if len(lengths) == 2 and len(masses) == 2:
-        model = RobotModel.two_link(*lengths, *masses, gravity=gravity)
-    else:
-        model = RobotModel.planar(lengths, masses, gravity=gravity)
-    tip = p.get('model.tip_frame') or ''
-    if tip and tip != model.tip_frame:
-        raise ValueError(
-            f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')"
-        )
-    return model
+    return build.model(p)
 
 
 def controller_from_params(p: dict, model=None):
     """
-    Build the PassiveController from passive_controller parameters.
+    Build the PassiveController from passive_controller parameters: build.controller.
 
     The field (w = g^-1 dU for a potential) is always defined with the controller's own model;
     ``model`` (e.g. the true arm) only replaces the metric used to evaluate the law, for
     analysis.
     """
-    from .control import DEFAULT_W_MIN, PassiveController
-    from .fields import ConstantField, PotentialField
+    from . import build
 
-    own = model_from_params(p)
-    if p.get('field.type', 'constant') == 'potential':
-        fld = PotentialField.task_space_quadratic(
-            own, p.get('potential.target', [0.0, 1.0]), p.get('potential.mu', 1.0)
-        )
-    else:
-        fld = ConstantField(p.get('field.w', [1.0, -2.0]))
-    return PassiveController(
-        model or own,
-        fld,
-        p.get('beta', 1.5),
-        w_min=p.get('w_min', DEFAULT_W_MIN),
-        torque_limit=p.get('torque_limit', 0.0) or own.default_torque_limit,
-        enabled=p.get('enabled', True),
-    )
+    return build.controller(p, metric=model)
 
 
 def pulses_from_params(p: dict, n: int):

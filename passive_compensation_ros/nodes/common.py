@@ -376,15 +376,6 @@ def model_from_parameters(node) -> RobotModel:
         raise ConfigError(f'robot model: {exc}') from None
 
 
-def finite_array(name: str, values, n: int) -> np.ndarray:
-    v = np.asarray(values, dtype=float)
-    if v.shape != (n,):
-        raise ValueError(f'{name} must have {n} entries, got {v.size}')
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f'{name} must be finite, got {v.tolist()}')
-    return v
-
-
 def as_float64_array(x: np.ndarray) -> array:
     """
     Return a float64 ndarray as the array.array('d') a float64[] field stores.

@@ -36,8 +36,8 @@ from .common import (
     STATE_QOS,
     value,
 )
+from .. import build
 from ..control import PassiveController
-from ..fields import ConstantField, PotentialField
 from ..floats import all_finite
 from ..joint_state import JointStateReader
 from ..sampled import SampledPassiveController
@@ -167,52 +167,18 @@ class PassiveControllerNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:
-        """
-        Build a PassiveController from the current parameters overlaid with ``changes``.
-
-        Raises ValueError with a reason a person understands.
-        """
-        p = {
-            name: changes[name] if name in changes else value(self, name)
-            for name in PARAMETERS_LIVE
-        }
-        kind = p['field.type']
-        if kind not in ('constant', 'potential'):
-            raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
-        # A value is refused when it is set, not later when field.type switches to it: field.w is
-        # always validated, the potential whenever it is in use or being changed.
-        constant = ConstantField(p['field.w'])
-        constant.check(self.model)
-        field = constant
-        if kind == 'potential' or any(k.startswith('potential.') for k in changes):
-            potential = PotentialField.task_space_quadratic(
-                self.model, p['potential.target'], p['potential.mu']
-            )
-            if kind == 'potential':
-                field = potential
-        # Every ValueError of the core names the parameter it is about (field.w, beta, ...).
-        return PassiveController(
-            self.model,
-            field,
-            p['beta'],
-            w_min=p['w_min'],
-            torque_limit=p['torque_limit'] or self.model.default_torque_limit,
-            enabled=p['enabled'],
-        )
+        """Build the law from the current parameters overlaid with ``changes`` (build)."""
+        p = {n: changes[n] if n in changes else value(self, n) for n in PARAMETERS_LIVE}
+        return build.controller(p, self.model, changed=changes)
 
     def _correction_settings(self, changes: dict) -> dict:
-        p = {
-            name: changes[name] if name in changes else value(self, name)
-            for name in CORRECTION_LIVE
-        }
+        p = {n: changes[n] if n in changes else value(self, n) for n in CORRECTION_LIVE}
         period = p['energy_correction.period']
         if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
             raise ValueError(
                 f'energy_correction.period must be a finite number >= 0, got {period!r}'
             )
-        out = {name.split('.', 1)[1]: v for name, v in p.items()}
-        out.update(correct=out.pop('enabled'), period=period or None)
-        return out
+        return build.correction_settings(p)
 
     @property
     def controller(self) -> PassiveController:

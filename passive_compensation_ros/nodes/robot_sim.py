@@ -35,16 +35,13 @@ from .common import (
     ConfigError,
     declare_from_schema,
     enforce_declared_ranges,
-    finite_array,
     model_from_parameters,
     ns_to_stamp,
     run,
     STATE_QOS,
     value,
 )
-from .. import scenario
-from ..channel import CommandChannel
-from ..integration import SimulatedRobot
+from .. import build, parameter_schema
 
 
 class RobotSim(Node):
@@ -127,32 +124,11 @@ class RobotSim(Node):
 
     # ------------------------------------------------------------------ parameters
     def _plant_from_parameters(self):
-        n = self.n
+        names = parameter_schema.node_schema('robot_sim')
+        p = {name: value(self, name) for name in names}
         try:
-            q0 = finite_array('initial.q', value(self, 'initial.q') or [0.0] * n, n)
-            qdot0 = finite_array('initial.qdot', value(self, 'initial.qdot') or [0.0] * n, n)
-            params = {
-                name: value(self, name)
-                for name in ('disturbance.start', 'disturbance.duration', 'disturbance.torque')
-            }
-            pulses = scenario.pulse_steps(scenario.pulses_from_params(params, n), self.rate_hz)
-            robot = SimulatedRobot(
-                self.model,
-                self.rate_hz,
-                q0,
-                qdot0,
-                substeps=value(self, 'substeps'),
-                max_command=value(self, 'max_command'),
-                max_disturbance=value(self, 'max_disturbance'),
-                pulses=pulses,
-            )
-            channel = CommandChannel(
-                n,
-                value(self, 'command_delay'),
-                value(self, 'late_probability'),
-                value(self, 'late_burst'),
-                value(self, 'late_seed'),
-            )
+            robot = build.simulated_robot(p, self.model)
+            channel = build.channel(p, self.n)
         except ValueError as exc:
             text = str(exc)
             raise ConfigError(text if text.startswith('disturbance') else f'parameter {exc}')

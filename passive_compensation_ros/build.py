@@ -1,0 +1,138 @@
+"""
+One builder: a node's parameters (names of its schema) -> the core objects (ROS-free).
+
+The nodes, run_scenario, the offline loops and the analysis all build their model, field,
+controller, energy mode and simulated robot here, from the same parameter dictionaries, with the
+schema's defaults for what a dictionary leaves out (parameters/*.yaml): nothing is written twice.
+"""
+
+from __future__ import annotations
+
+import os
+
+from . import parameter_schema
+from .control import PassiveController
+from .fields import ConstantField, PotentialField
+
+
+def _with_defaults(node: str, p: dict) -> dict:
+    return dict(parameter_schema.defaults(node), **p)
+
+
+def model(p: dict):
+    """Return the RobotModel of a node's ``model.*`` parameters ('' urdf: the built-in arm)."""
+    from .model import RobotModel
+    from .scenario import share_path
+
+    p = dict(parameter_schema.defaults_of('model'), **p)
+    urdf, gravity, tip = p['model.urdf'], bool(p['model.gravity']), p['model.tip_frame']
+    if urdf:
+        path = urdf if os.path.exists(urdf) else share_path(urdf)
+        return RobotModel.from_urdf(path, tip or None, gravity=gravity)
+    lengths = [float(x) for x in p['model.link_lengths']]
+    masses = [float(x) for x in p['model.link_masses']]
+    if len(lengths) == 2 and len(masses) == 2:
+        arm = RobotModel.two_link(*lengths, *masses, gravity=gravity)
+    else:
+        arm = RobotModel.planar(lengths, masses, gravity=gravity)
+    if tip and tip != arm.tip_frame:
+        raise ValueError(
+            f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')"
+        )
+    return arm
+
+
+def controller(p: dict, own=None, metric=None, changed=()) -> PassiveController:
+    """
+    Return the PassiveController of passive_controller parameters.
+
+    ``own``: the controller's model (built from ``p`` if None); the field (w = g^-1 dU for a
+    potential) is always defined with it. ``metric``: another model to evaluate the law with (the
+    true arm, for analysis). ``changed``: the names being set live: field.w is always checked, the
+    potential when it is in use or being changed, so a value is refused when it is set, not later
+    when field.type switches to it. Every ValueError names the parameter it is about.
+    """
+    p = _with_defaults('passive_controller', p)
+    own = own if own is not None else model(p)
+    kind = p['field.type']
+    if kind not in ('constant', 'potential'):
+        raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
+    field = ConstantField(p['field.w'])
+    # field.w of another robot (the default's 2 entries on a 6-DOF arm) waits while a potential
+    # field is in use and field.w is not being set.
+    if kind == 'constant' or 'field.w' in changed or len(p['field.w']) == own.n:
+        field.check(own)
+    if kind == 'potential' or any(k.startswith('potential.') for k in changed):
+        potential = PotentialField.task_space_quadratic(
+            own, p['potential.target'], p['potential.mu']
+        )
+        if kind == 'potential':
+            field = potential
+    return PassiveController(
+        metric if metric is not None else own,
+        field,
+        p['beta'],
+        w_min=p['w_min'],
+        torque_limit=p['torque_limit'] or own.default_torque_limit,
+        enabled=p['enabled'],
+    )
+
+
+def correction_settings(p: dict) -> dict:
+    """Return SampledPassiveController's settings from the ``energy_correction.*`` parameters."""
+    p = _with_defaults('passive_controller', p)
+    prefix = 'energy_correction.'
+    out = {k[len(prefix):]: v for k, v in p.items() if k.startswith(prefix)}
+    out['correct'] = out.pop('enabled')
+    out['period'] = out['period'] or None  # 0: learned from the stamps
+    return out
+
+
+def simulated_robot(p: dict, arm=None):
+    """
+    Return the SimulatedRobot of robot_sim parameters (initial state, rate, limits, pulses).
+
+    ``arm``: the plant's model (built from ``p`` if None). Every ValueError names the parameter.
+    """
+    import numpy as np
+
+    from . import scenario
+    from .integration import SimulatedRobot
+
+    p = _with_defaults('robot_sim', p)
+    arm = arm if arm is not None else model(p)
+    n = arm.n
+    q0 = _vector('initial.q', p['initial.q'] or [0.0] * n, n)
+    qdot0 = _vector('initial.qdot', p['initial.qdot'] or [0.0] * n, n)
+    pulses = scenario.pulse_steps(scenario.pulses_from_params(p, n), p['rate_hz'])
+    return SimulatedRobot(
+        arm,
+        p['rate_hz'],
+        q0,
+        qdot0,
+        substeps=p['substeps'],
+        max_command=p['max_command'],
+        max_disturbance=p['max_disturbance'],
+        pulses=[(k0, k1, np.asarray(tau, dtype=float)) for k0, k1, tau in pulses],
+    )
+
+
+def channel(p: dict, n: int):
+    """Return robot_sim's CommandChannel (its lockstep timing) from its parameters."""
+    from .channel import CommandChannel
+
+    p = _with_defaults('robot_sim', p)
+    return CommandChannel(
+        n, p['command_delay'], p['late_probability'], p['late_burst'], p['late_seed']
+    )
+
+
+def _vector(name: str, values, n: int):
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    if v.shape != (n,):
+        raise ValueError(f'{name} must have {n} entries, got {v.size}')
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f'{name} must be finite, got {v.tolist()}')
+    return v
