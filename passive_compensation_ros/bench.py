@@ -561,8 +561,14 @@ def _realtime_run_recorded(
             rec.close()
             t, Q, V, _, _ = runs.load(bag).joint_states()
     finally:
+        early = ctl.poll()  # the controller's exit status if it ended before the run did
         ctl.terminate()
         ctl.wait(10)
+    if len(t) < 2:
+        raise RuntimeError(
+            f'{name} at {rate:g} Hz: {len(t)} states recorded (the sim never started; the '
+            f'controller process {"exited with " + str(early) if early is not None else "ran"})'
+        )
     out, n_states = _kept_energy_deviation(params, sim.model, pulses, rate, t, Q, V)
     return dict(
         out,
