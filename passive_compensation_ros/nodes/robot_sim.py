@@ -18,6 +18,7 @@ publisher is matched; realtime also offers the initial state until a command ans
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import numpy as np
@@ -96,11 +97,7 @@ class RobotSim(Node):
         self.latest_answer = -1  # realtime: the stamp the newest applied command answered [ns]
         self._commanders = []
         self.failed = None  # why the sim stopped before its duration (its own state went bad)
-        # realtime: was the last state answered before the next tick, and how fast (wall)
-        self.state_wall = None
-        self.answered = True
-        self.latencies = []
-        self.budgets = []  # per tick: (time the last state had for its answer [s], answered)
+        self.latency = LatencyStats()  # realtime: how fast and how often the answers came
 
     def _describe(self) -> str:
         ch = self.channel
@@ -170,9 +167,7 @@ class RobotSim(Node):
             self.latest = (tau, now)  # before the start: the handshake (_try_start)
             if answers is not None:
                 self.latest_answer = answers
-            if not self.answered and self.state_wall is not None:
-                self.answered = True
-                self.latencies.append(now - self.state_wall)
+            self.latency.answer(now)
             return
         if self.waiting_since is None:
             self.stats['foreign'] += 1
@@ -281,8 +276,7 @@ class RobotSim(Node):
             )
             self.get_logger().info(f'{why}: starting {self.mode}')
             if self.mode == 'realtime':
-                self.latencies.clear()
-                self.budgets.clear()
+                self.latency = LatencyStats()  # the handshake's answers do not count
                 self._tick_timer = self.create_timer(self.dt, self._realtime_tick)
             self._publish_state()
 
@@ -301,9 +295,7 @@ class RobotSim(Node):
 
     def _realtime_tick(self):
         now = time.monotonic()
-        # What the last state had for its answer: from its publication to this tick (the period,
-        # less what this node's own timer was late by before publishing it).
-        self.budgets.append((now - self.state_wall, self.answered))
+        self.latency.tick(now)
         tau = np.zeros(self.n)
         if self.latest is not None:
             age = now - self.latest[1]
@@ -366,27 +358,7 @@ class RobotSim(Node):
                 held=self.channel.stats['held'], overwritten=self.channel.stats['overwritten']
             )
         if self.mode == 'realtime' and self.stats['steps']:
-            lat = np.array(self.latencies) * 1e3
-            budget = np.array([b for b, _ in self.budgets])
-            ok = np.array([a for _, a in self.budgets], dtype=bool)
-            full = (
-                budget >= 0.75 * self.dt
-            )  # states this node published on time (its own step ~0.15 ms)
-            out.update(
-                on_time_fraction=float(ok.mean()),
-                answered=len(lat),
-                budget_ms_p1=float(np.percentile(budget, 1)) * 1e3,
-                full_period_fraction=float(full.mean()),
-                on_time_fraction_full_period=float(ok[full].mean())
-                if full.any()
-                else float('nan'),
-            )
-            if lat.size:
-                out.update(
-                    latency_ms_p50=float(np.median(lat)),
-                    latency_ms_p99=float(np.percentile(lat, 99)),
-                    latency_ms_max=float(lat.max()),
-                )
+            out.update(self.latency.summary(self.dt))
         return out
 
     def _write_report(self):
@@ -409,8 +381,54 @@ class RobotSim(Node):
             self.waiting_since = time.monotonic()
         self.state_pub.publish(self.msg)
         if self.mode == 'realtime':
-            self.state_wall = time.monotonic()
-            self.answered = False
+            self.latency.published(time.monotonic())
+
+
+class LatencyStats:
+    """
+    How fast and how often a realtime loop's answers came (wall clock).
+
+    Per tick: the time the last state had for its answer (from its publication to the tick: the
+    period, less what the sim's own timer was late by) and whether it was answered by then.
+    """
+
+    def __init__(self):
+        self.state_wall = None  # when the last state was published
+        self.answered = True
+        self.latencies = []  # publication -> answer [s]
+        self.budgets = []  # per tick: (time the last state had for its answer [s], answered)
+
+    def published(self, now: float) -> None:
+        self.state_wall, self.answered = now, False
+
+    def answer(self, now: float) -> None:
+        if not self.answered and self.state_wall is not None:
+            self.answered = True
+            self.latencies.append(now - self.state_wall)
+
+    def tick(self, now: float) -> None:
+        self.budgets.append((now - self.state_wall, self.answered))
+
+    def summary(self, dt: float) -> dict:
+        """Return the on-time fractions and latency percentiles [ms] of the run so far."""
+        lat = np.array(self.latencies) * 1e3
+        budget = np.array([b for b, _ in self.budgets])
+        ok = np.array([a for _, a in self.budgets], dtype=bool)
+        full = budget >= 0.75 * dt  # states the sim published on time (its own step ~0.15 ms)
+        out = {
+            'on_time_fraction': float(ok.mean()),
+            'answered': len(lat),
+            'budget_ms_p1': float(np.percentile(budget, 1)) * 1e3,
+            'full_period_fraction': float(full.mean()),
+            'on_time_fraction_full_period': float(ok[full].mean()) if full.any() else math.nan,
+        }
+        if lat.size:
+            out.update(
+                latency_ms_p50=float(np.median(lat)),
+                latency_ms_p99=float(np.percentile(lat, 99)),
+                latency_ms_max=float(lat.max()),
+            )
+        return out
 
 
 def main(args=None):
