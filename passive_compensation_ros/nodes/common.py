@@ -282,9 +282,8 @@ def guard_declared_ranges(node) -> None:
     """
     Refuse every later set outside the declared constraints, with the reason.
 
-    Refuse every later set outside the constraints, with the reason, before the node's own callback
-    sees it: rclpy runs the last registered callback first, so call this after the node added its
-    own.
+    The refusal comes before the node's own callback sees the set: rclpy runs the last registered
+    callback first, so call this after the node added its own.
     """
 
     def on_set(params):

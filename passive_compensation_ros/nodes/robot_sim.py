@@ -185,11 +185,10 @@ class RobotSim(Node):
         """
         Tell whether this command is an answer of the loop's controller.
 
-        Is this command an answer of the loop's controller? Once the first good command carried the
-        stamp of the state it answers (passive_controller does), only such answers count: in
-        lockstep to the pending state, in realtime to a state published since the last one applied.
-        rclpy gives a subscriber no publisher identity per message, so the stamp is what tells a
-        rogue apart.
+        Once the first good command carried the stamp of the state it answers (passive_controller
+        does), only such answers count: in lockstep to the pending state, in realtime to a state
+        published since the last one applied. rclpy gives a subscriber no publisher identity per
+        message, so the stamp is what tells a rogue apart.
         """
         if not self.tagged:  # undecided, or a controller that does not say (any ros2_control one)
             return True
@@ -203,12 +202,7 @@ class RobotSim(Node):
         return round(k * 1e9 / self.rate_hz)
 
     def _watch_commanders(self):
-        """
-        Report more than one publisher on the command topic, by node and GID.
-
-        More than one publisher on the command topic is worth saying (once per change), by node and
-        GID.
-        """
+        """Report more than one publisher on the command topic, by node and GID (once a change)."""
         infos = self.cmd_sub.get_publisher_count() > 1 and self.get_publishers_info_by_topic(
             self.cmd_sub.topic_name
         )
@@ -252,8 +246,8 @@ class RobotSim(Node):
         """
         Start once the controller is matched both ways.
 
-        Start once the controller is matched both ways (it hears the state, we hear it), so that no
-        step runs before the loop can close: t = 0 is the first state the controller can answer.
+        It hears the state and we hear it, so no step runs before the loop can close: t = 0 is the
+        first state the controller can answer.
         """
         wanted = value(self, 'wait_for_subscribers')
         if (
