@@ -23,6 +23,8 @@
   <!-- Recording, replay and plots also need the PyPI packages mcap and mcap-ros2-support (see the
        README: no rosdep key is known to us for them, so they are not listed here). -->
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- Also for the tests, from PyPI (no rosdep key known to us): rosbags (an independent rosbag2
        reader that cross-checks the recordings) and example-robot-data (the UR5 and Panda URDFs of the
