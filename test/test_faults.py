@@ -284,7 +284,7 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # gap of lost states: the effort of the state after the gap covers only its last interval, and
     # the intervals before held that command or, if it came late, an older one. The account takes
     # the last one and adds the most the choice can miss to `uncertainty`; what it missed must lie
-    # within that. Measured: missed 3e-9 .. 9e-6 e0 with two cores busy elsewhere, 9.2e-5 e0 once
+    # within that. Measured: missed 3e-9 .. 9e-6 e0 with two cores busy elsewhere, 1.4e-4 e0 once
     # in CI, against an uncertainty of ~1.25e-3 e0. Over the last second (no push) the median, so
     # that the last loss's excess, not yet corrected, does not count; 1e-6 e0 for the prediction
     # error.
