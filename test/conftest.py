@@ -5,9 +5,11 @@ DDS isolation: every test session gets its own domain id and localhost-only
 discovery, so runs on the same machine (or network) never see each other.
 """
 
+import fcntl
 import os
 import pathlib
 import random
+import tempfile
 
 import numpy as np
 import pytest
@@ -15,12 +17,44 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+#: Domain ids a test session may use: 0-101 and 215-232 are the valid Fast DDS domains on Linux;
+#: stay in 1..100, away from 0 (the default).
+DOMAINS = range(1, 101)
+_claimed = []  # (domain, lock file) this session holds, open until released or the exit
+
+
+def claim_domain() -> int:
+    """
+    Return a DDS domain id no other test session on this machine uses, and keep it till the end.
+
+    Two sessions at once (two checkouts, a CI run beside a developer's) must not hear each other:
+    each domain is claimed with a lock file, held until this process exits.
+    """
+    order = list(DOMAINS)
+    random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), 'little')).shuffle(order)
+    for domain in order:
+        path = os.path.join(tempfile.gettempdir(), f'passive_compensation_ros-dds-{domain}.lock')
+        f = open(path, 'w')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _claimed.append((domain, f))
+        return domain
+    raise RuntimeError(f'every DDS domain in {DOMAINS} is held by another test session')
+
+
+def release_domain(domain: int) -> None:
+    """Give back a domain claim_domain() returned (its lock file is closed)."""
+    for item in list(_claimed):
+        if item[0] == domain:
+            _claimed.remove(item)
+            item[1].close()
+
+
 if 'PCR_TEST_DOMAIN_ID' not in os.environ:
-    # 0-101 and 215-232 are the valid Fast DDS domains on Linux; stay in 1..100, away from 0 (the
-    # default).
-    os.environ['PCR_TEST_DOMAIN_ID'] = str(
-        random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), 'little')).randint(1, 100)
-    )
+    os.environ['PCR_TEST_DOMAIN_ID'] = str(claim_domain())
 os.environ['ROS_DOMAIN_ID'] = os.environ['PCR_TEST_DOMAIN_ID']
 
 # The paper-reproduction scenarios: q1 absolute, q2 relative, SI units.

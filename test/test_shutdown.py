@@ -12,7 +12,7 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT
+from conftest import claim_domain, release_domain, ROOT
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -60,7 +60,6 @@ def _wait_running(proc, word, timeout=30.0):
 @pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
     rng = random.Random(f'shutdown-{mode}')
-    base = int(os.environ['ROS_DOMAIN_ID'])
     failures = []
     # Two pairs at a time (2 cores); each trial signals one node of its pair at a random moment of
     # its loop.
@@ -76,10 +75,10 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
     for batch in range(0, TRIALS, 2):
         running = []
         for i, target, sig, delay in trials[batch:][:2]:
-            domain = (base + 1 + i) % 100 + 1  # own graph per trial
+            domain = claim_domain()  # own graph per trial
             sim, ctl = _node('robot_sim', mode, domain), _node('passive_controller', mode, domain)
-            running.append((i, target, sig, delay, sim, ctl))
-        for i, target, sig, delay, sim, ctl in running:
+            running.append((i, target, sig, delay, sim, ctl, domain))
+        for i, target, sig, delay, sim, ctl, _ in running:
             log = _wait_running(sim, 'starting')
             time.sleep(delay)
             victim = sim if target == 'robot_sim' else ctl
@@ -95,7 +94,7 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
                 out = ''.join(log) + out
             if victim.returncode != 0 or 'Traceback' in out or 'FATAL' in out:
                 failures.append((i, target, sig.name, victim.returncode, out[-1500:]))
-        for *_, sim, ctl in running:
+        for *_, sim, ctl, domain in running:
             for p in (sim, ctl):
                 if p.poll() is None:
                     p.send_signal(signal.SIGINT)
@@ -104,6 +103,7 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
                     except subprocess.TimeoutExpired:
                         p.kill()
                         p.communicate()
+            release_domain(domain)
     assert not failures, failures
 
 
@@ -122,12 +122,12 @@ def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
         'rosbags.rosbag2', reason='rosbags (pip install rosbags==0.11.9) cross-checks'
     )
     rng = random.Random('run_scenario-stop')
-    base = int(os.environ['ROS_DOMAIN_ID'])
     for batch in range(5):
         runs = []
         for j in range(2):
             i = 2 * batch + j
             out = tmp_path / f'run{i}'
+            domain = claim_domain()  # own graph per run
             env = dict(os.environ, PYTHONUNBUFFERED='1')
             p = subprocess.Popen(
                 [
@@ -139,7 +139,7 @@ def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
                     str(out),
                     '--no-figures',
                     '--domain-id',
-                    str((base + 50 + i) % 100 + 1),
+                    str(domain),
                 ],
                 env=env,
                 stdin=subprocess.DEVNULL,
@@ -148,9 +148,10 @@ def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
                 text=True,
             )
             runs.append(
-                (i, out, p, rng.choice([signal.SIGTERM, signal.SIGINT]), rng.uniform(0.0, 2.0))
+                (i, out, p, rng.choice([signal.SIGTERM, signal.SIGINT]), rng.uniform(0.0, 2.0),
+                 domain)
             )
-        for i, out, p, sig, delay in runs:
+        for i, out, p, sig, delay, domain in runs:
             _wait_running(p, 't = ')  # the first progress line: the loop is running
             time.sleep(delay)
             p.send_signal(sig)
@@ -169,3 +170,4 @@ def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
                 assert summary is not None and summary.statistics.message_count > 0
             with rosbags.Reader(path) as bag:
                 assert bag.message_count == summary.statistics.message_count
+            release_domain(domain)

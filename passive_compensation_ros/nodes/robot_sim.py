@@ -71,18 +71,12 @@ class RobotSim(Node):
         self.msg = JointState()
         self.msg.name = list(self.model.joint_names)
         self.clock = Clock()
-        if self.mode == 'lockstep':
-            self.lockstep_timeout = value(self, 'lockstep_timeout')
-            self.create_timer(min(0.05, self.lockstep_timeout / 4), self._watchdog)
-        else:
-            self.command_timeout = value(self, 'command_timeout')
+        self.loop = (Lockstep if self.mode == 'lockstep' else Realtime)(self)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self.create_timer(0.5, self._watch_commanders)
         self.get_logger().info(self._describe())
 
     def _init_loop_state(self):
-        self.latest = None  # realtime: (torque, wall time received)
-        self.waiting_since = None  # lockstep: wall time the pending state was published
         self.finished = Future()
         self.stats = {
             'steps': 0,
@@ -94,10 +88,8 @@ class RobotSim(Node):
         }
         # Commands carry the stamp of the state they answer (decided by the first good one).
         self.tagged = None
-        self.latest_answer = -1  # realtime: the stamp the newest applied command answered [ns]
         self._commanders = []
         self.failed = None  # why the sim stopped before its duration (its own state went bad)
-        self.latency = LatencyStats()  # realtime: how fast and how often the answers came
 
     def _describe(self) -> str:
         ch = self.channel
@@ -162,24 +154,7 @@ class RobotSim(Node):
                 self.get_logger().info(
                     'commands carry the stamp of the state they answer: others are ignored'
                 )
-        if self.mode == 'realtime':
-            now = time.monotonic()
-            self.latest = (tau, now)  # before the start: the handshake (_try_start)
-            if answers is not None:
-                self.latest_answer = answers
-            self.latency.answer(now)
-            return
-        if self.waiting_since is None:
-            self.stats['foreign'] += 1
-            self.get_logger().warning(
-                'lockstep: command without a pending state (more than one controller?); ignored',
-                throttle_duration_sec=1.0,
-            )
-            return
-        if self.channel.active:
-            self.channel.offer(self.k, tau)
-            tau = self.channel.take(self.k)[0]
-        self._step(tau)
+        self.loop.take(tau, answers)
 
     def _from_the_commander(self, answers) -> bool:
         """
@@ -194,9 +169,7 @@ class RobotSim(Node):
             return True
         if answers is None:
             return False
-        if self.mode == 'lockstep':
-            return self.waiting_since is not None and answers == self._stamp_ns(self.k)
-        return self.latest_answer <= answers <= self._stamp_ns(self.k)
+        return self.loop.is_answer(answers)
 
     def _stamp_ns(self, k: int) -> int:
         return round(k * 1e9 / self.rate_hz)
@@ -256,7 +229,7 @@ class RobotSim(Node):
             >= value(self, 'wait_for_clock_subscribers')
             and (wanted == 0 or self.cmd_sub.get_publisher_count() >= 1)
         ):
-            if self.mode == 'realtime' and wanted and self.latest is None:
+            if wanted and self.loop.needs_answer_to_start():
                 # Matched on our side is not matched on the controller's (discovery is per endpoint
                 # and asymmetric): offer the initial state until a command answers it, then start
                 # the clock.
@@ -269,40 +242,8 @@ class RobotSim(Node):
                 else ('controller answered' if self.mode == 'realtime' else 'controller matched')
             )
             self.get_logger().info(f'{why}: starting {self.mode}')
-            if self.mode == 'realtime':
-                self.latency = LatencyStats()  # the handshake's answers do not count
-                self._tick_timer = self.create_timer(self.dt, self._realtime_tick)
+            self.loop.start()
             self._publish_state()
-
-    def _watchdog(self):
-        if (
-            self.waiting_since is not None
-            and time.monotonic() - self.waiting_since > self.lockstep_timeout
-        ):
-            self.stats['timeouts'] += 1
-            self.get_logger().warning(
-                f'lockstep: no command within {self.lockstep_timeout:g} s at t = '
-                f'{self.k * self.dt:.3f} s; stepping with zero torque',
-                throttle_duration_sec=2.0,
-            )
-            self._step(np.zeros(self.n))
-
-    def _realtime_tick(self):
-        now = time.monotonic()
-        self.latency.tick(now)
-        tau = np.zeros(self.n)
-        if self.latest is not None:
-            age = now - self.latest[1]
-            if age <= self.command_timeout:
-                tau = self.latest[0]
-            else:
-                self.stats['timeouts'] += 1
-                self.get_logger().warning(
-                    f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
-                    'applying zero torque',
-                    throttle_duration_sec=2.0,
-                )
-        self._step(tau)
 
     def external_torque(self, k: int) -> np.ndarray | None:
         """Return tau_e over the step starting at t_k (scripted pulses and the topic's)."""
@@ -311,7 +252,7 @@ class RobotSim(Node):
     def _step(self, tau: np.ndarray):
         if self.finished.done():
             return
-        self.waiting_since = None
+        self.loop.stepped()
         why = self.robot.step(tau)
         if why is not None:
             return self._fail(why + '; nothing more is published')
@@ -329,8 +270,7 @@ class RobotSim(Node):
                 + ')'
             )
             self.finished.set_result(True)
-            if self.mode == 'realtime':
-                self._tick_timer.cancel()
+            self.loop.stop()
             self._watch_commanders()
             self._write_report()
 
@@ -338,8 +278,7 @@ class RobotSim(Node):
         """Stop stepping for good, say why once, and finish (the console script then exits 1)."""
         self.failed = why
         self.get_logger().error(f'stopped: {why}')
-        if self.mode == 'realtime':
-            self._tick_timer.cancel()
+        self.loop.stop()
         self.finished.set_result(False)
         self._write_report()
 
@@ -351,8 +290,8 @@ class RobotSim(Node):
             out.update(
                 held=self.channel.stats['held'], overwritten=self.channel.stats['overwritten']
             )
-        if self.mode == 'realtime' and self.stats['steps']:
-            out.update(self.latency.summary(self.dt))
+        if self.stats['steps']:
+            out.update(self.loop.report())
         return out
 
     def _write_report(self):
@@ -369,13 +308,138 @@ class RobotSim(Node):
         self.msg.effort = as_float64_array(self.applied)
         ns_to_stamp(ns, self.clock.clock)
         self.clock_pub.publish(self.clock)
-        if self.mode == 'lockstep' and not (
-            self.steps_total is not None and self.k >= self.steps_total
-        ):
-            self.waiting_since = time.monotonic()
+        self.loop.publishing(self.steps_total is not None and self.k >= self.steps_total)
         self.state_pub.publish(self.msg)
-        if self.mode == 'realtime':
-            self.latency.published(time.monotonic())
+        self.loop.published()
+
+
+class Lockstep:
+    """Publish the state at t_k, wait for the command that answers it, step (deterministic)."""
+
+    def __init__(self, sim: RobotSim):
+        self.sim = sim
+        self.timeout = value(sim, 'lockstep_timeout')
+        self.waiting_since = None  # wall time the pending state was published
+        sim.create_timer(min(0.05, self.timeout / 4), self._watchdog)
+
+    def needs_answer_to_start(self) -> bool:
+        return False
+
+    def start(self) -> None:
+        pass
+
+    def stop(self) -> None:
+        pass
+
+    def is_answer(self, answers: int) -> bool:
+        """Tell whether a tagged command answers the pending state."""
+        sim = self.sim
+        return self.waiting_since is not None and answers == sim._stamp_ns(sim.k)
+
+    def take(self, tau, answers) -> None:
+        """Step with the answer (through the lockstep channel's delays, if any)."""
+        sim = self.sim
+        if self.waiting_since is None:
+            sim.stats['foreign'] += 1
+            sim.get_logger().warning(
+                'lockstep: command without a pending state (more than one controller?); ignored',
+                throttle_duration_sec=1.0,
+            )
+            return
+        if sim.channel.active:
+            sim.channel.offer(sim.k, tau)
+            tau = sim.channel.take(sim.k)[0]
+        sim._step(tau)
+
+    def stepped(self) -> None:
+        self.waiting_since = None
+
+    def publishing(self, last: bool) -> None:
+        if not last:  # the final state waits for nothing
+            self.waiting_since = time.monotonic()
+
+    def published(self) -> None:
+        pass
+
+    def report(self) -> dict:
+        return {}
+
+    def _watchdog(self):
+        sim = self.sim
+        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.timeout:
+            sim.stats['timeouts'] += 1
+            sim.get_logger().warning(
+                f'lockstep: no command within {self.timeout:g} s at t = {sim.k * sim.dt:.3f} s; '
+                'stepping with zero torque',
+                throttle_duration_sec=2.0,
+            )
+            sim._step(np.zeros(sim.n))
+
+
+class Realtime:
+    """A wall-clock timer at rate_hz steps with the newest command; a stale one is zero torque."""
+
+    def __init__(self, sim: RobotSim):
+        self.sim = sim
+        self.command_timeout = value(sim, 'command_timeout')
+        self.latest = None  # (torque, wall time received)
+        self.latest_answer = -1  # the stamp the newest applied command answered [ns]
+        self.latency = LatencyStats()  # how fast and how often the answers came
+        self._tick_timer = None
+
+    def needs_answer_to_start(self) -> bool:
+        return self.latest is None
+
+    def start(self) -> None:
+        self.latency = LatencyStats()  # the handshake's answers do not count
+        self._tick_timer = self.sim.create_timer(self.sim.dt, self._tick)
+
+    def stop(self) -> None:
+        if self._tick_timer is not None:
+            self._tick_timer.cancel()
+
+    def is_answer(self, answers: int) -> bool:
+        """Tell whether a tagged command answers a state published since the last one applied."""
+        sim = self.sim
+        return self.latest_answer <= answers <= sim._stamp_ns(sim.k)
+
+    def take(self, tau, answers) -> None:
+        """Keep the newest command for the next tick (before the start: the handshake's)."""
+        now = time.monotonic()
+        self.latest = (tau, now)
+        if answers is not None:
+            self.latest_answer = answers
+        self.latency.answer(now)
+
+    def stepped(self) -> None:
+        pass
+
+    def publishing(self, last: bool) -> None:
+        pass
+
+    def published(self) -> None:
+        self.latency.published(time.monotonic())
+
+    def report(self) -> dict:
+        return self.latency.summary(self.sim.dt)
+
+    def _tick(self):
+        sim = self.sim
+        now = time.monotonic()
+        self.latency.tick(now)
+        tau = np.zeros(sim.n)
+        if self.latest is not None:
+            age = now - self.latest[1]
+            if age <= self.command_timeout:
+                tau = self.latest[0]
+            else:
+                sim.stats['timeouts'] += 1
+                sim.get_logger().warning(
+                    f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
+                    'applying zero torque',
+                    throttle_duration_sec=2.0,
+                )
+        sim._step(tau)
 
 
 class LatencyStats:
