@@ -94,8 +94,6 @@ def simulated_robot(p: dict, arm=None):
 
     ``arm``: the plant's model (built from ``p`` if None). Every ValueError names the parameter.
     """
-    import numpy as np
-
     from . import scenario
     from .integration import SimulatedRobot
 
@@ -113,7 +111,7 @@ def simulated_robot(p: dict, arm=None):
         substeps=p['substeps'],
         max_command=p['max_command'],
         max_disturbance=p['max_disturbance'],
-        pulses=[(k0, k1, np.asarray(tau, dtype=float)) for k0, k1, tau in pulses],
+        pulses=pulses,
     )
 
 

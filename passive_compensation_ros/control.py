@@ -257,11 +257,11 @@ class PassiveController:
         exceeds the limit the whole command is scaled. Never clipped per component.
         """
         limit, limited = self.torque_limit, False
-        if limit is not None and peak(tau_a) > limit:
-            tau_a, limited = scaled(tau_a, limit / peak(tau_a)), True
+        if limit is not None and (top := peak(tau_a)) > limit:
+            tau_a, limited = scaled(tau_a, limit / top), True
         tau = tau_a if dU is None else minus(tau_a, dU.tolist())  # (14)
-        if limit is not None and peak(tau) > limit:
-            tau, limited = scaled(tau, limit / peak(tau)), True
+        if limit is not None and (top := peak(tau)) > limit:
+            tau, limited = scaled(tau, limit / top), True
         return tau_a, tau, limited
 
     def metric_terms(self, q, qdot) -> Metric:

@@ -17,7 +17,7 @@ finite whatever the validators.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import functools
 import math
 import operator
@@ -64,7 +64,6 @@ class ParameterSpec:
     read_only: bool = False
     bounds: tuple = ()  # ((validator, limit), ...) of _BOUNDS
     one_of: tuple = ()
-    group: str = field(default='', compare=False)  # the schema file it comes from
 
     @property
     def is_array(self) -> bool:
@@ -135,7 +134,7 @@ def _leaves(tree: dict, prefix: str = ''):
             raise ValueError(f'schema entry {name!r} is neither a parameter nor a group')
 
 
-def _spec(name: str, entry: dict, group: str) -> ParameterSpec:
+def _spec(name: str, entry: dict) -> ParameterSpec:
     t = entry['type']
     if t not in TYPES:
         raise ValueError(f'parameter {name!r}: unknown type {t!r} (one of {sorted(TYPES)})')
@@ -153,8 +152,10 @@ def _spec(name: str, entry: dict, group: str) -> ParameterSpec:
             one_of = tuple(args[0])
         else:
             raise ValueError(f'parameter {name!r}: unknown validator {key!r}')
-    spec = ParameterSpec(name, t, default, entry['description'], bool(entry.get('read_only')),
-                         tuple(bounds), one_of, group)
+    spec = ParameterSpec(
+        name, t, default, entry['description'],
+        read_only=bool(entry.get('read_only')), bounds=tuple(bounds), one_of=one_of,
+    )
     why = spec.problem(default)
     if why:
         raise ValueError(f'schema default breaks its validators: {why}')
@@ -166,7 +167,7 @@ def load(group: str) -> dict[str, ParameterSpec]:
     """Read ``parameters/<group>.yaml``: {name: ParameterSpec} in file order."""
     doc = yaml.safe_load((_DIR / f'{group}.yaml').read_text())
     (root, tree), = doc.items()
-    return {name: _spec(name, entry, group) for name, entry in _leaves(tree)}
+    return {name: _spec(name, entry) for name, entry in _leaves(tree)}
 
 
 def node_schema(node: str) -> dict[str, ParameterSpec]:

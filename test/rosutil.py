@@ -56,19 +56,24 @@ class Collector(Node):
             )
 
 
-def realtime_fig6(ctx, rate_hz=200.0, duration=1.0):
-    """robot_sim (realtime) + passive_controller on Fig. 6, and a collector of joint_states."""
+def fig6_nodes(ctx, **sim_overrides):
+    """Return robot_sim and passive_controller on Fig. 6 (robot_sim's parameters overridden)."""
     from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
     from passive_compensation_ros.nodes.robot_sim import RobotSim
-    from sensor_msgs.msg import JointState
 
     sim = RobotSim(
         context=ctx,
-        parameter_overrides=scenario_parameters(
-            'fig6_lines', 'robot_sim', mode='realtime', rate_hz=rate_hz, duration=duration
-        ),
+        parameter_overrides=scenario_parameters('fig6_lines', 'robot_sim', **sim_overrides),
     )
     ctl = PassiveControllerNode(
         context=ctx, parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller')
     )
+    return sim, ctl
+
+
+def realtime_fig6(ctx, rate_hz=200.0, duration=1.0):
+    """robot_sim (realtime) + passive_controller on Fig. 6, and a collector of joint_states."""
+    from sensor_msgs.msg import JointState
+
+    sim, ctl = fig6_nodes(ctx, mode='realtime', rate_hz=rate_hz, duration=duration)
     return sim, ctl, Collector(ctx, {'joint_states': JointState})

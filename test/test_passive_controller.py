@@ -21,7 +21,15 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
+from rosutil import (
+    add,
+    Collector,
+    fig6_nodes,
+    realtime_fig6,
+    ros_context,
+    scenario_parameters,
+    spin_until,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -144,14 +152,7 @@ def set_params(ex, setter, params):
 
 def test_live_parameter_changes_through_the_service():
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(
-            context=ctx,
-            parameter_overrides=scenario_parameters('fig6_lines', 'robot_sim', duration=0.0),
-        )
-        ctl = PassiveControllerNode(
-            context=ctx,
-            parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller'),
-        )
+        sim, ctl = fig6_nodes(ctx, duration=0.0)
         setter = ParamSetter(ctx)
         col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
         add(ex, nodes, sim, ctl, setter, col)

@@ -15,7 +15,15 @@ from passive_compensation_ros.nodes.robot_sim import RobotSim
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosutil import add, Collector, realtime_fig6, ros_context, scenario_parameters, spin_until
+from rosutil import (
+    add,
+    Collector,
+    fig6_nodes,
+    realtime_fig6,
+    ros_context,
+    scenario_parameters,
+    spin_until,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -178,14 +186,7 @@ def test_a_second_commander_never_reaches_the_plant(data):
     rounding, as without the rogue, and the rogue's messages are counted and reported.
     """
     with ros_context() as (ctx, ex, nodes):
-        sim = RobotSim(
-            context=ctx,
-            parameter_overrides=scenario_parameters('fig6_lines', 'robot_sim', duration=0.5),
-        )
-        ctl = PassiveControllerNode(
-            context=ctx,
-            parameter_overrides=scenario_parameters('fig6_lines', 'passive_controller'),
-        )
+        sim, ctl = fig6_nodes(ctx, duration=0.5)
         col = Collector(ctx, {'joint_states': JointState})
         add(ex, nodes, ctl, col)
         assert spin_until(ex, lambda: ctl.cmd_pub.get_subscription_count() >= 0, 1)

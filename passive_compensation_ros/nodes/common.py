@@ -11,10 +11,7 @@ from __future__ import annotations
 from array import array
 import contextlib
 import gc
-import math
-import operator
 import os
-import re
 import signal
 import sys
 
@@ -229,43 +226,12 @@ def declare_from_schema(node, schema: str) -> None:
         )
 
 
-_BOUND = re.compile(r'^(>=|<=|>|<)\s*([-+]?[0-9.]+(?:e[-+]?[0-9]+)?)$')
-_OPS = {'>': operator.gt, '>=': operator.ge, '<': operator.lt, '<=': operator.le}
-
-
-def range_problem(name: str, constraints: str, v) -> str | None:
-    """
-    Say why ``v`` is outside ``constraints``, or return None.
-
-    Why ``v`` is outside ``constraints`` ('> 0', '>= 0, < 1': the text declared with the parameter,
-    so what `ros2 param describe` shows is what is enforced), or None. Numbers must be finite; for
-    an array every element is checked.
-    """
-    items = [v] if isinstance(v, (str, bytes)) or not hasattr(v, '__len__') else list(v)
-    for x in items:
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            continue
-        if not math.isfinite(x):
-            return f"parameter '{name}' must be finite, got {x}"
-        for part in filter(None, (c.strip() for c in constraints.split(','))):
-            m = _BOUND.match(part)
-            if m and not _OPS[m.group(1)](x, float(m.group(2))):
-                return f"parameter '{name}' must be {constraints}, got {x:g}"
-    return None
-
-
 def _range_problems(node, params) -> str | None:
-    schema = getattr(node, 'parameter_schema', {})
+    """Say why one of ``params`` breaks the node's schema (declare_from_schema), or return None."""
+    schema = node.parameter_schema
     for p in params:
-        spec = schema.get(p.name)
-        if spec is not None:
-            why = spec.problem(p.value)
-        elif node.has_parameter(p.name):
-            why = range_problem(
-                p.name, node.describe_parameter(p.name).additional_constraints, p.value
-            )
-        else:
-            why = None
+        spec = schema.get(p.name)  # rclpy's own (use_sim_time, ...) have no schema entry
+        why = spec.problem(p.value) if spec is not None else None
         if why:
             return why
     return None

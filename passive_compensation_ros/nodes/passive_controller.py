@@ -172,12 +172,8 @@ class PassiveControllerNode(Node):
         return build.controller(p, self.model, changed=changes)
 
     def _correction_settings(self, changes: dict) -> dict:
+        # The schema guard (guard_declared_ranges) has refused non-finite and out-of-range values.
         p = {n: changes[n] if n in changes else value(self, n) for n in CORRECTION_LIVE}
-        period = p['energy_correction.period']
-        if not (isinstance(period, float) and math.isfinite(period) and period >= 0):
-            raise ValueError(
-                f'energy_correction.period must be a finite number >= 0, got {period!r}'
-            )
         return build.correction_settings(p)
 
     @property
@@ -188,11 +184,6 @@ class PassiveControllerNode(Node):
         changes = {p.name: p.value for p in params if p.name in PARAMETERS_LIVE + CORRECTION_LIVE}
         if not changes:
             return SetParametersResult(successful=True)
-        for name, v in changes.items():
-            if isinstance(v, float) and not math.isfinite(v):
-                return SetParametersResult(
-                    successful=False, reason=f'{name} must be finite, got {v}'
-                )
         law = {k: v for k, v in changes.items() if k in PARAMETERS_LIVE}
         # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
         # energy account goes on: e is energy in the robot, whatever law put it there.

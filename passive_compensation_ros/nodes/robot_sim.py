@@ -60,7 +60,6 @@ class RobotSim(Node):
         self.duration = value(self, 'duration')
         self.steps_total = int(round(self.duration * self.rate_hz)) if self.duration > 0 else None
         self.robot, self.channel = self._plant_from_parameters()
-        self.max_command = self.robot.max_command
         self._init_loop_state()
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
@@ -244,10 +243,6 @@ class RobotSim(Node):
             self.get_logger().info(f'{why}: starting {self.mode}')
             self.loop.start()
             self._publish_state()
-
-    def external_torque(self, k: int) -> np.ndarray | None:
-        """Return tau_e over the step starting at t_k (scripted pulses and the topic's)."""
-        return self.robot.external_torque(k)
 
     def _step(self, tau: np.ndarray):
         if self.finished.done():
