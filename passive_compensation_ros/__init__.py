@@ -5,7 +5,7 @@ Duindam, Stramigioli & Scherpen's passive curve-tracking controller (IEEE T-RA 2
 This package root is ROS-free: it imports numpy and Pinocchio only.
 """
 
-from .control import ControlTerms, Energies, PassiveController
+from .control import ControlTerms, Energies, PassiveController, Sample
 from .fields import ConstantField, CurveField, PotentialField
 from .integration import RK4Integrator, simulate
 from .model import RobotModel
@@ -18,6 +18,7 @@ __all__ = [
     'PotentialField',
     'PassiveController',
     'ControlTerms',
+    'Sample',
     'Energies',
     'RK4Integrator',
     'simulate',

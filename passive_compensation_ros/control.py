@@ -41,73 +41,68 @@ class Metric(NamedTuple):
     qq: float
 
 
-class ControlTerms:
+class Sample:
     """
-    One evaluation of the control law, every term of eqs. (11)-(15).
+    The per-sample state, computed once and passed to the law, energies(), beta0() and angle().
+
+    q, qdot       the state
+    M, g_qdot     g = M(q) and g qdot
+    qq            <qdot, qdot>
+    w, gw         the field w(q) and g w
+    ww, w_norm    <w, w> and |w|
+    qw            <qdot, w>
+    """
+
+    __slots__ = ('q', 'qdot', 'M', 'g_qdot', 'qq', 'w', 'gw', 'ww', 'w_norm', 'qw')
+
+    def __init__(self, *, q, qdot, M, g_qdot, qq, w, gw, ww, w_norm, qw):
+        self.q, self.qdot, self.M, self.g_qdot, self.qq = q, qdot, M, g_qdot, qq
+        self.w, self.gw, self.ww, self.w_norm, self.qw = w, gw, ww, w_norm, qw
+
+
+class ControlTerms(Sample):
+    """
+    One evaluation of the control law at a Sample: every term of eqs. (11)-(15).
 
     tau           what is commanded: scale * (tau_a - dU) + gravity compensation
     tau_a         eq. (12), after the torque limit (still power continuous)
     tau_n         eq. (11) (computed on access; reported also while enabled is False)
     dU            potential force (zeros for a pure curve field)
-    w, alpha, p   qdot = alpha w + p (p computed on access)
-    w_norm        |w|
+    alpha, p      qdot = alpha w + p (p computed on access)
     switched_off  |w| < w_min: tau_a = 0 (footnote 1)
     limited       the torque limit acted
-    M, gw, g_qdot g(q), g w and g qdot, and qq = <qdot, qdot>, for reuse (energies, beta_0,
-                  the sampled mode)
-    q, qdot       the state the law was evaluated at
     """
 
-    __slots__ = (
-        'tau',
-        'tau_a',
-        'dU',
-        'w',
-        'alpha',
-        'w_norm',
-        'switched_off',
-        'limited',
-        'M',
-        'gw',
-        'q',
-        'qdot',
-        'g_qdot',
-        'qq',
-        '_g_nww',
-        '_a',
-        '_b',
-    )
+    __slots__ = ('tau', 'tau_a', 'dU', 'alpha', 'switched_off', 'limited', '_g_nww', '_a', '_b')
 
     def __init__(
         self,
         *,
+        q,
+        qdot,
+        M,
+        g_qdot,
+        qq,
+        w,
+        gw,
+        ww,
+        w_norm,
+        qw,
         tau,
         tau_a,
         dU,
-        w,
         alpha,
-        w_norm,
         switched_off,
         limited,
-        M,
-        gw,
-        q,
-        qdot,
-        g_qdot,
-        qq,
         g_nww,
         a,
         b,
     ):
-        self.tau, self.tau_a, self.dU, self.w, self.alpha = tau, tau_a, dU, w, alpha
-        self.w_norm, self.switched_off, self.limited, self.M, self.gw = (
-            w_norm,
-            switched_off,
-            limited,
-            M,
-            gw,
-        )
-        self.q, self.qdot, self.g_qdot, self.qq = q, qdot, g_qdot, qq
+        # The Sample's fields are set here, not by Sample.__init__: one call less per sample.
+        self.q, self.qdot, self.M, self.g_qdot, self.qq = q, qdot, M, g_qdot, qq
+        self.w, self.gw, self.ww, self.w_norm, self.qw = w, gw, ww, w_norm, qw
+        self.tau, self.tau_a, self.dU, self.alpha = tau, tau_a, dU, alpha
+        self.switched_off, self.limited = switched_off, limited
         self._g_nww, self._a, self._b = g_nww, a, b
 
     @property
@@ -119,16 +114,6 @@ class ControlTerms:
     @property
     def p(self) -> np.ndarray:
         return self.qdot - self.alpha * self.w
-
-
-class StateTerms:
-    """The metric quantities at a state without the law: what energies() and beta0() need."""
-
-    __slots__ = ('M', 'w', 'gw', 'w_norm', 'q', 'qdot', 'g_qdot', 'qq')
-
-    def __init__(self, M, w, gw, w_norm, q, qdot, g_qdot, qq):
-        self.M, self.w, self.gw, self.w_norm = M, w, gw, w_norm
-        self.q, self.qdot, self.g_qdot, self.qq = q, qdot, g_qdot, qq
 
 
 @dataclass
@@ -194,7 +179,7 @@ class PassiveController:
         """
         q, qdot, M, gq, qq = self.metric_terms(q, qdot)  # validated; g, g qdot, <qdot, qdot>
         w, gw, dU, g_nww = self.field.evaluate(self.model, q, M)  # g w, and g nabla_w w
-        v, gwl, gql = qdot.tolist(), gw.tolist(), gq.tolist()
+        v, gwl = qdot.tolist(), gw.tolist()
         ww = dot(w.tolist(), gwl)  # <w, w>
         qw = dot(v, gwl)  # <qdot, w>
         w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
@@ -206,7 +191,7 @@ class PassiveController:
             nwl = g_nww.tolist()
             a, b = _nominal(qw, ww, nwl, v)  # (11)
             if self.enabled:
-                tau_a = self._steering(a, b, qw, alpha, w_norm, qq, nwl, gwl, gql)  # (12)
+                tau_a = self._steering(a, b, qw, alpha, w_norm, qq, nwl, gwl, gq.tolist())  # (12)
         if tau_a is None:
             tau_a = [0.0] * self.n
         tau_a, tau, limited = self._limit(tau_a, dU)  # (14) within the torque limit
@@ -216,20 +201,22 @@ class PassiveController:
         if self.model.gravity_enabled:
             tau += self.model.gravity_torque(q)
         return ControlTerms(
+            q=q,
+            qdot=qdot,
+            M=M,
+            g_qdot=gq,
+            qq=qq,
+            w=w,
+            gw=gw,
+            ww=ww,
+            w_norm=w_norm,
+            qw=qw,
             tau=tau,
             tau_a=np.array(tau_a),
             dU=self._zero_dU if dU is None else dU,
-            w=w,
             alpha=alpha,
-            w_norm=w_norm,
             switched_off=switched_off,
             limited=limited,
-            M=M,
-            gw=gw,
-            q=q,
-            qdot=qdot,
-            g_qdot=gq,
-            qq=qq,
             g_nww=g_nww,
             a=a,
             b=b,
@@ -277,18 +264,32 @@ class PassiveController:
             self._check_state(q, qdot)
         return Metric(q, qdot, M, gq, qq)
 
-    def state(self, q, qdot, metric=None) -> StateTerms:
+    def sample(self, q, qdot, metric: Metric | None = None) -> Sample:
         """
-        g, w, g w, |w|, g qdot and <qdot, qdot> at (q, qdot), validated, without the law.
+        Return the per-sample state at (q, qdot), validated, without the law.
 
         ``metric``: this state's metric_terms() if already computed.
         """
-        q, qdot, M, gq, qq = self.metric_terms(q, qdot) if metric is None else metric
-        model = self.model
-        w = self.field.w(model, q)
-        gw = M.dot(w)
-        ww = dot(w.tolist(), gw.tolist())
-        return StateTerms(M, w, gw, math.sqrt(ww) if ww > 0.0 else 0.0, q, qdot, gq, qq)
+        metric = self.metric_terms(q, qdot) if metric is None else metric
+        w = self.field.w(self.model, metric.q)
+        return self._sample(metric, w, metric.M.dot(w))
+
+    @staticmethod
+    def _sample(metric: Metric, w, gw) -> Sample:
+        gwl = gw.tolist()
+        ww = dot(w.tolist(), gwl)
+        return Sample(
+            q=metric.q,
+            qdot=metric.qdot,
+            M=metric.M,
+            g_qdot=metric.g_qdot,
+            qq=metric.qq,
+            w=w,
+            gw=gw,
+            ww=ww,
+            w_norm=math.sqrt(ww) if ww > 0.0 else 0.0,
+            qw=dot(metric.qdot.tolist(), gwl),
+        )
 
     def torque(self, q, qdot) -> np.ndarray:
         """Return the commanded joint torque, eq. (12) or (14)."""
@@ -299,7 +300,7 @@ class PassiveController:
         return self.evaluate(q, qdot).tau_n
 
     # ------------------------------------------------------------------ analysis
-    def beta0(self, q, terms: ControlTerms | StateTerms | None = None) -> float:
+    def beta0(self, q, terms: Sample | None = None) -> float:
         """
         beta_0(q), eq. (13): the largest |<nabla_v w, v>| over unit v, divided by |w|.
 
@@ -307,43 +308,40 @@ class PassiveController:
         largest |eigenvalue| of the pencil (S, g). Infinite where w = 0. ``terms``: this sample's
         evaluate(), to reuse g and w.
         """
-        t = terms if terms is not None else self.state(q, np.zeros(self.n))
+        t = terms if terms is not None else self.sample(q, np.zeros(self.n))
         q, M, w, w_norm = t.q, t.M, t.w, t.w_norm
         if w_norm < self.w_min:
             return math.inf
         S = self.field.killing_form(self.model, q, M, w)
         return _pencil_spectral_radius(S, M) / w_norm
 
-    def energies(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> Energies:
-        """Return the energies at (q, qdot); ``terms``: this sample's evaluate(), reused."""
-        model = self.model
-        t = terms if terms is not None else self.state(q, qdot)
-        q, w, gw, qdot, gq, qq = t.q, t.w, t.gw, t.qdot, t.g_qdot, t.qq
-        kinetic = 0.5 * qq
-        wl, gwl, v = w.tolist(), gw.tolist(), qdot.tolist()
-        ww = dot(wl, gwl)
-        if math.sqrt(max(ww, 0.0)) < self.w_min:
+    def energies(self, q, qdot, terms: Sample | None = None) -> Energies:
+        """Return the energies at (q, qdot); ``terms``: this sample's Sample (or evaluate())."""
+        t = terms if terms is not None else self.sample(q, qdot)
+        kinetic = 0.5 * t.qq
+        if t.w_norm < self.w_min:
             k_w = k_p = math.nan
         else:
-            qw = dot(v, gwl)
-            alpha = qw / ww
-            k_w = 0.5 * qw * alpha
+            alpha = t.qw / t.ww
+            k_w = 0.5 * t.qw * alpha
             # 1/2 <p, p> with p = qdot - alpha w, g p = g qdot - alpha g w: directly, not kinetic -
             # k_w (keeps it >= 0 and accurate near alignment).
             k_p = 0.5 * sum(
                 (x - alpha * y) * (gx - alpha * gy)
-                for x, y, gx, gy in zip(v, wl, gq.tolist(), gwl)
+                for x, y, gx, gy in zip(
+                    t.qdot.tolist(), t.w.tolist(), t.g_qdot.tolist(), t.gw.tolist()
+                )
             )
-        potential = float(self.field.U(model, q))
+        potential = float(self.field.U(self.model, t.q))
         return Energies(kinetic, k_w, k_p, potential, kinetic + potential)
 
-    def angle(self, q, qdot, terms: ControlTerms | StateTerms | None = None) -> float:
+    def angle(self, q, qdot, terms: Sample | None = None) -> float:
         """Angle between qdot and w in the metric [rad] (0 or pi once tracking, Objective 1)."""
-        t = terms if terms is not None else self.state(q, qdot)
+        t = terms if terms is not None else self.sample(q, qdot)
         den = math.sqrt(t.qq) * t.w_norm
         if den == 0.0:
             return math.nan
-        return math.acos(max(-1.0, min(1.0, dot(t.qdot.tolist(), t.gw.tolist()) / den)))
+        return math.acos(max(-1.0, min(1.0, t.qw / den)))
 
     # ------------------------------------------------------------------ validation
     def _check_vector(self, name, v) -> np.ndarray:

@@ -203,7 +203,7 @@ class SampledTerms:
     @property
     def state(self):
         """
-        Return the metric quantities at the sample's state, for energies() and beta0().
+        Return the per-sample state for energies(), beta0() and angle().
 
         They come from ``terms`` if the law was evaluated there, else they are computed on first
         use, without the law.
@@ -211,7 +211,7 @@ class SampledTerms:
         if self._terms is not None:
             return self._terms
         ctrl, metric = self._at
-        return ctrl.state(metric.q, metric.qdot, metric)
+        return ctrl.sample(metric.q, metric.qdot, metric)
 
     @property
     def terms(self) -> ControlTerms:

@@ -4,7 +4,13 @@ import math
 
 from conftest import FIG6_Q0, FIG6_QDOT0, FIG7_Q0, FIG7_QDOT0
 import numpy as np
-from passive_compensation_ros import ConstantField, PassiveController, PotentialField, RobotModel
+from passive_compensation_ros import (
+    ConstantField,
+    PassiveController,
+    PotentialField,
+    RobotModel,
+    Sample,
+)
 from passive_compensation_ros.reference import simulate_continuous
 import pytest
 
@@ -164,7 +170,11 @@ def test_pencil_closed_form_matches_the_general_eigensolver(rng):
         # Reusing the sample's terms gives the same energies to rounding (g w is dU itself there).
         # ... and so do the metric terms alone (what the energy topic uses when the law ran at the
         # midpoint).
-        state = ctrl.state(q, v)
+        state = ctrl.sample(q, v)
+        # One per-sample state: the law's ControlTerms carry the same Sample fields as sample()
+        # (computed by the field's evaluate() there, by field.w() here: equal to rounding).
+        for name in Sample.__slots__:
+            assert np.allclose(getattr(terms, name), getattr(state, name), rtol=1e-12, atol=1e-15)
         assert ctrl.beta0(q, state) == pytest.approx(ctrl.beta0(q), rel=1e-12)
         fresh = ctrl.energies(q, v)
         for reused in (ctrl.energies(q, v, terms), ctrl.energies(q, v, state)):
