@@ -30,6 +30,8 @@ setup(
         'console_scripts': [
             'robot_sim = passive_compensation_ros.nodes.robot_sim:main',
             'passive_controller = passive_compensation_ros.nodes.passive_controller:main',
+            'pvfc_controller = passive_compensation_ros.nodes.pvfc_controller:main',
+            'compare = passive_compensation_ros.nodes.compare:main',
             'mcap_recorder = passive_compensation_ros.nodes.mcap_recorder:main',
             'mcap_replay = passive_compensation_ros.nodes.mcap_replay:main',
             'run_scenario = passive_compensation_ros.nodes.run_scenario:main',

@@ -19,3 +19,8 @@ passive_controller:
     field:
       type: constant
       w: [1.0, -2.0]
+pvfc_controller:  # the baseline of `compare` (Li-Horowitz PVFC): E_bar > max 1/2 w'M(q)w = 1.33 J
+  ros__parameters:
+    E_bar: 2.0
+    gamma: 1.0
+    flywheel_inertia: 0.1

@@ -18,3 +18,8 @@ passive_controller:
     potential:
       target: [0.0, 1.0]
       mu: 1.0
+pvfc_controller:  # the baseline of `compare` (Li-Horowitz PVFC): E_bar > max 1/2 V'M(q)V = 13.8 J over the joint grid
+  ros__parameters:
+    E_bar: 15.0
+    gamma: 1.0
+    flywheel_inertia: 0.1

@@ -17,3 +17,8 @@ passive_controller:
       w: [1.0, -2.0]
     model:
       link_masses: [1.5, 0.7]
+pvfc_controller:  # the baseline of `compare` (Li-Horowitz PVFC): E_bar > max 1/2 w'M(q)w = 1.07 J (own model)
+  ros__parameters:
+    E_bar: 2.0
+    gamma: 1.0
+    flywheel_inertia: 0.1

@@ -146,7 +146,9 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out.update(tip_direction_spreads(t, s['tip']))
     out['max_abs_torque'] = float(np.abs(s['effort']).max()) if s['effort'].size else 0.0
     et = s['energy_topic']
-    if et:
+    if et and 'augmented' in et:  # pvfc_controller
+        out.update(_pvfc_metrics(t, et, pulses))
+    elif et:
         b0 = et['beta0'][np.isfinite(et['beta0'])]
         out['beta0_min'] = float(b0.min()) if b0.size else float('nan')
         out['beta0_max'] = float(b0.max()) if b0.size else float('nan')
@@ -154,6 +156,19 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
         out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
     return out
+
+
+def _pvfc_metrics(t, et, pulses) -> dict:
+    """Return the augmented energy's drift (K_bar = robot + flywheel) and the flywheel's share."""
+    tt, K = et['t'], et['augmented']
+    if pulses:  # before the first push: K_bar changes by the push's work
+        K = K[tt < min(p[0] for p in pulses)]
+    return {
+        'augmented_drift': _rel_ptp(K),
+        'flywheel_max': float(np.max(et['flywheel'])),
+        'max_abs_power_augmented': float(np.abs(et['power_augmented']).max()),
+        'deficit_max': float(np.max(et['deficit'])),
+    }
 
 
 def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):

@@ -134,6 +134,43 @@ def bench_control_law(repeat: int = 20):
     return rows
 
 
+def bench_pvfc(repeat: int = 20):
+    """Return PVFC's law beside ours per call on the same states (two-link arm and Panda)."""
+    from .control import PassiveController
+    from .fields import ConstantField, PotentialField
+    from .pvfc import PVFController
+
+    rng = np.random.default_rng(7)
+    rows = []
+    for name, model in _robots():
+        if model.n not in (2, 7):  # the benchmark arm and the largest one
+            continue
+        n = model.n
+        w = np.ones(n)
+        w[1::2] = -2.0
+        pot = (
+            PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
+            if n == 2
+            else PotentialField.joint_space_quadratic(model, np.full(n, 0.3), 1.0)
+        )
+        lo = np.where(np.isfinite(model.lower_limits), model.lower_limits, -2.0)
+        hi = np.where(np.isfinite(model.upper_limits), model.upper_limits, 2.0)
+        states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
+        for field_name, field in (('constant', ConstantField(w)), ('potential', pot)):
+            ours = PassiveController(model, field, 1.5)
+            pvfc = PVFController(model, field, 1e6, check_E_bar=False)  # E_bar: any V fits
+
+            def law(q, v, pvfc=pvfc):
+                return pvfc.evaluate(q, v, 0.3).tau
+
+            tp, to = _time_pair(law, ours.torque, states, repeat)
+            rows.append({'robot': name, 'dof': n, 'field': field_name,
+                         'pvfc_median_us': float(np.median(tp)),
+                         'ours_median_us': float(np.median(to)),
+                         'ratio': float(np.median(tp) / np.median(to))})
+    return rows
+
+
 # ---------------------------------------------------------------------- 2. closed loop
 def _ceiling_nodes(ctx, n, energy_fields):
     """Return the echo nodes of the messaging ceiling: robot_sim's and the controller's topics."""
@@ -668,7 +705,7 @@ def main(argv=None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument('--only', default='1,2,3,4,5,6', help='sections to run, e.g. 1,2')
+    ap.add_argument('--only', default='1,2,3,4,5,6,7', help='sections to run, e.g. 1,2')
     ap.add_argument('--steps', type=int, default=5000, help='section 2: steps per measurement')
     ap.add_argument(
         '--realtime-seconds', type=float, default=20.0, help='section 3: run length [s]'
@@ -835,6 +872,18 @@ def _section_6(a) -> None:
         )
 
 
+def _section_7(a) -> None:
+    """Run and print section 7: the PVFC baseline's law per call beside ours."""
+    print('\n7. PVFC (Li-Horowitz) per call vs ours, us, same states (same run)')
+    print(f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"PVFC":>7s} {"ours":>7s} {"ratio":>6s}')
+    for r in bench_pvfc():
+        print(
+            f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["pvfc_median_us"]:7.1f} '
+            f'{r["ours_median_us"]:7.1f} {r["ratio"]:6.2f}',
+            flush=True,
+        )
+
+
 SECTIONS = {
     1: _section_1,
     2: _section_2,
@@ -842,6 +891,7 @@ SECTIONS = {
     4: _section_4,
     5: _section_5,
     6: _section_6,
+    7: _section_7,
 }
 
 

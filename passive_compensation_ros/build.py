@@ -54,28 +54,61 @@ def controller(p: dict, own=None, metric=None, changed=()) -> PassiveController:
     """
     p = _with_defaults('passive_controller', p)
     own = own if own is not None else model(p)
-    kind = p['field.type']
-    if kind not in ('constant', 'potential'):
-        raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
-    field = ConstantField(p['field.w'])
-    # field.w of another robot (the default's 2 entries on a 6-DOF arm) waits while a potential
-    # field is in use and field.w is not being set.
-    if kind == 'constant' or 'field.w' in changed or len(p['field.w']) == own.n:
-        field.check(own)
-    if kind == 'potential' or any(k.startswith('potential.') for k in changed):
-        potential = PotentialField.task_space_quadratic(
-            own, p['potential.target'], p['potential.mu']
-        )
-        if kind == 'potential':
-            field = potential
     return PassiveController(
         metric if metric is not None else own,
-        field,
+        field(p, own, changed),
         p['beta'],
         w_min=p['w_min'],
         torque_limit=p['torque_limit'] or own.default_torque_limit,
         enabled=p['enabled'],
     )
+
+
+def field(p: dict, own, changed=()):
+    """
+    Return the CurveField of the ``field.*`` / ``potential.*`` parameters on the model ``own``.
+
+    ``changed``: as for controller().
+    """
+    kind = p['field.type']
+    if kind not in ('constant', 'potential'):
+        raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
+    w = ConstantField(p['field.w'])
+    # field.w of another robot (the default's 2 entries on a 6-DOF arm) waits while a potential
+    # field is in use and field.w is not being set.
+    if kind == 'constant' or 'field.w' in changed or len(p['field.w']) == own.n:
+        w.check(own)
+    if kind == 'potential' or any(k.startswith('potential.') for k in changed):
+        potential = PotentialField.task_space_quadratic(
+            own, p['potential.target'], p['potential.mu']
+        )
+        if kind == 'potential':
+            return potential
+    return w
+
+
+def pvfc(p: dict, own=None, check_E_bar=True):
+    """Return (PVFController, SampledPVFC settings) of pvfc_controller parameters."""
+    from .pvfc import PVFController
+
+    p = _with_defaults('pvfc_controller', p)
+    own = own if own is not None else model(p)
+    law = PVFController(
+        own,
+        field(p, own),
+        p['E_bar'],
+        p['gamma'],
+        p['flywheel_inertia'],
+        torque_limit=p['torque_limit'] or own.default_torque_limit,
+        check_E_bar=check_E_bar,
+    )
+    settings = {
+        'qdot_r': p['flywheel_velocity'],
+        'update': p['flywheel_update'],
+        'max_speed_change': p['max_speed_change'],
+        'period': p['period'] or None,
+    }
+    return law, settings
 
 
 def correction_settings(p: dict) -> dict:

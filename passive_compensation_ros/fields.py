@@ -284,12 +284,14 @@ class PotentialField(CurveField):
 
     def jacobian(self, model, q):
         """Return dw/dq = M^-1 (H - B), B = d(M(q) w)/dq with w fixed (RNEA derivative)."""
-        M = model.mass_matrix(q)
-        dU = self.potential.gradient(model, q)
-        w = np.linalg.solve(M, dU)
+        return np.linalg.solve(model.mass_matrix(q), self.metric_jacobian(model, q))
+
+    def metric_jacobian(self, model, q, w=None):
+        """Return g dw/dq = H - B (no solve), at w = w(q) if given."""
+        w = self.w(model, q) if w is None else w
         zero = np.zeros(model.n)
         dtau_dq, _, _ = pin.computeRNEADerivatives(model._model0, model._data0, q, zero, w)
-        return np.linalg.solve(M, self.potential.hessian(model, q) - dtau_dq)
+        return self.potential.hessian(model, q) - dtau_dq
 
     def evaluate(self, model, q, M):
         dU, parts = self.potential.gradient_parts(model, q)

@@ -25,10 +25,12 @@ from pathlib import Path
 
 import yaml
 
-#: The schema files each node declares, in order (model.yaml: the robot model, shared).
+#: The schema files each node declares, in order (model.yaml: the robot model; field.yaml: the
+#: curve field; effort_controller.yaml: what both controller nodes share).
 NODE_FILES = {
     'robot_sim': ('model', 'robot_sim'),
-    'passive_controller': ('model', 'passive_controller'),
+    'passive_controller': ('model', 'field', 'passive_controller', 'effort_controller'),
+    'pvfc_controller': ('model', 'field', 'pvfc_controller', 'effort_controller'),
     'mcap_recorder': ('mcap_recorder',),
     'mcap_replay': ('mcap_replay',),
 }
@@ -227,6 +229,7 @@ def markdown_reference(node: str) -> str:
 NODE_SUMMARIES = {
     'robot_sim': 'The simulated arm (eqs. 8-9): integrates, publishes joint_states',
     'passive_controller': 'The law of eq. (12) or (14) and the discrete-time energy mode',
+    'pvfc_controller': 'Li-Horowitz passive velocity field control, the baseline (same topics)',
     'mcap_recorder': 'Records topics to a rosbag2-compatible MCAP file',
     'mcap_replay': 'Publishes a recording back on its topics',
 }

@@ -43,8 +43,17 @@ class Run:
         effort = np.array([list(m.effort) for m in msgs])
         return t, q, qdot, effort, names
 
+    @property
+    def controller_node(self) -> str:
+        """Return the run's controller node: 'passive_controller' or 'pvfc_controller'."""
+        if '/pvfc_controller/energy' in self.messages or (
+            'pvfc_controller' in self.parameters and 'passive_controller' not in self.parameters
+        ):
+            return 'pvfc_controller'
+        return 'passive_controller'
+
     def energy(self):
-        msgs = [m for _, m in self.messages.get('/passive_controller/energy', [])]
+        msgs = [m for _, m in self.messages.get(f'/{self.controller_node}/energy', [])]
         if not msgs:
             return {}
         labels = msgs[0].layout.dim[0].label.split(',')
@@ -61,10 +70,19 @@ class Run:
         return scenario.model_from_params(self.parameters.get('robot_sim', {}))
 
     def controller(self, model: RobotModel | None = None) -> PassiveController:
-        """Build the controller as configured at the start (its own model unless ``model``)."""
-        return scenario.controller_from_params(
-            self.parameters.get('passive_controller', {}), model
-        )
+        """
+        Build the controller as configured at the start (its own model unless ``model``).
+
+        For a pvfc_controller run: the paper's law on the same field and model, for the analysis
+        (energies, the angle to w).
+        """
+        p = self.parameters.get(self.controller_node, {})
+        if self.controller_node == 'pvfc_controller':
+            from . import parameter_schema
+
+            ours = parameter_schema.node_schema('passive_controller')
+            p = {k: v for k, v in p.items() if k in ours}
+        return scenario.controller_from_params(p, model)
 
     def pulses(self):
         """(start, duration) of each scripted disturbance pulse."""

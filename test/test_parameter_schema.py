@@ -73,6 +73,7 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
     from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
     from passive_compensation_ros.nodes.mcap_replay import McapReplay
     from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+    from passive_compensation_ros.nodes.pvfc_controller import PVFCControllerNode
     from passive_compensation_ros.nodes.robot_sim import RobotSim
     from rclpy.parameter import Parameter
     from rosutil import add, ros_context
@@ -81,6 +82,7 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
     makers = {
         'robot_sim': lambda ctx: RobotSim(context=ctx),
         'passive_controller': lambda ctx: PassiveControllerNode(context=ctx),
+        'pvfc_controller': lambda ctx: PVFCControllerNode(context=ctx),
         'mcap_recorder': lambda ctx: McapRecorder(
             context=ctx, parameter_overrides=[Parameter('path', value=str(tmp_path / 'r.mcap'))]
         ),
@@ -120,6 +122,8 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
     [
         ('robot_sim', ['--help']),
         ('passive_controller', ['-h']),
+        ('pvfc_controller', ['--help']),
+        ('compare', ['--help']),
         ('mcap_recorder', ['--help']),
         ('mcap_replay', ['--help']),
         ('robot_sim', ['--ros-args', '--help']),

@@ -9,7 +9,7 @@ import pytest
 def test_the_shipped_scenarios_load():
     for name in ('fig6_lines', 'fig7_potential', 'fig8_mismatch'):
         s = scenario.load(ROOT / 'config' / f'{name}.yaml')
-        assert set(s) == {'robot_sim', 'passive_controller'}
+        assert set(s) == {'robot_sim', 'passive_controller', 'pvfc_controller'}
         assert s['robot_sim']['rate_hz'] == 1000.0
 
 
@@ -61,8 +61,7 @@ def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
                 'beta: 1.5', 'beta: 3.0'
             ),
             "node section 'passive_controler' is not a node of the run (robot_sim, "
-            'passive_controller); did you '
-            "mean 'passive_controller'?",
+            "passive_controller, pvfc_controller); did you mean 'passive_controller'?",
         ),
     ]:
         path = tmp_path / 's.yaml'

@@ -13,33 +13,22 @@ from __future__ import annotations
 
 from array import array
 import math
-import time
 
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .common import (
-    as_float64_array,
     check_declared_ranges,
     check_no_unknown_parameters,
-    command_label,
-    COMMAND_QOS,
     ConfigError,
     declare_from_schema,
     guard_declared_ranges,
     model_from_parameters,
     run,
-    stamp_to_ns,
-    STATE_QOS,
     value,
 )
+from .effort_controller import EffortControllerNode
 from .. import build
 from ..control import PassiveController
-from ..floats import all_finite
-from ..joint_state import JointStateReader
 from ..sampled import SampledPassiveController
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
@@ -99,7 +88,9 @@ CORRECTION_LIVE = (
 )
 
 
-class PassiveControllerNode(Node):
+class PassiveControllerNode(EffortControllerNode):
+
+    ENERGY_FIELDS = ENERGY_FIELDS
 
     def __init__(self, **kwargs):
         super().__init__('passive_controller', **kwargs)
@@ -107,31 +98,18 @@ class PassiveControllerNode(Node):
         check_no_unknown_parameters(self)
         check_declared_ranges(self)
         self.model = model_from_parameters(self)
-        self._command_order()
-        self.state_timeout = value(self, 'state_timeout')
-        self.limit_tolerance = value(self, 'joint_limit_tolerance')
         try:
             self.sampled = SampledPassiveController(
-                self._build({}), max_gap=self.state_timeout, **self._correction_settings({})
+                self._build({}),
+                max_gap=value(self, 'state_timeout'),
+                **self._correction_settings({}),
             )
         except ValueError as exc:
             raise ConfigError(f'parameter {exc}') from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_declared_ranges(self)
-        self.publish_energy = value(self, 'publish_energy')
         self.beta0_seen, self.beta_warned = 0.0, False
-        self._messages()
-        self.cmd_pub = self.create_publisher(
-            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
-        )
-        self.energy_pub = self.create_publisher(Float64MultiArray, '~/energy', 10)  # <node>/energy
-        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
-        self.reader = JointStateReader(self.model, self.limit_tolerance)
-        self.last_stamp_ns = None
-        self.last_state_wall = None
-        self.silent = False
-        self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
-        self.create_timer(self.state_timeout / 2, self._watch_state)
+        self._start_io()
         ctrl = self.controller
         self.get_logger().info(
             f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limit '
@@ -139,31 +117,6 @@ class PassiveControllerNode(Node):
             + ('' if value(self, 'torque_limit') else " (the model's; raise it with torque_limit)")
             + f'; commands in order {self.joints}'
         )
-
-    def _command_order(self):
-        """Read the ``joints`` order of the commands and map it to the model's joints."""
-        self.joints = value(self, 'joints') or list(self.model.joint_names)
-        unknown = [j for j in self.joints if j not in self.model.joint_names]
-        if unknown or sorted(self.joints) != sorted(self.model.joint_names):
-            raise ConfigError(
-                f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
-                f'{self.model.joint_names}'
-            )
-        self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
-        self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
-
-    def _messages(self):
-        """Build the command and energy messages once (they are refilled every sample)."""
-        self.cmd = Float64MultiArray()
-        self.cmd_label = command_label(self.joints)
-        n = len(self.joints)
-        self.cmd.layout.dim = [MultiArrayDimension(label=self.cmd_label + '0', size=n, stride=n)]
-        self.cmd_dim = self.cmd.layout.dim[0]
-        self.energy = Float64MultiArray()
-        k = len(ENERGY_FIELDS)
-        self.energy.layout.dim = [
-            MultiArrayDimension(label=','.join(ENERGY_FIELDS), size=k, stride=k)
-        ]
 
     # ------------------------------------------------------------------ parameters
     def _build(self, changes: dict) -> PassiveController:
@@ -205,20 +158,6 @@ class PassiveControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ the loop
-    def _refuse(self, problem: str):
-        self.stats['refused'] += 1
-        self.get_logger().error(
-            f'refused joint_states: {_short(problem)}; no command published',
-            throttle_duration_sec=1.0,
-        )
-
-    def _internal(self, problem: str):
-        self.stats['internal'] += 1
-        self.get_logger().error(
-            f"internal error, not the input's: {problem}; no command published",
-            throttle_duration_sec=1.0,
-        )
-
     def _log_event(self, kind: str, text: str):
         if kind == 'skipped':  # one per bad interval: a rogue publisher makes many
             self.get_logger().warning(text, throttle_duration_sec=1.0)
@@ -227,50 +166,19 @@ class PassiveControllerNode(Node):
         else:
             self.get_logger().info(text)
 
-    def _on_state(self, msg: JointState):
-        r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
-        if isinstance(r, str):
-            return self._refuse(r)
-        stamp = stamp_to_ns(msg.header.stamp)
-        now = time.monotonic()
-        if (
-            self.last_stamp_ns is not None
-            and stamp < self.last_stamp_ns
-            and now - self.last_state_wall < self.state_timeout
-        ):
-            return self._refuse(
-                f'stamp {stamp * 1e-9:.6f} s is older than the last one '
-                f'({self.last_stamp_ns * 1e-9:.6f} s)'
-            )
-        self.last_stamp_ns = stamp
-        self.last_state_wall = now
-        if self.silent:
-            self.silent = False
-            self.get_logger().info('joint_states resumed: commanding again')
-        if r.effort_problem:
-            self.get_logger().warning(r.effort_problem, throttle_duration_sec=1.0)
-        q, qdot = r.q, r.qdot
+    def _command(self, stamp_ns: int, r):
         # The actuator torque applied over the interval that ends at this stamp (the sim's effort;
         # a robot without effort: our own last command).
-        applied = r.effort
-        s = self.sampled
         try:
-            out = s.command(stamp * 1e-9, q, qdot, applied)
+            out = self.sampled.command(stamp_ns * 1e-9, r.q, r.qdot, r.effort)
         except ValueError as exc:
             return self._refuse(str(exc))
         except FloatingPointError as exc:
             return self._internal(str(exc))
         for level, text in out.events:
             self._log_event(level, text)
-        tau = out.tau if self.cmd_identity else out.tau[self.cmd_index]
-        if not _finite(tau):  # the mode and the law check this; a last guard on the topic
-            return self._internal(f'non-finite command {tau.tolist()}')
-        self.cmd.data = as_float64_array(tau)
-        self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
-        self.cmd_pub.publish(self.cmd)
-        self.stats['commands'] += 1
-        if self.publish_energy:
-            self._publish_energy(s, stamp, q, qdot, out)
+        self._out = out
+        return out.tau
 
     def _check_beta(self, beta: float, beta0: float) -> None:
         """
@@ -288,11 +196,9 @@ class PassiveControllerNode(Node):
                 "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed"
             )
 
-    def _publish_energy(self, s, stamp_ns, q, qdot, out):
-        ctrl, at = (
-            s.controller,
-            out.state,
-        )  # the sample's own state (the law may be at the midpoint)
+    def _publish_energy(self, stamp_ns, r):
+        s, out, q, qdot = self.sampled, self._out, r.q, r.qdot
+        ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
         e = ctrl.energies(q, qdot, at)
         beta0 = ctrl.beta0(q, at)
         self._check_beta(ctrl.beta, beta0)
@@ -327,32 +233,6 @@ class PassiveControllerNode(Node):
             ],
         )
         self.energy_pub.publish(self.energy)
-
-    def _watch_state(self):
-        if (
-            not self.silent
-            and self.last_state_wall is not None
-            and time.monotonic() - self.last_state_wall > self.state_timeout
-        ):
-            self.silent = True
-            self.get_logger().warning(
-                f'no joint_states for {self.state_timeout:g} s: not commanding until they resume'
-            )
-
-
-def _short(text: str, limit: int = 500) -> str:
-    """
-    Keep a log line a line.
-
-    A refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
-    """
-    return (
-        text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
-    )
-
-
-def _finite(x: np.ndarray) -> bool:
-    return all_finite(x.tolist())
 
 
 def main(args=None):

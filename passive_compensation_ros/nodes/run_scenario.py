@@ -7,6 +7,7 @@ prints a metrics summary.
 
   run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000]
                [--duration 20] [--set passive_controller:energy_correction.enabled=false]
+               [--controller pvfc_controller]
 """
 
 from __future__ import annotations
@@ -46,18 +47,21 @@ def run(
     quiet: bool = False,
     overrides: dict | None = None,
     stop: list | None = None,
+    controller: str = 'passive_controller',
 ) -> dict:
     """
     Run one scenario.
 
     ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a signal
     handler appends to (common.stop_signals): the loop then ends early and the recording is closed
-    as a complete file, with no metrics or figures ({'stopped': ...}).
+    as a complete file, with no metrics or figures ({'stopped': ...}). ``controller``:
+    'passive_controller' or 'pvfc_controller' (the baseline; the field and model parameters come
+    from the passive_controller section, its own from a pvfc_controller section).
     """
     stop = [] if stop is None else stop
     from .robot_sim import RobotSim
 
-    name, sim_p, ctl_p = _node_parameters(config, overrides, rate_hz, duration)
+    name, sim_p, ctl_p = _node_parameters(config, overrides, rate_hz, duration, controller)
     out_dir = out_dir or os.path.join('runs', name)
     os.makedirs(out_dir, exist_ok=True)
     bag_path = os.path.join(out_dir, 'run.mcap')
@@ -70,7 +74,9 @@ def run(
         domain_id = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(120, 230))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     with isolated_graph(domain_id) as (ctx, executor, nodes):
-        rec = _start_controller_and_recorder(ctx, executor, nodes, ctl_p, bag_path, stop)
+        rec = _start_controller_and_recorder(
+            ctx, executor, nodes, controller, ctl_p, bag_path, stop
+        )
         if stop:
             say(f'{name}: {stop[0]} before the run started; {bag_path} is complete and empty')
             return {'stopped': stop[0], 't': 0.0, 'path': bag_path}
@@ -83,7 +89,7 @@ def run(
         with frozen_heap():
             _spin_loop(executor, sim, say, name, sim_p, t_wall, stop)
         wall = time.monotonic() - t_wall
-        _close_recording(executor, sim, rec, stop, say)
+        _close_recording(executor, sim, rec, stop, say, controller)
     if stop:
         t = sim.k / sim.rate_hz
         n = rec.bag.count
@@ -94,13 +100,13 @@ def run(
     return _report(bag_path, out_dir, name, sim, wall, figures, say, rec.bag.count)
 
 
-def _node_parameters(config, overrides, rate_hz, duration):
-    """Return (scenario name, robot_sim parameters, passive_controller parameters) of a run."""
+def _node_parameters(config, overrides, rate_hz, duration, controller='passive_controller'):
+    """Return (scenario name, robot_sim parameters, the controller's parameters) of a run."""
     params = scenario.load(config)
     _check_sections(config, params)
     for node, values in (overrides or {}).items():
-        if node not in ('robot_sim', 'passive_controller'):
-            raise ConfigError(f"--set: unknown node '{node}' (robot_sim or passive_controller)")
+        if node not in RUN_NODES:
+            raise ConfigError(f"--set: unknown node '{node}' ({', '.join(RUN_NODES)})")
         params.setdefault(node, {}).update(values)
     name = os.path.splitext(os.path.basename(config))[0]
     sim_p = dict(params.get('robot_sim', {}))
@@ -112,29 +118,47 @@ def _node_parameters(config, overrides, rate_hz, duration):
     ctl_p = dict(params.get('passive_controller', {}))
     # The controller learns the period from the stamps; told it, it corrects the very first
     # command too.
-    ctl_p.setdefault('energy_correction.period', 1.0 / float(sim_p.get('rate_hz', 1000.0)))
+    period = 1.0 / float(sim_p.get('rate_hz', 1000.0))
+    if controller == 'pvfc_controller':
+        from .. import parameter_schema
+
+        shared = parameter_schema.node_schema('pvfc_controller')
+        ctl_p = {k: v for k, v in ctl_p.items() if k in shared}  # model, field, limits
+        ctl_p.update(params.get('pvfc_controller', {}))
+        ctl_p.setdefault('period', period)
+    elif controller == 'passive_controller':
+        ctl_p.setdefault('energy_correction.period', period)
+    else:
+        raise ConfigError(
+            f"unknown controller '{controller}' (passive_controller or pvfc_controller)"
+        )
     if not sim_p.get('duration', 0) > 0:
         raise ConfigError(f'{config}: robot_sim.duration must be > 0 for a run')
     return name, sim_p, ctl_p
 
 
-def _start_controller_and_recorder(ctx, executor, nodes, ctl_p, bag_path, stop):
-    """Start passive_controller and the recorder; return the recorder once it hears both."""
+def _start_controller_and_recorder(ctx, executor, nodes, controller, ctl_p, bag_path, stop):
+    """Start the controller and the recorder; return the recorder once it hears both."""
     from .mcap_recorder import McapRecorder
-    from .passive_controller import PassiveControllerNode
 
-    ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
+    if controller == 'pvfc_controller':
+        from .pvfc_controller import PVFCControllerNode as Controller
+    else:
+        from .passive_controller import PassiveControllerNode as Controller
+    ctl = Controller(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
     rec = McapRecorder(
         context=ctx,
         parameter_overrides=[
             Parameter('path', value=bag_path),
             Parameter('use_sim_time', value=True),
+            Parameter('topics', value=_recorded_topics(controller)),
+            Parameter('record_parameters_of', value=['robot_sim', controller]),
         ],
     )
     nodes += [ctl, rec]
     for n in nodes:
         executor.add_node(n)
-    topics = ['effort_controller/commands', 'passive_controller/energy']
+    topics = ['effort_controller/commands', f'{controller}/energy']
     if not _spin_until(executor, lambda: stop or rec.ready(topics), 20):
         raise RunFailed(
             "the recorder did not match the controller's topics within 20 s"
@@ -143,14 +167,22 @@ def _start_controller_and_recorder(ctx, executor, nodes, ctl_p, bag_path, stop):
     return rec
 
 
-def _close_recording(executor, sim, rec, stop, say):
+def _recorded_topics(controller: str) -> list:
+    """Return the recorder's default topics with the run's controller's energy topic."""
+    from .. import parameter_schema
+
+    topics = parameter_schema.defaults('mcap_recorder')['topics']
+    return [f'{controller}/energy' if t == 'passive_controller/energy' else t for t in topics]
+
+
+def _close_recording(executor, sim, rec, stop, say, controller):
     """Let the recorder take the last messages and the nodes' parameters, then close the file."""
     n_states = sim.k + 1
-    topics = ('/joint_states', '/effort_controller/commands', '/passive_controller/energy')
+    topics = ('/joint_states', '/effort_controller/commands', f'/{controller}/energy')
 
     def complete():
         return all(rec.bag.messages_on(t) >= n_states for t in topics) and {
-            'passive_controller',
+            controller,
             'robot_sim',
         } <= rec.parameters_recorded
 
@@ -181,7 +213,7 @@ def _report(bag_path, out_dir, name, sim, wall, figures, say, count) -> dict:
     return m
 
 
-RUN_NODES = ('robot_sim', 'passive_controller')
+RUN_NODES = ('robot_sim', 'passive_controller', 'pvfc_controller')
 
 
 def _check_sections(config: str, params: dict) -> None:
@@ -272,6 +304,12 @@ def main(argv=None) -> int:
         metavar='NODE:NAME=VALUE',
         help='override a parameter, e.g. passive_controller:energy_correction.enabled=false',
     )
+    ap.add_argument(
+        '--controller',
+        choices=('passive_controller', 'pvfc_controller'),
+        default='passive_controller',
+        help='the controller node of the run (pvfc_controller: the Li-Horowitz baseline)',
+    )
     ap.add_argument('--no-figures', action='store_true')
     a = ap.parse_args(argv)
     overrides = {}
@@ -293,7 +331,7 @@ def _run_all(a, overrides, stop) -> int:
             break
         out = a.out or os.path.join('runs', os.path.splitext(os.path.basename(cfg))[0])
         try:  # a bad file is said before any folder is chosen
-            _node_parameters(cfg, overrides, a.rate_hz, a.duration)
+            _node_parameters(cfg, overrides, a.rate_hz, a.duration, a.controller)
         except (ConfigError, scenario.ScenarioError) as exc:
             print(f'[ERROR] {exc}', file=sys.stderr)
             return 2
@@ -314,6 +352,7 @@ def _run_all(a, overrides, stop) -> int:
                 not a.no_figures,
                 overrides=overrides,
                 stop=stop,
+                controller=a.controller,
             )
         except (ConfigError, scenario.ScenarioError, OSError) as exc:
             print(f'[ERROR] {exc}', file=sys.stderr)

@@ -12,37 +12,6 @@ passive_controller:
     validation:
       gt<>: [0.0]
       lt_eq<>: [10000.0]
-  field.type:
-    type: string
-    default_value: 'constant'
-    description: '''constant'' (eq. 12 with w = field.w) or ''potential'' (eq. 14, w = g^-1 dU)'
-    read_only: false
-    validation:
-      one_of<>: [['constant', 'potential']]
-  field.w:
-    type: double_array
-    default_value: [1.0, -2.0]
-    description: 'constant field w, one entry per joint, nonzero [rad/s]'
-    read_only: false
-    validation:
-      lower_element_bounds<>: [-1000.0]
-      upper_element_bounds<>: [1000.0]
-  potential.target:
-    type: double_array
-    default_value: [0.0, 1.0]
-    description: 'task-space minimum of U [m] (tip x, y)'
-    read_only: false
-    validation:
-      lower_element_bounds<>: [-1000.0]
-      upper_element_bounds<>: [1000.0]
-  potential.mu:
-    type: double
-    default_value: 1.0
-    description: 'Hessian of U at the minimum = mu g (Section V) [1/s^2]'
-    read_only: false
-    validation:
-      gt<>: [0.0]
-      lt_eq<>: [1000000.0]
   w_min:
     type: double
     default_value: 1e-06
@@ -51,31 +20,11 @@ passive_controller:
     validation:
       gt_eq<>: [0.0]
       lt_eq<>: [1000.0]
-  torque_limit:
-    type: double
-    default_value: 0.0
-    description: 'max |tau_i| [N m]; 0 = the model''s: its smallest URDF effort limit, or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)'
-    read_only: false
-    validation:
-      gt_eq<>: [0.0]
-      lt_eq<>: [1000000.0]
   enabled:
     type: bool
     default_value: true
     description: 'false: tau_a off, only -dU (and gravity compensation) commanded'
     read_only: false
-  joints:
-    type: string_array
-    default_value: []
-    description: 'command order (the effort controller''s joints); [] = the model''s joints'
-    read_only: true
-  state_timeout:
-    type: double
-    default_value: 0.5
-    description: 'no joint_states for this long [s, wall]: report it (never a stale command)'
-    read_only: true
-    validation:
-      gt<>: [0.0]
   energy_correction.enabled:
     type: bool
     default_value: true
@@ -137,15 +86,3 @@ passive_controller:
     read_only: false
     validation:
       gt<>: [0.0]
-  joint_limit_tolerance:
-    type: double
-    default_value: 0.1
-    description: 'states further than this outside the model''s position limits [rad or m] are refused (wrong calibration, joint map or model)'
-    read_only: true
-    validation:
-      gt_eq<>: [0.0]
-  publish_energy:
-    type: bool
-    default_value: true
-    description: 'publish passive_controller/energy once per sample'
-    read_only: true

@@ -1,0 +1,157 @@
+"""
+What every effort controller node here shares: joint_states in, one command per state out.
+
+The shell of passive_controller and pvfc_controller: the command order (``joints``), the JointState
+reader and its refusals, the stamp order, the silence watch, the command message that names the
+state it answers, and an energy message whose layout label lists its fields. A subclass supplies
+``_command(stamp_ns, reading)`` (the law) and ``ENERGY_FIELDS``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from .common import (
+    as_float64_array,
+    command_label,
+    COMMAND_QOS,
+    ConfigError,
+    stamp_to_ns,
+    STATE_QOS,
+    value,
+)
+from ..floats import all_finite
+from ..joint_state import JointStateReader
+
+
+class EffortControllerNode(Node):
+    """Joint states in, effort commands out; the law is the subclass's ``_command``."""
+
+    ENERGY_FIELDS: tuple = ()
+
+    def _start_io(self):
+        """Create the topics, the reader and the watch (after the model and parameters)."""
+        self._command_order()
+        self.state_timeout = value(self, 'state_timeout')
+        self.publish_energy = value(self, 'publish_energy')
+        self._messages()
+        self.cmd_pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
+        self.energy_pub = self.create_publisher(Float64MultiArray, '~/energy', 10)  # <node>/energy
+        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self.reader = JointStateReader(self.model, value(self, 'joint_limit_tolerance'))
+        self.last_stamp_ns = None
+        self.last_state_wall = None
+        self.silent = False
+        self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
+        self.create_timer(self.state_timeout / 2, self._watch_state)
+
+    def _command_order(self):
+        """Read the ``joints`` order of the commands and map it to the model's joints."""
+        self.joints = value(self, 'joints') or list(self.model.joint_names)
+        unknown = [j for j in self.joints if j not in self.model.joint_names]
+        if unknown or sorted(self.joints) != sorted(self.model.joint_names):
+            raise ConfigError(
+                f"parameter 'joints' {self.joints} must be a permutation of the model's joints "
+                f'{self.model.joint_names}'
+            )
+        self.cmd_index = np.array([self.model.joint_names.index(j) for j in self.joints])
+        self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
+
+    def _messages(self):
+        """Build the command and energy messages once (they are refilled every sample)."""
+        self.cmd = Float64MultiArray()
+        self.cmd_label = command_label(self.joints)
+        n = len(self.joints)
+        self.cmd.layout.dim = [MultiArrayDimension(label=self.cmd_label + '0', size=n, stride=n)]
+        self.cmd_dim = self.cmd.layout.dim[0]
+        self.energy = Float64MultiArray()
+        k = len(self.ENERGY_FIELDS)
+        self.energy.layout.dim = [
+            MultiArrayDimension(label=','.join(self.ENERGY_FIELDS), size=k, stride=k)
+        ]
+
+    def _refuse(self, problem: str):
+        self.stats['refused'] += 1
+        self.get_logger().error(
+            f'refused joint_states: {_short(problem)}; no command published',
+            throttle_duration_sec=1.0,
+        )
+
+    def _internal(self, problem: str):
+        self.stats['internal'] += 1
+        self.get_logger().error(
+            f"internal error, not the input's: {problem}; no command published",
+            throttle_duration_sec=1.0,
+        )
+
+    def _on_state(self, msg: JointState):
+        r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
+        if isinstance(r, str):
+            return self._refuse(r)
+        stamp = stamp_to_ns(msg.header.stamp)
+        now = time.monotonic()
+        if (
+            self.last_stamp_ns is not None
+            and stamp < self.last_stamp_ns
+            and now - self.last_state_wall < self.state_timeout
+        ):
+            return self._refuse(
+                f'stamp {stamp * 1e-9:.6f} s is older than the last one '
+                f'({self.last_stamp_ns * 1e-9:.6f} s)'
+            )
+        self.last_stamp_ns = stamp
+        self.last_state_wall = now
+        if self.silent:
+            self.silent = False
+            self.get_logger().info('joint_states resumed: commanding again')
+        if r.effort_problem:
+            self.get_logger().warning(r.effort_problem, throttle_duration_sec=1.0)
+        tau = self._command(stamp, r)
+        if tau is None:
+            return None
+        tau = tau if self.cmd_identity else tau[self.cmd_index]
+        if not all_finite(tau.tolist()):  # the laws check this; a last guard on the topic
+            return self._internal(f'non-finite command {tau.tolist()}')
+        self.cmd.data = as_float64_array(tau)
+        self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
+        self.cmd_pub.publish(self.cmd)
+        self.stats['commands'] += 1
+        if self.publish_energy:
+            self._publish_energy(stamp, r)
+        return None
+
+    def _command(self, stamp_ns: int, reading) -> np.ndarray | None:
+        """Return the torque for a checked reading (model order), or None after a refusal."""
+        raise NotImplementedError
+
+    def _publish_energy(self, stamp_ns: int, reading) -> None:
+        raise NotImplementedError
+
+    def _watch_state(self):
+        if (
+            not self.silent
+            and self.last_state_wall is not None
+            and time.monotonic() - self.last_state_wall > self.state_timeout
+        ):
+            self.silent = True
+            self.get_logger().warning(
+                f'no joint_states for {self.state_timeout:g} s: not commanding until they resume'
+            )
+
+
+def _short(text: str, limit: int = 500) -> str:
+    """
+    Keep a log line a line.
+
+    A refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
+    """
+    return (
+        text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
+    )

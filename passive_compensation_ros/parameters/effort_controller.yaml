@@ -1,0 +1,36 @@
+# What every effort controller node here shares (passive_controller, pvfc_controller): the torque
+# limit, the command order, the state checks, the energy topic. generate_parameter_library's form
+# (see passive_controller.yaml).
+effort_controller:
+  torque_limit:
+    type: double
+    default_value: 0.0
+    description: 'max |tau_i| [N m]; 0 = the model''s: its smallest URDF effort limit, or 50 N m for the built-in arm; scales the whole vector (keeps power continuity)'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  joints:
+    type: string_array
+    default_value: []
+    description: 'command order (the effort controller''s joints); [] = the model''s joints'
+    read_only: true
+  state_timeout:
+    type: double
+    default_value: 0.5
+    description: 'no joint_states for this long [s, wall]: report it (never a stale command)'
+    read_only: true
+    validation:
+      gt<>: [0.0]
+  joint_limit_tolerance:
+    type: double
+    default_value: 0.1
+    description: 'states further than this outside the model''s position limits [rad or m] are refused (wrong calibration, joint map or model)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+  publish_energy:
+    type: bool
+    default_value: true
+    description: 'publish the node''s ~/energy once per sample'
+    read_only: true
