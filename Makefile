@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test test-fast lint docs figures bench clean
+.PHONY: setup demo test test-fast lint docs figures compare bench clean
 
 setup: $(STAMP)
 
@@ -33,6 +33,15 @@ figures: setup
 # The parameter reference, from the nodes' schema files.
 docs: setup
 	$(PY) -m passive_compensation_ros.parameter_schema > docs/parameters.md
+
+# Each paper scenario under ours (plain hold, energy mode) and PVFC at 100 Hz and 1 kHz; the tables
+# and figures are copied into docs/compare/ for docs/compare.md.
+compare: setup
+	for s in fig6_lines fig7_potential fig8_mismatch; do \
+	  rm -rf runs/compare/$$s && $(VENV)/bin/compare config/$$s.yaml --out runs/compare/$$s || exit 1; \
+	  mkdir -p docs/compare && cp runs/compare/$$s/compare.png docs/compare/$$s.png && \
+	  cp runs/compare/$$s/compare.md docs/compare/$$s.md; \
+	done
 
 bench: setup
 	$(PY) -m passive_compensation_ros.bench

@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 
-from .fields import _positive, ConstantField, CurveField
+from .fields import _positive, ConstantField, CurveField, PotentialField
 from .floats import all_finite
 from .model import RobotModel
 
@@ -81,7 +81,7 @@ class PVFController:
     Parameters
     ----------
     model : the controller's model.
-    field : a CurveField; V(q) = field.w(model, q).
+    field : a CurveField; V(q) = field.w(model, q), or -w on a PotentialField (downhill).
     E_bar : > max 1/2 V' M(q) V over the configurations the robot will meet [J].
     gamma : > 0 [1/(J s)], the gain that turns the augmented velocity onto beta V_bar.
     flywheel_inertia : m_r > 0 [kg m^2].
@@ -108,6 +108,9 @@ class PVFController:
         self.m_r = _positive('flywheel_inertia', flywheel_inertia)
         self.torque_limit = _positive('torque_limit', torque_limit) if torque_limit else None
         self._constant = isinstance(field, ConstantField)
+        # PVFC has no -dU: on a potential it follows V = -w = -g^-1 dU, downhill, to the minimum
+        # (where V = 0 and the arm stops). A constant field is followed as it is.
+        self.sign = -1.0 if isinstance(field, PotentialField) else 1.0
         if check_E_bar:
             top = max_field_energy(model, field)
             if not self.E_bar > top:
@@ -119,7 +122,7 @@ class PVFController:
     def flywheel_part(self, q, M=None) -> tuple[np.ndarray, float, bool]:
         """Return (V, V_r, saturated) at q."""
         M = self.model.mass_matrix(q) if M is None else M
-        V = self.field.w(self.model, q)
+        V = self.sign * self.field.w(self.model, q)
         rest = self.E_bar - 0.5 * float(V @ M @ V)
         return V, math.sqrt(2.0 * rest / self.m_r) if rest > 0.0 else 0.0, not rest > 0.0
 
@@ -136,7 +139,7 @@ class PVFController:
         else:
             # M dV/dq = H - B for a potential (fields.PotentialField.metric_jacobian): then
             # M dV/dt = (H - B) qdot and (dV/dq)' M V = (H - B)' V, without a solve.
-            A = self.field.metric_jacobian(model, q, V)
+            A = self.sign * self.field.metric_jacobian(model, q, self.sign * V)
             MVdot = A.dot(qdot)
             grad = grad + A.T.dot(V)
         w = model.coriolis_matrix(q, qdot).dot(V)  # C(q, qdot) V
