@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test test-fast lint docs figures compare bench clean
+.PHONY: setup demo test test-fast lint docs figures compare sensors bench clean
 
 setup: $(STAMP)
 
@@ -42,6 +42,11 @@ compare: setup
 	  mkdir -p docs/compare && cp runs/compare/$$s/compare.png docs/compare/$$s.png && \
 	  cp runs/compare/$$s/compare.md docs/compare/$$s.md; \
 	done
+
+# Fig. 6 under each sensor and velocity source at 100 Hz and 1 kHz (docs/sensors.md).
+sensors: setup
+	rm -rf runs/sensor_study && $(PY) -m passive_compensation_ros.nodes.sensor_study --out runs/sensor_study
+	mkdir -p docs/sensors && cp runs/sensor_study/sensor_study.png runs/sensor_study/sensor_study.md docs/sensors/
 
 bench: setup
 	$(PY) -m passive_compensation_ros.bench

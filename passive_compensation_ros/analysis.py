@@ -97,8 +97,12 @@ def energy_deviation(t, energy, external_work, pulses) -> dict:
 
 
 def series(run: Run) -> dict:
-    """Time series of the recording; the true arm's energies (plant model) from joint_states."""
-    t, q, qdot, effort, names = run.joint_states()
+    """
+    Time series of the recording: the true arm's energies (plant model) from its true states.
+
+    True states: robot_sim/true_state where the sim's sensing was on, else joint_states.
+    """
+    t, q, qdot, effort, names = run.true_states()
     plant = run.plant_model()
     true_ctrl = run.controller(model=plant)  # the field, evaluated in the true metric
     e = [true_ctrl.energies(a, b) for a, b in zip(q, qdot)]

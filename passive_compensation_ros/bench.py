@@ -559,9 +559,8 @@ def _realtime_run_recorded(
     """
     Run a scenario in realtime across two processes and measure its energy.
 
-    A scenario in realtime (Fig. 6: its push moved to half time): robot_sim and a recorder in this
-    process, passive_controller in its own. The energy the controller keeps (U_k, or U_k + U) is
-    taken from every recorded state, against its start value plus the push's work.
+    Fig. 6's push moved to half time; robot_sim and a recorder here, passive_controller in its own
+    process; the kept energy (U_k, or U_k + U) of every state against E_0 plus the push's work.
     """
     from rclpy.parameter import Parameter
 

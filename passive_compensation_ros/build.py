@@ -145,6 +145,24 @@ def simulated_robot(p: dict, arm=None):
         max_command=p['max_command'],
         max_disturbance=p['max_disturbance'],
         pulses=pulses,
+        sensor=sensor(p, n),
+    )
+
+
+def sensor(p: dict, n: int):
+    """Return robot_sim's Sensor (what joint_states reports) from its ``sensor.*`` parameters."""
+    from .sensors import Sensor
+
+    p = _with_defaults('robot_sim', p)
+    return Sensor(
+        n,
+        p['rate_hz'],
+        encoder_counts=p['sensor.encoder_counts'],
+        position_noise=p['sensor.position_noise'],
+        velocity_noise=p['sensor.velocity_noise'],
+        velocity=p['sensor.velocity'],
+        latency=p['sensor.latency'],
+        seed=p['sensor.seed'],
     )
 
 

@@ -64,6 +64,7 @@ class SimulatedRobot:
 
     ``pulses``: [(k0, k1, torque)] from scenario.pulse_steps (tau_e on the steps k0 <= k < k1);
     ``disturbance``: tau_e(t) as a function of the step's start time, added to the pulses.
+    ``sensor``: a sensors.Sensor for what ``reported()`` gives (None: the true state).
     ``max_command`` / ``max_disturbance``: larger torques are refused (max_disturbance None: as
     max_command).
     """
@@ -80,6 +81,7 @@ class SimulatedRobot:
         max_disturbance: float | None = None,
         pulses=(),
         disturbance=None,
+        sensor=None,
     ):
         n = self.n = model.n
         self.model = model
@@ -102,10 +104,22 @@ class SimulatedRobot:
         self.applied = np.zeros(n)  # actuator torque over the step that ended at t_k
         self._push = np.zeros(n)  # a disturbance given while running (push) ...
         self.push_until = -1  # ... acts until this sample index (exclusive)
+        self.sensor = sensor  # sensors.Sensor: what the robot reports; None = the true state
+        self._reported = (-1, None)
 
     @property
     def t(self) -> float:
         return self.k * self.dt
+
+    def reported(self) -> tuple:
+        """Return (q, qdot or None) as the robot reports them at t_k (measured once per k)."""
+        if self.sensor is None or not self.sensor.on:
+            return self.q, self.qdot
+        k, state = self._reported
+        if k != self.k:
+            state = self.sensor.measure(self.q, self.qdot)
+            self._reported = (self.k, state)
+        return state
 
     def check_command(self, data) -> tuple[np.ndarray | None, str | None]:
         """Return (the command as an array, None) or (None, why it is refused)."""

@@ -24,7 +24,7 @@ class JointReading:
     """A state in the model's joint order."""
 
     q: np.ndarray
-    qdot: np.ndarray
+    qdot: np.ndarray | None  # None: the robot reports no velocity (need_velocity False)
     effort: np.ndarray | None  # the torque applied over the interval that ends here, if given
     effort_problem: str | None = None  # why a given effort was dropped (not finite)
 
@@ -34,12 +34,14 @@ class JointStateReader:
     Map JointState fields to a model's joints by name, with the checks a controller needs.
 
     Names may come in any order and with extra joints; the index map of the last name list is kept,
-    since a robot sends the same one every time.
+    since a robot sends the same one every time. ``need_velocity`` False: a state without
+    velocities is read (qdot None), for a controller that estimates the velocity itself.
     """
 
-    def __init__(self, model: RobotModel, limit_tolerance: float):
+    def __init__(self, model: RobotModel, limit_tolerance: float, need_velocity: bool = True):
         self.model = model
         self.limit_tolerance = limit_tolerance
+        self.need_velocity = need_velocity
         self._names, self._idx = None, None  # the last name list and its index array
 
     def read(self, names, position, velocity, effort=()) -> JointReading | str:
@@ -51,14 +53,17 @@ class JointStateReader:
         idx = self._indices(names)
         if isinstance(idx, str):
             return idx
-        if len(position) != n or len(velocity) != n:
+        no_velocity = not self.need_velocity and len(velocity) == 0
+        if len(position) != n or (len(velocity) != n and not no_velocity):
             return (
                 f'{n} names but {len(position)} positions and {len(velocity)} velocities (the '
-                'controller needs both)'
+                'controller needs both' + ('' if self.need_velocity else ', or no velocities')
+                + ')'
             )
-        q, qdot = _take(position, idx), _take(velocity, idx)
-        if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
-            return f'non-finite state q = {q.tolist()}, qdot = {qdot.tolist()}'
+        q = _take(position, idx)
+        qdot = None if no_velocity else _take(velocity, idx)
+        if not (all_finite(q.tolist()) and (qdot is None or all_finite(qdot.tolist()))):
+            return f'non-finite state q = {q.tolist()}, qdot = {_list(qdot)}'
         outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
             return (
@@ -89,6 +94,10 @@ class JointStateReader:
             idx = None  # the model's order: no reordering
         self._names, self._idx = key, idx
         return idx
+
+
+def _list(x):
+    return None if x is None else x.tolist()
 
 
 def _take(values, idx) -> np.ndarray:

@@ -123,28 +123,48 @@ class PVFController:
         """Return (V, V_r, saturated) at q."""
         M = self.model.mass_matrix(q) if M is None else M
         V = self.sign * self.field.w(self.model, q)
-        rest = self.E_bar - 0.5 * float(V @ M @ V)
-        return V, math.sqrt(2.0 * rest / self.m_r) if rest > 0.0 else 0.0, not rest > 0.0
+        return (V, *self._V_r(V, M.dot(V)))
+
+    def _V_r(self, V, MV) -> tuple[float, bool]:
+        rest = self.E_bar - 0.5 * float(V.dot(MV))
+        return (math.sqrt(2.0 * rest / self.m_r) if rest > 0.0 else 0.0), not rest > 0.0
+
+    def _field_terms(self, q, qdot):
+        """
+        Return (V, M dV/dt + C(q, qdot) V, 1/2 d(V'MV)/dq): w_bar's robot part and V_r's slope.
+
+        Constant V: C(q, qdot) V and C(q, V)' V. On a potential, V = s w with w = g^-1 dU (s = -1)
+        and M dw/dq = H - B, B = d(M w)/dq at frozen w (fields.PotentialField.jacobian); with
+        B qdot = (C + C') w for C = C(q, qdot) and B' w = 2 C(q, w)' w this is
+        M dV/dt + C V = s (H qdot - C' w) and 1/2 d(V'MV)/dq = H w - C(q, w)' w: two Hessian-vector
+        products, no solve, no full Hessian.
+        """
+        model, field = self.model, self.field
+        if self._constant:
+            V = field.w(model, q)
+            return V, model.coriolis_matrix(q, qdot).dot(V), model.coriolis_matrix(q, V).T.dot(V)
+        if isinstance(field, PotentialField):
+            U = field.potential
+            dU, parts = U.gradient_parts(model, q)
+            w = model.inverse_mass_times(q, dU)  # (15)
+            C = model.coriolis_matrix(q, qdot)
+            w_bar = self.sign * (U.hessian_vector(model, q, qdot, parts) - C.T.dot(w))
+            grad = U.hessian_vector(model, q, w, parts) - model.coriolis_matrix(q, w).T.dot(w)
+            return self.sign * w, w_bar, grad
+        # Any other field: its Jacobian dV/dq.
+        M = model.mass_matrix(q)
+        V, dVdq = self.sign * field.w(model, q), self.sign * field.jacobian(model, q)
+        w_bar = M.dot(dVdq.dot(qdot)) + model.coriolis_matrix(q, qdot).dot(V)
+        return V, w_bar, dVdq.T.dot(M.dot(V)) + model.coriolis_matrix(q, V).T.dot(V)
 
     def evaluate(self, q, qdot, qdot_r: float) -> PVFCTerms:
         """Return PVFC's torques at the robot's (q, qdot) and the flywheel's qdot_r."""
         model, m_r = self.model, self.m_r
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
         M = model.mass_matrix(q)
-        V, V_r, saturated = self.flywheel_part(q, M)
+        V, w, grad = self._field_terms(q, qdot)
         MV = M.dot(V)
-        grad = model.coriolis_matrix(q, V).T.dot(V)  # 1/2 d(V'MV)/dq with V frozen
-        if self._constant:  # dV/dq = 0
-            MVdot = None
-        else:
-            # M dV/dq = H - B for a potential (fields.PotentialField.metric_jacobian): then
-            # M dV/dt = (H - B) qdot and (dV/dq)' M V = (H - B)' V, without a solve.
-            A = self.sign * self.field.metric_jacobian(model, q, self.sign * V)
-            MVdot = A.dot(qdot)
-            grad = grad + A.T.dot(V)
-        w = model.coriolis_matrix(q, qdot).dot(V)  # C(q, qdot) V
-        if MVdot is not None:
-            w = w + MVdot
+        V_r, saturated = self._V_r(V, MV)
         w_r = -float(grad.dot(qdot)) / V_r if V_r > 0.0 else 0.0  # m_r dV_r/dt
         P, P_r = MV, m_r * V_r
         p, p_r = M.dot(qdot), m_r * qdot_r

@@ -34,14 +34,21 @@ class Run:
     problem: str = ''
 
     # -- arrays
-    def joint_states(self):
-        msgs = [m for _, m in self.messages.get('/joint_states', [])]
+    def joint_states(self, topic: str = '/joint_states'):
+        """Return (t, q, qdot, effort, names) of a JointState topic (qdot empty if not sent)."""
+        msgs = [m for _, m in self.messages.get(topic, [])]
         t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
         names = list(msgs[0].name) if msgs else []
         q = np.array([list(m.position) for m in msgs])
         qdot = np.array([list(m.velocity) for m in msgs])
         effort = np.array([list(m.effort) for m in msgs])
         return t, q, qdot, effort, names
+
+    def true_states(self):
+        """Return the plant's states: robot_sim/true_state if sensing was on, else joint_states."""
+        if self.messages.get('/robot_sim/true_state'):
+            return self.joint_states('/robot_sim/true_state')
+        return self.joint_states()
 
     @property
     def controller_node(self) -> str:

@@ -137,6 +137,7 @@ DEFAULTS = {
     'assumed_delay': 2,
     'fallback_error': 0.01,
     'resume_after': 1.0,
+    'position_tolerance': POSITION_TOLERANCE,
 }
 
 
@@ -260,6 +261,9 @@ class SampledPassiveController:
     fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of
         the largest energy seen.
     resume_after : seconds without a trip before the mode resumes, with a new account.
+    position_tolerance : how far [rad or m] positions may move beyond what the velocities explain
+        before an interval is left out as implausible (default POSITION_TOLERANCE; raise it to two
+        counts of a coarse encoder).
 
     """
 
@@ -309,6 +313,11 @@ class SampledPassiveController:
             raise ValueError(
                 f'energy_correction.period must be a finite number >= {MIN_PERIOD:g} s, got '
                 f'{period!r}'
+            )
+        tol = new['position_tolerance']
+        if not (isinstance(tol, (int, float)) and 0.0 <= tol < math.inf):
+            raise ValueError(
+                f'energy_correction.position_tolerance must be a finite number >= 0, got {tol!r}'
             )
         for name, lo in (
             ('hold_memory', 0.0),
@@ -527,7 +536,7 @@ class SampledPassiveController:
             )
         dq = (q - prev.q).tolist()
         for i, (x, a, b) in enumerate(zip(dq, prev.qdot, v)):
-            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + POSITION_TOLERANCE:
+            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + self.position_tolerance:
                 return (
                     f'joint {i} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain '
                     f'{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt '

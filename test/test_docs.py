@@ -38,3 +38,17 @@ def test_nothing_points_outside_a_clone():
         assert '../shared' not in text or f.name == 'test_docs.py', f
         found = re.search(r'.{0,30}\b[Ii]ssue \d+.{0,30}', text)
         assert not found, (f, found and found.group())
+
+
+def test_no_function_in_the_package_is_longer_than_60_lines():
+    """A function a reader can hold in view: the redesign's rule, kept by this test."""
+    import ast
+
+    long = []
+    for path in (ROOT / 'passive_compensation_ros').rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > 60:
+                    long.append(f'{path.name}:{node.name} ({lines} lines)')
+    assert not long, long

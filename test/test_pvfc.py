@@ -121,3 +121,49 @@ def test_E_bar_at_or_below_the_field_energy_is_refused_with_the_number():
             PVFController(arm, w, 2.0, **{name: value})
     with pytest.raises(ValueError, match='flywheel_update'):
         SampledPVFC(PVFController(arm, w, 2.0), update='euler')
+
+
+def test_the_potential_fast_path_is_the_jacobian_form():
+    """
+    w_bar and d(1/2 V'MV)/dq from two Hessian-vector products equal the dV/dq forms.
+
+    M dV/dt + C V and (dV/dq)' M V + C(q, V)' V with dV/dq from PotentialField.jacobian (RNEA
+    derivatives and a solve), at 200 random states on the two-link and a planar 4-link arm; 1e-12
+    relative is rounding of O(1) terms (1e-14 measured).
+    """
+    rng = np.random.default_rng(3)
+    for arm in (RobotModel.two_link(), RobotModel.planar([1.0, 0.8, 0.6, 0.4], [1.0] * 4)):
+        n = arm.n
+        f = (
+            PotentialField.task_space_quadratic(arm, [0.0, 1.0], 1.0)
+            if n == 2
+            else PotentialField.joint_space_quadratic(arm, np.full(n, 0.3), 1.0)
+        )
+        law = PVFController(arm, f, 1e6, check_E_bar=False)
+        for _ in range(200):
+            q, v = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+            V, w_bar, grad = law._field_terms(q, v)
+            M, dV = arm.mass_matrix(q), -f.jacobian(arm, q)  # V = -w on a potential
+            assert np.allclose(V, -f.w(arm, q), rtol=1e-12, atol=1e-12)
+            ref = M @ dV @ v + arm.coriolis_matrix(q, v) @ V
+            assert np.allclose(w_bar, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+            ref = dV.T @ M @ V + arm.coriolis_matrix(q, V).T @ V
+            assert np.allclose(grad, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_pvfc_on_a_potential_goes_downhill_and_slows_towards_the_minimum():
+    """
+    Fig. 7's potential and start under PVFC (V = -g^-1 dU, no -dU): the tip creeps to the target.
+
+    E_bar = 15 J (above 13.8 J on the joint grid) against 0.05 J in the arm: beta = 0.058, and the
+    arm gives its energy to the flywheel. Measured through the ROS loop at 1 kHz: distance 1.50 m
+    -> 0.30 m at 10 s, robot kinetic energy 0.050 J -> 3e-4 J. Bounds with room: < 0.4 m, < 1e-3 J.
+    """
+    arm = RobotModel.two_link()
+    law = laws()['potential']
+    rec = SampledPVFC(law, 0.0, 'exchange', period=1e-2)
+    t, Q, V, _ = simulate(arm, rec, FIG7_Q0, FIG7_QDOT0, 10.0, 100.0)
+    dist = [np.linalg.norm(arm.tip_position(q)[:2] - [0.0, 1.0]) for q in Q]
+    assert dist[0] == pytest.approx(1.5033, abs=1e-4) and dist[-1] < 0.4
+    assert np.all(np.diff(dist[100:]) < 0)  # after the first second: always closer
+    assert arm.kinetic_energy(Q[-1], V[-1]) < 1e-3

@@ -26,16 +26,6 @@ import yaml
 from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
 from ..recording import BagWriter, share_directories
 
-DEFAULT_TOPICS = [
-    'joint_states',
-    'effort_controller/commands',
-    'passive_controller/energy',
-    'disturbance',
-    '/clock',
-    '/parameter_events',
-]
-
-
 _MSG_TYPE = re.compile(r'^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$')
 
 

@@ -30,6 +30,7 @@ from .effort_controller import EffortControllerNode
 from .. import build
 from ..control import PassiveController
 from ..sampled import SampledPassiveController
+from ..sensors import VelocityEstimator
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
 ENERGY_FIELDS = (
@@ -85,7 +86,9 @@ CORRECTION_LIVE = (
     'energy_correction.assumed_delay',
     'energy_correction.fallback_error',
     'energy_correction.resume_after',
+    'energy_correction.position_tolerance',
 )
+VELOCITY_LIVE = ('velocity.source', 'velocity.cutoff_hz', 'velocity.bandwidth')
 
 
 class PassiveControllerNode(EffortControllerNode):
@@ -109,7 +112,9 @@ class PassiveControllerNode(EffortControllerNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         guard_declared_ranges(self)
         self.beta0_seen, self.beta_warned = 0.0, False
+        self.velocity = self._estimator({})
         self._start_io()
+        self.reader.need_velocity = self.velocity.needs_velocity
         ctrl = self.controller
         self.get_logger().info(
             f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limit '
@@ -129,19 +134,29 @@ class PassiveControllerNode(EffortControllerNode):
         p = {n: changes[n] if n in changes else value(self, n) for n in CORRECTION_LIVE}
         return build.correction_settings(p)
 
+    def _estimator(self, changes: dict) -> VelocityEstimator:
+        p = {n: changes[n] if n in changes else value(self, n) for n in VELOCITY_LIVE}
+        return VelocityEstimator(
+            self.model, p['velocity.source'], p['velocity.cutoff_hz'], p['velocity.bandwidth']
+        )
+
     @property
     def controller(self) -> PassiveController:
         return self.sampled.controller
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        changes = {p.name: p.value for p in params if p.name in PARAMETERS_LIVE + CORRECTION_LIVE}
+        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE
+        changes = {p.name: p.value for p in params if p.name in live}
         if not changes:
             return SetParametersResult(successful=True)
         law = {k: v for k, v in changes.items() if k in PARAMETERS_LIVE}
+        velocity = self.velocity
         # Takes effect at the next sample. (Single-threaded executor: no sample is in flight.) The
         # energy account goes on: e is energy in the robot, whatever law put it there.
         try:
             ctrl = self._build(law) if law else self.controller
+            if any(k in VELOCITY_LIVE for k in changes):
+                velocity = self._estimator(changes)
             self.sampled.configure(
                 **self._correction_settings(changes)
             )  # validates before it changes
@@ -149,6 +164,8 @@ class PassiveControllerNode(EffortControllerNode):
             self.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self.sampled.controller = ctrl
+        self.velocity = velocity
+        self.reader.need_velocity = velocity.needs_velocity
         self.get_logger().info(
             'parameters set: ' + ', '.join(f'{k} = {v}' for k, v in changes.items())
         )
@@ -169,8 +186,16 @@ class PassiveControllerNode(EffortControllerNode):
     def _command(self, stamp_ns: int, r):
         # The actuator torque applied over the interval that ends at this stamp (the sim's effort;
         # a robot without effort: our own last command).
+        t = stamp_ns * 1e-9
+        applied = r.effort
+        if applied is None and self.stats['commands']:  # a robot without effort: our last one
+            applied = self._out.tau
+        self._qdot = self.velocity.estimate(t, r.q, r.qdot, applied)
+        if self._qdot is None:  # cannot happen: the reader refuses it while the source is measured
+            return self._refuse('joint_states has no velocities (velocity.source: measured)')
+        # The energy account takes the reported effort as it is (None: our last command).
         try:
-            out = self.sampled.command(stamp_ns * 1e-9, r.q, r.qdot, r.effort)
+            out = self.sampled.command(t, r.q, self._qdot, r.effort)
         except ValueError as exc:
             return self._refuse(str(exc))
         except FloatingPointError as exc:
@@ -197,7 +222,7 @@ class PassiveControllerNode(EffortControllerNode):
             )
 
     def _publish_energy(self, stamp_ns, r):
-        s, out, q, qdot = self.sampled, self._out, r.q, r.qdot
+        s, out, q, qdot = self.sampled, self._out, r.q, self._qdot
         ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
         e = ctrl.energies(q, qdot, at)
         beta0 = ctrl.beta0(q, at)

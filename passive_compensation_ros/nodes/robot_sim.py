@@ -17,6 +17,7 @@ publisher is matched; realtime also offers the initial state until a command ans
 
 from __future__ import annotations
 
+from array import array
 import json
 import math
 import time
@@ -62,6 +63,12 @@ class RobotSim(Node):
         self.robot, self.channel = self._plant_from_parameters()
         self._init_loop_state()
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        # With sensing on, the plant's own state beside what it reports (robot_sim/true_state).
+        self.true_pub = (
+            self.create_publisher(JointState, '~/true_state', STATE_QOS)
+            if self.robot.sensor is not None and self.robot.sensor.on
+            else None
+        )
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
         self.cmd_sub = self.create_subscription(
             Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
@@ -298,14 +305,26 @@ class RobotSim(Node):
     def _publish_state(self):
         ns = round(self.k * 1e9 / self.rate_hz)
         ns_to_stamp(ns, self.msg.header.stamp)
-        self.msg.position = as_float64_array(self.q)
-        self.msg.velocity = as_float64_array(self.qdot)
+        q, qdot = self.robot.reported()
+        self.msg.position = as_float64_array(q)
+        self.msg.velocity = as_float64_array(qdot) if qdot is not None else array('d')
         self.msg.effort = as_float64_array(self.applied)
+        if self.true_pub is not None:
+            self._publish_true_state()
         ns_to_stamp(ns, self.clock.clock)
         self.clock_pub.publish(self.clock)
         self.loop.publishing(self.steps_total is not None and self.k >= self.steps_total)
         self.state_pub.publish(self.msg)
         self.loop.published()
+
+    def _publish_true_state(self):
+        true = JointState()
+        true.header.stamp = self.msg.header.stamp
+        true.name = self.msg.name
+        true.position = as_float64_array(self.q)
+        true.velocity = as_float64_array(self.qdot)
+        true.effort = self.msg.effort
+        self.true_pub.publish(true)
 
 
 class Lockstep:

@@ -54,9 +54,8 @@ def run(
 
     ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a signal
     handler appends to (common.stop_signals): the loop then ends early and the recording is closed
-    as a complete file, with no metrics or figures ({'stopped': ...}). ``controller``:
-    'passive_controller' or 'pvfc_controller' (the baseline; the field and model parameters come
-    from the passive_controller section, its own from a pvfc_controller section).
+    as a complete file, with no metrics or figures ({'stopped': ...}). ``controller``: or
+    'pvfc_controller' (model and field from the passive_controller section, the rest its own).
     """
     stop = [] if stop is None else stop
     from .robot_sim import RobotSim

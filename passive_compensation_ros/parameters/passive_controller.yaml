@@ -86,3 +86,34 @@ passive_controller:
     read_only: false
     validation:
       gt<>: [0.0]
+  velocity.source:
+    type: string
+    default_value: 'measured'
+    description: 'the velocity the law uses: ''measured'' (the joint_states velocity), ''difference'' (of positions), ''filter'' (a first-order low-pass of the difference, velocity.cutoff_hz) or ''observer'' (a Luenberger observer on the model and the applied torque, velocity.bandwidth); all but measured also read states without velocities'
+    read_only: false
+    validation:
+      one_of<>: [['measured', 'difference', 'filter', 'observer']]
+  velocity.cutoff_hz:
+    type: double
+    default_value: 50.0
+    description: 'velocity.source filter: cutoff of the low-pass [Hz]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000000.0]
+  velocity.bandwidth:
+    type: double
+    default_value: 200.0
+    description: 'velocity.source observer: bandwidth of the critically damped estimation error [rad/s]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000000.0]
+  energy_correction.position_tolerance:
+    type: double
+    default_value: 0.0001
+    description: 'an interval whose position change exceeds what the velocities explain by more than this [rad or m] is left out of the account (a wrap or re-homing); raise it to 2 counts on coarse encoders'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000.0]

@@ -143,3 +143,47 @@ robot_sim:
     read_only: false
     validation:
       gt<>: [0.0]
+  sensor.encoder_counts:
+    type: int
+    default_value: 0
+    description: 'encoder counts per revolution: reported positions are quantized to 2 pi / counts [rad]; 0 = exact'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [1073741824]
+  sensor.position_noise:
+    type: double
+    default_value: 0.0
+    description: 'Gaussian noise on the reported positions, sigma [rad] (before quantization; seeded: sensor.seed)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1.0]
+  sensor.velocity_noise:
+    type: double
+    default_value: 0.0
+    description: 'Gaussian noise on the reported velocities, sigma [rad/s] (sensor.velocity exact)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [100.0]
+  sensor.velocity:
+    type: string
+    default_value: 'exact'
+    description: 'what joint_states reports as velocity: ''exact'' (the plant''s, plus velocity_noise), ''differenced'' (of the reported positions, as many drives do) or ''none'' (position only)'
+    read_only: true
+    validation:
+      one_of<>: [['exact', 'differenced', 'none']]
+  sensor.latency:
+    type: int
+    default_value: 0
+    description: 'the state reported at sample k is the measurement of sample k - latency [samples]'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [1000]
+  sensor.seed:
+    type: int
+    default_value: 0
+    description: 'seed of the sensor noise (the same run every time)'
+    read_only: true
