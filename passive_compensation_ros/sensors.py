@@ -138,7 +138,11 @@ class VelocityEstimator:
             return self._v.copy()
         h = t - self._t
         if not self._seeded:  # no velocity at the first sample: start from the first difference
-            self._v, self._q, self._t, self._seeded = (q - self._q) / h, q.copy(), t, True
+            v = (q - self._q) / h
+            if self.source == 'observer':  # the difference is the velocity h/2 ago: advance it
+                tau = np.zeros_like(q) if applied is None else np.asarray(applied, dtype=float)
+                v = v + 0.5 * h * self.model.forward_dynamics(q, v, tau)
+            self._v, self._q, self._t, self._seeded = v, q.copy(), t, True
             return self._v.copy()
         if self.source == 'observer':
             self._observe(h, q, applied)
