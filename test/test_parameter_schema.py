@@ -124,6 +124,7 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
         ('passive_controller', ['-h']),
         ('pvfc_controller', ['--help']),
         ('compare', ['--help']),
+        ('sensor_study', ['--help']),
         ('mcap_recorder', ['--help']),
         ('mcap_replay', ['--help']),
         ('robot_sim', ['--ros-args', '--help']),

@@ -21,15 +21,12 @@ flywheel).
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import sys
 
 import numpy as np
 
-from .common import ConfigError, stop_signals
-from .run_scenario import run, RunFailed
-from .. import analysis, runs, scenario
+from .run_scenario import batch, run
+from .. import analysis, runs
 
 #: (label, controller node, overrides of its parameters)
 CONTROLLERS = (
@@ -201,26 +198,13 @@ def main(argv=None) -> int:
         ap.error(f'--duration must be a finite number > 0, got {a.duration}')
     name = os.path.splitext(os.path.basename(a.config))[0]
     out = a.out or _free(os.path.join('runs', 'compare', name))
-    with stop_signals() as stop:
-        try:
-            rows = compare(a.config, out, a.rates, a.duration, stop=stop)
-        except (ConfigError, scenario.ScenarioError, OSError) as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 2
-        except RunFailed as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 1
-    if stop:
-        print(f'stopped ({stop[0]}): the runs so far are in {out}')
-        return 0
-    text = table(rows, name)
-    with open(os.path.join(out, 'compare.md'), 'w') as f:
-        f.write(text)
-    with open(os.path.join(out, 'compare.json'), 'w') as f:
-        json.dump(rows, f, indent=2)
-    print(text)
-    print(f'figure {figure(rows, os.path.join(out, "compare.png"), name)}')
-    return 0
+    return batch(
+        lambda stop: compare(a.config, out, a.rates, a.duration, stop=stop),
+        out,
+        'compare',
+        lambda rows: table(rows, name),
+        lambda rows, path: figure(rows, path, name),
+    )
 
 
 if __name__ == '__main__':

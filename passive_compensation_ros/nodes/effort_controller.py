@@ -18,9 +18,13 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .common import (
     as_float64_array,
+    check_declared_ranges,
+    check_no_unknown_parameters,
     command_label,
     COMMAND_QOS,
     ConfigError,
+    declare_from_schema,
+    model_from_parameters,
     stamp_to_ns,
     STATE_QOS,
     value,
@@ -33,6 +37,14 @@ class EffortControllerNode(Node):
     """Joint states in, effort commands out; the law is the subclass's ``_command``."""
 
     ENERGY_FIELDS: tuple = ()
+
+    def __init__(self, name: str, **kwargs):
+        """Declare the node's parameters from its schema, check them, build its model."""
+        super().__init__(name, **kwargs)
+        declare_from_schema(self, name)
+        check_no_unknown_parameters(self)
+        check_declared_ranges(self)
+        self.model = model_from_parameters(self)
 
     def _start_io(self):
         """Create the topics, the reader and the watch (after the model and parameters)."""

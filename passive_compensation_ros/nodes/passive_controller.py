@@ -17,12 +17,8 @@ import math
 from rcl_interfaces.msg import SetParametersResult
 
 from .common import (
-    check_declared_ranges,
-    check_no_unknown_parameters,
     ConfigError,
-    declare_from_schema,
     guard_declared_ranges,
-    model_from_parameters,
     run,
     value,
 )
@@ -96,11 +92,7 @@ class PassiveControllerNode(EffortControllerNode):
     ENERGY_FIELDS = ENERGY_FIELDS
 
     def __init__(self, **kwargs):
-        super().__init__('passive_controller', **kwargs)
-        declare_from_schema(self, 'passive_controller')
-        check_no_unknown_parameters(self)
-        check_declared_ranges(self)
-        self.model = model_from_parameters(self)
+        super().__init__('passive_controller', **kwargs)  # parameters, checks, model
         try:
             self.sampled = SampledPassiveController(
                 self._build({}),

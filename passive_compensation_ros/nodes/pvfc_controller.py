@@ -13,12 +13,8 @@ from array import array
 from rcl_interfaces.msg import SetParametersResult
 
 from .common import (
-    check_declared_ranges,
-    check_no_unknown_parameters,
     ConfigError,
-    declare_from_schema,
     guard_declared_ranges,
-    model_from_parameters,
     run,
     value,
 )
@@ -63,11 +59,7 @@ class PVFCControllerNode(EffortControllerNode):
     ENERGY_FIELDS = ENERGY_FIELDS
 
     def __init__(self, **kwargs):
-        super().__init__('pvfc_controller', **kwargs)
-        declare_from_schema(self, 'pvfc_controller')
-        check_no_unknown_parameters(self)
-        check_declared_ranges(self)
-        self.model = model_from_parameters(self)
+        super().__init__('pvfc_controller', **kwargs)  # parameters, checks, model
         try:
             law, settings = build.pvfc(self._parameters_with({}), self.model)
             self.sampled = SampledPVFC(law, **settings)

@@ -341,24 +341,52 @@ def _run_all(a, overrides, stop) -> int:
                     f'{out} holds a run already: writing {free} (--force overwrites)', flush=True
                 )
                 out = free
-        try:
-            run(
-                cfg,
-                out,
-                a.rate_hz,
-                a.duration,
-                a.domain_id,
-                not a.no_figures,
-                overrides=overrides,
-                stop=stop,
-                controller=a.controller,
+        rc = exit_code(
+            lambda cfg=cfg, out=out: run(
+                cfg, out, a.rate_hz, a.duration, a.domain_id, not a.no_figures,
+                overrides=overrides, stop=stop, controller=a.controller,
             )
-        except (ConfigError, scenario.ScenarioError, OSError) as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 2
-        except RunFailed as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 1
+        )
+        if rc:
+            return rc
+    return 0
+
+
+def exit_code(job) -> int:
+    """Run ``job()``; return 0, or 2 for a bad file or parameter, 1 for a run that failed."""
+    try:
+        job()
+    except (ConfigError, scenario.ScenarioError, OSError) as exc:
+        print(f'[ERROR] {exc}', file=sys.stderr)
+        return 2
+    except RunFailed as exc:
+        print(f'[ERROR] {exc}', file=sys.stderr)
+        return 1
+    return 0
+
+
+def batch(job, out: str, stem: str, text_of, figure_of) -> int:
+    """
+    Run ``job(stop)`` (it returns rows) and write <out>/<stem>.md, .json and .png.
+
+    For the commands that run many scenarios (compare, sensor_study): a stop signal ends them
+    after the run under way, with its recording complete.
+    """
+    rows = []
+    with stop_signals() as stop:
+        rc = exit_code(lambda: rows.extend(job(stop)))
+    if rc or stop:
+        if stop:
+            print(f'stopped ({stop[0]}): the runs so far are in {out}')
+        return rc
+    text = text_of(rows)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, f'{stem}.md'), 'w') as f:
+        f.write(text)
+    with open(os.path.join(out, f'{stem}.json'), 'w') as f:
+        json.dump(rows, f, indent=2)
+    print(text)
+    print(f'figure {figure_of(rows, os.path.join(out, stem + ".png"))}')
     return 0
 
 

@@ -19,14 +19,11 @@ measures every run from its recording, against the plant's true state (robot_sim
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import sys
 
 import numpy as np
 
-from .common import ConfigError, stop_signals
-from .run_scenario import run, RunFailed
+from .run_scenario import batch, run
 from .. import analysis, runs
 
 #: (label, robot_sim sensor.* settings)
@@ -165,27 +162,13 @@ def main(argv=None) -> int:
         0 < a.duration <= 10.0
     ):
         ap.error('--rates must be > 0 and --duration in (0, 10] s (before the push)')
-    with stop_signals() as stop:
-        try:
-            rows = study(a.config, a.out, a.rates, a.duration, stop=stop)
-        except (ConfigError, OSError) as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 2
-        except RunFailed as exc:
-            print(f'[ERROR] {exc}', file=sys.stderr)
-            return 1
-    if stop:
-        print(f'stopped ({stop[0]}): the runs so far are in {a.out}')
-        return 0
-    text = table(rows)
-    os.makedirs(a.out, exist_ok=True)
-    with open(os.path.join(a.out, 'sensor_study.md'), 'w') as f:
-        f.write(text)
-    with open(os.path.join(a.out, 'sensor_study.json'), 'w') as f:
-        json.dump(rows, f, indent=2)
-    print(text)
-    print(f'figure {figure(rows, os.path.join(a.out, "sensor_study.png"))}')
-    return 0
+    return batch(
+        lambda stop: study(a.config, a.out, a.rates, a.duration, stop=stop),
+        a.out,
+        'sensor_study',
+        table,
+        figure,
+    )
 
 
 if __name__ == '__main__':
