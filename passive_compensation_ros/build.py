@@ -26,9 +26,18 @@ def model(p: dict):
 
     p = dict(parameter_schema.defaults_of('model'), **p)
     urdf, gravity, tip = p['model.urdf'], bool(p['model.gravity']), p['model.tip_frame']
+    text = p['model.robot_description']
+    lock = {'locked_joints': list(p['model.locked_joints']),
+            'locked_positions': list(p['model.locked_positions'])}
+    if urdf and text:
+        raise ValueError('give model.urdf or model.robot_description, not both')
+    if text:
+        return RobotModel.from_urdf_string(text, tip or None, gravity=gravity, **lock)
     if urdf:
-        path = urdf if os.path.exists(urdf) else share_path(urdf)
-        return RobotModel.from_urdf(path, tip or None, gravity=gravity)
+        path = urdf if os.path.exists(urdf) or urdf.startswith('package://') else share_path(urdf)
+        return RobotModel.from_urdf(path, tip or None, gravity=gravity, **lock)
+    if lock['locked_joints'] or lock['locked_positions']:
+        raise ValueError('model.locked_joints: the built-in arm has no joints to lock')
     lengths = [float(x) for x in p['model.link_lengths']]
     masses = [float(x) for x in p['model.link_masses']]
     if len(lengths) == 2 and len(masses) == 2:
@@ -59,7 +68,7 @@ def controller(p: dict, own=None, metric=None, changed=()) -> PassiveController:
         field(p, own, changed),
         p['beta'],
         w_min=p['w_min'],
-        torque_limit=p['torque_limit'] or own.default_torque_limit,
+        torque_limit=p['torque_limit'] or own.default_torque_limits,
         enabled=p['enabled'],
     )
 
@@ -79,12 +88,20 @@ def field(p: dict, own, changed=()):
     if kind == 'constant' or 'field.w' in changed or len(p['field.w']) == own.n:
         w.check(own)
     if kind == 'potential' or any(k.startswith('potential.') for k in changed):
-        potential = PotentialField.task_space_quadratic(
-            own, p['potential.target'], p['potential.mu']
-        )
+        potential = _potential(p, own)
         if kind == 'potential':
             return potential
     return w
+
+
+def _potential(p: dict, own):
+    space = p.get('potential.space', 'task')
+    if space == 'joint':
+        q_star = list(p.get('potential.q_star') or [0.0] * own.n)
+        return PotentialField.joint_space_quadratic(own, q_star, p['potential.mu'])
+    if space != 'task':
+        raise ValueError(f"potential.space must be 'task' or 'joint', got '{space}'")
+    return PotentialField.task_space_quadratic(own, p['potential.target'], p['potential.mu'])
 
 
 def pvfc(p: dict, own=None, check_E_bar=True):
@@ -99,7 +116,7 @@ def pvfc(p: dict, own=None, check_E_bar=True):
         p['E_bar'],
         p['gamma'],
         p['flywheel_inertia'],
-        torque_limit=p['torque_limit'] or own.default_torque_limit,
+        torque_limit=p['torque_limit'] or own.default_torque_limits,
         check_E_bar=check_E_bar,
     )
     settings = {

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .fields import _positive, CurveField
-from .floats import all_finite, combine, dot, minus, peak, scaled
+from .floats import all_finite, combine, dot, minus, over, scaled
 from .model import RobotModel
 
 #: Default |w| (metric norm) below which tau_a is switched off (paper footnote 1): the robot then
@@ -137,8 +137,10 @@ class PassiveController:
     field : a CurveField.
     beta : > 0; Theorem 2 needs beta > beta_0(q) along the motion for monotone 1/2 <p, p>.
     w_min : |w| below which tau_a switches off (footnote 1).
-    torque_limit : max |tau_i| [N m], or None. tau_a is first scaled as a whole vector (power
-        continuity kept); if tau_a - dU still exceeds the limit the whole command is scaled.
+    torque_limit : max |tau_i| [N m]: one number for every joint, one per joint, or None. tau_a
+        is first scaled as a whole vector (power continuity kept); if tau_a - dU still exceeds a
+        limit the whole command is scaled. ``torque_limits`` holds them per joint,
+        ``torque_limit`` the smallest.
     enabled : False switches tau_a off; -dU and gravity compensation stay.
     If the model has gravity on, its G(q) is added (eq. 8 assumes gravity compensated).
 
@@ -151,7 +153,7 @@ class PassiveController:
         beta: float,
         *,
         w_min: float = DEFAULT_W_MIN,
-        torque_limit: float | None = None,
+        torque_limit=None,
         enabled: bool = True,
     ):
         field.check(model)
@@ -159,11 +161,8 @@ class PassiveController:
         self.field = field
         self.beta = _positive('beta', beta)
         self.w_min = _nonnegative('w_min', w_min)
-        if torque_limit is not None and torque_limit != 0:
-            torque_limit = _positive('torque_limit', torque_limit)
-        else:
-            torque_limit = None
-        self.torque_limit = torque_limit
+        self.torque_limits = per_joint_limits(torque_limit, model.n)
+        self.torque_limit = None if self.torque_limits is None else min(self.torque_limits)
         self.enabled = bool(enabled)
         self.n = model.n
         self._zero_dU = np.zeros(self.n)
@@ -243,12 +242,12 @@ class PassiveController:
         tau_a is scaled as a whole vector first (still power continuous); if tau_a - dU still
         exceeds the limit the whole command is scaled. Never clipped per component.
         """
-        limit, limited = self.torque_limit, False
-        if limit is not None and (top := peak(tau_a)) > limit:
-            tau_a, limited = scaled(tau_a, limit / top), True
+        limits, limited = self.torque_limits, False
+        if limits is not None and (r := over(tau_a, limits)) > 1.0:
+            tau_a, limited = scaled(tau_a, 1.0 / r), True
         tau = tau_a if dU is None else minus(tau_a, dU.tolist())  # (14)
-        if limit is not None and (top := peak(tau)) > limit:
-            tau, limited = scaled(tau, limit / top), True
+        if limits is not None and (r := over(tau, limits)) > 1.0:
+            tau, limited = scaled(tau, 1.0 / r), True
         return tau_a, tau, limited
 
     def metric_terms(self, q, qdot) -> Metric:
@@ -413,3 +412,19 @@ def _nonnegative(name, value):
     if not (math.isfinite(v) and v >= 0):
         raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
     return v
+
+
+def per_joint_limits(torque_limit, n: int) -> list | None:
+    """Return per-joint torque limits [N m] from one number, n numbers, or None/0 (none)."""
+    if torque_limit is None:
+        return None
+    values = np.atleast_1d(np.asarray(torque_limit, dtype=float))
+    if values.size == 1:
+        if values[0] == 0:
+            return None
+        values = np.full(n, values[0])
+    if values.shape != (n,) or not np.all(np.isfinite(values)) or not np.all(values > 0):
+        raise ValueError(
+            f'torque_limit must be a finite number > 0 or {n} of them, got {values.tolist()}'
+        )
+    return values.tolist()

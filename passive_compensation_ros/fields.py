@@ -217,33 +217,37 @@ class PotentialField(CurveField):
         cls, model: RobotModel, target, mu: float = 1.0, q_guess=None
     ) -> 'PotentialField':
         """
-        Make the tip-distance potential of Section VI.
+        Make the tip-distance potential of Section VI, for any arm with n >= len(target).
 
-        Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]), scaled and rotated
-        so that its Hessian at the minimum q* equals mu g(q*): K = mu J^-T M(q*) J^-1 (Section VI).
+        Quadratic in the tip's distance from ``target`` ([x, y] or [x, y, z]) with stiffness
+        K = mu (J g^-1 J')^-1 at a minimum q* (x(q*) = target): mu times the task-space inertia.
+        Then d^2U/dq^2 (q*) = J' K J = mu g P, P = g^-1 J' (J g^-1 J')^-1 J the dynamically
+        consistent projector on the task directions: mu g itself when J is square (Section VI's
+        K = mu J^-T g J^-1), and mu g on the task directions, 0 across them, on a redundant arm
+        (m < n). There the minima form a self-motion manifold; U is flat along it, w = g^-1 dU
+        vanishes on it, and footnote 1's switch-off leaves the arm coasting along it, passive.
 
-        q* solves x(q*) = target; for the two-link arm the default is the elbow with q2 > 0.
+        q* solves x(q*) = target from ``q_guess`` (least-squares Newton steps; for the two-link
+        arm the default is the elbow with q2 > 0).
         """
         mu = _positive('potential.mu', mu)
         target = _finite_vector('potential.target', target)
         n = model.n
-        if target.size != n or target.size not in (2, 3):
+        if target.size not in (2, 3) or target.size > n:
             raise ValueError(
                 f'potential.target has {target.size} coordinates but the model has {n} joints: a '
-                'task-space '
-                'quadratic needs a square tip Jacobian (2 coordinates for a planar 2-DOF arm, 3 '
-                'for 3 DOF); '
-                'use PotentialField.joint_space_quadratic for other robots'
+                'task-space quadratic needs 2 (x, y) or 3 (x, y, z) coordinates, at most one per '
+                'joint; use potential.space: joint (PotentialField.joint_space_quadratic)'
             )
         q_star = _inverse_kinematics(model, target, q_guess)
         J = model.tip_jacobian(q_star)[: target.size]
-        if abs(np.linalg.det(J)) < 1e-9:
+        A = J @ np.linalg.solve(model.mass_matrix(q_star), J.T)  # J g^-1 J'
+        if np.linalg.cond(A) > 1e12:
             raise ValueError(
                 f'the tip Jacobian is singular at the minimum q* = {q_star.tolist()}: '
                 'choose a target inside the workspace, away from a singularity'
             )
-        Jinv = np.linalg.inv(J)
-        K = mu * Jinv.T @ model.mass_matrix(q_star) @ Jinv
+        K = mu * np.linalg.inv(A)
         K = 0.5 * (K + K.T)
         return cls(
             TaskSpaceQuadratic(K, target),

@@ -36,6 +36,11 @@ def peak(x: list) -> float:
     return max(map(abs, x))
 
 
+def over(x: list, limits: list) -> float:
+    """Return max_i |x_i| / limits_i (> 1: x exceeds a limit)."""
+    return max(abs(a) / b for a, b in zip(x, limits))
+
+
 def all_finite(values) -> bool:
     """
     Tell whether no NaN/inf is among the floats.

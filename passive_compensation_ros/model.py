@@ -111,16 +111,20 @@ class RobotModel:
         self.effort_limits = np.where((eff > 0) & (eff < 1e300), eff, np.inf)
 
     @property
-    def default_torque_limit(self) -> float:
+    def default_torque_limits(self) -> np.ndarray:
         """
-        Return the controller's torque bound when none is given [N m].
+        Return the controller's per-joint torque bounds when none is given [N m].
 
-        The smallest effort limit of the URDF, else DEFAULT_TORQUE_LIMIT (the benchmark
-        arm: about 4x the largest torque of the paper's scenarios at 1 kHz, 12 N m, and
-        above plain hold's 44 N m at 100 Hz).
+        Each joint's URDF effort limit, else DEFAULT_TORQUE_LIMIT (the benchmark arm: about 4x
+        the largest torque of the paper's scenarios at 1 kHz, 12 N m, and above plain hold's
+        44 N m at 100 Hz).
         """
-        finite = self.effort_limits[np.isfinite(self.effort_limits)]
-        return float(finite.min()) if finite.size else DEFAULT_TORQUE_LIMIT
+        return np.where(np.isfinite(self.effort_limits), self.effort_limits, DEFAULT_TORQUE_LIMIT)
+
+    @property
+    def default_torque_limit(self) -> float:
+        """Return the smallest of default_torque_limits [N m]."""
+        return float(self.default_torque_limits.min())
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -199,17 +203,41 @@ class RobotModel:
 
     @classmethod
     def from_urdf(
-        cls, path: str | os.PathLike, tip_frame: str | None = None, *, gravity: bool = False
+        cls,
+        path: str | os.PathLike,
+        tip_frame: str | None = None,
+        *,
+        gravity: bool = False,
+        locked_joints=(),
+        locked_positions=None,
     ) -> 'RobotModel':
-        """Load a fixed-base URDF. ``tip_frame`` defaults to the last frame of the model."""
-        path = os.fspath(path)
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f'URDF not found: {path}')
+        """
+        Load a fixed-base URDF (a path, or package://pkg/... resolved by resolve_urdf).
+
+        ``tip_frame`` defaults to the last frame of the model. ``locked_joints`` are fixed at
+        ``locked_positions`` (default 0 each; Panda's fingers, a fixed axis): the model then has
+        the remaining joints only, and so do its joint_states.
+        """
+        path = resolve_urdf(os.fspath(path))
         try:
             model = pin.buildModelFromUrdf(path)
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f'cannot parse URDF {path}: {exc}') from None
+        model = _lock(model, locked_joints, locked_positions)
         return cls(model, tip_frame, gravity=gravity, source=path)
+
+    @classmethod
+    def from_urdf_string(
+        cls, xml: str, tip_frame: str | None = None, *, gravity: bool = False,
+        locked_joints=(), locked_positions=None,
+    ) -> 'RobotModel':
+        """Build from URDF text (ROS's robot_description), as from_urdf."""
+        try:
+            model = pin.buildModelFromXML(xml)
+        except (RuntimeError, ValueError) as exc:
+            raise ValueError(f'cannot parse the URDF text (robot_description): {exc}') from None
+        model = _lock(model, locked_joints, locked_positions)
+        return cls(model, tip_frame, gravity=gravity, source='robot_description')
 
     # ------------------------------------------------------------------ properties
     @property
@@ -336,3 +364,73 @@ class RobotModel:
 
     def describe(self) -> str:
         return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"
+
+
+def _lock(model: pin.Model, names, positions) -> pin.Model:
+    """Return the model with the joints ``names`` fixed at ``positions`` (default 0 each)."""
+    names = list(names)
+    if not names:
+        if positions is not None and len(positions):
+            raise ValueError('model.locked_positions given without model.locked_joints')
+        return model
+    positions = [0.0] * len(names) if positions is None or not len(positions) else list(positions)
+    if len(positions) != len(names):
+        raise ValueError(
+            f'model.locked_positions has {len(positions)} entries for {len(names)} locked joints'
+        )
+    unknown = [j for j in names if not model.existJointName(j)]
+    if unknown:
+        raise ValueError(
+            f'model.locked_joints {unknown} are not in the model; its joints: '
+            f'{[model.names[i] for i in range(1, model.njoints)]}'
+        )
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, x in zip(names, positions):
+        jid = model.getJointId(name)
+        if model.joints[jid].nq != 1 or not math.isfinite(float(x)):
+            raise ValueError(f"locked joint '{name}' must be single-DOF at a finite position")
+        q_ref[model.joints[jid].idx_q] = float(x)
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
+def resolve_urdf(uri: str) -> str:
+    """
+    Return the file of a URDF path or package://pkg/rest URI.
+
+    package:// is looked up in the ament index (a ROS install), then in the share folders of
+    AMENT_PREFIX_PATH and of Python's site-packages/cmeel.prefix (the venv's example-robot-data).
+    """
+    if not uri.startswith('package://'):
+        if not os.path.isfile(uri):
+            raise FileNotFoundError(f'URDF not found: {uri}')
+        return uri
+    pkg, _, rest = uri[len('package://'):].partition('/')
+    tried = []
+    for share in _share_directories(pkg):
+        candidate = os.path.join(share, rest)
+        tried.append(candidate)
+        if os.path.isfile(candidate):
+            return candidate
+    raise FileNotFoundError(
+        f"URDF not found: {uri} (package '{pkg}' looked up in the ament index, "
+        f'AMENT_PREFIX_PATH and site-packages/cmeel.prefix; tried {tried or "no share folder"})'
+    )
+
+
+def _share_directories(pkg: str) -> list:
+    import site
+
+    out = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        out.append(get_package_share_directory(pkg))
+    except Exception:  # noqa: BLE001 - no ament index, or the package is not in it
+        pass
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    sites = site.getsitepackages() + [site.getusersitepackages()]
+    prefixes += [os.path.join(sp, 'cmeel.prefix') for sp in sites]
+    out += [os.path.join(p, 'share', pkg) for p in prefixes]
+    return [d for d in out if os.path.isdir(d)]

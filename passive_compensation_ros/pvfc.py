@@ -37,8 +37,9 @@ import math
 
 import numpy as np
 
+from .control import per_joint_limits
 from .fields import _positive, ConstantField, CurveField, PotentialField
-from .floats import all_finite
+from .floats import all_finite, over
 from .model import RobotModel
 
 #: Configurations sampled to check E_bar against max 1/2 V' M(q) V (a grid of this many points per
@@ -85,8 +86,8 @@ class PVFController:
     E_bar : > max 1/2 V' M(q) V over the configurations the robot will meet [J].
     gamma : > 0 [1/(J s)], the gain that turns the augmented velocity onto beta V_bar.
     flywheel_inertia : m_r > 0 [kg m^2].
-    torque_limit : max |tau_i| [N m] or None; the whole tau_bar is scaled (keeps
-        qdot_bar' tau_bar = 0).
+    torque_limit : max |tau_i| [N m] (one number, one per joint) or None; the whole tau_bar is
+        scaled (keeps qdot_bar' tau_bar = 0).
 
     """
 
@@ -98,7 +99,7 @@ class PVFController:
         gamma: float = 1.0,
         flywheel_inertia: float = 0.1,
         *,
-        torque_limit: float | None = None,
+        torque_limit=None,
         check_E_bar: bool = True,
     ):
         field.check(model)
@@ -106,7 +107,7 @@ class PVFController:
         self.E_bar = _positive('E_bar', E_bar)
         self.gamma = _positive('gamma', gamma)
         self.m_r = _positive('flywheel_inertia', flywheel_inertia)
-        self.torque_limit = _positive('torque_limit', torque_limit) if torque_limit else None
+        self.torque_limits = per_joint_limits(torque_limit, model.n)
         self._constant = isinstance(field, ConstantField)
         # PVFC has no -dU: on a potential it follows V = -w = -g^-1 dU, downhill, to the minimum
         # (where V = 0 and the arm stops). A constant field is followed as it is.
@@ -175,10 +176,9 @@ class PVFController:
         tau = c * (w * Pq - P * wq) + g * (P * pq - p * Pq)
         tau_r = c * (w_r * Pq - P_r * wq) + g * (P_r * pq - p_r * Pq)
         limited = False
-        limit = self.torque_limit
-        if limit is not None and (top := float(np.max(np.abs(tau)))) > limit:
-            s = limit / top
-            tau, tau_r, limited = tau * s, tau_r * s, True
+        limits = self.torque_limits
+        if limits is not None and (r := over(tau.tolist(), limits)) > 1.0:
+            tau, tau_r, limited = tau / r, tau_r / r, True
         if not (all_finite(tau.tolist()) and math.isfinite(tau_r)):
             raise FloatingPointError(f'non-finite PVFC torque at q={q.tolist()}')
         kinetic, flywheel = 0.5 * float(qdot.dot(p)), 0.5 * m_r * qdot_r * qdot_r

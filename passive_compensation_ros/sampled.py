@@ -103,7 +103,7 @@ import math
 import numpy as np
 
 from .control import ControlTerms, PassiveController
-from .floats import all_finite, dot
+from .floats import all_finite, dot, over
 
 #: Default bound on |lambda| h: the correction changes the speed by at most 5 % per sample.
 DEFAULT_MAX_SPEED_CHANGE = 0.05
@@ -673,13 +673,11 @@ class SampledPassiveController:
         if s == 1.0:
             return terms.tau, 1.0
         tau = terms.tau - (1.0 - s) * tau_a
-        if ctrl.torque_limit is not None:  # less tau_a may uncover more of -dU: limit again
-            G = ctrl.model.gravity_torque(
-                terms.q
-            )  # the compensation in terms.tau (the law's state)
-            peak = float(np.max(np.abs(tau - G)))
-            if peak > ctrl.torque_limit:
-                tau = G + (tau - G) * (ctrl.torque_limit / peak)
+        if ctrl.torque_limits is not None:  # less tau_a may uncover more of -dU: limit again
+            G = ctrl.model.gravity_torque(terms.q)  # the compensation in terms.tau
+            r = over((tau - G).tolist(), ctrl.torque_limits)
+            if r > 1.0:
+                tau = G + (tau - G) * (1.0 / r)
         return tau, s
 
     def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq, K, D):
@@ -711,11 +709,10 @@ class SampledPassiveController:
         disc = b * b - 4.0 * a * c
         lam = -2.0 * c / (b + math.sqrt(disc)) if disc >= 0.0 else -c / b
         lo, hi = -lam_max, lam_max
-        if ctrl.torque_limit is not None:
-            # |tau_i + lambda (g qdot)_i| <= max(limit, |tau_i|): the correction never adds to
+        if ctrl.torque_limits is not None:
+            # |tau_i + lambda (g qdot)_i| <= max(limit_i, |tau_i|): the correction never adds to
             # an excess.
-            limit = ctrl.torque_limit
-            for t_i, g_i in zip(tl, g_qdot.tolist()):
+            for t_i, g_i, limit in zip(tl, g_qdot.tolist(), ctrl.torque_limits):
                 if g_i != 0.0:
                     bound = max(limit, abs(t_i))
                     l1, l2 = (-bound - t_i) / g_i, (bound - t_i) / g_i

@@ -302,3 +302,29 @@ def test_bad_parameters_are_refused(arm):
         PassiveController(arm, f, 1.0, torque_limit=-1.0)
     with pytest.raises(ValueError, match='w_min'):
         PassiveController(arm, f, 1.0, w_min=-1e-3)
+
+
+def test_per_joint_torque_limits_scale_the_whole_vector_to_the_tightest_joint(arm, rng):
+    """
+    One limit per joint (a URDF's effort limits): each |tau_i| <= L_i, one at it, same direction.
+
+    Before, the smallest URDF limit bounded every joint: on a UR5 the wrist's 28 N m capped the
+    shoulder (150 N m), whose gravity compensation alone nearly reaches it.
+    """
+    limits = [0.3, 0.05]
+    free = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    limited = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5, torque_limit=limits)
+    assert limited.torque_limits == limits and limited.torque_limit == 0.05
+    acted = 0
+    for q, qdot in zip(rng.uniform(-3, 3, size=(200, 2)), rng.normal(scale=2.0, size=(200, 2))):
+        a, b = free.evaluate(q, qdot), limited.evaluate(q, qdot)
+        assert np.all(np.abs(b.tau) <= np.array(limits) * (1 + 1e-12))
+        if b.limited:
+            acted += 1
+            s = (b.tau @ a.tau) / (a.tau @ a.tau)
+            np.testing.assert_allclose(b.tau, s * a.tau, atol=1e-14)
+            assert np.max(np.abs(b.tau) / limits) == pytest.approx(1.0, rel=1e-12)
+            assert abs(b.tau_a @ qdot) < 1e-12 * max(1.0, np.abs(b.tau_a).max())
+    assert acted > 50
+    with pytest.raises(ValueError, match='torque_limit must be'):
+        PassiveController(arm, ConstantField([1.0, -2.0]), 1.5, torque_limit=[1.0, 2.0, 3.0])

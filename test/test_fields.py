@@ -107,3 +107,49 @@ def test_field_validation(arm):
         PotentialField.task_space_quadratic(arm, [0.0, 1.0, 0.0], 1.0)
     with pytest.raises(ValueError, match='singular'):
         PotentialField.task_space_quadratic(arm, [2.0, 0.0], 1.0)  # arm stretched out
+
+
+def test_task_space_potential_on_a_redundant_arm_is_mu_g_on_the_task_directions(rng):
+    """
+    Planar 4-link arm, a tip target (m = 2 < n = 4): K = mu (J g^-1 J')^-1 at q*.
+
+    Then d^2U/dq^2 (q*) = mu g P with P = g^-1 J' K J / mu the dynamically consistent projector
+    (finite differences of dU, step 1e-6: error ~1e-9 on O(1) entries); w = g^-1 dU; U and w
+    vanish at q* (the self-motion manifold of minima). In the square case K is Section VI's.
+    """
+    arm = RobotModel.planar([0.5, 0.4, 0.3, 0.2], [1.0, 0.8, 0.6, 0.4])
+    mu = 2.0
+    f = PotentialField.task_space_quadratic(arm, [0.6, 0.7], mu)
+    qs = f.q_star
+    assert np.allclose(arm.tip_position(qs)[:2], [0.6, 0.7], atol=1e-12)
+    M, J = arm.mass_matrix(qs), arm.tip_jacobian(qs)[:2]
+    K = f.potential.K
+    np.testing.assert_allclose(K, mu * np.linalg.inv(J @ np.linalg.solve(M, J.T)), rtol=1e-12)
+    H = np.array([(f.dU(arm, qs + 1e-6 * e) - f.dU(arm, qs - 1e-6 * e)) / 2e-6
+                  for e in np.eye(4)]).T
+    P = np.linalg.solve(M, J.T @ K @ J) / mu
+    np.testing.assert_allclose(H, mu * M @ P, atol=1e-8)
+    np.testing.assert_allclose(P @ P, P, atol=1e-12)  # a projector, rank 2
+    assert np.linalg.matrix_rank(P, tol=1e-9) == 2
+    assert f.U(arm, qs) < 1e-24 and np.abs(f.w(arm, qs)).max() < 1e-12
+    for q in rng.uniform(-2, 2, size=(20, 4)):
+        np.testing.assert_allclose(arm.mass_matrix(q) @ f.w(arm, q), f.dU(arm, q), atol=1e-12)
+    two = RobotModel.two_link()
+    square = PotentialField.task_space_quadratic(two, [0.0, 1.0], mu)
+    Ji = np.linalg.inv(two.tip_jacobian(square.q_star)[:2])
+    K2 = mu * Ji.T @ two.mass_matrix(square.q_star) @ Ji  # Section VI's K
+    np.testing.assert_allclose(square.potential.K, K2, rtol=1e-10)
+
+
+def test_potential_space_joint_from_parameters():
+    from passive_compensation_ros import build
+
+    arm = RobotModel.planar([0.5] * 4, [1.0] * 4)
+    p = {'field.type': 'potential', 'potential.space': 'joint',
+         'potential.q_star': [0.1, 0.2, 0.3, 0.4], 'potential.mu': 3.0, 'field.w': [1.0, -2.0],
+         'potential.target': [0.0, 1.0]}
+    f = build.field(p, arm)
+    np.testing.assert_allclose(f.q_star, [0.1, 0.2, 0.3, 0.4])
+    np.testing.assert_allclose(f.potential.K, 3.0 * arm.mass_matrix(f.q_star), rtol=1e-14)
+    with pytest.raises(ValueError, match='potential.q_star must have 4'):
+        build.field(dict(p, **{'potential.q_star': [0.1]}), arm)

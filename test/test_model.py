@@ -5,6 +5,7 @@ import math
 from conftest import ROOT
 import numpy as np
 from passive_compensation_ros import RobotModel
+from passive_compensation_ros.model import resolve_urdf
 import pytest
 
 
@@ -176,3 +177,46 @@ def test_position_limits(tmp_path):
     assert arm.limit_violation(np.array([2.55, 0.0]), 0.1) is None  # within the tolerance
     msg = arm.limit_violation(np.array([0.0, -2.7]), 0.1)
     assert msg == 'joint2 = -2.7 outside [-2.5, 2.5]'
+
+
+def _example_robot(name: str) -> str:
+    uri = f'package://example-robot-data/robots/{name}'
+    try:
+        return resolve_urdf(uri)
+    except FileNotFoundError:
+        pytest.skip('example-robot-data is not installed (requirements.txt pins it)')
+
+
+def test_locked_joints_leave_the_others_and_match_pinocchios_reduced_model(rng):
+    """Panda with its fingers locked: 7 joints, M(q) as pin.buildReducedModel gives it (1e-15)."""
+    import pinocchio as pin
+
+    path = _example_robot('panda_description/urdf/panda.urdf')
+    fingers = ['panda_finger_joint1', 'panda_finger_joint2']
+    arm = RobotModel.from_urdf(path, locked_joints=fingers, locked_positions=[0.02, 0.02])
+    assert arm.n == 7 and arm.joint_names == [f'panda_joint{i}' for i in range(1, 8)]
+    full = pin.buildModelFromUrdf(path)
+    q_ref = pin.neutral(full)
+    q_ref[7:9] = 0.02
+    ref = RobotModel(pin.buildReducedModel(full, [full.getJointId(f) for f in fingers], q_ref))
+    for q in rng.uniform(-1, 1, size=(20, 7)):
+        assert np.abs(arm.mass_matrix(q) - ref.mass_matrix(q)).max() < 1e-13
+    with pytest.raises(ValueError, match=r"locked_joints \['gripper'\] are not in the model"):
+        RobotModel.from_urdf(path, locked_joints=['gripper'])
+    with pytest.raises(ValueError, match='has 1 entries for 2 locked joints'):
+        RobotModel.from_urdf(path, locked_joints=fingers, locked_positions=[0.0])
+
+
+def test_package_uris_and_robot_description_text_give_the_same_model(rng):
+    path = _example_robot('ur_description/urdf/ur5_robot.urdf')
+    by_uri = RobotModel.from_urdf('package://example-robot-data/robots/ur_description/urdf/'
+                                  'ur5_robot.urdf')
+    with open(path) as f:
+        by_text = RobotModel.from_urdf_string(f.read())
+    assert by_uri.source == path and by_uri.n == by_text.n == 6
+    for q in rng.uniform(-2, 2, size=(10, 6)):
+        assert np.array_equal(by_uri.mass_matrix(q), by_text.mass_matrix(q))
+    with pytest.raises(FileNotFoundError, match="package 'no_such_pkg' looked up"):
+        RobotModel.from_urdf('package://no_such_pkg/urdf/x.urdf')
+    with pytest.raises(ValueError, match='cannot parse the URDF text'):
+        RobotModel.from_urdf_string('<robot name="x"><link name="a"/><joint/></robot>')

@@ -150,3 +150,37 @@ def test_a_second_run_does_not_overwrite_the_first(tmp_path, capfd):
     ).exists()
     assert run_scenario.main(base + ['--force']) == 0
     assert (out / 'run.mcap').stat().st_mtime_ns != first and not (tmp_path / 'fig6-3').exists()
+
+
+@pytest.mark.ros
+def test_ur5_reaches_for_a_point_with_a_task_space_potential(tmp_path):
+    """
+    config/ur5_target.yaml through the ROS loop, 2 s at 1 kHz: U_k + U kept, per-joint limits.
+
+    A UR5 from example-robot-data (package://), gravity on, m = 3 < n = 6. U_k + U drifts 5.2e-8
+    over the 10 s run as measured (1e-6 is the issue's bound); the tool comes within 0.1 m of
+    the target in the first 2 s (from 0.21 m).
+    """
+    import os
+
+    import numpy as np
+    from passive_compensation_ros import runs
+    from passive_compensation_ros.model import resolve_urdf
+
+    try:
+        resolve_urdf('package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf')
+    except FileNotFoundError:
+        pytest.skip('example-robot-data is not installed (requirements.txt pins it)')
+    m = run_scenario.run(str(ROOT / 'config' / 'ur5_target.yaml'), str(tmp_path), duration=2.0,
+                         domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False)
+    assert m['total_energy_drift'] < 1e-6
+    r = runs.load(str(tmp_path / 'run.mcap'))
+    _, q, _, effort, names = r.joint_states()
+    assert len(names) == 6 and len(q) == 2001
+    plant = r.plant_model()
+    target = r.parameters['passive_controller']['potential.target']
+    d = [np.linalg.norm(plant.tip_position(x) - target) for x in q]
+    assert d[0] > 0.2 and min(d) < 0.1
+    # Each joint within its own URDF effort limit once gravity compensation is taken out.
+    G = np.array([plant.gravity_torque(x) for x in q])
+    assert np.all(np.abs(effort[1:] - G[:-1]) <= plant.effort_limits * (1 + 1e-9))

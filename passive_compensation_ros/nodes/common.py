@@ -282,55 +282,8 @@ def check_no_unknown_parameters(node) -> None:
         )
 
 
-def declare_model_parameters(node) -> None:
-    declare(
-        node,
-        'model.urdf',
-        '',
-        "URDF of the robot; '' = the built-in benchmark two-link arm",
-        read_only=True,
-    )
-    declare(
-        node,
-        'model.tip_frame',
-        '',
-        "frame whose position the task-space potential uses; '' = the last frame",
-        read_only=True,
-    )
-    declare(
-        node,
-        'model.link_lengths',
-        [1.0, 1.0],
-        'built-in arm: link lengths [m]',
-        read_only=True,
-        array_of=float,
-        constraints='> 0',
-    )
-    declare(
-        node,
-        'model.link_masses',
-        [1.0, 1.0],
-        'built-in arm: link masses [kg] (uniform rods, I = m l^2/12)',
-        read_only=True,
-        array_of=float,
-        constraints='> 0',
-    )
-    declare(
-        node,
-        'model.gravity',
-        False,
-        'gravity along -z in the model (eq. 8 assumes it compensated)',
-        read_only=True,
-    )
-
-
-MODEL_PARAMETERS = (
-    'model.urdf',
-    'model.tip_frame',
-    'model.link_lengths',
-    'model.link_masses',
-    'model.gravity',
-)
+#: The robot model's parameters (parameters/model.yaml), shared by robot_sim and the controllers.
+MODEL_PARAMETERS = tuple(parameter_schema.load('model'))
 
 
 def model_from_parameters(node) -> RobotModel:

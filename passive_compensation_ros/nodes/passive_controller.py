@@ -68,6 +68,8 @@ PARAMETERS_LIVE = (
     'field.w',
     'potential.target',
     'potential.mu',
+    'potential.space',
+    'potential.q_star',
     'w_min',
     'torque_limit',
     'enabled',
@@ -109,8 +111,8 @@ class PassiveControllerNode(EffortControllerNode):
         self.reader.need_velocity = self.velocity.needs_velocity
         ctrl = self.controller
         self.get_logger().info(
-            f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limit '
-            f'{ctrl.torque_limit:g} N m'
+            f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limits '
+            f'{[round(x, 6) for x in ctrl.torque_limits]} N m'
             + ('' if value(self, 'torque_limit') else " (the model's; raise it with torque_limit)")
             + f'; commands in order {self.joints}'
         )

@@ -50,6 +50,8 @@ PARAMETERS_LIVE = (
     'field.w',
     'potential.target',
     'potential.mu',
+    'potential.space',
+    'potential.q_star',
     'torque_limit',
 )
 

@@ -32,3 +32,18 @@ field:
     validation:
       gt<>: [0.0]
       lt_eq<>: [1000000.0]
+  potential.space:
+    type: string
+    default_value: 'task'
+    description: '''task'': U = 1/2 (x - x*)''K(x - x*) on the tip frame''s position (K = mu times the task-space inertia at the minimum; any arm with at least as many joints as coordinates); ''joint'': U = 1/2 mu (q - q*)''g(q*)(q - q*)'
+    read_only: false
+    validation:
+      one_of<>: [['task', 'joint']]
+  potential.q_star:
+    type: double_array
+    default_value: []
+    description: 'potential.space joint: the minimum q*, one entry per joint [rad or m]; [] = 0 each'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]

@@ -7,8 +7,26 @@ model:
   model.urdf:
     type: string
     default_value: ''
-    description: 'URDF of the robot; '''' = the built-in benchmark two-link arm'
+    description: 'URDF of the robot: a path or package://pkg/... (the ament index, else the venv''s example-robot-data); '''' = the built-in benchmark two-link arm'
     read_only: true
+  model.robot_description:
+    type: string
+    default_value: ''
+    description: 'the URDF text itself (ROS''s robot_description), instead of model.urdf'
+    read_only: true
+  model.locked_joints:
+    type: string_array
+    default_value: []
+    description: 'joints fixed at model.locked_positions (a gripper''s fingers, a fixed axis); joint_states then carries the others'
+    read_only: true
+  model.locked_positions:
+    type: double_array
+    default_value: []
+    description: 'positions of model.locked_joints [rad or m]; [] = 0 each'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
   model.tip_frame:
     type: string
     default_value: ''
