@@ -6,7 +6,7 @@ robot_sim:
   ros__parameters:
     rate_hz: 1000.0
     mode: lockstep
-    duration: 10.0
+    duration: 20.0
     model:
       urdf: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
       gravity: true

@@ -10,12 +10,14 @@ from .fields import ConstantField, CurveField, PotentialField
 from .integration import RK4Integrator, simulate
 from .model import RobotModel
 from .sampled import SampledPassiveController, SampledTerms
+from .task_curve import TaskCurveField
 
 __all__ = [
     'RobotModel',
     'ConstantField',
     'CurveField',
     'PotentialField',
+    'TaskCurveField',
     'PassiveController',
     'ControlTerms',
     'Sample',

@@ -11,7 +11,9 @@ import math
 
 import numpy as np
 
+from .fields import ConstantField
 from .runs import Run
+from .task_curve import TaskCurveField
 
 
 def _push_mask(t, pulses):
@@ -53,6 +55,28 @@ def tip_direction_spreads(t, tip, windows=((5, 10), (18, 20))) -> dict:
         if m.any():
             out[f'tip_direction_spread_deg_{a}_{b}'] = float(np.ptp(d[m]))
     return out
+
+
+def curve_distances(field, tip3) -> np.ndarray:
+    """Return the tip's distance to a TaskCurveField's curve at each sample [m]."""
+    return np.array([field.distance(x) for x in tip3])
+
+
+def curve_tracking(t, distance, analysis: dict) -> dict:
+    """
+    Return how close the tip stays to the curve once settled.
+
+    ``analysis['settle']`` [s] (the scenario's analysis section; default half the run).
+    """
+    settle = float(analysis.get('settle', 0.5 * (t[-1] + t[0]) if t.size else 0.0))
+    after = t >= settle
+    return {
+        'curve_settle_s': settle,
+        'curve_distance_start_m': float(distance[0]),
+        'curve_distance_max_after_settle_m': float(distance[after].max()) if after.any() else
+        float('nan'),
+        'curve_distance_final_m': float(distance[-1]),
+    }
 
 
 def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
@@ -106,7 +130,8 @@ def series(run: Run) -> dict:
     plant = run.plant_model()
     true_ctrl = run.controller(model=plant)  # the field, evaluated in the true metric
     e = [true_ctrl.energies(a, b) for a, b in zip(q, qdot)]
-    tip = np.array([plant.tip_position(a)[:2] for a in q])
+    tip3 = np.array([plant.tip_position(a) for a in q])
+    tip = tip3[:, :2] if tip3.size else tip3
     own = run.controller()  # the controller's own view (its model) for the angle
     angle = np.array([own.angle(a, b) for a, b in zip(q, qdot)])
     return {
@@ -116,6 +141,7 @@ def series(run: Run) -> dict:
         'effort': effort,
         'names': names,
         'tip': tip,
+        'tip3': tip3,
         'kinetic': np.array([x.kinetic for x in e]),
         'kinetic_w': np.array([x.kinetic_w for x in e]),
         'kinetic_p': np.array([x.kinetic_p for x in e]),
@@ -146,8 +172,11 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     out['max_increase_p_energy'] = float(dk[ok].max()) if ok.any() else float('nan')
     out['final_angle_deg'] = float(np.degrees(s['angle'][-1]))
     out['final_angle_towards'] = '0' if s['angle'][-1] < math.pi / 2 else 'pi'
-    if not potential:  # constant w = [1, -2]: straight tip lines through the origin
+    field = run.controller().field
+    if isinstance(field, ConstantField):  # straight tip lines through the origin (Fig. 6)
         out.update(tip_direction_spreads(t, s['tip']))
+    if isinstance(field, TaskCurveField):
+        out.update(curve_tracking(t, curve_distances(field, s['tip3']), run.analysis))
     out['max_abs_torque'] = float(np.abs(s['effort']).max()) if s['effort'].size else 0.0
     et = s['energy_topic']
     if et and 'augmented' in et:  # pvfc_controller
@@ -195,7 +224,18 @@ def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
     _draw_energies(ax2, run, s)
     p2 = _finish(fig2, ax2, 't [s]', 'energy [J]', f'{title} — energies (true arm model)',
                  os.path.join(out_dir, 'energies.png'))
-    return [p1, p2], (fig1, fig2)
+    field = run.controller().field
+    if not isinstance(field, TaskCurveField):
+        return [p1, p2], (fig1, fig2)
+    fig3, (ax3, ax4) = plt.subplots(2, 1, figsize=(8.0, 5.6), sharex=True)
+    ax3.semilogy(t, np.maximum(curve_distances(field, s['tip3']), 1e-12), color='tab:blue')
+    ax3.set_ylabel('tip to curve [m]')
+    ax3.grid(True, which='both', alpha=0.3)
+    for i, name in enumerate(s['names']):
+        ax4.plot(t, s['effort'][:, i], lw=0.8, label=name)
+    p3 = _finish(fig3, ax4, 't [s]', 'applied torque [N m]', f'{title} — tracking and torques',
+                 os.path.join(out_dir, 'tracking.png'))
+    return [p1, p2, p3], (fig1, fig2, fig3)
 
 
 def _draw_tip_path(ax, run: Run, s: dict) -> None:
@@ -203,6 +243,10 @@ def _draw_tip_path(ax, run: Run, s: dict) -> None:
     plant = run.plant_model()
     t, tip = s['t'], s['tip']
     push = _push_mask(t, run.pulses())
+    field = run.controller().field
+    if isinstance(field, TaskCurveField):  # the desired curve, in the same x-y projection
+        curve = field.points()
+        ax.plot(curve[:, 0], curve[:, 1], '--', lw=1.2, color='tab:green', label='desired curve')
     ax.plot(tip[:, 0], tip[:, 1], '-', lw=0.8, color='tab:blue', label='tip path')
     if push.any():
         ax.plot(tip[push, 0], tip[push, 1], '-', lw=2.0, color='tab:red', label='during the push')

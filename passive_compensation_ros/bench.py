@@ -93,6 +93,17 @@ def _time_pair(f, g, states, repeat):
     return tf / 1e3, tg / 1e3
 
 
+def _bench_curve(name: str, model):
+    """Return the task-curve field of a benchmark robot: a circle (planar or in space)."""
+    from .task_curve import TaskCurveField
+
+    if model.n == 2:
+        return TaskCurveField.circle(model, [0.0, 1.2], 0.4, gain=3.0)
+    if name.startswith('planar'):
+        return TaskCurveField.circle(model, [0.0, 1.0], 0.3, gain=3.0, posture_gain=1.0)
+    return TaskCurveField.circle(model, [0.45, 0.0, 0.45], 0.1, gain=5.0, posture_gain=1.0)
+
+
 def bench_control_law(repeat: int = 20):
     from .control import PassiveController
     from .fields import ConstantField, PotentialField
@@ -115,7 +126,10 @@ def bench_control_law(repeat: int = 20):
         states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
         w = np.ones(n)
         w[1::2] = -2.0
-        for field_name, field in (('constant', ConstantField(w)), ('potential', pot)):
+        for field_name, field in (('constant', ConstantField(w)), ('potential', pot),
+                                  ('task_curve', _bench_curve(name, model))):
+            if field is None:
+                continue
             ctrl = PassiveController(model, field, 1.5)
             for q, v in states[:5]:
                 ctrl.torque(q, v), impedance(q, v)

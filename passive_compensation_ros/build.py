@@ -22,7 +22,6 @@ def _with_defaults(node: str, p: dict) -> dict:
 def model(p: dict):
     """Return the RobotModel of a node's ``model.*`` parameters ('' urdf: the built-in arm)."""
     from .model import RobotModel
-    from .scenario import share_path
 
     p = dict(parameter_schema.defaults_of('model'), **p)
     urdf, gravity, tip = p['model.urdf'], bool(p['model.gravity']), p['model.tip_frame']
@@ -34,8 +33,7 @@ def model(p: dict):
     if text:
         return RobotModel.from_urdf_string(text, tip or None, gravity=gravity, **lock)
     if urdf:
-        path = urdf if os.path.exists(urdf) or urdf.startswith('package://') else share_path(urdf)
-        return RobotModel.from_urdf(path, tip or None, gravity=gravity, **lock)
+        return RobotModel.from_urdf(urdf_file(urdf), tip or None, gravity=gravity, **lock)
     if lock['locked_joints'] or lock['locked_positions']:
         raise ValueError('model.locked_joints: the built-in arm has no joints to lock')
     lengths = [float(x) for x in p['model.link_lengths']]
@@ -49,6 +47,16 @@ def model(p: dict):
             f"model.tip_frame '{tip}' is not in the built-in arm (its tip frame is 'tip')"
         )
     return arm
+
+
+def urdf_file(urdf: str) -> str:
+    """Return the file of model.urdf: a path, package://pkg/..., or one in this package."""
+    from .model import resolve_urdf
+    from .scenario import share_path
+
+    if urdf.startswith('package://') or os.path.exists(urdf):
+        return resolve_urdf(urdf)
+    return resolve_urdf(share_path(urdf))
 
 
 def controller(p: dict, own=None, metric=None, changed=()) -> PassiveController:
@@ -80,8 +88,14 @@ def field(p: dict, own, changed=()):
     ``changed``: as for controller().
     """
     kind = p['field.type']
-    if kind not in ('constant', 'potential'):
-        raise ValueError(f"field.type must be 'constant' or 'potential', got '{kind}'")
+    if kind not in ('constant', 'potential', 'task_curve'):
+        raise ValueError(
+            f"field.type must be 'constant', 'potential' or 'task_curve', got '{kind}'"
+        )
+    if kind == 'task_curve' or any(k.startswith('curve.') for k in changed):
+        curve = _task_curve(p, own)
+        if kind == 'task_curve':
+            return curve
     w = ConstantField(p['field.w'])
     # field.w of another robot (the default's 2 entries on a 6-DOF arm) waits while a potential
     # field is in use and field.w is not being set.
@@ -92,6 +106,26 @@ def field(p: dict, own, changed=()):
         if kind == 'potential':
             return potential
     return w
+
+
+def _task_curve(p: dict, own):
+    from .task_curve import TaskCurveField
+
+    d = parameter_schema.defaults_of('field')
+    c = {k: p.get(k, d[k]) for k in d if k.startswith('curve.')}
+    return TaskCurveField(
+        own,
+        c['curve.shape'],
+        c['curve.center'],
+        c['curve.normal'],
+        radius=c['curve.radius'],
+        axes=c['curve.axes'],
+        major=c['curve.major'],
+        gain=c['curve.gain'],
+        sense=c['curve.sense'],
+        posture_gain=c['curve.posture_gain'],
+        q_rest=c['curve.q_rest'],
+    )
 
 
 def _potential(p: dict, own):

@@ -257,6 +257,13 @@ class RobotModel:
         f[self._lower] = f[self._upper]
         return M
 
+    def inverse_mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Return g^-1 = M(q)^-1, symmetric (Pinocchio's ABA-based computeMinverse, no solve)."""
+        Minv = _owned(pin.computeMinverse(self._model0, self._data0, q))
+        f = Minv.reshape(-1)
+        f[self._lower] = f[self._upper]
+        return Minv
+
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """C(q, qdot) qdot = Gamma_ijk qdot^j qdot^k (lowered index), gravity excluded."""
         return _owned(pin.rnea(self._model0, self._data0, q, qdot, self._zero))

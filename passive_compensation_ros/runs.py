@@ -30,6 +30,7 @@ class Run:
     messages: dict = field(default_factory=dict)  # topic -> list of (log_time_ns, decoded msg)
     types: dict = field(default_factory=dict)  # topic -> type name
     parameters: dict = field(default_factory=dict)  # node -> {name: value}
+    urdf: dict = field(default_factory=dict)  # node -> the URDF text of its model, if recorded
     complete: bool = True
     problem: str = ''
 
@@ -73,8 +74,20 @@ class Run:
         )
 
     # -- models from the recorded parameters
+    def _model_parameters(self, node: str) -> dict:
+        """Return a node's recorded parameters, its model from the recorded URDF text if any."""
+        p = dict(self.parameters.get(node, {}))
+        if node in self.urdf:
+            p['model.robot_description'], p['model.urdf'] = self.urdf[node], ''
+        return p
+
+    @property
+    def analysis(self) -> dict:
+        """Return the scenario's analysis section (``settle``, ...) as recorded."""
+        return self.parameters.get('analysis', {})
+
     def plant_model(self) -> RobotModel:
-        return scenario.model_from_params(self.parameters.get('robot_sim', {}))
+        return scenario.model_from_params(self._model_parameters('robot_sim'))
 
     def controller(self, model: RobotModel | None = None) -> PassiveController:
         """
@@ -83,7 +96,7 @@ class Run:
         For a pvfc_controller run: the paper's law on the same field and model, for the analysis
         (energies, the angle to w).
         """
-        p = self.parameters.get(self.controller_node, {})
+        p = self._model_parameters(self.controller_node)
         if self.controller_node == 'pvfc_controller':
             from . import parameter_schema
 
@@ -134,6 +147,8 @@ def load(path: str) -> Run:
     for name, data in rec.metadata.items():
         if name.startswith('parameters/'):
             run.parameters[name.split('/', 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
+        elif name.startswith('urdf/') and 'text' in data:
+            run.urdf[name.split('/', 1)[1]] = data['text']
     if not rec.complete:
         warnings.warn(
             f'{path}: recording is truncated or corrupt ({run.problem}); using the '

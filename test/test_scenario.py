@@ -181,6 +181,33 @@ def test_ur5_reaches_for_a_point_with_a_task_space_potential(tmp_path):
     target = r.parameters['passive_controller']['potential.target']
     d = [np.linalg.norm(plant.tip_position(x) - target) for x in q]
     assert d[0] > 0.2 and min(d) < 0.1
+    # The URDF text is in the recording: the models rebuild without the file.
+    assert set(r.urdf) == {'robot_sim', 'passive_controller'}
+    r.parameters['robot_sim']['model.urdf'] = '/moved/away/ur5_robot.urdf'
+    assert r.plant_model().n == 6
     # Each joint within its own URDF effort limit once gravity compensation is taken out.
     G = np.array([plant.gravity_torque(x) for x in q])
     assert np.all(np.abs(effort[1:] - G[:-1]) <= plant.effort_limits * (1 + 1e-9))
+
+
+@pytest.mark.ros
+def test_the_two_link_tip_turns_onto_a_circle_drawn_in_task_space(tmp_path):
+    """
+    config/two_link_circle.yaml through the ROS loop, 4 s at 1 kHz, the energy mode on.
+
+    Measured over the full 20 s: the tip within 3.9e-6 m of the circle for t >= 10 s, kinetic
+    drift 3.7e-8. In 4 s the distance falls from 0.186 m to 4.3e-5 m: bounds 1e-3 m and 1e-6.
+    The recording carries the analysis section (settle) and its metrics the tracking figures.
+    """
+    import os
+
+    from passive_compensation_ros import runs
+
+    m = run_scenario.run(str(ROOT / 'config' / 'two_link_circle.yaml'), str(tmp_path),
+                         duration=4.0, domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True,
+                         figures=False)
+    assert m['curve_distance_start_m'] == pytest.approx(0.186, abs=1e-6)
+    assert m['curve_distance_final_m'] < 1e-3 and m['kinetic_drift'] < 1e-6
+    assert m['fraction_beta_above_beta0'] == 1.0  # beta = 15 above beta_0 all along
+    r = runs.load(str(tmp_path / 'run.mcap'))
+    assert r.analysis == {'settle': 10.0}

@@ -23,7 +23,7 @@ from .common import (
     value,
 )
 from .effort_controller import EffortControllerNode
-from .. import build
+from .. import build, parameter_schema
 from ..control import PassiveController
 from ..sampled import SampledPassiveController
 from ..sensors import VelocityEstimator
@@ -62,14 +62,11 @@ ENERGY_FIELDS = (
 )
 
 
+#: Every field parameter (parameters/field.yaml) can change while the node runs.
+FIELD_LIVE = tuple(parameter_schema.load('field'))
 PARAMETERS_LIVE = (
     'beta',
-    'field.type',
-    'field.w',
-    'potential.target',
-    'potential.mu',
-    'potential.space',
-    'potential.q_star',
+    *FIELD_LIVE,
     'w_min',
     'torque_limit',
     'enabled',

@@ -19,7 +19,7 @@ from .common import (
     value,
 )
 from .effort_controller import EffortControllerNode
-from .. import build
+from .. import build, parameter_schema
 from ..pvfc import SampledPVFC
 
 #: The fields of pvfc_controller/energy, in order. Energies in J, power in W, time in s.
@@ -42,16 +42,13 @@ ENERGY_FIELDS = (
     'limited',  # 1 if the torque limit scaled the command
 )
 
+#: Every field parameter (parameters/field.yaml) can change while the node runs.
+FIELD_LIVE = tuple(parameter_schema.load('field'))
 PARAMETERS_LIVE = (
     'E_bar',
     'gamma',
     'max_speed_change',
-    'field.type',
-    'field.w',
-    'potential.target',
-    'potential.mu',
-    'potential.space',
-    'potential.q_star',
+    *FIELD_LIVE,
     'torque_limit',
 )
 

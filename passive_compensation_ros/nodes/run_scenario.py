@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 import yaml
 
 from .common import ConfigError, frozen_heap, isolated_graph, parameters_from_dict, stop_signals
-from .. import analysis, runs, scenario
+from .. import analysis, build, runs, scenario
 
 
 def _spin_until(executor, predicate, timeout):
@@ -50,12 +50,11 @@ def run(
     controller: str = 'passive_controller',
 ) -> dict:
     """
-    Run one scenario.
+    Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML.
 
-    ``overrides`` = {node: {parameter: value}} on top of the YAML. ``stop``: a list that a signal
-    handler appends to (common.stop_signals): the loop then ends early and the recording is closed
-    as a complete file, with no metrics or figures ({'stopped': ...}). ``controller``: or
-    'pvfc_controller' (model and field from the passive_controller section, the rest its own).
+    ``stop``: a list a signal handler appends to (common.stop_signals): the run ends early, its
+    recording complete, without metrics or figures. ``controller``: or 'pvfc_controller' (model
+    and field from the passive_controller section, the rest its own).
     """
     stop = [] if stop is None else stop
     from .robot_sim import RobotSim
@@ -76,6 +75,7 @@ def run(
         rec = _start_controller_and_recorder(
             ctx, executor, nodes, controller, ctl_p, bag_path, stop
         )
+        _record_run_metadata(rec, config, sim_p, ctl_p, controller)
         if stop:
             say(f'{name}: {stop[0]} before the run started; {bag_path} is complete and empty')
             return {'stopped': stop[0], 't': 0.0, 'path': bag_path}
@@ -166,6 +166,23 @@ def _start_controller_and_recorder(ctx, executor, nodes, controller, ctl_p, bag_
     return rec
 
 
+def _record_run_metadata(rec, config, sim_p, ctl_p, controller) -> None:
+    """
+    Record the scenario's analysis section and the URDF text of each node's model.
+
+    With the URDF in the recording, plot_run and the analysis rebuild the models without the
+    file (another machine, a moved package).
+    """
+    analysis_p = scenario.load(config).get(ANALYSIS, {})
+    values = {k: yaml.safe_dump(v) for k, v in analysis_p.items()}
+    rec.bag.metadata(f'parameters/{ANALYSIS}', values)
+    for node, p in (('robot_sim', sim_p), (controller, ctl_p)):
+        urdf = p.get('model.urdf', '')
+        if urdf:
+            with open(build.urdf_file(urdf)) as f:
+                rec.bag.metadata(f'urdf/{node}', {'text': f.read()})
+
+
 def _recorded_topics(controller: str) -> list:
     """Return the recorder's default topics with the run's controller's energy topic."""
     from .. import parameter_schema
@@ -213,6 +230,8 @@ def _report(bag_path, out_dir, name, sim, wall, figures, say, count) -> dict:
 
 
 RUN_NODES = ('robot_sim', 'passive_controller', 'pvfc_controller')
+#: Not a node: what the metrics and figures measure (``settle``), recorded with the run.
+ANALYSIS = 'analysis'
 
 
 def _check_sections(config: str, params: dict) -> None:
@@ -224,7 +243,7 @@ def _check_sections(config: str, params: dict) -> None:
     """
     wildcard = params.pop('**', None)
     for node in params:
-        if node not in RUN_NODES:
+        if node not in RUN_NODES + (ANALYSIS,):
             near = difflib.get_close_matches(node, RUN_NODES, n=1)
             raise ConfigError(
                 f"{config}: node section '{node}' is not a node of the run "

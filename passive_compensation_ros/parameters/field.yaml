@@ -4,10 +4,10 @@ field:
   field.type:
     type: string
     default_value: 'constant'
-    description: '''constant'' (eq. 12 with w = field.w) or ''potential'' (eq. 14, w = g^-1 dU)'
+    description: '''constant'' (eq. 12 with w = field.w), ''potential'' (eq. 14, w = g^-1 dU) or ''task_curve'' (a circle or ellipse of the tip frame, curve.*)'
     read_only: false
     validation:
-      one_of<>: [['constant', 'potential']]
+      one_of<>: [['constant', 'potential', 'task_curve']]
   field.w:
     type: double_array
     default_value: [1.0, -2.0]
@@ -43,6 +43,84 @@ field:
     type: double_array
     default_value: []
     description: 'potential.space joint: the minimum q*, one entry per joint [rad or m]; [] = 0 each'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  curve.shape:
+    type: string
+    default_value: 'circle'
+    description: 'field.type task_curve: ''circle'' (curve.radius) or ''ellipse'' (curve.axes, curve.major)'
+    read_only: false
+    validation:
+      one_of<>: [['circle', 'ellipse']]
+  curve.center:
+    type: double_array
+    default_value: [0.0, 1.2]
+    description: 'centre of the curve [m]: [x, y] (planar, in the base x-y plane) or [x, y, z]'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  curve.radius:
+    type: double
+    default_value: 0.4
+    description: 'circle radius [m]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000.0]
+  curve.axes:
+    type: double_array
+    default_value: [0.5, 0.3]
+    description: 'ellipse semi-axes [m]: along curve.major, across it'
+    read_only: false
+    validation:
+      element_gt<>: [0.0]
+      upper_element_bounds<>: [1000.0]
+  curve.major:
+    type: double_array
+    default_value: [1.0, 0.0, 0.0]
+    description: 'ellipse major-axis direction (projected on the curve''s plane)'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  curve.normal:
+    type: double_array
+    default_value: [0.0, 0.0, 1.0]
+    description: 'normal of the curve''s plane (3-D curves; planar ones lie in the x-y plane)'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  curve.gain:
+    type: double
+    default_value: 3.0
+    description: 'k of the guiding field v = sigma t - k (distance terms) [1/m]: how fast the tip turns onto the curve'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000000.0]
+  curve.sense:
+    type: int
+    default_value: 1
+    description: 'sense of travel: 1 (counter-clockwise about curve.normal) or -1'
+    read_only: false
+    validation:
+      one_of<>: [[1, -1]]
+  curve.posture_gain:
+    type: double
+    default_value: 0.0
+    description: 'redundant arms: k_n of the null-space posture term -k_n N (q - curve.q_rest) (J w = v still) [1/s]; 0 = none'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  curve.q_rest:
+    type: double_array
+    default_value: []
+    description: 'the posture term''s rest configuration, one entry per joint; [] = 0 each'
     read_only: false
     validation:
       lower_element_bounds<>: [-1000.0]

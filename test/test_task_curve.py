@@ -1,0 +1,142 @@
+"""TaskCurveField: curves drawn in task space, lifted to the joints (J w = v, exact nabla_w w)."""
+
+import math
+
+import numpy as np
+from passive_compensation_ros import ControlTerms, PassiveController, RobotModel, TaskCurveField
+from passive_compensation_ros.model import resolve_urdf
+import pytest
+
+Q_REST = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+
+
+def panda():
+    try:
+        path = resolve_urdf('package://example-robot-data/robots/panda_description/urdf/'
+                            'panda.urdf')
+    except FileNotFoundError:
+        pytest.skip('example-robot-data is not installed (requirements.txt pins it)')
+    return RobotModel.from_urdf(path, locked_joints=['panda_finger_joint1', 'panda_finger_joint2'],
+                                gravity=True)
+
+
+def cases():
+    """(name, model, field, random configurations) for both shapes on both arms."""
+    two = RobotModel.two_link()
+    arm7 = panda()
+    rng = np.random.default_rng(11)
+    q2 = np.column_stack([rng.uniform(-math.pi, math.pi, 1000), rng.uniform(0.2, 2.9, 1000)])
+    q7 = Q_REST + rng.uniform(-0.6, 0.6, (1000, 7))
+    return [
+        ('two-link circle', two, TaskCurveField.circle(two, [0.0, 1.2], 0.4, gain=3.0), q2),
+        ('two-link ellipse', two, TaskCurveField.ellipse(two, [0.2, 1.0], [0.5, 0.3],
+                                                         major=[1.0, 1.0, 0.0], gain=2.0,
+                                                         sense=-1), q2),
+        ('Panda circle', arm7, TaskCurveField.circle(arm7, [0.45, 0.0, 0.45], 0.1, gain=5.0,
+                                                     posture_gain=1.0, q_rest=Q_REST), q7),
+        ('Panda ellipse', arm7, TaskCurveField.ellipse(arm7, [0.45, 0.0, 0.45], [0.12, 0.06],
+                                                       major=[1.0, 1.0, 0.0],
+                                                       normal=[0.0, 0.3, 1.0], gain=5.0,
+                                                       posture_gain=1.0, q_rest=Q_REST), q7),
+    ]
+
+
+def test_the_lift_reproduces_the_task_direction_exactly():
+    """J w = v to 1e-10 relative at 1000 random states, both shapes and arms, posture on."""
+    for name, model, field, qs in cases():
+        worst = 0.0
+        for q in qs:
+            x, J = model.tip_kinematics(q)
+            v = field.task_direction(x)
+            Jw = J[: field.m] @ field.w(model, q)
+            worst = max(worst, np.abs(Jw - v).max() / max(np.abs(v).max(), 1e-300))
+        assert worst < 1e-10, (name, worst)
+
+
+def test_nabla_w_w_is_exact():
+    """
+    The control path's g nabla_w w equals (dw/dq) w + Gamma(w, w) from differences of w.
+
+    Fourth-order central differences, step 1e-4: their own error is ~5e-11 relative here
+    (truncation falls as h^4, rounding grows as 1/h); 1e-8 leaves room for the worst-conditioned
+    of 30 random states per case. dw/dq from jacobian()
+    (the exact column-by-column form) agrees too.
+    """
+    for name, model, field, qs in cases():
+        for q in qs[:30]:
+            M = model.mass_matrix(q)
+            w, gw, dU, g_nww = field.evaluate(model, q, M)
+            assert dU is None and np.allclose(gw, M @ w, rtol=1e-13, atol=1e-13)
+            h = 1e-4
+            D = np.column_stack([
+                (-field.w(model, q + 2 * h * e) + 8 * field.w(model, q + h * e)
+                 - 8 * field.w(model, q - h * e) + field.w(model, q - 2 * h * e)) / (12 * h)
+                for e in np.eye(model.n)])
+            ref = M @ (D @ w) + model.coriolis(q, w)
+            scale = max(np.abs(ref).max(), 1.0)
+            assert np.abs(g_nww - ref).max() < 1e-8 * scale, name
+            assert np.abs(field.jacobian(model, q) - D).max() < 1e-8 * max(np.abs(D).max(), 1.0)
+
+
+def test_the_steering_does_no_work_on_a_task_curve(rng):
+    """Remark 2: <tau_a | qdot> = 0 at random states of every case, to rounding."""
+    for name, model, field, qs in cases():
+        ctrl = PassiveController(model, field, 10.0)
+        for q in qs[:50]:
+            qdot = rng.normal(scale=0.5, size=model.n)
+            t: ControlTerms = ctrl.evaluate(q, qdot)
+            assert abs(t.tau_a @ qdot) <= 1e-12 * max(np.abs(t.tau_a).max(), 1.0) * np.abs(
+                qdot).max() * model.n, name
+
+
+def test_the_guiding_field_of_a_circle():
+    """
+    On the circle v is the unit tangent (sense sigma); off it, it also points back at the curve.
+
+    x outside by e: v = sigma t - k e u (u outward); above the plane by s: - k s n; v = 0 on the
+    axis (undefined there: footnote 1's switch-off takes over through w = 0).
+    """
+    two = RobotModel.two_link()
+    f = TaskCurveField.circle(two, [0.0, 1.2], 0.4, gain=3.0)
+    for a in np.linspace(0, 2 * math.pi, 13):
+        u = np.array([math.cos(a), math.sin(a)])
+        t = np.array([-u[1], u[0]])
+        np.testing.assert_allclose(f.task_direction([0.0, 1.2] + 0.4 * u), t, atol=1e-15)
+        np.testing.assert_allclose(f.task_direction([0.0, 1.2] + 0.5 * u), t - 3.0 * 0.1 * u,
+                                   atol=1e-15)
+        assert f.distance([0.0, 1.2] + 0.5 * u) == pytest.approx(0.1)
+    assert np.all(f.task_direction([0.0, 1.2]) == 0)
+    back = TaskCurveField.circle(two, [0.0, 1.2], 0.4, sense=-1)
+    np.testing.assert_allclose(back.task_direction([0.4, 1.2]), [0.0, -1.0], atol=1e-15)
+    arm7 = panda()
+    f3 = TaskCurveField.circle(arm7, [0.45, 0.0, 0.45], 0.1, gain=5.0)
+    np.testing.assert_allclose(f3.task_direction([0.55, 0.0, 0.47]), [0.0, 1.0, -5.0 * 0.02],
+                               atol=1e-15)
+
+
+def test_posture_term_stays_in_the_null_space():
+    """N z does not move the tip: J w equals v with and without the posture term."""
+    arm7 = panda()
+    plain = TaskCurveField.circle(arm7, [0.45, 0.0, 0.45], 0.1, gain=5.0)
+    posed = TaskCurveField.circle(arm7, [0.45, 0.0, 0.45], 0.1, gain=5.0, posture_gain=5.0,
+                                  q_rest=Q_REST)
+    q = Q_REST + 0.4
+    J = arm7.tip_jacobian(q)
+    dw = posed.w(arm7, q) - plain.w(arm7, q)
+    assert np.abs(dw).max() > 0.1 and np.abs(J @ dw).max() < 1e-12
+
+
+@pytest.mark.parametrize('kwargs, text', [
+    ({'shape': 'square', 'radius': 1.0}, 'curve.shape'),
+    ({'shape': 'circle', 'radius': 0.0}, 'curve.radius'),
+    ({'shape': 'circle', 'radius': 1.0, 'sense': 0}, 'curve.sense'),
+    ({'shape': 'ellipse', 'axes': [1.0]}, 'curve.axes'),
+    ({'shape': 'circle', 'radius': 1.0, 'gain': -1.0}, 'curve.gain'),
+])
+def test_bad_curves_are_refused_with_the_parameter(kwargs, text):
+    kwargs = dict(kwargs)
+    shape = kwargs.pop('shape')
+    with pytest.raises(ValueError, match=text):
+        TaskCurveField(RobotModel.two_link(), shape, [0.0, 1.2], **kwargs)
+    with pytest.raises(ValueError, match='curve.center'):
+        TaskCurveField(RobotModel.two_link(), 'circle', [0.0, 1.0, 2.0, 3.0], radius=1.0)
