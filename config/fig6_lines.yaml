@@ -24,3 +24,6 @@ pvfc_controller:  # the baseline of `compare` (Li-Horowitz PVFC): E_bar > max 1/
     E_bar: 2.0
     gamma: 1.0
     flywheel_inertia: 0.1
+analysis:  # what the metrics measure (not a node: run_scenario and plot_run read it from the run)
+  ros__parameters:
+    spread_windows: [5.0, 10.0, 18.0, 20.0]   # tip-direction spread over [5, 10] s and [18, 20] s

@@ -44,7 +44,7 @@ def tip_direction_deg(tip):
 
 def tip_direction_spreads(t, tip, windows=((5, 10), (18, 20))) -> dict:
     """
-    Spread [deg] of the tip's direction from the origin in each time window.
+    Spread [deg] of the tip's direction from the origin in each time window [a, b] [s].
 
     ~0 on a straight line through the origin (Fig. 6).
     """
@@ -174,7 +174,8 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     out['final_angle_towards'] = '0' if s['angle'][-1] < math.pi / 2 else 'pi'
     field = run.controller().field
     if isinstance(field, ConstantField):  # straight tip lines through the origin (Fig. 6)
-        out.update(tip_direction_spreads(t, s['tip']))
+        flat = run.analysis.get('spread_windows', [5.0, 10.0, 18.0, 20.0])  # [a1, b1, a2, b2, ...]
+        out.update(tip_direction_spreads(t, s['tip'], list(zip(flat[::2], flat[1::2]))))
     if isinstance(field, TaskCurveField):
         out.update(curve_tracking(t, curve_distances(field, s['tip3']), run.analysis))
     out['max_abs_torque'] = float(np.abs(s['effort']).max()) if s['effort'].size else 0.0

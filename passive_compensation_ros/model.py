@@ -87,6 +87,7 @@ class RobotModel:
             j * model.nv + i,
         )  # flat indices of M_ij and M_ji
         self.source = source
+        self._urdf = None  # (URDF text, locked joints, their positions) where known
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         if tip_frame is None:
             tip_frame = model.frames[model.nframes - 1].name
@@ -199,7 +200,11 @@ class RobotModel:
             parent = jid
             placement = pin.SE3(np.eye(3), np.array([l, 0.0, 0.0]))
         model.addFrame(pin.Frame('tip', parent, 0, placement, pin.FrameType.OP_FRAME))
-        return cls(model, 'tip', gravity=gravity, source=f'planar(l={lengths}, m={masses})')
+        out = cls(model, 'tip', gravity=gravity, source=f'planar(l={lengths}, m={masses})')
+        from .urdf import planar_urdf
+
+        out._set_urdf(planar_urdf(lengths, masses, inertias, model.name))
+        return out
 
     @classmethod
     def from_urdf(
@@ -223,8 +228,11 @@ class RobotModel:
             model = pin.buildModelFromUrdf(path)
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f'cannot parse URDF {path}: {exc}') from None
-        model = _lock(model, locked_joints, locked_positions)
-        return cls(model, tip_frame, gravity=gravity, source=path)
+        out = cls(_lock(model, locked_joints, locked_positions), tip_frame, gravity=gravity,
+                  source=path)
+        with open(path) as f:
+            out._set_urdf(f.read(), locked_joints, locked_positions)
+        return out
 
     @classmethod
     def from_urdf_string(
@@ -236,8 +244,25 @@ class RobotModel:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f'cannot parse the URDF text (robot_description): {exc}') from None
-        model = _lock(model, locked_joints, locked_positions)
-        return cls(model, tip_frame, gravity=gravity, source='robot_description')
+        out = cls(_lock(model, locked_joints, locked_positions), tip_frame, gravity=gravity,
+                  source='robot_description')
+        out._set_urdf(xml, locked_joints, locked_positions)
+        return out
+
+    def _set_urdf(self, text: str, locked_joints=(), locked_positions=None) -> None:
+        locked = list(locked_joints)
+        positions = list(locked_positions) if locked_positions is not None and len(
+            locked_positions) else [0.0] * len(locked)
+        self._urdf = (text, locked, positions)
+
+    def urdf(self) -> str:
+        """Return the URDF text of the model, locked joints fixed (robot_sim publishes it)."""
+        from .urdf import lock_joints
+
+        if self._urdf is None:
+            raise ValueError(f'no URDF is known for the model {self.source}')
+        text, locked, positions = self._urdf
+        return lock_joints(text, locked, positions)
 
     # ------------------------------------------------------------------ properties
     @property

@@ -220,3 +220,27 @@ def test_package_uris_and_robot_description_text_give_the_same_model(rng):
         RobotModel.from_urdf('package://no_such_pkg/urdf/x.urdf')
     with pytest.raises(ValueError, match='cannot parse the URDF text'):
         RobotModel.from_urdf_string('<robot name="x"><link name="a"/><joint/></robot>')
+
+
+def test_urdf_text_of_a_model_rebuilds_the_same_model(rng):
+    """
+    What robot_sim publishes as robot_description is the model it integrates.
+
+    Built-in arms (generated URDF), a Panda with locked fingers, a UR5 with two joints locked away
+    from 0 (their rotation goes into the fixed joint's origin): same joints, M(q) and tip.
+    """
+    cases = [RobotModel.two_link(), RobotModel.two_link(1.2, 0.8, 2.0, 0.5),
+             RobotModel.planar([0.5, 0.4, 0.3], [1.0, 0.7, 0.4])]
+    panda = _example_robot('panda_description/urdf/panda.urdf')
+    cases.append(RobotModel.from_urdf(panda, locked_joints=['panda_finger_joint1',
+                                                            'panda_finger_joint2'],
+                                      locked_positions=[0.02, 0.03]))
+    ur5 = _example_robot('ur_description/urdf/ur5_robot.urdf')
+    cases.append(RobotModel.from_urdf(ur5, locked_joints=['wrist_3_joint', 'elbow_joint'],
+                                      locked_positions=[0.7, 1.1]))
+    for model in cases:
+        again = RobotModel.from_urdf_string(model.urdf())
+        assert again.joint_names == model.joint_names
+        for q in rng.uniform(-1.5, 1.5, size=(10, model.n)):
+            assert np.abs(again.mass_matrix(q) - model.mass_matrix(q)).max() < 1e-12
+            assert np.abs(again.tip_position(q) - model.tip_position(q)).max() < 1e-12

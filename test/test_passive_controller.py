@@ -642,3 +642,34 @@ def test_the_energy_topic_follows_the_node_name():
         nodes += [plain, renamed]
         assert plain.energy_pub.topic_name == '/passive_controller/energy'
         assert renamed.energy_pub.topic_name == '/left/arm_ctl/energy'
+
+
+def test_the_model_can_come_from_robot_description(tmp_path):
+    """
+    model.robot_description_topic: the controller waits for robot_sim's latched URDF, then runs.
+
+    While it waits it refuses parameter changes with the reason; the run answers every state, and
+    the recording carries /robot_description (std_msgs/msg/String) whose URDF is the sim's model.
+    """
+    from passive_compensation_ros import runs
+    from passive_compensation_ros.nodes import run_scenario
+
+    with ros_context() as (ctx, ex, nodes):
+        wait = [Parameter('model.robot_description_topic', value=True)]
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=wait)
+        add(ex, nodes, ctl)
+        r, = ctl.set_parameters([Parameter('beta', value=2.0)])
+        assert not r.successful and 'waiting for robot_description' in r.reason
+    with pytest.raises(ConfigError, match='model.urdf must be empty'):
+        with ros_context() as (ctx, ex, nodes):
+            PassiveControllerNode(context=ctx, parameter_overrides=[
+                Parameter('model.robot_description_topic', value=True),
+                Parameter('model.urdf', value=str(ROOT / 'urdf' / 'two_link.urdf'))])
+    m = run_scenario.run(str(ROOT / 'config' / 'fig6_lines.yaml'), str(tmp_path), duration=0.3,
+                         domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False,
+                         overrides={'passive_controller': {'model.robot_description_topic': True}})
+    rec = runs.load(str(tmp_path / 'run.mcap'))
+    assert rec.types['/robot_description'] == 'std_msgs/msg/String'
+    assert len(rec.commands()) == m['samples'] == 301
+    model = RobotModel.from_urdf_string(rec.messages['/robot_description'][0][1].data)
+    assert model.joint_names == ['joint1', 'joint2']

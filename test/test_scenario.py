@@ -7,9 +7,10 @@ import pytest
 
 
 def test_the_shipped_scenarios_load():
-    for name in ('fig6_lines', 'fig7_potential', 'fig8_mismatch'):
-        s = scenario.load(ROOT / 'config' / f'{name}.yaml')
-        assert set(s) == {'robot_sim', 'passive_controller', 'pvfc_controller'}
+    for path in sorted((ROOT / 'config').glob('*.yaml')):
+        s = scenario.load(path)
+        assert {'robot_sim', 'passive_controller'} <= set(s), path.name
+        assert set(s) <= {'robot_sim', 'passive_controller', 'pvfc_controller', 'analysis'}
         assert s['robot_sim']['rate_hz'] == 1000.0
 
 

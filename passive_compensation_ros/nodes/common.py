@@ -40,6 +40,13 @@ STATE_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 COMMAND_QOS = STATE_QOS
+#: robot_description, as robot_state_publisher and ros2_control offer it: the last one, latched.
+DESCRIPTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 
 
 class ConfigError(Exception):

@@ -12,9 +12,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from .common import (
     as_float64_array,
@@ -24,11 +25,14 @@ from .common import (
     COMMAND_QOS,
     ConfigError,
     declare_from_schema,
+    DESCRIPTION_QOS,
     model_from_parameters,
+    MODEL_PARAMETERS,
     stamp_to_ns,
     STATE_QOS,
     value,
 )
+from .. import scenario
 from ..floats import all_finite
 from ..joint_state import JointStateReader
 
@@ -39,12 +43,64 @@ class EffortControllerNode(Node):
     ENERGY_FIELDS: tuple = ()
 
     def __init__(self, name: str, **kwargs):
-        """Declare the node's parameters from its schema, check them, build its model."""
+        """
+        Declare the node's parameters from its schema, check them, build its model, set up.
+
+        With ``model.robot_description_topic`` the model comes from the first robot_description
+        message (transient local, as ros2_control controllers take it); until then the node
+        commands nothing and refuses parameter changes.
+        """
         super().__init__(name, **kwargs)
         declare_from_schema(self, name)
         check_no_unknown_parameters(self)
         check_declared_ranges(self)
-        self.model = model_from_parameters(self)
+        # The publishers at once (a recorder can match them while the model is awaited).
+        self.cmd_pub = self.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
+        )
+        self.energy_pub = self.create_publisher(Float64MultiArray, '~/energy', 10)  # <node>/energy
+        self.model = None
+        if not value(self, 'model.robot_description_topic'):
+            self.model = model_from_parameters(self)
+            self._setup()
+            return
+        given = [n for n in ('model.urdf', 'model.robot_description') if value(self, n)]
+        if given:
+            raise ConfigError(
+                f'model.robot_description_topic takes the model from the topic: {given[0]} must '
+                'be empty'
+            )
+        self.add_on_set_parameters_callback(self._refuse_while_waiting)
+        self._description_sub = self.create_subscription(
+            String, 'robot_description', self._on_description, DESCRIPTION_QOS
+        )
+        self.get_logger().info('waiting for the model on robot_description')
+
+    def _setup(self) -> None:
+        """Build the law from the parameters and start the topics (the model is known)."""
+        raise NotImplementedError
+
+    def _refuse_while_waiting(self, params) -> SetParametersResult:
+        return SetParametersResult(
+            successful=False, reason='no model yet: waiting for robot_description'
+        )
+
+    def _on_description(self, msg) -> None:
+        if self.model is not None:
+            self.get_logger().warning(
+                'a new robot_description is ignored: restart the controller to change its model',
+                throttle_duration_sec=10.0,
+            )
+            return
+        p = {name: value(self, name) for name in MODEL_PARAMETERS}
+        p['model.robot_description'] = msg.data
+        try:
+            self.model = scenario.model_from_params(p)
+            self.remove_on_set_parameters_callback(self._refuse_while_waiting)
+            self._setup()
+        except (ValueError, ConfigError) as exc:
+            self.model = None
+            self.get_logger().error(f'robot_description refused: {exc}; still waiting')
 
     def _start_io(self):
         """Create the topics, the reader and the watch (after the model and parameters)."""
@@ -52,10 +108,6 @@ class EffortControllerNode(Node):
         self.state_timeout = value(self, 'state_timeout')
         self.publish_energy = value(self, 'publish_energy')
         self._messages()
-        self.cmd_pub = self.create_publisher(
-            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS
-        )
-        self.energy_pub = self.create_publisher(Float64MultiArray, '~/energy', 10)  # <node>/energy
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.reader = JointStateReader(self.model, value(self, 'joint_limit_tolerance'))
         self.last_stamp_ns = None

@@ -91,7 +91,9 @@ class PassiveControllerNode(EffortControllerNode):
     ENERGY_FIELDS = ENERGY_FIELDS
 
     def __init__(self, **kwargs):
-        super().__init__('passive_controller', **kwargs)  # parameters, checks, model
+        super().__init__('passive_controller', **kwargs)  # parameters, checks, model, then _setup
+
+    def _setup(self) -> None:
         try:
             self.sampled = SampledPassiveController(
                 self._build({}),

@@ -58,7 +58,9 @@ class PVFCControllerNode(EffortControllerNode):
     ENERGY_FIELDS = ENERGY_FIELDS
 
     def __init__(self, **kwargs):
-        super().__init__('pvfc_controller', **kwargs)  # parameters, checks, model
+        super().__init__('pvfc_controller', **kwargs)  # parameters, checks, model, then _setup
+
+    def _setup(self) -> None:
         try:
             law, settings = build.pvfc(self._parameters_with({}), self.model)
             self.sampled = SampledPVFC(law, **settings)

@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from .common import (
     answered_stamp,
@@ -36,6 +36,7 @@ from .common import (
     COMMAND_QOS,
     ConfigError,
     declare_from_schema,
+    DESCRIPTION_QOS,
     enforce_declared_ranges,
     model_from_parameters,
     ns_to_stamp,
@@ -63,6 +64,7 @@ class RobotSim(Node):
         self.robot, self.channel = self._plant_from_parameters()
         self._init_loop_state()
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self._publish_description()
         # With sensing on, the plant's own state beside what it reports (robot_sim/true_state).
         self.true_pub = (
             self.create_publisher(JointState, '~/true_state', STATE_QOS)
@@ -316,6 +318,16 @@ class RobotSim(Node):
         self.loop.publishing(self.steps_total is not None and self.k >= self.steps_total)
         self.state_pub.publish(self.msg)
         self.loop.published()
+
+    def _publish_description(self):
+        """Publish the model's URDF (locked joints fixed) on robot_description, latched."""
+        self.description_pub = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+        try:
+            text = self.model.urdf()
+        except ValueError as exc:  # a model built in code without a URDF
+            self.get_logger().warning(f'no robot_description published: {exc}')
+            return
+        self.description_pub.publish(String(data=text))
 
     def _publish_true_state(self):
         true = JointState()

@@ -34,3 +34,8 @@ effort_controller:
     default_value: true
     description: 'publish the node''s ~/energy once per sample'
     read_only: true
+  model.robot_description_topic:
+    type: bool
+    default_value: false
+    description: 'take the model''s URDF from the robot_description topic (std_msgs/String, transient local), as ros2_control controllers do; model.urdf and model.robot_description stay empty; until it arrives nothing is commanded'
+    read_only: true
