@@ -12,6 +12,7 @@ import warnings
 
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
+import pinocchio as pin
 import yaml
 
 from . import scenario
@@ -144,15 +145,42 @@ def load(path: str) -> Run:
         run.problem = (
             run.problem + '; ' if run.problem else ''
         ) + f'{bad} message(s) could not be decoded'
-    for name, data in rec.metadata.items():
-        if name.startswith('parameters/'):
-            run.parameters[name.split('/', 1)[1]] = {k: yaml.safe_load(v) for k, v in data.items()}
-        elif name.startswith('urdf/') and 'text' in data:
-            run.urdf[name.split('/', 1)[1]] = data['text']
-    if not rec.complete:
+    _read_metadata(run, rec)
+    if not rec.complete or not run.complete:
         warnings.warn(
             f'{path}: recording is truncated or corrupt ({run.problem}); using the '
             f'{len(rec.messages) - bad} readable messages',
             TruncatedRecording,
         )
     return run
+
+
+def _read_metadata(run: Run, rec: Recording) -> None:
+    """
+    Read the nodes' parameters and the models' URDF text from the metadata records.
+
+    A value that no longer parses (a damaged file: metadata records carry no CRC of their own) is
+    left out and said in run.problem, never a crash.
+    """
+    bad = []
+    for name, data in rec.metadata.items():
+        if name.startswith('parameters/'):
+            values = {}
+            for k, v in data.items():
+                try:
+                    values[k] = yaml.safe_load(v)
+                except yaml.YAMLError:
+                    bad.append(f'{name}:{k}')
+            run.parameters[name.split('/', 1)[1]] = values
+        elif name.startswith('urdf/') and 'text' in data:
+            try:  # damaged text would fail later, in the analysis: leave it out now
+                pin.buildModelFromXML(data['text'])
+            except (RuntimeError, ValueError):
+                bad.append(name)
+                continue
+            run.urdf[name.split('/', 1)[1]] = data['text']
+    if bad:
+        run.complete = False
+        run.problem = (run.problem + '; ' if run.problem else '') + (
+            f'{len(bad)} metadata value(s) could not be read ({", ".join(bad[:3])})'
+        )

@@ -89,3 +89,22 @@ def test_installed_types_resolve():
     from sensor_msgs.msg import JointState
 
     assert message_class('sensor_msgs/msg/JointState') is JointState
+
+
+def test_damaged_metadata_is_said_not_a_crash(fig6_recording, tmp_path):
+    """
+    A metadata value that no longer parses is left out, with the reason.
+
+    Metadata records carry no CRC of their own: a flipped bit in the recorded analysis section (a
+    YAML list) ended in a yaml ParserError from runs.load (found by the 300-copy test above).
+    """
+    data = fig6_recording[0].read_bytes()
+    text = b'[5.0, 10.0, 18.0, 20.0]'
+    assert data.count(text) == 1
+    path = tmp_path / 'damaged.mcap'
+    path.write_bytes(data.replace(text, text[:-1] + b' '))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', runs.TruncatedRecording)
+        run = runs.load(str(path))
+    assert not run.complete and 'parameters/analysis:spread_windows' in run.problem
+    assert 'spread_windows' not in run.analysis and run.parameters['robot_sim']

@@ -174,7 +174,7 @@ def _record_run_metadata(rec, config, sim_p, ctl_p, controller) -> None:
     file (another machine, a moved package).
     """
     analysis_p = scenario.load(config).get(ANALYSIS, {})
-    values = {k: yaml.safe_dump(v) for k, v in analysis_p.items()}
+    values = {k: yaml.safe_dump(v, default_flow_style=True).strip() for k, v in analysis_p.items()}
     rec.bag.metadata(f'parameters/{ANALYSIS}', values)
     for node, p in (('robot_sim', sim_p), (controller, ctl_p)):
         urdf = p.get('model.urdf', '')
