@@ -112,20 +112,12 @@ def _task_curve(p: dict, own):
     from .task_curve import TaskCurveField
 
     d = parameter_schema.defaults_of('field')
-    c = {k: p.get(k, d[k]) for k in d if k.startswith('curve.')}
-    return TaskCurveField(
-        own,
-        c['curve.shape'],
-        c['curve.center'],
-        c['curve.normal'],
-        radius=c['curve.radius'],
-        axes=c['curve.axes'],
-        major=c['curve.major'],
-        gain=c['curve.gain'],
-        sense=c['curve.sense'],
-        posture_gain=c['curve.posture_gain'],
-        q_rest=c['curve.q_rest'],
-    )
+    return TaskCurveField(own, **_group(dict(d, **p), 'curve.'))
+
+
+def _group(p: dict, prefix: str) -> dict:
+    """Return the parameters named ``prefix``* as keyword arguments (the prefix stripped)."""
+    return {k[len(prefix):]: v for k, v in p.items() if k.startswith(prefix)}
 
 
 def _potential(p: dict, own):
@@ -205,16 +197,7 @@ def sensor(p: dict, n: int):
     from .sensors import Sensor
 
     p = _with_defaults('robot_sim', p)
-    return Sensor(
-        n,
-        p['rate_hz'],
-        encoder_counts=p['sensor.encoder_counts'],
-        position_noise=p['sensor.position_noise'],
-        velocity_noise=p['sensor.velocity_noise'],
-        velocity=p['sensor.velocity'],
-        latency=p['sensor.latency'],
-        seed=p['sensor.seed'],
-    )
+    return Sensor(n, p['rate_hz'], **_group(p, 'sensor.'))
 
 
 def channel(p: dict, n: int):
