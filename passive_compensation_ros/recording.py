@@ -60,6 +60,10 @@ def share_directories():
     return [os.path.join(d, 'share') for d in dirs]
 
 
+#: Definitions of types no PyPI wheel ships, as ROS 2 Jazzy defines them (tf2_msgs TFMessage.msg).
+KNOWN_DEFINITIONS = {'tf2_msgs/TFMessage': 'geometry_msgs/TransformStamped[] transforms\n'}
+
+
 def _msg_text(type_name: str) -> str:
     pkg, _, name = type_name.replace('/msg/', '/').partition('/')
     for share in share_directories():
@@ -67,6 +71,8 @@ def _msg_text(type_name: str) -> str:
         if os.path.isfile(path):
             with open(path, encoding='utf-8') as f:
                 return f.read()
+    if f'{pkg}/{name}' in KNOWN_DEFINITIONS:
+        return KNOWN_DEFINITIONS[f'{pkg}/{name}']
     raise FileNotFoundError(f'no .msg definition for {type_name} under {share_directories()}')
 
 

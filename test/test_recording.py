@@ -25,6 +25,7 @@ from passive_compensation_ros import (
 from passive_compensation_ros.nodes.common import ConfigError, STATE_QOS
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
 from passive_compensation_ros.recording import message_definition, qos_yaml, Recording, SEPARATOR
+import pinocchio as pin
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -351,3 +352,50 @@ def test_an_empty_list_on_the_command_line_empties_an_array_parameter(tmp_path):
         )
         nodes.append(rec)
         assert rec.param_clients == {}
+
+
+def test_every_recording_opens_with_the_robot_moving_in_a_3d_panel(fig6_recording):
+    """
+    /robot_description, /tf (one per state) and /tf_static, decoded by an independent reader.
+
+    rosbags (its own tf2_msgs and std_msgs definitions) decodes them; chaining the /tf transforms
+    base_link -> link1 -> link2 and the static link2 -> tip gives the tip of the recorded q, as the
+    model's forward kinematics does (1e-12 m: rounding of two rotations).
+    """
+    path, _ = fig6_recording
+    Reader = pytest.importorskip('rosbags.rosbag2', reason=ROSBAGS).Reader
+    from rosbags.typesys import get_typestore, Stores
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(path) as rb:
+        conns = {c.topic: c for c in rb.connections}
+        assert conns['/tf'].msgtype == conns['/tf_static'].msgtype == 'tf2_msgs/msg/TFMessage'
+        assert conns['/robot_description'].msgtype == 'std_msgs/msg/String'
+        assert conns['/tf'].msgcount == conns['/joint_states'].msgcount == 501
+        tf = [store.deserialize_cdr(raw, c.msgtype)
+              for c, _, raw in rb.messages(connections=[conns['/tf']])]
+        static, = [store.deserialize_cdr(raw, c.msgtype)
+                   for c, _, raw in rb.messages(connections=[conns['/tf_static']])]
+        urdf, = [store.deserialize_cdr(raw, c.msgtype).data
+                 for c, _, raw in rb.messages(connections=[conns['/robot_description']])]
+    arm = RobotModel.from_urdf_string(urdf)
+    assert arm.joint_names == ['joint1', 'joint2']
+    js = [m.ros_msg for m in read_ros2_messages(str(path), topics=['/joint_states'])]
+
+    def matrix(t):
+        r, p = t.transform.rotation, t.transform.translation
+        T = np.eye(4)
+        T[:3, :3] = pin.Quaternion(r.w, r.x, r.y, r.z).toRotationMatrix()
+        T[:3, 3] = [p.x, p.y, p.z]
+        return T
+
+    (tip,) = static.transforms
+    assert (tip.header.frame_id, tip.child_frame_id) == ('link2', 'tip')
+    for k in (0, 250, 500):
+        a, b = tf[k].transforms
+        assert [(a.header.frame_id, a.child_frame_id), (b.header.frame_id, b.child_frame_id)] == [
+            ('base_link', 'link1'), ('link1', 'link2')]
+        assert (a.header.stamp.sec, a.header.stamp.nanosec) == (
+            js[k].header.stamp.sec, js[k].header.stamp.nanosec)
+        x = (matrix(a) @ matrix(b) @ matrix(tip))[:3, 3]
+        np.testing.assert_allclose(x, arm.tip_position(np.array(js[k].position)), atol=1e-12)

@@ -15,16 +15,29 @@ import importlib
 import os
 import re
 import time
+import xml.etree.ElementTree as ET
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 import yaml
 
 from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
 from ..recording import BagWriter, share_directories
+from ..tf import TF_TYPE, TfFrames
+
+#: The QoS /tf and /tf_static are recorded as offered with (tf2_ros's publishers').
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+TF_STATIC_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: joint_states kept for /tf until robot_description arrives (then written, in order).
+TF_PENDING = 10_000
 
 _MSG_TYPE = re.compile(r'^([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)$')
 
@@ -86,6 +99,11 @@ class McapRecorder(Node):
         }
         self.param_pending = {}
         self.parameters_recorded = set()
+        # /tf from joint_states and robot_description (no tf2_msgs wheel: written, not published)
+        self.record_tf = value(self, 'record_tf')
+        self.tf = None
+        self._tf_channel = None
+        self._tf_pending = []  # joint_states heard before robot_description (bounded)
         self._discover()
         # Discovery runs on the steady clock: on sim time it would wait for the /clock it is to
         # find.
@@ -127,8 +145,13 @@ class McapRecorder(Node):
                 self.subscribed[topic] = None
                 continue
             qos = self._adapted_qos(offered)
+            handler = self._on_message
+            if self.record_tf and topic == self.resolve_topic_name('robot_description'):
+                handler = self._on_description
+            elif self.record_tf and topic == self.resolve_topic_name('joint_states'):
+                handler = self._on_joint_states
             self.subscribed[topic] = self.create_subscription(
-                cls, topic, lambda data, cid=cid: self._on_message(cid, data), qos, raw=True
+                cls, topic, lambda data, cid=cid, h=handler: h(cid, data), qos, raw=True
             )
             self.get_logger().info(f'recording {topic} [{type_name}]')
         self._record_parameters()
@@ -162,6 +185,48 @@ class McapRecorder(Node):
         now = self.get_clock().now().nanoseconds
         try:
             self.bag.write(cid, data, now, now)
+        except OSError as exc:
+            self._write_failed(exc)
+
+    # ------------------------------------------------------------------ /tf
+    def _on_description(self, cid, data):
+        self._on_message(cid, data)
+        if self.tf is not None or self.bag.closed or self.failed:
+            return
+        try:
+            self.tf = TfFrames(deserialize_message(data, String).data)
+        except (ValueError, RuntimeError, ET.ParseError) as exc:
+            self.get_logger().error(f'no /tf recorded: robot_description does not parse ({exc})')
+            return
+        now = self.get_clock().now().nanoseconds
+        try:
+            static = self.bag.channel('/tf_static', TF_TYPE, [TF_STATIC_QOS])
+            self._tf_channel = self.bag.channel('/tf', TF_TYPE, [TF_QOS])
+            self.bag.write(static, self.tf.static_message(now), now, now)
+        except OSError as exc:
+            return self._write_failed(exc)
+        pending, self._tf_pending = self._tf_pending, []
+        for raw, t in pending:
+            self._write_tf(raw, t)
+
+    def _on_joint_states(self, cid, data):
+        self._on_message(cid, data)
+        now = self.get_clock().now().nanoseconds
+        if self._tf_channel is not None:
+            self._write_tf(data, now)
+        elif len(self._tf_pending) < TF_PENDING:
+            self._tf_pending.append((bytes(data), now))
+
+    def _write_tf(self, data, log_time: int):
+        if self.bag.closed or self.failed:
+            return
+        msg = deserialize_message(data, JointState)
+        q = self.tf.q_of(list(msg.name), list(msg.position))
+        if q is None:  # not this robot's state: recorded as it came, without /tf
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        try:
+            self.bag.write(self._tf_channel, self.tf.moving_message(q, stamp), log_time, log_time)
         except OSError as exc:
             self._write_failed(exc)
 

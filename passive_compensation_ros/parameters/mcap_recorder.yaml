@@ -31,3 +31,8 @@ mcap_recorder:
     default_value: ['robot_sim', 'passive_controller']
     description: 'nodes whose parameters are stored as metadata'
     read_only: true
+  record_tf:
+    type: bool
+    default_value: true
+    description: 'write /tf and /tf_static (tf2_msgs/msg/TFMessage) into the recording from joint_states and the robot_description heard: one /tf message per state (no tf2_msgs wheel exists to publish them; a ROS install''s robot_state_publisher publishes them live)'
+    read_only: true
