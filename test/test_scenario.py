@@ -212,3 +212,43 @@ def test_the_two_link_tip_turns_onto_a_circle_drawn_in_task_space(tmp_path):
     assert m['fraction_beta_above_beta0'] == 1.0  # beta = 15 above beta_0 all along
     r = runs.load(str(tmp_path / 'run.mcap'))
     assert r.analysis == {'settle': 10.0}
+
+
+@pytest.mark.ros
+def test_markers_show_the_curve_the_trail_and_j_w(tmp_path):
+    """
+    passive_controller/markers, recorded, decoded by rosbags: 10 per second of sim time.
+
+    id 0 the circle (on it to 1e-12 m), id 1 the tip's trail (its last point the tip of the
+    state), id 2 the arrow from the tip along J w (0.2 s of it): the recorded state gives both.
+    """
+    import os
+
+    import numpy as np
+    from passive_compensation_ros import runs
+
+    Reader = pytest.importorskip('rosbags.rosbag2', reason='rosbags cross-checks').Reader
+    from rosbags.typesys import get_typestore, Stores
+
+    run_scenario.run(str(ROOT / 'config' / 'two_link_circle.yaml'), str(tmp_path), duration=1.0,
+                     domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(tmp_path / 'run.mcap') as rb:
+        conn, = [c for c in rb.connections if c.topic == '/passive_controller/markers']
+        assert conn.msgtype == 'visualization_msgs/msg/MarkerArray'
+        arrays = [store.deserialize_cdr(raw, conn.msgtype) for _, _, raw in rb.messages([conn])]
+    assert len(arrays) == 11  # t = 0, 0.1, ..., 1.0 s
+    r = runs.load(str(tmp_path / 'run.mcap'))
+    t, q, _, _, _ = r.joint_states()
+    model, field = r.plant_model(), r.controller().field
+    curve, trail, arrow = arrays[-1].markers
+    assert curve.header.frame_id == 'base_link' and len(curve.points) == 361
+    for p in curve.points[::40]:
+        assert field.distance([p.x, p.y]) < 1e-12
+    k = int(np.argmin(np.abs(t - (trail.header.stamp.sec + 1e-9 * trail.header.stamp.nanosec))))
+    x, J = model.tip_kinematics(q[k])
+    tip = trail.points[-1]
+    np.testing.assert_allclose([tip.x, tip.y, tip.z], x, atol=1e-12)
+    end = x + 0.2 * J @ field.w(model, q[k])
+    np.testing.assert_allclose([arrow.points[1].x, arrow.points[1].y, arrow.points[1].z], end,
+                               atol=1e-12)

@@ -15,6 +15,7 @@ from array import array
 import math
 
 from rcl_interfaces.msg import SetParametersResult
+from visualization_msgs.msg import MarkerArray
 
 from .common import (
     ConfigError,
@@ -23,6 +24,7 @@ from .common import (
     value,
 )
 from .effort_controller import EffortControllerNode
+from .markers import Markers
 from .. import build, parameter_schema
 from ..control import PassiveController
 from ..sampled import SampledPassiveController
@@ -108,6 +110,8 @@ class PassiveControllerNode(EffortControllerNode):
         self.velocity = self._estimator({})
         self._start_io()
         self.reader.need_velocity = self.velocity.needs_velocity
+        self.markers = Markers(self.model, value(self, 'markers_rate'))
+        self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
         ctrl = self.controller
         self.get_logger().info(
             f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limits '
@@ -196,6 +200,9 @@ class PassiveControllerNode(EffortControllerNode):
         for level, text in out.events:
             self._log_event(level, text)
         self._out = out
+        markers = self.markers.update(stamp_ns, r.q, self.controller.field, out.state.w)
+        if markers is not None:
+            self.markers_pub.publish(markers)
         return out.tau
 
     def _check_beta(self, beta: float, beta0: float) -> None:

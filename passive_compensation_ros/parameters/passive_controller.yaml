@@ -117,3 +117,11 @@ passive_controller:
     validation:
       gt_eq<>: [0.0]
       lt_eq<>: [1000.0]
+  markers_rate:
+    type: double
+    default_value: 10.0
+    description: 'rate of passive_controller/markers (visualization_msgs/MarkerArray: the desired curve or target, the tip trail, J w at the tip) [Hz of the states'' stamps]; 0 = none'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [10000.0]
