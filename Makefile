@@ -61,7 +61,7 @@ test-fast: setup
 LINT_STAMP := $(VENV)/.lint-$(shell cksum < requirements-lint.txt | cut -d' ' -f1)
 # ament_pep257's selection: every pydocstyle check but these; properties are checked like methods.
 PEP257_IGNORE := D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404
-LINTED := passive_compensation_ros test setup.py
+LINTED := passive_compensation_ros test launch setup.py
 
 $(LINT_STAMP): $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements-lint.txt
