@@ -148,6 +148,10 @@ def series(run: Run) -> dict:
         'potential': np.array([x.potential for x in e]),
         'total': np.array([x.total for x in e]),
         'angle': angle,
+        'field': own.field,  # the controller's field, as it ran
+        # the tip's distance to the curve of a TaskCurveField (else None), once per series
+        'curve_distance': (curve_distances(own.field, tip3)
+                           if isinstance(own.field, TaskCurveField) else None),
         'energy_topic': run.energy(),
     }
 
@@ -172,12 +176,12 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     out['max_increase_p_energy'] = float(dk[ok].max()) if ok.any() else float('nan')
     out['final_angle_deg'] = float(np.degrees(s['angle'][-1]))
     out['final_angle_towards'] = '0' if s['angle'][-1] < math.pi / 2 else 'pi'
-    field = run.controller().field
+    field = s['field']
     if isinstance(field, ConstantField):  # straight tip lines through the origin (Fig. 6)
         flat = run.analysis.get('spread_windows', [5.0, 10.0, 18.0, 20.0])  # [a1, b1, a2, b2, ...]
         out.update(tip_direction_spreads(t, s['tip'], list(zip(flat[::2], flat[1::2]))))
     if isinstance(field, TaskCurveField):
-        out.update(curve_tracking(t, curve_distances(field, s['tip3']), run.analysis))
+        out.update(curve_tracking(t, s['curve_distance'], run.analysis))
     out['max_abs_torque'] = float(np.abs(s['effort']).max()) if s['effort'].size else 0.0
     et = s['energy_topic']
     if et and 'augmented' in et:  # pvfc_controller
@@ -225,11 +229,10 @@ def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
     _draw_energies(ax2, run, s)
     p2 = _finish(fig2, ax2, 't [s]', 'energy [J]', f'{title} — energies (true arm model)',
                  os.path.join(out_dir, 'energies.png'))
-    field = run.controller().field
-    if not isinstance(field, TaskCurveField):
+    if s['curve_distance'] is None:
         return [p1, p2], (fig1, fig2)
     fig3, (ax3, ax4) = plt.subplots(2, 1, figsize=(8.0, 5.6), sharex=True)
-    ax3.semilogy(t, np.maximum(curve_distances(field, s['tip3']), 1e-12), color='tab:blue')
+    ax3.semilogy(t, np.maximum(s['curve_distance'], 1e-12), color='tab:blue')
     ax3.set_ylabel('tip to curve [m]')
     ax3.grid(True, which='both', alpha=0.3)
     for i, name in enumerate(s['names']):
@@ -244,9 +247,8 @@ def _draw_tip_path(ax, run: Run, s: dict) -> None:
     plant = run.plant_model()
     t, tip = s['t'], s['tip']
     push = _push_mask(t, run.pulses())
-    field = run.controller().field
-    if isinstance(field, TaskCurveField):  # the desired curve, in the same x-y projection
-        curve = field.points()
+    if isinstance(s['field'], TaskCurveField):  # the desired curve, in the same x-y projection
+        curve = s['field'].points()
         ax.plot(curve[:, 0], curve[:, 1], '--', lw=1.2, color='tab:green', label='desired curve')
     ax.plot(tip[:, 0], tip[:, 1], '-', lw=0.8, color='tab:blue', label='tip path')
     if push.any():

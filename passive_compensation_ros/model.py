@@ -224,15 +224,10 @@ class RobotModel:
         the remaining joints only, and so do its joint_states.
         """
         path = resolve_urdf(os.fspath(path))
-        try:
-            model = pin.buildModelFromUrdf(path)
-        except (RuntimeError, ValueError) as exc:
-            raise ValueError(f'cannot parse URDF {path}: {exc}') from None
-        out = cls(_lock(model, locked_joints, locked_positions), tip_frame, gravity=gravity,
-                  source=path)
         with open(path) as f:
-            out._set_urdf(f.read(), locked_joints, locked_positions)
-        return out
+            xml = f.read()
+        return cls._from_xml(xml, path, f'URDF {path}', tip_frame, gravity, locked_joints,
+                             locked_positions)
 
     @classmethod
     def from_urdf_string(
@@ -240,12 +235,17 @@ class RobotModel:
         locked_joints=(), locked_positions=None,
     ) -> 'RobotModel':
         """Build from URDF text (ROS's robot_description), as from_urdf."""
+        return cls._from_xml(xml, 'robot_description', 'the URDF text (robot_description)',
+                             tip_frame, gravity, locked_joints, locked_positions)
+
+    @classmethod
+    def _from_xml(cls, xml, source, what, tip_frame, gravity, locked_joints, locked_positions):
         try:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
-            raise ValueError(f'cannot parse the URDF text (robot_description): {exc}') from None
+            raise ValueError(f'cannot parse {what}: {exc}') from None
         out = cls(_lock(model, locked_joints, locked_positions), tip_frame, gravity=gravity,
-                  source='robot_description')
+                  source=source)
         out._set_urdf(xml, locked_joints, locked_positions)
         return out
 

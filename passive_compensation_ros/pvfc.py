@@ -120,12 +120,6 @@ class PVFController:
                     'the configurations the arm can take (else V_r is undefined there)'
                 )
 
-    def flywheel_part(self, q, M=None) -> tuple[np.ndarray, float, bool]:
-        """Return (V, V_r, saturated) at q."""
-        M = self.model.mass_matrix(q) if M is None else M
-        V = self.sign * self.field.w(self.model, q)
-        return (V, *self._V_r(V, M.dot(V)))
-
     def _V_r(self, V, MV) -> tuple[float, bool]:
         rest = self.E_bar - 0.5 * float(V.dot(MV))
         return (math.sqrt(2.0 * rest / self.m_r) if rest > 0.0 else 0.0), not rest > 0.0

@@ -4,7 +4,7 @@ passive_controller/markers: what RViz and Foxglove draw beside the robot (visual
 A MarkerArray in the model's base frame, at ``markers_rate`` [Hz of the states' stamps]:
 
   id 0  the desired curve (a line strip; TaskCurveField) or the potential's target (a sphere)
-  id 1  the tip's trail (a line strip of its last TRAIL positions, one per state)
+  id 1  the tip's trail (a line strip of its last TRAIL positions, TRAIL_RATE per second)
   id 2  w's image at the tip, J w (an arrow from the tip, ARROW_SCALE s long)
 """
 
@@ -20,8 +20,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..task_curve import TaskCurveField
 
-#: Tip positions kept for the trail (one per state).
-TRAIL = 2000
+#: Tip positions kept for the trail, and how many per second of the stamps (not one per state:
+#: the forward kinematics would run on the control path at every sample).
+TRAIL = 1000
+TRAIL_RATE = 100.0
 #: The arrow shows where the tip would be after this long at J w [s].
 ARROW_SCALE = 0.2
 
@@ -40,8 +42,8 @@ class Markers:
     def __init__(self, model, rate_hz: float):
         self.model, self.frame = model, base_frame(model)
         self.period_ns = int(1e9 / rate_hz) if rate_hz > 0 else 0
-        self.trail = deque(maxlen=TRAIL)
-        self.next_ns = None
+        self.trail = deque(maxlen=TRAIL)  # (x, y, z)
+        self.next_ns = self.next_trail_ns = None
         self._field = None
         self.msg = MarkerArray()
         self.msg.markers = [self._marker(i) for i in range(3)]
@@ -79,18 +81,25 @@ class Markers:
             m.action = Marker.DELETE
 
     def update(self, stamp_ns: int, q, field, w) -> MarkerArray | None:
-        """Add the state to the trail; return the message when one is due (else None)."""
-        x, J = self.model.tip_kinematics(q)
-        self.trail.append(Point(x=float(x[0]), y=float(x[1]), z=float(x[2])))
-        if not self.period_ns or (self.next_ns is not None and stamp_ns < self.next_ns):
+        """Add the state to the trail when one is due; return the message when due (else None)."""
+        if not self.period_ns:
             return None
+        due = self.next_ns is None or stamp_ns >= self.next_ns
+        if self.next_trail_ns is not None and stamp_ns < self.next_trail_ns and not due:
+            return None
+        self.next_trail_ns = stamp_ns + int(1e9 / TRAIL_RATE)
+        if not due:
+            self.trail.append(tuple(self.model.tip_position(q).tolist()))
+            return None
+        x, J = self.model.tip_kinematics(q)
+        self.trail.append(tuple(x.tolist()))
         self.next_ns = stamp_ns + self.period_ns
         if field is not self._field:
             self._set_field(field)
         trail, arrow = self.msg.markers[1], self.msg.markers[2]
-        trail.points = list(self.trail)
+        trail.points = [Point(x=a, y=b, z=c) for a, b, c in self.trail]
         end = x + ARROW_SCALE * (J @ w)
-        arrow.points = [self.trail[-1], Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))]
+        arrow.points = [trail.points[-1], Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))]
         for m in self.msg.markers:
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         return self.msg
