@@ -38,6 +38,7 @@ setup(
             'mcap_replay = passive_compensation_ros.nodes.mcap_replay:main',
             'run_scenario = passive_compensation_ros.nodes.run_scenario:main',
             'plot_run = passive_compensation_ros.plot_run:main',
+            'viewer = passive_compensation_ros.nodes.viewer:main',
         ],
     },
 )

@@ -33,6 +33,7 @@ NODE_FILES = {
     'pvfc_controller': ('model', 'field', 'pvfc_controller', 'effort_controller'),
     'mcap_recorder': ('mcap_recorder',),
     'mcap_replay': ('mcap_replay',),
+    'viewer': ('viewer',),
 }
 TYPES = {
     'bool': bool,
@@ -232,6 +233,7 @@ NODE_SUMMARIES = {
     'pvfc_controller': 'Li-Horowitz passive velocity field control, the baseline (same topics)',
     'mcap_recorder': 'Records topics to a rosbag2-compatible MCAP file',
     'mcap_replay': 'Publishes a recording back on its topics',
+    'viewer': 'The robot live in a browser (MeshCat), from robot_description and joint_states',
 }
 
 

@@ -105,6 +105,24 @@ class Run:
             p = {k: v for k, v in p.items() if k in ours}
         return scenario.controller_from_params(p, model)
 
+    def configuration(self) -> str:
+        """One line for titles: the controller, its loop, the model (as recorded)."""
+        sim, node = self.parameters.get('robot_sim', {}), self.controller_node
+        ctrl = self.parameters.get(node, {})
+        if node == 'pvfc_controller':
+            law = f'PVFC, {ctrl.get("flywheel_update", "?")} update'
+        else:
+            mode = 'energy mode' if ctrl.get('energy_correction.enabled') else 'plain hold'
+            law = f'ours, β = {ctrl.get("beta", "?"):g}, {mode}'
+        try:
+            m = self.plant_model()
+            robot = f'{m.model.name}, {m.n} joints' + (', gravity' if m.gravity_enabled else '')
+        except (ValueError, FileNotFoundError, KeyError):  # no robot_sim parameters recorded
+            robot = 'model not recorded'
+        rate = sim.get('rate_hz')
+        loop = f'{rate:g} Hz {sim.get("mode", "")}'.strip() if rate else 'rate not recorded'
+        return f'{law} · {loop} · {robot}'
+
     def pulses(self):
         """(start, duration) of each scripted disturbance pulse."""
         sim = self.parameters.get('robot_sim', {})

@@ -285,3 +285,21 @@ class TaskCurveField(CurveField):
         return (f'TaskCurveField.{self.shape}(center={self.center[: self.m].tolist()}, {what}, '
                 f'normal={self.normal.tolist()}, gain={self.gain}, sense={int(self.sense)}'
                 + (f', posture_gain={self.posture_gain}' if self.posture_gain else '') + ')')
+
+
+def desired_geometry(field, model: RobotModel, count: int = 361):
+    """
+    Return what a view draws for a field, in the base frame.
+
+    ('curve', points count x 3) for a TaskCurveField, ('target', [x(q*)]) for a potential (the tip
+    at the minimum q*, whether the potential is in task or joint space), else ('none', empty).
+    """
+    if isinstance(field, TaskCurveField):
+        return 'curve', field.points(count)
+    q_star = getattr(field, 'q_star', None) if getattr(field, 'has_potential', False) else None
+    if q_star is not None and len(q_star) == model.n:
+        x = np.zeros(3)
+        p = model.tip_position(q_star)
+        x[: p.size] = p
+        return 'target', x[None, :]
+    return 'none', np.zeros((0, 3))

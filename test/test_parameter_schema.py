@@ -1,5 +1,7 @@
 """The nodes' parameter schemas (parameter_schema): read, enforced, and the docs made from them."""
 
+import importlib.util
+
 from conftest import ROOT
 from passive_compensation_ros import control, parameter_schema, sampled
 from passive_compensation_ros.parameter_schema import node_schema, ParameterSpec
@@ -90,6 +92,11 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
             context=ctx, parameter_overrides=[Parameter('path', value=str(recording))]
         ),
     }
+    if importlib.util.find_spec('meshcat') is not None:  # a ROS install may lack MeshCat
+        from passive_compensation_ros.nodes.viewer import Viewer
+
+        makers['viewer'] = lambda ctx: Viewer(context=ctx)  # no window until a URDF arrives
+    assert set(makers) >= set(parameter_schema.NODE_FILES) - {'viewer'}
     types = {'bool': 1, 'int': 2, 'double': 3, 'string': 4, 'double_array': 8,
              'string_array': 9}  # rcl_interfaces/ParameterType
     with ros_context() as (ctx, ex, nodes):

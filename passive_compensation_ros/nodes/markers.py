@@ -3,7 +3,8 @@ passive_controller/markers: what RViz and Foxglove draw beside the robot (visual
 
 A MarkerArray in the model's base frame, at ``markers_rate`` [Hz of the states' stamps]:
 
-  id 0  the desired curve (a line strip; TaskCurveField) or the potential's target (a sphere)
+  id 0  the desired curve (a line strip; TaskCurveField) or, for a potential, the tip at its
+        minimum q* (a sphere)
   id 1  the tip's trail (a line strip of its last TRAIL positions, TRAIL_RATE per second)
   id 2  w's image at the tip, J w (an arrow from the tip, ARROW_SCALE s long)
 """
@@ -14,11 +15,10 @@ from collections import deque
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
-import numpy as np
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..task_curve import TaskCurveField
+from ..task_curve import desired_geometry
 
 #: Tip positions kept for the trail, and how many per second of the stamps (not one per state:
 #: the forward kinematics would run on the control path at every sample).
@@ -68,14 +68,15 @@ class Markers:
         self._field = field
         m = self.msg.markers[0]
         m.color = ColorRGBA(r=0.17, g=0.63, b=0.17, a=1.0)
-        if isinstance(field, TaskCurveField):
+        kind, points = desired_geometry(field, self.model)
+        m.action = Marker.ADD
+        if kind == 'curve':
             m.type, m.scale.x = Marker.LINE_STRIP, 0.005
-            m.points = [Point(x=x, y=y, z=z) for x, y, z in field.points().tolist()]
-        elif getattr(field, 'has_potential', False) and hasattr(field.potential, 'target'):
-            t = np.zeros(3)
-            t[: field.potential.m] = field.potential.target
+            m.points = [Point(x=x, y=y, z=z) for x, y, z in points.tolist()]
+        elif kind == 'target':
+            x, y, z = points[0].tolist()
             m.type, m.points = Marker.SPHERE, []
-            m.pose.position = Point(x=float(t[0]), y=float(t[1]), z=float(t[2]))
+            m.pose.position = Point(x=x, y=y, z=z)
             m.scale.x = m.scale.y = m.scale.z = 0.03
         else:  # a constant field draws no curve of its own
             m.action = Marker.DELETE
