@@ -51,7 +51,12 @@ sensors: setup
 bench: setup
 	$(PY) -m passive_compensation_ros.bench
 
-test: setup
+# The TypeScript MCAP reader the recordings are cross-checked with (its test skips without it).
+JS_READER := test/js/node_modules/.package-lock.json
+$(JS_READER): test/js/package-lock.json
+	-command -v npm >/dev/null && npm ci --prefix test/js --no-audit --no-fund --loglevel=error
+
+test: setup $(JS_READER)
 	$(PY) -m pytest -q test
 
 # The ROS-free core: no DDS, no wall clock, nothing slow.

@@ -303,3 +303,25 @@ def desired_geometry(field, model: RobotModel, count: int = 361):
         x[: p.size] = p
         return 'target', x[None, :]
     return 'none', np.zeros((0, 3))
+
+
+class DesiredDistance:
+    """
+    The tip's distance to what the field draws [m].
+
+    To the curve (TaskCurveField), to the tip at the potential's minimum q* (a PotentialField),
+    else NaN (a constant field has no place to be).
+    """
+
+    def __init__(self, field, model: RobotModel):
+        self.field, self.model = field, model
+        kind, points = desired_geometry(field, model, count=2)
+        self.kind, self.target = kind, (points[0] if kind == 'target' else None)
+
+    def __call__(self, q) -> float:
+        if self.kind == 'none':
+            return math.nan
+        x = self.model.tip_position(q)
+        if self.kind == 'curve':
+            return self.field.distance(x)
+        return float(np.linalg.norm(x - self.target))

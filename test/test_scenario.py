@@ -252,3 +252,8 @@ def test_markers_show_the_curve_the_trail_and_j_w(tmp_path):
     end = x + 0.2 * J @ field.w(model, q[k])
     np.testing.assert_allclose([arrow.points[1].x, arrow.points[1].y, arrow.points[1].z], end,
                                atol=1e-12)
+    # The energy message's distance: the same state's tip to the circle (1e-12 m, one formula).
+    e = r.energy()
+    k = int(np.argmin(np.abs(t - e['t'][-1])))
+    assert e['distance'][-1] == pytest.approx(field.distance(model.tip_position(q[k])), abs=1e-12)
+    assert np.all(np.isfinite(e['distance']))

@@ -29,6 +29,7 @@ from .. import build, parameter_schema
 from ..control import PassiveController
 from ..sampled import SampledPassiveController
 from ..sensors import VelocityEstimator
+from ..task_curve import DesiredDistance
 
 #: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
 ENERGY_FIELDS = (
@@ -61,6 +62,7 @@ ENERGY_FIELDS = (
     'hold',  # H: the most intervals a command was held after its first [samples]
     'skipped',  # 1 if the interval that ended at this sample was left out of e as implausible
     'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
+    'distance',  # the tip to the desired curve or the potential's target [m] (NaN: neither)
 )
 
 
@@ -111,6 +113,7 @@ class PassiveControllerNode(EffortControllerNode):
         self._start_io()
         self.reader.need_velocity = self.velocity.needs_velocity
         self.markers = Markers(self.model, value(self, 'markers_rate'))
+        self._desired = None  # the tip's distance to the field's curve or target (energy message)
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
         ctrl = self.controller
         self.get_logger().info(
@@ -221,6 +224,11 @@ class PassiveControllerNode(EffortControllerNode):
                 "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed"
             )
 
+    def _distance(self, ctrl, q) -> float:
+        if self._desired is None or self._desired.field is not ctrl.field:  # new field or model
+            self._desired = DesiredDistance(ctrl.field, ctrl.model)
+        return self._desired(q)
+
     def _publish_energy(self, stamp_ns, r):
         s, out, q, qdot = self.sampled, self._out, r.q, self._qdot
         ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
@@ -255,6 +263,7 @@ class PassiveControllerNode(EffortControllerNode):
                 float(out.hold),
                 float(out.skipped is not None),
                 s.uncertainty,
+                self._distance(ctrl, q),
             ],
         )
         self.energy_pub.publish(self.energy)
