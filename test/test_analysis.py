@@ -8,7 +8,8 @@ from passive_compensation_ros.plot_run import main as plot_run_main
 def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
     path, _ = fig6_recording
     run = runs.load(str(path))
-    paths, (fig1, fig2) = analysis.plot(run, str(tmp_path), 'fig6')
+    paths, (fig1, fig2, fig3) = analysis.plot(run, str(tmp_path), 'fig6')
+    assert [p.rsplit('/', 1)[1] for p in paths] == ['tip_path.png', 'energies.png', 'control.png']
     for p in paths:
         assert p.endswith('.png')
         with open(p, 'rb') as f:
@@ -36,6 +37,19 @@ def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
         kin[:, 1],
         rtol=1e-10,
     )
+    # Every title says how the run was made: beta, the mode, the loop, the model.
+    for fig in (fig1, fig2, fig3):
+        assert fig.axes[0].get_title().split('\n')[1] == run.configuration()
+    assert run.configuration() == (
+        'ours, β = 1.5, energy mode · 1000 Hz lockstep · planar_2link, 2 joints')
+    # control.png: beta and beta_0 as recorded, and the torques robot_sim applied.
+    e = run.energy()
+    beta, beta0 = fig3.axes[0].lines[:2]
+    np.testing.assert_array_equal(beta.get_ydata(), e['beta'])
+    np.testing.assert_array_equal(beta0.get_ydata(), e['beta0'])
+    _, _, _, effort, _ = run.joint_states()
+    for i, line in enumerate(fig3.axes[1].lines):
+        np.testing.assert_array_equal(line.get_ydata(), effort[:, i])
 
 
 def test_metrics_of_a_short_fig6_run(fig6_recording):
