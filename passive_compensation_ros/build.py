@@ -189,7 +189,31 @@ def simulated_robot(p: dict, arm=None):
         max_disturbance=p['max_disturbance'],
         pulses=pulses,
         sensor=sensor(p, n),
+        integrator=plant(p, arm),
     )
+
+
+def plant(p: dict, arm):
+    """Return the integrator of robot_sim's ``plant.*`` parameters: ours (RK4) or MuJoCo's."""
+    from .integration import RK4Integrator
+    from .plants import JointFriction, MujocoIntegrator
+
+    p = _with_defaults('robot_sim', p)
+    friction = JointFriction(arm.n, p['plant.joint_damping'], p['plant.joint_friction'],
+                             p['plant.friction_velocity'])
+    dt = 1.0 / p['rate_hz']
+    if p['plant.type'] == 'rk4':
+        if p['plant.urdf_dynamics'] or p['plant.mjcf']:
+            raise ValueError('plant.urdf_dynamics and plant.mjcf need plant.type: mujoco')
+        return RK4Integrator(arm, dt, p['substeps'], friction)
+    if p['plant.type'] != 'mujoco':
+        raise ValueError(f"plant.type must be 'rk4' or 'mujoco', not {p['plant.type']!r}")
+    try:
+        import mujoco  # noqa: F401 - only to say how to get it
+    except ImportError:
+        raise ValueError('plant.type: mujoco needs MuJoCo: pip install mujoco') from None
+    return MujocoIntegrator(arm, dt, p['substeps'], friction=friction,
+                            urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'])
 
 
 def sensor(p: dict, n: int):

@@ -19,9 +19,14 @@ from .model import RobotModel
 
 
 class RK4Integrator:
-    """Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per step()."""
+    """
+    Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per step().
 
-    def __init__(self, model: RobotModel, dt: float, substeps: int = 1):
+    ``friction``: a plants.JointFriction, its torque tau_f(qdot) added at every stage (None or
+    off: the frictionless arm of eqs. 8-9).
+    """
+
+    def __init__(self, model: RobotModel, dt: float, substeps: int = 1, friction=None):
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f'integration step must be a finite number > 0, got {dt!r}')
         if int(substeps) < 1:
@@ -29,10 +34,16 @@ class RK4Integrator:
         self.model = model
         self.dt = float(dt)
         self.substeps = int(substeps)
+        self.friction = friction if friction is not None and friction.on else None
 
     def step(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
         """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
         fd = self.model.forward_dynamics
+        if self.friction is not None:
+            f, forward = self.friction.torque, fd
+
+            def fd(q, v, tau):  # noqa: F811 - the same signature, friction added
+                return forward(q, v, tau + f(v))
         h = self.dt / self.substeps
         hh, h6 = 0.5 * h, h / 6.0
         tau = np.asarray(tau, dtype=float)
@@ -66,7 +77,7 @@ class SimulatedRobot:
     ``disturbance``: tau_e(t) as a function of the step's start time, added to the pulses.
     ``sensor``: a sensors.Sensor for what ``reported()`` gives (None: the true state).
     ``max_command`` / ``max_disturbance``: larger torques are refused (max_disturbance None: as
-    max_command).
+    max_command). ``integrator``: the plant that steps (q, qdot) (default: RK4Integrator).
     """
 
     def __init__(
@@ -82,12 +93,14 @@ class SimulatedRobot:
         pulses=(),
         disturbance=None,
         sensor=None,
+        integrator=None,
     ):
         n = self.n = model.n
         self.model = model
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.integrator = RK4Integrator(model, self.dt, substeps)
+        # the plant: our RK4 (the reference) unless given (plants.MujocoIntegrator, friction)
+        self.integrator = integrator or RK4Integrator(model, self.dt, substeps)
         self.q = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
         self.qdot = np.zeros(n) if qdot0 is None else np.array(qdot0, dtype=float)
         self.max_command = max_command
@@ -192,6 +205,7 @@ def simulate(
     substeps: int = 1,
     channel=None,
     pulses=(),
+    integrator=None,
 ):
     """
     Run the ROS-free sampled closed loop.
@@ -201,21 +215,19 @@ def simulate(
 
     ``controller``: a PassiveController (``torque(q, qdot)``), a SampledPassiveController
     (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None
-    (free motion).
-
-    ``pulses``: [(k0, k1, torque)] of scenario.pulse_steps, tau_e on the steps k0 <= k < k1 (as
-    robot_sim applies a scenario's pulses).
-
-    ``channel``: a channel.CommandChannel between the controller and the plant (delays, late and
-    held commands), as robot_sim's lockstep applies it; None = each command applied over its own
-    interval.
+    (free motion). ``pulses``: [(k0, k1, torque)] of scenario.pulse_steps, tau_e on the steps
+    k0 <= k < k1 (as robot_sim applies a scenario's pulses). ``channel``: a
+    channel.CommandChannel between the controller and the plant (delays, late and held
+    commands), as robot_sim's lockstep applies it; None = each command applied over its own
+    interval. ``integrator``: the plant (default RK4Integrator; plants.MujocoIntegrator).
 
     Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] the actuator torque applied
     over [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
     """
     steps = int(round(duration * rate_hz))
     robot = SimulatedRobot(
-        model, rate_hz, q0, qdot0, substeps=substeps, pulses=pulses, disturbance=disturbance
+        model, rate_hz, q0, qdot0, substeps=substeps, pulses=pulses, disturbance=disturbance,
+        integrator=integrator,
     )
     n = model.n
     t = np.arange(steps + 1) * robot.dt

@@ -194,6 +194,7 @@ def scenario_sampled(
     duration: float | None = None,
     channel: dict | None = None,
     push_at: float | None = None,
+    plant: dict | None = None,
 ):
     """
     Run the sampled (zero-order-hold) loop of a scenario YAML offline.
@@ -203,30 +204,34 @@ def scenario_sampled(
     controller). ``correction``: the discrete-time power-continuous mode
     (passive_compensation_ros.sampled) or plain hold. ``channel``: robot_sim's lockstep timing
     parameters ({'command_delay': 1, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 0});
-    ``push_at``: move the scenario's pushes to start there. Energies are the true arm's, as in the
-    recordings' metrics.
+    ``push_at``: move the scenario's pushes to start there. ``plant``: robot_sim ``plant.*``
+    parameters over the scenario's ({'plant.type': 'mujoco'}). Energies are the true arm's, as in
+    the recordings' metrics.
     """
-    from . import scenario
+    from . import build, scenario
     from .integration import simulate
     from .sampled import SampledPassiveController
 
-    sim, ctl_p, plant, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
+    sim, ctl_p, arm, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
+    sim = dict(sim, **(plant or {}))
     if push_at is not None and pulses:
         shift = push_at - min(p.start for p in pulses)
         pulses = [Pulse(p.start + shift, p.duration, p.torque) for p in pulses]
-    n = plant.n
+    n = arm.n
     rate = float(rate_hz or sim.get('rate_hz', 1000.0))
+    integrator = build.plant(dict(sim, rate_hz=rate), arm)
     # robot_sim's one rule for which steps a pulse acts on
     steps = scenario.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
-    t, Q, V, tau = simulate(plant, law, q0, qdot0, T, rate, pulses=steps, channel=ch)
-    m = _sampled_metrics(scenario.controller_from_params(ctl_p, plant), ctrl, plant, pulses,
+    t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
+                            integrator=integrator)
+    m = _sampled_metrics(scenario.controller_from_params(ctl_p, arm), ctrl, arm, pulses,
                          steps, (t, Q, V, tau))
     if ch is not None:
         m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
     m['max_energy_error'] = law.max_energy_error if correction else 0.0
-    return m, (t, Q, V, tau), plant, law
+    return m, (t, Q, V, tau), arm, law
 
 
 def _sampled_metrics(true, ctrl, plant, pulses, steps, run) -> dict:

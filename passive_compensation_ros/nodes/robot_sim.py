@@ -104,6 +104,7 @@ class RobotSim(Node):
         return (
             f'{self.model.describe()}; {self.mode} at {self.rate_hz:g} Hz'
             + (f' for {self.duration:g} s' if self.steps_total else '')
+            + f'; plant {_plant_name(self.robot.integrator)}'
             + f'; {len(self.robot.pulses)} scripted pulse(s)'
             + (
                 f'; commands {ch.delay} sample(s) late, held with probability '
@@ -513,6 +514,13 @@ class LatencyStats:
                 latency_ms_max=float(lat.max()),
             )
         return out
+
+
+def _plant_name(integrator) -> str:
+    friction = getattr(integrator, 'friction', None)
+    err = getattr(integrator, 'mass_matrix_error', None)
+    name = 'RK4' if err is None else f'MuJoCo (its M(q) off the model by {err:.1e}, relative)'
+    return name + (' with joint friction' if friction is not None else '')
 
 
 def main(args=None):

@@ -28,6 +28,44 @@ robot_sim:
     read_only: true
     validation:
       gt_eq<>: [1]
+  plant.type:
+    type: string
+    default_value: 'rk4'
+    description: 'what integrates the arm: ''rk4'' (ours, on Pinocchio: the reference) or ''mujoco'' (the MuJoCo physics engine, RK4, from the model''s URDF or plant.mjcf)'
+    read_only: true
+    validation:
+      one_of<>: [['rk4', 'mujoco']]
+  plant.urdf_dynamics:
+    type: bool
+    default_value: false
+    description: 'mujoco: keep the URDF''s <dynamics> damping and friction, armature and joint limits as MuJoCo reads them (false: the arm of eqs. 8-9, plus plant.joint_*)'
+    read_only: true
+  plant.mjcf:
+    type: string
+    default_value: ''
+    description: 'mujoco: a MuJoCo model file to use instead of the URDF (joints matched by name; its friction, limits and contacts as written)'
+    read_only: true
+  plant.joint_damping:
+    type: double_array
+    default_value: []
+    description: 'viscous friction d of each joint [N m s/rad]: tau_f = -d qdot; [] = none, one value = every joint'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  plant.joint_friction:
+    type: double_array
+    default_value: []
+    description: 'Coulomb friction f of each joint [N m] (rk4: -f tanh(qdot / plant.friction_velocity); mujoco: its frictionloss); [] = none, one value = every joint'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  plant.friction_velocity:
+    type: double
+    default_value: 0.01
+    description: 'rk4: the velocity over which the Coulomb friction''s sign is smoothed [rad/s]'
+    read_only: true
+    validation:
+      gt<>: [0.0]
   mode:
     type: string
     default_value: 'lockstep'

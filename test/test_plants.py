@@ -1,0 +1,140 @@
+"""The plants: our RK4 and MuJoCo give the same arm; friction takes energy, never gives it."""
+
+from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
+import numpy as np
+from passive_compensation_ros import reference, RobotModel
+from passive_compensation_ros.integration import RK4Integrator, simulate
+from passive_compensation_ros.plants import JointFriction, mujoco_urdf, MujocoIntegrator
+import pytest
+
+mujoco = pytest.importorskip('mujoco', reason='the MuJoCo plant needs mujoco (requirements.txt)')
+
+PANDA = 'package://example-robot-data/robots/panda_description/urdf/panda.urdf'
+FINGERS = ['panda_finger_joint1', 'panda_finger_joint2']
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('scenario', ['fig6_lines', 'fig7_potential'])
+def test_both_plants_run_the_paper_scenarios_alike(scenario):
+    """
+    20 s at 1 kHz with the energy mode, the closed loop on each plant: the same trajectory.
+
+    1e-9 rad: MuJoCo's RK4 and ours take the same stages on the same M(q) and bias forces; they
+    differ by rounding (measured 1e-13-1e-10 rad), which the law's feedback does not amplify
+    over 20 s.
+    """
+    config = str(ROOT / 'config' / f'{scenario}.yaml')
+    m_rk4, (t, q_rk4, v_rk4, _), _, _ = reference.scenario_sampled(config)
+    m_mj, (_, q_mj, v_mj, _), _, _ = reference.scenario_sampled(
+        config, plant={'plant.type': 'mujoco'})
+    assert len(t) == 20001
+    assert np.abs(q_mj - q_rk4).max() < 1e-9
+    assert np.abs(v_mj - v_rk4).max() < 1e-8
+    for key in ('kinetic_drift_before_push', 'total_drift', 'kinetic_drift'):
+        if key in m_rk4:
+            assert m_mj[key] == pytest.approx(m_rk4[key], rel=1e-3, abs=1e-12), key
+
+
+def test_mujoco_steps_as_rk4_on_a_panda_with_gravity(rng):
+    """One step from random states: MuJoCo's RK4 and ours to 1e-12 (rounding of two codes)."""
+    arm = RobotModel.from_urdf(PANDA, 'panda_hand_tcp', locked_joints=FINGERS, gravity=True)
+    mj, rk = MujocoIntegrator(arm, 1e-3), RK4Integrator(arm, 1e-3)
+    assert mj.mass_matrix_error < 1e-13
+    for _ in range(5):
+        q, v, tau = (rng.uniform(-1.0, 1.0, arm.n) for _ in range(3))
+        (qa, va), (qb, vb) = rk.step(q, v, tau), mj.step(q, v, tau)
+        np.testing.assert_allclose(qb, qa, atol=1e-12)
+        np.testing.assert_allclose(vb, va, atol=1e-12)
+
+
+def test_mujoco_pitfalls_are_handled_not_inherited(tmp_path):
+    """URDF damping, joint limits and effort limits act in MuJoCo only: off unless asked."""
+    arm = RobotModel.two_link()
+    text = arm.urdf().replace('<axis xyz="0 0 1"/>',
+                              '<axis xyz="0 0 1"/><dynamics damping="3.0" friction="1.0"/>')
+    text = text.replace('lower="-10000" upper="10000" effort="50"',
+                        'lower="-0.1" upper="0.1" effort="0.01"')
+    arm = RobotModel.from_urdf_string(text)
+    plain, rk = MujocoIntegrator(arm, 1e-3), RK4Integrator(arm, 1e-3)
+    q, v, tau = np.array([0.5, 0.5]), np.array([1.0, -1.0]), np.array([5.0, 5.0])
+    np.testing.assert_allclose(plain.step(q, v, tau)[1], rk.step(q, v, tau)[1], atol=1e-12)
+    # asked for: MuJoCo's reading of the URDF's damping, friction and limits acts
+    urdf = MujocoIntegrator(arm, 1e-3, urdf_dynamics=True)
+    assert urdf.m.dof_damping.tolist() == [3.0, 3.0]
+    assert urdf.m.dof_frictionloss.tolist() == [1.0, 1.0] and urdf.m.jnt_limited.all()
+    assert np.abs(urdf.step(q, v, tau)[1] - rk.step(q, v, tau)[1]).max() > 1e-3
+    # a mimic joint is an equality constraint our model does not have
+    mimic = text.replace('<axis xyz="0 0 1"/><dynamics damping="3.0" friction="1.0"/>\n'
+                         '    <limit lower="-0.1" upper="0.1" effort="0.01" velocity="1000"/>\n'
+                         '  </joint>\n  <link name="link2">',
+                         '<axis xyz="0 0 1"/>\n    <limit lower="-0.1" upper="0.1" effort="0.01" '
+                         'velocity="1000"/>\n    <mimic joint="joint1"/>\n  </joint>\n'
+                         '  <link name="link2">', 1)
+    assert mimic != text
+    with pytest.raises(ValueError, match='equality'):
+        MujocoIntegrator(RobotModel.from_urdf_string(mimic), 1e-3)
+    assert '<visual' not in mujoco_urdf(arm.urdf()) and 'fusestatic="false"' in mujoco_urdf(
+        arm.urdf())
+
+
+def test_a_link_without_inertia_is_refused_with_the_reason():
+    """A massless link: MuJoCo would take mass from geoms or not compile; never another arm."""
+    arm = RobotModel.two_link()
+    text = arm.urdf()
+    start = text.index('<inertial>', text.index('<link name="link2">'))
+    end = text.index('</inertial>', start) + len('</inertial>')
+    massless = text[:start] + text[end:]
+    with pytest.raises(ValueError, match='MuJoCo|inertia|mass'):
+        MujocoIntegrator(RobotModel.from_urdf_string(massless), 1e-3)
+
+
+@pytest.mark.parametrize('plant', ['rk4', 'mujoco'])
+def test_friction_only_takes_energy(plant):
+    """
+    Free motion under joint damping and Coulomb friction: U_k never rises, and it goes to rest.
+
+    Checked at every sample (1e-12 J of rounding allowed): friction's power -d qdot^2 - f |qdot|
+    (smoothed) is <= 0, and nothing else acts.
+    """
+    arm = RobotModel.two_link()
+    friction = JointFriction(2, [0.2], [0.05])
+    integrator = (RK4Integrator(arm, 1e-3, 1, friction) if plant == 'rk4'
+                  else MujocoIntegrator(arm, 1e-3, friction=friction))
+    t, q, v, _ = simulate(arm, None, FIG6_Q0, FIG6_QDOT0, 10.0, 1000.0, integrator=integrator)
+    K = np.array([arm.kinetic_energy(a, b) for a, b in zip(q, v)])
+    assert np.diff(K).max() < 1e-12
+    assert K[-1] < 1e-3 * K[0]
+
+
+def test_bad_friction_parameters_are_refused_with_their_name():
+    with pytest.raises(ValueError, match='plant.joint_damping'):
+        JointFriction(2, [0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match='plant.joint_friction'):
+        JointFriction(2, [], [-1.0])
+    assert not JointFriction(2).on and JointFriction(2, [0.1]).d.tolist() == [0.1, 0.1]
+
+
+@pytest.mark.ros
+def test_robot_sim_takes_the_plant_by_one_parameter(tmp_path):
+    """
+    Fig. 6 for 1 s through the ROS loop on each plant (plant.type): the same joint_states.
+
+    The same 1e-9 rad as offline; effort is the torque the plant applied, the command it got.
+    """
+    import os
+
+    from passive_compensation_ros import runs
+    from passive_compensation_ros.nodes import run_scenario
+
+    states = {}
+    for plant in ('rk4', 'mujoco'):
+        run_scenario.run(str(ROOT / 'config' / 'fig6_lines.yaml'), str(tmp_path / plant),
+                         duration=1.0, domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True,
+                         figures=False, overrides={'robot_sim': {'plant.type': plant}})
+        r = runs.load(str(tmp_path / plant / 'run.mcap'))
+        assert r.parameters['robot_sim']['plant.type'] == plant
+        t, q, _, effort, _ = r.joint_states()
+        np.testing.assert_array_equal(effort[1:], r.commands()[: len(t) - 1])
+        states[plant] = q
+    assert len(states['rk4']) == 1001
+    assert np.abs(states['mujoco'] - states['rk4']).max() < 1e-9
