@@ -193,6 +193,20 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out['fraction_beta_above_beta0'] = float(np.mean(et['beta'] > et['beta0']))
         out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
         out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
+        out.update(_speed_metrics(run, s, et))
+    return out
+
+
+def _speed_metrics(run: Run, s: dict, et: dict) -> dict:
+    """Return the speed regulator's tank (lowest, last) and U_k against a kinetic target."""
+    p = run.parameters.get(run.controller_node, {})
+    if not p.get('speed.target') or 'speed_tank' not in et:
+        return {}
+    out = {'speed_tank_min': float(np.min(et['speed_tank'])),
+           'speed_tank_final': float(et['speed_tank'][-1])}
+    if p.get('speed.quantity', 'kinetic') == 'kinetic':
+        out['speed_kinetic_deviation'] = float(np.max(np.abs(s['kinetic'] / p['speed.target']
+                                                             - 1.0)))
     return out
 
 
@@ -318,6 +332,10 @@ def _draw_energies(ax, run: Run, s: dict) -> None:
     for k, (start, dur) in enumerate(run.pulses()):
         ax.axvspan(start, start + dur, color='tab:red', alpha=0.2,
                    label=None if k else 'disturbance')
+    p = run.parameters.get(run.controller_node, {})
+    if p.get('speed.target') and p.get('speed.quantity', 'kinetic') == 'kinetic':
+        ax.axhline(p['speed.target'], color='0.4', ls=':', lw=1.2,
+                   label=f"speed.target (tank {p.get('speed.tank', 0):g} J)")
 
 
 #: |w| below this fraction of its median marks a pass near the potential's minimum (Fig. 7: the

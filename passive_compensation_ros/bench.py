@@ -68,10 +68,9 @@ def _robots():
         if os.path.exists(ur5):
             out.append(('UR5 (URDF)', RobotModel.from_urdf(ur5)))
         if os.path.exists(panda):
-            full = pin.buildModelFromUrdf(panda)
-            fingers = [full.getJointId(n) for n in full.names if 'finger' in n]
-            arm = pin.buildReducedModel(full, fingers, pin.neutral(full))
-            out.append(('Panda (URDF, fingers locked)', RobotModel(arm, source='panda.urdf')))
+            fingers = [n for n in pin.buildModelFromUrdf(panda).names if 'finger' in n]
+            arm = RobotModel.from_urdf(panda, locked_joints=fingers)
+            out.append(('Panda (URDF, fingers locked)', arm))
     return out
 
 
@@ -718,7 +717,7 @@ def main(argv=None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument('--only', default='1,2,3,4,5,6,7', help='sections to run, e.g. 1,2')
+    ap.add_argument('--only', default='1,2,3,4,5,6,7,8', help='sections to run, e.g. 1,2')
     ap.add_argument('--steps', type=int, default=5000, help='section 2: steps per measurement')
     ap.add_argument(
         '--realtime-seconds', type=float, default=20.0, help='section 3: run length [s]'
@@ -897,6 +896,43 @@ def _section_7(a) -> None:
         )
 
 
+def bench_plants(steps: int = 2000):
+    """One plant step (1 ms, zero-order hold) of our RK4 and of MuJoCo's, interleaved."""
+    from .integration import RK4Integrator
+    from .plants import MujocoIntegrator
+
+    out = []
+    rng = np.random.default_rng(0)
+    for name, model in _robots():
+        try:
+            mj = MujocoIntegrator(model, 1e-3)
+        except ValueError as exc:  # a model MuJoCo reads otherwise: say so, go on
+            out.append({'robot': name, 'dof': model.n, 'skipped': str(exc)})
+            continue
+        rk = RK4Integrator(model, 1e-3)
+        states = [(rng.uniform(-1, 1, model.n), rng.uniform(-1, 1, model.n)) for _ in range(50)]
+        tau = np.zeros(model.n)
+        t_rk, t_mj = _time_pair(lambda q, v: rk.step(q, v, tau), lambda q, v: mj.step(q, v, tau),
+                                states, max(1, steps // 50))
+        out.append({'robot': name, 'dof': model.n, 'rk4_us': float(np.median(t_rk)),
+                    'mujoco_us': float(np.median(t_mj)),
+                    'mass_matrix_error': mj.mass_matrix_error})
+    return out
+
+
+def _section_8(a) -> None:
+    """Run and print section 8: the plants."""
+    print('\n8. plant step (1 ms), us: our RK4 on Pinocchio vs MuJoCo RK4 (same run); '
+          "MuJoCo's M(q) against Pinocchio's")
+    print(f'   {"robot":33s} {"DOF":>3s} {"RK4":>7s} {"MuJoCo":>7s} {"M error":>9s}')
+    for r in bench_plants():
+        if 'skipped' in r:
+            print(f'   {r["robot"]:33s} {r["dof"]:3d} skipped: {r["skipped"]}', flush=True)
+            continue
+        print(f'   {r["robot"]:33s} {r["dof"]:3d} {r["rk4_us"]:7.1f} {r["mujoco_us"]:7.1f} '
+              f'{r["mass_matrix_error"]:9.1e}', flush=True)
+
+
 SECTIONS = {
     1: _section_1,
     2: _section_2,
@@ -905,6 +941,7 @@ SECTIONS = {
     5: _section_5,
     6: _section_6,
     7: _section_7,
+    8: _section_8,
 }
 
 

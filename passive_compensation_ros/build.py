@@ -164,6 +164,14 @@ def correction_settings(p: dict) -> dict:
     return out
 
 
+def speed(p: dict):
+    """Return the SpeedRegulator of the ``speed.*`` parameters (target 0: off, but ready)."""
+    from .speed import SpeedRegulator
+
+    p = _with_defaults('passive_controller', p)
+    return SpeedRegulator(**_group(p, 'speed.'))
+
+
 def simulated_robot(p: dict, arm=None):
     """
     Return the SimulatedRobot of robot_sim parameters (initial state, rate, limits, pulses).

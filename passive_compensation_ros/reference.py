@@ -222,7 +222,9 @@ def scenario_sampled(
     integrator = build.plant(dict(sim, rate_hz=rate), arm)
     # robot_sim's one rule for which steps a pulse acts on
     steps = scenario.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
-    law = SampledPassiveController(ctrl, period=1.0 / rate) if correction else ctrl
+    speed = build.speed(ctl_p)  # the regulator as the node builds it (speed.target 0: off)
+    law = (SampledPassiveController(ctrl, period=1.0 / rate, correct=correction, speed=speed)
+           if correction or speed.on else ctrl)
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
                             integrator=integrator)
@@ -231,6 +233,9 @@ def scenario_sampled(
     if ch is not None:
         m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
     m['max_energy_error'] = law.max_energy_error if correction else 0.0
+    if speed.on:
+        m.update(speed_tank=speed.level, speed_injected=speed.injected,
+                 speed_removed=speed.removed)
     return m, (t, Q, V, tau), arm, law
 
 

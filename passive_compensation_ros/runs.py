@@ -114,6 +114,9 @@ class Run:
         else:
             mode = 'energy mode' if ctrl.get('energy_correction.enabled') else 'plain hold'
             law = f'ours, β = {ctrl.get("beta", "?"):g}, {mode}'
+            if ctrl.get('speed.target'):
+                unit = 'J' if ctrl.get('speed.quantity', 'kinetic') == 'kinetic' else 'm/s'
+                law += f', speed {ctrl["speed.target"]:.4g} {unit}'
         try:
             m = self.plant_model()
             robot = f'{m.model.name}, {m.n} joints' + (', gravity' if m.gravity_enabled else '')
@@ -121,7 +124,11 @@ class Run:
             robot = 'model not recorded'
         rate = sim.get('rate_hz')
         loop = f'{rate:g} Hz {sim.get("mode", "")}'.strip() if rate else 'rate not recorded'
-        return f'{law} · {loop} · {robot}'
+        plant = [] if sim.get('plant.type', 'rk4') == 'rk4' else ['MuJoCo']
+        for key, what in (('plant.joint_damping', 'damping'), ('plant.joint_friction', 'Coulomb')):
+            if any(sim.get(key) or []):
+                plant.append(f'{what} {", ".join(f"{x:g}" for x in sim[key])}')
+        return ' · '.join([law, loop, robot] + ([', '.join(plant)] if plant else []))
 
     def pulses(self):
         """(start, duration) of each scripted disturbance pulse."""

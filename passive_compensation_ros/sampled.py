@@ -159,6 +159,8 @@ class SampledTerms:
         'hold',
         'gain',
         'events',
+        'speed_correction',
+        'speed_tank',
         '_terms',
         '_at',
     )
@@ -181,6 +183,8 @@ class SampledTerms:
         hold=0,
         gain=1.0,
         events=(),
+        speed_correction=0.0,
+        speed_tank=0.0,
     ):
         self.tau = tau  # the command: law.tau (steering-bounded) + correction * g qdot
         self.law = law  # the law (eqs. 11-15) at the state the command was made for
@@ -199,6 +203,8 @@ class SampledTerms:
         self.gain = gain  # K = 1 / (D + 1): the part of e the plan removes per sample
         self.events = events  # (kind, text) for the log: 'skipped' (one per bad interval),
         # 'warning' (a fallback) or 'info' (resumed)
+        self.speed_correction = speed_correction  # lambda_s of the speed regulator [1/s]
+        self.speed_tank = speed_tank  # the energy the regulator's tank holds [J]
         self._terms, self._at = terms, at  # at = (controller, its metric_terms at the sample)
 
     @property
@@ -264,11 +270,15 @@ class SampledPassiveController:
     position_tolerance : how far [rad or m] positions may move beyond what the velocities explain
         before an interval is left out as implausible (default POSITION_TOLERANCE; raise it to two
         counts of a coarse encoder).
+    speed : a speed.SpeedRegulator: its tau_s is added to the command, and the work it does is
+        charged to its tank, not to e (it is meant).
 
     """
 
-    def __init__(self, controller: PassiveController, *, max_gap: float = math.inf, **settings):
+    def __init__(self, controller: PassiveController, *, max_gap: float = math.inf,
+                 speed=None, **settings):
         self.controller = controller
+        self.speed = speed  # a speed.SpeedRegulator, or None
         if not max_gap > 0:
             raise ValueError(f'state_timeout must be > 0, got {max_gap!r}')
         self.max_gap = float(max_gap)
@@ -286,6 +296,7 @@ class SampledPassiveController:
         self._identified = deque(maxlen=100)  # recent intervals: effort matched a command?
         self._n_identified = 0  # how many of those did
         self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
+        self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s of that command or None)
         self._peaks = deque(maxlen=COMMAND_MEMORY)  # max |tau_i| of each
         self._last_applied, self._first_age = None, 0
         self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
@@ -405,14 +416,30 @@ class SampledPassiveController:
         if law is None:  # plain hold: the law at the sample
             terms = law = ctrl.evaluate(q, qdot)
             tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
+        lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
+        if tau_s is not None:
+            tau = tau + tau_s
         tl = tau.tolist()
         self._sent.append((t, tl))
+        self._speed_sent.append((t, tau_s))
         self._peaks.append(max(map(abs, tl)))
         self._prev = _Sample(t, q.copy(), v, phi, ctrl, tau)
         return SampledTerms(
             tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
             skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
+            speed_correction=lam_s, speed_tank=self.speed.level if self.speed else 0.0,
         )
+
+    def _regulate(self, ctrl, q, qdot, g_qdot, qq, h, D, tau):
+        """Return (lambda_s, tau_s = lambda_s g qdot) of the speed regulator (0, None: none)."""
+        s = self.speed
+        if s is None or not s.on:
+            return 0.0, None
+        tip = None
+        if s.quantity == 'tip_speed':
+            tip = float(np.linalg.norm(ctrl.model.tip_jacobian(q) @ qdot))
+        lam = _within_limits(s.plan(qq, h, D, tip), tau, g_qdot, ctrl.torque_limits)
+        return (lam, lam * g_qdot) if lam != 0.0 else (0.0, None)
 
     def _plan(self, ctrl, q, qdot, metric, phi, h, D, K, accounted):
         """
@@ -461,12 +488,14 @@ class SampledPassiveController:
             return False, None
         dt = t - prev.t
         if not (0.0 < dt <= self.max_gap):
+            self._charge_unmeasured(dt, prev)
             return False, None  # a repeated state, or the loop was not running
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
         if tau.shape != q.shape or not all_finite(tau.tolist()):
             raise ValueError(f'applied torque must be {q.size} finite numbers, got {tau.tolist()}')
         why = self._implausible(dt, q, v, prev, tau)
         if why is not None:
+            self._charge_unmeasured(dt, prev)
             self.stats['skipped'] += 1
             self._skipped_at.append(t)
             events.append(
@@ -487,15 +516,34 @@ class SampledPassiveController:
                 reset=True,
             )
             return False, None
-        # E_k - D_k, with D_k from the controller that made the command (parameters may change).
-        self.energy_error += dE
-        self.max_energy_error = max(self.max_energy_error, self.energy_error)
         self._learn_step(dt)
         j_before = self._last_applied
         j = self._identify(t, tau if applied is not None else None)
+        tau_s = self._speed_torque(j)
+        if tau_s is not None:  # the regulator's work is meant: its tank's, not the error's
+            work = float(tau_s.dot(q - prev.q))
+            dE -= work
+            self.speed.account(work)
+        # E_k - D_k, with D_k from the controller that made the command (parameters may change).
+        self.energy_error += dE
+        self.max_energy_error = max(self.max_energy_error, self.energy_error)
         if applied is not None and j_before is not None and j != j_before:
             self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot, v, j_before, j)
         return True, None
+
+    def _speed_torque(self, j):
+        """Return tau_s of the command applied (stamp j; None: the last one sent), or None."""
+        if self.speed is None or not self._speed_sent:
+            return None
+        if j is None:
+            return self._speed_sent[-1][1]
+        return next((ts for tj, ts in reversed(self._speed_sent) if tj == j), None)
+
+    def _charge_unmeasured(self, dt: float, prev) -> None:
+        """Charge the tank the most tau_s could have done over an interval not measured."""
+        tau_s = self._speed_torque(None)
+        if tau_s is not None and dt > 0.0:
+            self.speed.account(abs(float(tau_s.dot(np.asarray(prev.qdot)))) * dt)
 
     def _gap_uncertainty(self, dt, tau, a, b, j_before, j) -> float:
         """
@@ -738,6 +786,18 @@ class _WindowMax:
         while q and q[0][0] < since:
             q.popleft()
         return q[0][1] if q else 0
+
+
+def _within_limits(lam: float, tau: np.ndarray, g_qdot: np.ndarray, limits) -> float:
+    """Return lam scaled so that |tau + lam g qdot| stays within the torque limits (if any)."""
+    if lam == 0.0 or limits is None:
+        return lam
+    for t_i, d_i, lim in zip(tau.tolist(), g_qdot.tolist(), limits):
+        step = lam * d_i
+        if abs(t_i + step) > lim and step != 0.0:
+            room = (math.copysign(lim, step) - t_i) / d_i  # lam that reaches the limit
+            lam = room if abs(room) < abs(lam) and room * lam > 0.0 else 0.0
+    return lam
 
 
 def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: list, s: float):

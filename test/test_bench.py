@@ -18,3 +18,11 @@ def test_control_law_benchmark_covers_the_urdf_robots():
     # example-robot-data is a pinned dependency: the 6- and 7-DOF URDFs must be found and loaded.
     assert robots['UR5 (URDF)'] == 6 and robots['Panda (URDF, fingers locked)'] == 7
     assert all(r['median_us'] > 0 and r['impedance_median_us'] > 0 for r in rows)
+
+
+def test_plant_benchmark_steps_every_robot_on_both_plants():
+    """Section 8 times both plants on every robot; MuJoCo's M(q) is Pinocchio's (1e-13)."""
+    pytest.importorskip('mujoco', reason='the MuJoCo plant needs mujoco')
+    rows = bench.bench_plants(steps=50)
+    assert [r['dof'] for r in rows] == [2, 4, 6, 7] and not any('skipped' in r for r in rows)
+    assert all(r['mass_matrix_error'] < 1e-13 and r['mujoco_us'] > 0 for r in rows)

@@ -63,6 +63,9 @@ ENERGY_FIELDS = (
     'skipped',  # 1 if the interval that ended at this sample was left out of e as implausible
     'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
     'distance',  # the tip to the desired curve or the potential's target [m] (NaN: neither)
+    # the speed regulator (passive_compensation_ros.speed)
+    'speed_correction',  # lambda_s of tau_s = lambda_s g qdot [1/s] (0: off or not needed)
+    'speed_tank',  # T: the energy its tank holds [J] (= speed.tank + removed - injected)
 )
 
 
@@ -88,6 +91,7 @@ CORRECTION_LIVE = (
     'energy_correction.position_tolerance',
 )
 VELOCITY_LIVE = ('velocity.source', 'velocity.cutoff_hz', 'velocity.bandwidth')
+SPEED_LIVE = ('speed.target', 'speed.quantity', 'speed.gain', 'speed.max_change')
 
 
 class PassiveControllerNode(EffortControllerNode):
@@ -102,6 +106,7 @@ class PassiveControllerNode(EffortControllerNode):
             self.sampled = SampledPassiveController(
                 self._build({}),
                 max_gap=value(self, 'state_timeout'),
+                speed=build.speed({n: value(self, n) for n in SPEED_LIVE + ('speed.tank',)}),
                 **self._correction_settings({}),
             )
         except ValueError as exc:
@@ -145,7 +150,7 @@ class PassiveControllerNode(EffortControllerNode):
         return self.sampled.controller
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE
+        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE
         changes = {p.name: p.value for p in params if p.name in live}
         if not changes:
             return SetParametersResult(successful=True)
@@ -157,6 +162,9 @@ class PassiveControllerNode(EffortControllerNode):
             ctrl = self._build(law) if law else self.controller
             if any(k in VELOCITY_LIVE for k in changes):
                 velocity = self._estimator(changes)
+            speed = {k[len('speed.'):]: v for k, v in changes.items() if k in SPEED_LIVE}
+            if speed:  # checked on a copy first: nothing changes unless everything is valid
+                build.speed({n: value(self, n) for n in SPEED_LIVE}).configure(**speed)
             self.sampled.configure(
                 **self._correction_settings(changes)
             )  # validates before it changes
@@ -164,6 +172,8 @@ class PassiveControllerNode(EffortControllerNode):
             self.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self.sampled.controller = ctrl
+        if speed:
+            self.sampled.speed.configure(**speed)
         self.velocity = velocity
         self.reader.need_velocity = velocity.needs_velocity
         self.get_logger().info(
@@ -264,6 +274,8 @@ class PassiveControllerNode(EffortControllerNode):
                 float(out.skipped is not None),
                 s.uncertainty,
                 self._distance(ctrl, q),
+                out.speed_correction,
+                out.speed_tank,
             ],
         )
         self.energy_pub.publish(self.energy)

@@ -117,6 +117,45 @@ passive_controller:
     validation:
       gt_eq<>: [0.0]
       lt_eq<>: [1000.0]
+  speed.target:
+    type: double
+    default_value: 0.0
+    description: 'the speed the regulator holds, paid from its energy tank: kinetic energy U_k [J] or tip speed |J qdot| [m/s] (speed.quantity); 0 = off (the paper''s law)'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  speed.quantity:
+    type: string
+    default_value: 'kinetic'
+    description: 'what speed.target is: ''kinetic'' (U_k [J]) or ''tip_speed'' (|J qdot| [m/s])'
+    read_only: false
+    validation:
+      one_of<>: [['kinetic', 'tip_speed']]
+  speed.gain:
+    type: double
+    default_value: 1.0
+    description: 'the regulator asks for dU_k/dt = -gain (U_k - U*) [1/s]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000.0]
+  speed.tank:
+    type: double
+    default_value: 0.0
+    description: 'energy in the regulator''s tank at start [J]: it injects no more than this plus what it removed (0: it can only slow the arm)'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  speed.max_change:
+    type: double
+    default_value: 0.05
+    description: 'the regulator changes |qdot| by at most this fraction per sample (a command held D + 1 samples included)'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1.0]
   markers_rate:
     type: double
     default_value: 10.0
