@@ -194,7 +194,53 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
         out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
         out.update(_speed_metrics(run, s, et))
+    out.update(contact_metrics(run, s))
     return out
+
+
+def contact_metrics(run: Run, s: dict) -> dict:
+    """
+    Return what the environment did, and the energy bound that must hold (robot_sim/contact).
+
+    The arm's energy E (U_k + V, the plant's model) may exceed its start only by the work done on
+    it by the contacts, the disturbances and the speed regulator's tank:
+
+        margin = E_0 + W_contact + W_disturbance + (tank_0 - T) - E  >= 0,
+
+    W_contact measured by robot_sim (contact forces times the velocity of the contact point, over
+    MuJoCo's substeps). Exact from applied torques and positions alone: the controller's own work
+    W_actuator never exceeds what the tank paid (plus what a potential or the gravity
+    compensation released, Phi = U - V):
+
+        passivity margin = (tank_0 - T) - W_actuator - (Phi_0 - Phi)  >= 0.
+    """
+    c = run.contact()
+    if not c:
+        return {}
+    et = s['energy_topic']
+    p = run.parameters.get(run.controller_node, {})
+    tank0 = float(p.get('speed.tank', 0.0) or 0.0) if p.get('speed.target') else 0.0
+    paid = np.zeros_like(c['t'])
+    if et and 'speed_tank' in et and tank0:
+        paid = tank0 - np.interp(c['t'], et['t'], et['speed_tank'])
+    own = run.controller(run.plant_model())
+    phi = np.array([own.energies(q, np.zeros_like(q)).potential for q in s['q']])
+    phi = phi - np.array([run.plant_model().gravity_potential(q) for q in s['q']]) * bool(
+        run.parameters.get(run.controller_node, {}).get('model.gravity'))
+    release = np.interp(c['t'], s['t'], phi[0] - phi)
+    E = c['energy']
+    bound = E[0] + c['contact_work'] + c['disturbance_work'] + paid - E
+    passivity = paid - c['actuator_work'] + release
+    force = np.linalg.norm(np.stack([c['fx'], c['fy'], c['fz']], axis=1), axis=1)
+    balance = E - E[0] - c['actuator_work'] - c['disturbance_work'] - c['contact_work']
+    return {
+        'contact_fraction': float(np.mean(c['contacts'] > 0)),
+        'contact_force_max_n': float(force.max()),
+        'contact_work_j': float(c['contact_work'][-1]),
+        'energy_bound_margin_min_j': float(bound.min()),
+        'passivity_margin_min_j': float(passivity.min()),
+        'contact_work_residual_max_j': float(np.abs(balance).max()),
+    }
 
 
 def _speed_metrics(run: Run, s: dict, et: dict) -> dict:

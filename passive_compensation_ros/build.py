@@ -204,15 +204,19 @@ def simulated_robot(p: dict, arm=None):
 def plant(p: dict, arm):
     """Return the integrator of robot_sim's ``plant.*`` parameters: ours (RK4) or MuJoCo's."""
     from .integration import RK4Integrator
-    from .plants import JointFriction, MujocoIntegrator
+    from .plants import Environment, JointFriction, MujocoIntegrator
 
     p = _with_defaults('robot_sim', p)
     friction = JointFriction(arm.n, p['plant.joint_damping'], p['plant.joint_friction'],
                              p['plant.friction_velocity'])
+    env = Environment(p['environment.box_center'], p['environment.box_size'],
+                      p['environment.timeconst'], p['environment.dampratio'],
+                      p['environment.friction'], p['environment.tip_radius'])
     dt = 1.0 / p['rate_hz']
     if p['plant.type'] == 'rk4':
-        if p['plant.urdf_dynamics'] or p['plant.mjcf']:
-            raise ValueError('plant.urdf_dynamics and plant.mjcf need plant.type: mujoco')
+        if p['plant.urdf_dynamics'] or p['plant.mjcf'] or env.on:
+            raise ValueError('plant.urdf_dynamics, plant.mjcf and environment.* need plant.type: '
+                             'mujoco (our RK4 plant has no contact)')
         return RK4Integrator(arm, dt, p['substeps'], friction)
     if p['plant.type'] != 'mujoco':
         raise ValueError(f"plant.type must be 'rk4' or 'mujoco', not {p['plant.type']!r}")
@@ -221,7 +225,8 @@ def plant(p: dict, arm):
     except ImportError:
         raise ValueError('plant.type: mujoco needs MuJoCo: pip install mujoco') from None
     return MujocoIntegrator(arm, dt, p['substeps'], friction=friction,
-                            urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'])
+                            urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'],
+                            environment=env)
 
 
 def sensor(p: dict, n: int):

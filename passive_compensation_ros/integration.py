@@ -119,6 +119,8 @@ class SimulatedRobot:
         self.push_until = -1  # ... acts until this sample index (exclusive)
         self.sensor = sensor  # sensors.Sensor: what the robot reports; None = the true state
         self._reported = (-1, None)
+        # Work done on the arm so far [J], exact under zero-order hold: tau . (q_k+1 - q_k).
+        self.work_actuator = self.work_disturbance = 0.0
 
     @property
     def t(self) -> float:
@@ -188,6 +190,10 @@ class SimulatedRobot:
                 f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
                 f'{None if tau_e is None else tau_e.tolist()})'
             )
+        dq = q - self.q
+        self.work_actuator += float(tau @ dq)
+        if tau_e is not None:
+            self.work_disturbance += float(tau_e @ dq)
         self.q, self.qdot = q, qdot
         self.applied = tau
         self.k += 1

@@ -78,6 +78,64 @@ def _per_joint(name: str, values, n: int) -> np.ndarray:
     return v
 
 
+class Environment:
+    """
+    Boxes the arm's tip can touch (MuJoCo plant only): a sphere of ``tip_radius`` at the tip.
+
+    Each box: its centre and half sizes [m] in the base frame, MuJoCo's soft-contact time
+    constant [s] and damping ratio (solref: a wall of time constant 0.05 s is compliant, 0.002 s
+    stiff), and a sliding friction coefficient. One value of a per-box list serves every box.
+    """
+
+    def __init__(self, centers=(), sizes=(), timeconst=(0.02,), dampratio=(1.0,), friction=(0.5,),
+                 tip_radius: float = 0.02):
+        c = np.asarray(list(centers), dtype=float)
+        z = np.asarray(list(sizes), dtype=float)
+        if c.size % 3 or z.size != c.size:
+            raise ValueError('environment.box_center and environment.box_size need 3 numbers per '
+                             f'box, as many of each; got {c.size} and {z.size}')
+        self.n = c.size // 3
+        self.centers, self.sizes = c.reshape(-1, 3), z.reshape(-1, 3)
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z)) and np.all(z > 0)):
+            raise ValueError('environment boxes need finite centres and half sizes > 0')
+        self.timeconst = self._each('environment.timeconst', timeconst, 0.0)
+        self.dampratio = self._each('environment.dampratio', dampratio, 0.0)
+        self.friction = self._each('environment.friction', friction, -1e-300)
+        if not (tip_radius > 0 and math.isfinite(tip_radius)):
+            raise ValueError(f'environment.tip_radius must be > 0 [m], got {tip_radius!r}')
+        self.tip_radius = float(tip_radius)
+
+    def _each(self, name, values, above) -> np.ndarray:
+        v = np.asarray(list(values), dtype=float)
+        if v.size == 1:
+            v = np.full(self.n, float(v[0]))
+        if self.n and (v.size != self.n or not np.all(np.isfinite(v)) or np.any(v <= above)):
+            raise ValueError(f'{name} needs one value or one per box ({self.n}), each finite and '
+                             f'> {max(above, 0.0):g}; got {list(values)}')
+        return v
+
+    @property
+    def on(self) -> bool:
+        return self.n > 0
+
+    def add_to(self, spec, tip_body: str) -> None:
+        """Put the boxes in the world and the tip sphere on ``tip_body`` of a MuJoCo MjSpec."""
+        import mujoco
+
+        tip = spec.body(tip_body)
+        if tip is None:
+            raise ValueError(f'the MuJoCo model has no body {tip_body!r} for the tip sphere')
+        g = tip.add_geom()
+        g.name, g.type, g.size = 'tip_sphere', mujoco.mjtGeom.mjGEOM_SPHERE, [self.tip_radius,
+                                                                              0.0, 0.0]
+        for i in range(self.n):
+            b = spec.worldbody.add_geom()
+            b.name, b.type = f'box{i}', mujoco.mjtGeom.mjGEOM_BOX
+            b.pos, b.size = self.centers[i].tolist(), self.sizes[i].tolist()
+            b.solref = [float(self.timeconst[i]), float(self.dampratio[i])]
+            b.friction = [float(self.friction[i]), 0.005, 0.0001]
+
+
 class MujocoIntegrator:
     """
     MuJoCo as the plant: step(q, qdot, tau) -> (q, qdot), as RK4Integrator.
@@ -88,15 +146,19 @@ class MujocoIntegrator:
 
     def __init__(self, model: RobotModel, dt: float, substeps: int = 1, *,
                  friction: JointFriction | None = None, urdf_dynamics: bool = False,
-                 mjcf: str = ''):
+                 mjcf: str = '', environment: Environment | None = None):
         import mujoco
 
         if not (dt > 0 and math.isfinite(dt)) or int(substeps) < 1:
             raise ValueError(f'MuJoCo plant: step {dt!r} s and substeps {substeps!r} must be > 0')
         self.mujoco, self.model, self.substeps = mujoco, model, int(substeps)
+        self.environment = environment if environment is not None and environment.on else None
         try:
-            m = (mujoco.MjModel.from_xml_path(mjcf) if mjcf
-                 else mujoco.MjModel.from_xml_string(mujoco_urdf(model.urdf())))
+            spec = (mujoco.MjSpec.from_file(mjcf) if mjcf
+                    else mujoco.MjSpec.from_string(mujoco_urdf(model.urdf())))
+            if self.environment is not None:
+                self.environment.add_to(spec, _tip_body(model))
+            m = spec.compile()
         except ValueError as exc:  # MuJoCo's compiler errors
             raise ValueError(f'MuJoCo cannot load the plant model: {exc}') from None
         if m.neq:
@@ -115,7 +177,13 @@ class MujocoIntegrator:
             m.dof_damping[self.vadr] += friction.d
             m.dof_frictionloss[self.vadr] += friction.f
         self.friction = friction if friction is not None and friction.on else None
+        if self.environment is None:
+            m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self.m, self.d = m, mujoco.MjData(m)
+        self.contact_force = np.zeros(3)  # on the tip, base frame [N], at the last state
+        self.contact_work = 0.0  # the work the contacts did on the arm so far [J]
+        self.contacts = 0  # contact points at the last state
+        self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, 'tip_sphere')
         self.mass_matrix_error = self._compare_mass_matrix()
         if not mjcf and self.mass_matrix_error > MASS_MATRIX_TOLERANCE:
             raise ValueError(
@@ -162,9 +230,59 @@ class MujocoIntegrator:
         d.qpos[self.qadr] = q
         d.qvel[self.vadr] = qdot
         d.qfrc_applied[self.vadr] = tau
+        if self.environment is None:
+            for _ in range(self.substeps):
+                self.mujoco.mj_step(self.m, d)
+            return d.qpos[self.qadr].copy(), d.qvel[self.vadr].copy()
+        mj, h = self.mujoco, self.m.opt.timestep
+        mj.mj_forward(self.m, d)
+        force, power = self._tip_contact()
         for _ in range(self.substeps):
-            self.mujoco.mj_step(self.m, d)
+            mj.mj_step(self.m, d)
+            mj.mj_forward(self.m, d)  # contacts of the new state (after RK4: its last stage's)
+            force, power_next = self._tip_contact()
+            self.contact_work += 0.5 * h * (power + power_next)  # trapezoidal in time
+            power = power_next
+        self.contact_force = force
         return d.qpos[self.qadr].copy(), d.qvel[self.vadr].copy()
+
+    def _tip_contact(self):
+        """
+        Return the contacts' total force on the tip sphere [N, base frame] and their power [W].
+
+        The power of each contact is its force times the velocity of the tip body's point at the
+        contact (friction included: the sphere turns with the link).
+        """
+        mj, m, d = self.mujoco, self.m, self.d
+        f6, total, power, n = np.zeros(6), np.zeros(3), 0.0, 0
+        body = m.geom_bodyid[self._tip]
+        jacp = np.zeros((3, m.nv))
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._tip not in (c.geom1, c.geom2):
+                continue
+            mj.mj_contactForce(m, d, i, f6)
+            f = np.asarray(c.frame).reshape(3, 3).T @ f6[:3]  # contact frame -> world
+            f = f if c.geom2 == self._tip else -f  # the force geom1 exerts on geom2
+            mj.mj_jac(m, d, jacp, None, np.asarray(c.pos), body)
+            total += f
+            power += float(f @ (jacp @ d.qvel))
+            n += 1
+        self.contacts = n
+        return total, power
+
+
+def _tip_body(model: RobotModel) -> str:
+    """Return the URDF link the tip frame is on (MuJoCo keeps each link a body)."""
+    import pinocchio as pin
+
+    urdf = pin.buildModelFromXML(model.urdf())
+    if not urdf.existFrame(model.tip_frame):
+        raise ValueError(f'the tip frame {model.tip_frame!r} is not in the URDF text')
+    frame = urdf.frames[urdf.getFrameId(model.tip_frame)]
+    while not str(frame.type).endswith('BODY'):  # an operational frame: the link it is on
+        frame = urdf.frames[frame.parentFrame]
+    return frame.name
 
 
 def mujoco_urdf(urdf: str) -> str:

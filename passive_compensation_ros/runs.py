@@ -62,7 +62,15 @@ class Run:
         return 'passive_controller'
 
     def energy(self):
-        msgs = [m for _, m in self.messages.get(f'/{self.controller_node}/energy', [])]
+        return self.labelled(f'/{self.controller_node}/energy')
+
+    def contact(self):
+        """Return the robot_sim/contact topic of a run with boxes as {field: array}, else {}."""
+        return self.labelled('/robot_sim/contact')
+
+    def labelled(self, topic: str) -> dict:
+        """Return a self-describing Float64MultiArray topic as {field: array} ({}: none)."""
+        msgs = [m for _, m in self.messages.get(topic, [])]
         if not msgs:
             return {}
         labels = msgs[0].layout.dim[0].label.split(',')

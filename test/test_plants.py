@@ -138,3 +138,42 @@ def test_robot_sim_takes_the_plant_by_one_parameter(tmp_path):
         states[plant] = q
     assert len(states['rk4']) == 1001
     assert np.abs(states['mujoco'] - states['rk4']).max() < 1e-9
+
+
+def test_a_box_pushes_the_tip_out_and_its_work_is_the_energy_the_arm_lost():
+    """
+    The tip swings into a box: pushed out of it, losing what the contact work says.
+
+    No torque is applied: the force on the tip points out of the box, and the arm's energy change
+    is the contact work (its power integrated over the 10 kHz substeps).
+
+    1e-2 relative: the measured work misses MuJoCo's own numerical dissipation of a soft contact
+    (measured 0.2 % of the 1.27 J exchanged) and only ever that way: the arm never ends with more
+    energy than the account gives it.
+    """
+    from passive_compensation_ros.plants import Environment
+
+    arm = RobotModel.two_link()
+    env = Environment([0.0, 1.25, 0.0], [2.0, 0.05, 0.5], [0.02], [1.0], [0.5])
+    mj = MujocoIntegrator(arm, 1e-3, 10, environment=env)
+    q, v = np.array([0.0, 0.5]), np.array([1.0, 0.0])
+    E0, forces = arm.kinetic_energy(q, v), []
+    for _ in range(3000):
+        q, v = mj.step(q, v, np.zeros(2))
+        if mj.contacts:
+            forces.append(mj.contact_force.copy())
+    E = arm.kinetic_energy(q, v)
+    assert forces and all(f[1] < 0 for f in forces)  # the box is above: it pushes the tip down
+    assert E < 0.05 * E0  # a damped wall: most of the energy is gone
+    assert abs(E - E0 - mj.contact_work) < 1e-2 * E0 and E <= E0 + mj.contact_work + 1e-12
+
+
+def test_an_environment_is_refused_where_it_cannot_act():
+    from passive_compensation_ros import build
+
+    with pytest.raises(ValueError, match='need plant.type: mujoco'):
+        build.plant({'environment.box_center': [0, 1, 0], 'environment.box_size': [1, 1, 1]},
+                    RobotModel.two_link())
+    with pytest.raises(ValueError, match='3 numbers per box'):
+        build.plant({'plant.type': 'mujoco', 'environment.box_center': [0, 1],
+                     'environment.box_size': [1, 1]}, RobotModel.two_link())

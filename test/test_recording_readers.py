@@ -22,8 +22,7 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 JS = ROOT / 'test' / 'js'
-SCENARIOS = ['fig6_lines', 'fig7_potential', 'fig8_mismatch', 'two_link_circle', 'panda_circle',
-             'ur5_target']
+SCENARIOS = sorted(p.stem for p in (ROOT / 'config').glob('*.yaml'))  # every scenario
 TYPES = {
     '/robot_description': 'std_msgs/msg/String',
     '/tf': 'tf2_msgs/msg/TFMessage',

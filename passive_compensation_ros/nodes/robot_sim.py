@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from .common import (
     answered_stamp,
@@ -45,6 +45,17 @@ from .common import (
     value,
 )
 from .. import build, parameter_schema
+
+#: robot_sim/contact (environment.* only), one per state: layout.dim[0].label lists them.
+CONTACT_FIELDS = (
+    't',  # the state's stamp [s]
+    'fx', 'fy', 'fz',  # the contacts' total force on the tip sphere [N, base frame]
+    'contacts',  # contact points at this state
+    'contact_work',  # the work the contacts did on the arm so far [J] (their power, integrated)
+    'disturbance_work',  # the work of the disturbance torques so far [J] (exact: tau_e . dq)
+    'actuator_work',  # the work of the applied commands so far [J] (exact: tau . dq)
+    'energy',  # the arm's energy, U_k + V (gravity), in the plant's model [J]
+)
 
 
 class RobotSim(Node):
@@ -72,6 +83,14 @@ class RobotSim(Node):
             else None
         )
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        # With boxes to touch (environment.*): the contact and the energy account of the arm.
+        self.contact_pub, self.contact = None, None
+        if getattr(self.robot.integrator, 'environment', None) is not None:
+            self.contact_pub = self.create_publisher(Float64MultiArray, '~/contact', 10)
+            self.contact = Float64MultiArray()
+            dim = MultiArrayDimension(label=','.join(CONTACT_FIELDS), size=len(CONTACT_FIELDS),
+                                      stride=len(CONTACT_FIELDS))
+            self.contact.layout.dim = [dim]
         self.cmd_sub = self.create_subscription(
             Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
         )
@@ -314,6 +333,8 @@ class RobotSim(Node):
         self.msg.effort = as_float64_array(self.applied)
         if self.true_pub is not None:
             self._publish_true_state()
+        if self.contact_pub is not None:
+            self._publish_contact(ns)
         ns_to_stamp(ns, self.clock.clock)
         self.clock_pub.publish(self.clock)
         self.loop.publishing(self.steps_total is not None and self.k >= self.steps_total)
@@ -329,6 +350,14 @@ class RobotSim(Node):
             self.get_logger().warning(f'no robot_description published: {exc}')
             return
         self.description_pub.publish(String(data=text))
+
+    def _publish_contact(self, ns: int) -> None:
+        r, plant = self.robot, self.robot.integrator
+        energy = self.model.kinetic_energy(r.q, r.qdot) + self.model.gravity_potential(r.q)
+        self.contact.data = array('d', [ns * 1e-9, *plant.contact_force.tolist(),
+                                        float(plant.contacts), plant.contact_work,
+                                        r.work_disturbance, r.work_actuator, energy])
+        self.contact_pub.publish(self.contact)
 
     def _publish_true_state(self):
         true = JointState()

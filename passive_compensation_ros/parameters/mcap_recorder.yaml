@@ -11,7 +11,7 @@ mcap_recorder:
     read_only: true
   topics:
     type: string_array
-    default_value: ['joint_states', 'effort_controller/commands', 'passive_controller/energy', 'disturbance', 'robot_sim/true_state', 'robot_description', 'passive_controller/markers', '/clock', '/parameter_events']
+    default_value: ['joint_states', 'effort_controller/commands', 'passive_controller/energy', 'disturbance', 'robot_sim/true_state', 'robot_sim/contact', 'robot_description', 'passive_controller/markers', '/clock', '/parameter_events']
     description: 'topics to record (relative names resolve in the node''s namespace)'
     read_only: true
   compression:

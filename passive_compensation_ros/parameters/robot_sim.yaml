@@ -66,6 +66,46 @@ robot_sim:
     read_only: true
     validation:
       gt<>: [0.0]
+  environment.box_center:
+    type: double_array
+    default_value: []
+    description: 'mujoco: centres of the boxes the tip can touch, 3 numbers per box [m, base frame]; [] = free space'
+    read_only: true
+  environment.box_size:
+    type: double_array
+    default_value: []
+    description: 'their half sizes, 3 numbers per box [m]'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  environment.timeconst:
+    type: double_array
+    default_value: [0.02]
+    description: 'MuJoCo''s soft-contact time constant of each box [s] (solref[0]; larger = more compliant); one value = every box'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  environment.dampratio:
+    type: double_array
+    default_value: [1.0]
+    description: 'MuJoCo''s contact damping ratio of each box (solref[1]; 1 = critical); one value = every box'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  environment.friction:
+    type: double_array
+    default_value: [0.5]
+    description: 'sliding friction coefficient of each box with the tip; one value = every box'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0.0]
+  environment.tip_radius:
+    type: double
+    default_value: 0.02
+    description: 'the radius of the sphere at the tip frame that touches the boxes [m]'
+    read_only: true
+    validation:
+      gt<>: [0.0]
   mode:
     type: string
     default_value: 'lockstep'

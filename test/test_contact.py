@@ -1,0 +1,44 @@
+"""Contact through the ROS loop: the two-link tip against a compliant wall (MuJoCo plant)."""
+
+import os
+
+from conftest import ROOT
+import numpy as np
+from passive_compensation_ros import analysis, runs
+from passive_compensation_ros.nodes import run_scenario
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytest.importorskip('mujoco', reason='contact needs the MuJoCo plant (requirements.txt)')
+
+WALL = str(ROOT / 'config' / 'two_link_wall.yaml')
+
+
+def test_the_arm_gains_no_energy_but_what_the_wall_and_the_tank_gave(tmp_path):
+    """
+    4 s at 1 kHz, energy mode: the tip hits the wall at 1.3 s, slides, leaves, and tracks again.
+
+    At every sample: E <= E_0 + W_contact + (tank_0 - T) to 1e-9 J (measured: 1.7e-11), and the
+    controller's own work exceeds what the tank paid by no more than the energy error e its
+    energy topic reports (1e-12 J: the same sums in two orders).
+    """
+    run_scenario.run(WALL, str(tmp_path), duration=4.0,
+                     domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False)
+    r = runs.load(str(tmp_path / 'run.mcap'))
+    c, e = r.contact(), r.energy()
+    assert r.types['/robot_sim/contact'] == 'std_msgs/msg/Float64MultiArray'
+    assert len(c['t']) == len(e['t']) == 4001 and np.array_equal(c['t'], e['t'])
+    touching = c['contacts'] > 0
+    assert touching.any() and not touching[-500:].any()  # it touched, and it left
+    paid = 5.0 - e['speed_tank']
+    bound = c['energy'][0] + c['contact_work'] + c['disturbance_work'] + paid - c['energy']
+    assert bound.min() > -1e-9
+    assert (paid - c['actuator_work'] + e['energy_error']).min() > -1e-12
+    m = analysis.metrics(r)
+    assert m['energy_bound_margin_min_j'] == pytest.approx(bound.min(), abs=1e-12)
+    assert m['contact_force_max_n'] > 5.0 and m['contact_work_j'] < -0.1
+    # after release the field takes the tip back towards its circle
+    s = analysis.series(r)
+    left = np.flatnonzero(touching)[-1] + 1
+    d = s['curve_distance']
+    assert d[-1] < 0.5 * d[left:].max()
