@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test test-fast lint docs figures compare sensors bench clean
+.PHONY: setup demo test test-fast lint docs figures compare interaction sensors bench clean
 
 setup: $(STAMP)
 
@@ -42,6 +42,12 @@ compare: setup
 	  mkdir -p docs/compare && cp runs/compare/$$s/compare.png docs/compare/$$s.png && \
 	  cp runs/compare/$$s/compare.md docs/compare/$$s.md; \
 	done
+
+# The wall under ours (plain hold, energy mode), an impedance and a velocity-tracking controller at
+# 100 Hz and 1 kHz (docs/plants.md).
+interaction: setup
+	$(PY) -m passive_compensation_ros.interaction config/two_link_wall.yaml --out runs/interaction
+	mkdir -p docs/interaction && cp runs/interaction/interaction.md runs/interaction/interaction.png docs/interaction/
 
 # Fig. 6 under each sensor and velocity source at 100 Hz and 1 kHz (docs/sensors.md).
 sensors: setup

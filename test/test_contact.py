@@ -42,3 +42,27 @@ def test_the_arm_gains_no_energy_but_what_the_wall_and_the_tank_gave(tmp_path):
     left = np.flatnonzero(touching)[-1] + 1
     d = s['curve_distance']
     assert d[-1] < 0.5 * d[left:].max()
+
+
+def test_beside_an_impedance_and_a_velocity_tracking_controller_on_the_same_wall(tmp_path):
+    """
+    3 s of the wall offline under the four controllers at 100 Hz and 1 kHz (interaction.py).
+
+    Ours with the energy mode puts in no more than its tank paid, but for its energy error
+    (measured over these 3 s: 7.9e-7 J at 1 kHz, 7.0e-5 J at 100 Hz; the bounds leave a factor 3
+    and more); plain hold at 100 Hz puts in more than ten times that (0.25 J), and both baselines,
+    which have no tank, do net work of over 0.5 J (measured 1.7-1.8 J) pressing into the wall.
+    """
+    from passive_compensation_ros import interaction
+
+    rows = {(r['controller'], r['rate_hz']): r for r in interaction.run(WALL, duration=3.0)}
+    assert len(rows) == 8 and all(r['stable'] for r in rows.values())
+    assert rows[('ours, energy mode', 1000.0)]['work_beyond_tank_max_j'] < 3e-6
+    assert rows[('ours, energy mode', 100.0)]['work_beyond_tank_max_j'] < 1e-3
+    plain = rows[('ours, plain hold', 100.0)]['work_beyond_tank_max_j']
+    assert plain > 10 * rows[('ours, energy mode', 100.0)]['work_beyond_tank_max_j']
+    for name in ('impedance (task space)', 'velocity tracking (computed torque)'):
+        for rate in interaction.RATES:
+            r = rows[(name, rate)]
+            assert r['work_beyond_tank_max_j'] > 0.5 and r['contact_samples'] > 0, (name, rate)
+    assert interaction.figure(list(rows.values()), str(tmp_path / 'f.png')).endswith('.png')
