@@ -202,8 +202,10 @@ def contact_metrics(run: Run, s: dict) -> dict:
     """
     Return what the environment did, and the energy bound that must hold (robot_sim/contact).
 
-    The arm's energy E (U_k + V, the plant's model) may exceed its start only by the work done on
-    it by the contacts, the disturbances and the speed regulator's tank:
+    The closed loop's energy E = U_k + V + Phi (the arm's in the plant's model, and the
+    controller's storage Phi = U - V_ctrl: its potential, less the gravity it compensates) may
+    exceed its start only by the work done on it by the contacts, the disturbances and the speed
+    regulator's tank:
 
         margin = E_0 + W_contact + W_disturbance + (tank_0 - T) - E  >= 0,
 
@@ -228,11 +230,13 @@ def contact_metrics(run: Run, s: dict) -> dict:
     phi = phi - np.array([run.plant_model().gravity_potential(q) for q in s['q']]) * bool(
         run.parameters.get(run.controller_node, {}).get('model.gravity'))
     release = np.interp(c['t'], s['t'], phi[0] - phi)
-    E = c['energy']
+    # the closed loop's energy: the arm's (U_k + V) and the controller's storage Phi = U - V_ctrl
+    E = c['energy'] - release + (phi[0] if phi.size else 0.0)
     bound = E[0] + c['contact_work'] + c['disturbance_work'] + paid - E
     passivity = paid - c['actuator_work'] + release
     force = np.linalg.norm(np.stack([c['fx'], c['fy'], c['fz']], axis=1), axis=1)
-    balance = E - E[0] - c['actuator_work'] - c['disturbance_work'] - c['contact_work']
+    arm = c['energy']  # U_k + V of the plant: what the works done on the arm change
+    balance = arm - arm[0] - c['actuator_work'] - c['disturbance_work'] - c['contact_work']
     return {
         'contact_fraction': float(np.mean(c['contacts'] > 0)),
         'contact_force_max_n': float(force.max()),
@@ -346,10 +350,23 @@ def _draw_tip_path(ax, run: Run, s: dict) -> None:
         ax.plot(arm[:, 0], arm[:, 1], '-o', color='0.35', lw=1.5, ms=3, alpha=alpha)
     ax.plot([0], [0], 'ks', ms=6)
     ax.plot(tip[0, 0], tip[0, 1], 'g^', ms=8, label=f'start t = {t[0]:g} s')
+    _draw_boxes(ax, run)
     if kind == 'target':
         ax.plot(pts[0, 0], pts[0, 1], 'X', ms=11, color='tab:green', mec='k',
                 label='target: the tip at q*')
     ax.set_aspect('equal')
+
+
+def _draw_boxes(ax, run: Run) -> None:
+    """Draw the environment's boxes (robot_sim environment.*) in the x-y projection."""
+    from matplotlib.patches import Rectangle
+
+    sim = run.parameters.get('robot_sim', {})
+    centers = np.reshape(sim.get('environment.box_center') or [], (-1, 3))
+    sizes = np.reshape(sim.get('environment.box_size') or [], (-1, 3))
+    for k, (c, h) in enumerate(zip(centers, sizes)):
+        ax.add_patch(Rectangle((c[0] - h[0], c[1] - h[1]), 2 * h[0], 2 * h[1], color='0.6',
+                               alpha=0.4, lw=0, label=None if k else 'environment (box)'))
 
 
 def _draw_energies(ax, run: Run, s: dict) -> None:

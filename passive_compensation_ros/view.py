@@ -42,9 +42,9 @@ TRAIL_SEGMENTS = 120
 #: the collision meshes (Panda: 11 MB of visual .dae, a 16 MB page; 0.14 MB of .stl, 2.5 MB), so
 #: that a replay can be mailed.
 AUTO_VISUAL_LIMIT = 8_000_000
-ROBOT, CURVE, TIP, TRAIL, FLOOR = 'robot', 'desired', 'tip', 'trail', 'floor'
+ROBOT, CURVE, TIP, TRAIL, FLOOR, BOXES = 'robot', 'desired', 'tip', 'trail', 'floor', 'boxes'
 #: three.js colours (0xRRGGBB), the figures' palette.
-GREEN, BLUE, RED = 0x2CA02C, 0x1F77B4, 0xD62728
+GREEN, BLUE, RED, GREY = 0x2CA02C, 0x1F77B4, 0xD62728, 0x8C8C8C
 
 
 class CommandLog:
@@ -126,6 +126,14 @@ class Scene:
             self.vis[CURVE].set_transform(_translation(points[0]))
         else:
             self.vis[CURVE].delete()
+
+    def draw_boxes(self, centers, sizes) -> None:
+        """Draw the environment's boxes (centres and half sizes, base frame)."""
+        for k, (c, h) in enumerate(zip(np.reshape(centers, (-1, 3)), np.reshape(sizes, (-1, 3)))):
+            self.vis[f'{BOXES}/{k}'].set_object(
+                g.Box((2.0 * np.asarray(h)).tolist()),
+                g.MeshLambertMaterial(color=GREY, opacity=0.3, transparent=True))
+            self.vis[f'{BOXES}/{k}'].set_transform(_translation(c))
 
     def draw_trail(self, points) -> None:
         """Draw the tip's trail (the live view: one line, redrawn)."""
@@ -304,6 +312,9 @@ def replay_html(run, path: str, *, meshes: str = 'auto', fps: float = FPS,
     except (ValueError, KeyError):  # a run without a controller of ours: the robot alone
         field = None
     scene = Scene(model, field, meshes=meshes, window=CommandLog())
+    sim = run.parameters.get('robot_sim', {})
+    if sim.get('environment.box_center'):
+        scene.draw_boxes(sim['environment.box_center'], sim['environment.box_size'])
     frames = scene.animate(t, q, fps=fps)
     html = page(scene.window, os.path.basename(run.path), caption)
     with open(path, 'w', encoding='utf-8') as f:
