@@ -43,11 +43,14 @@ compare: setup
 	  cp runs/compare/$$s/compare.md docs/compare/$$s.md; \
 	done
 
-# The wall under ours (plain hold, energy mode), an impedance and a velocity-tracking controller at
-# 100 Hz and 1 kHz (docs/plants.md).
+# Each wall scenario under ours (plain hold, energy mode), an impedance and a velocity-tracking
+# controller at 100 Hz and 1 kHz (docs/plants.md).
 interaction: setup
-	$(PY) -m passive_compensation_ros.interaction config/two_link_wall.yaml --out runs/interaction
-	mkdir -p docs/interaction && cp runs/interaction/interaction.md runs/interaction/interaction.png docs/interaction/
+	for s in two_link_wall panda_wall; do \
+	  $(PY) -m passive_compensation_ros.interaction config/$$s.yaml --out runs/interaction/$$s || exit 1; \
+	  mkdir -p docs/interaction && cp runs/interaction/$$s/interaction.md docs/interaction/$$s.md && \
+	  cp runs/interaction/$$s/interaction.png docs/interaction/$$s.png; \
+	done
 
 # Fig. 6 under each sensor and velocity source at 100 Hz and 1 kHz (docs/sensors.md).
 sensors: setup

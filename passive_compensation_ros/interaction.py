@@ -7,16 +7,18 @@ Every run is the scenario's closed loop offline (integration.simulate), on its M
 its boxes, at 100 Hz and 1 kHz, the command held over each sample (zero-order hold):
 
 - ours: the paper's law with the scenario's speed regulator and tank, plain hold or energy mode;
-- impedance: tau = J' (K (x_d - x) + D (xdot_d - xdot)), a task-space spring-damper on a point
-  x_d(t) that laps the same circle at the tip speed of ours at the start (what a user would write
-  first; passive with respect to the reference's motion, blind to energy);
+- impedance: tau = J' (K (x_d - x) + D (xdot_d - xdot)) (- d qdot on a redundant arm) + G, a
+  task-space spring-damper on a point x_d(t) that laps the same circle at the tip speed of ours at
+  the start (what a user would write first; passive with respect to the reference's motion, blind
+  to energy);
 - velocity tracking: computed torque on the field's velocity, tau = M (K_v (qdot_d - qdot)) +
   C qdot + G with qdot_d = w sqrt(2 U* / <w, w>): it asks for the target speed along w, and when
   the wall stops the tip it pushes to get it back.
 
 Measured per run: the peak contact force, the energy the controller put in while touching (the
 positive part of its work tau . dq over the contact samples), the controller's net work beyond
-what its tank paid (ours) or overall (the baselines, which have no tank), the largest kinetic
+what its tank paid (ours) or overall (the baselines, which have no tank), both less the work of
+the gravity compensation that lifts the arm (storage: V(q) - V(q_0)), the largest kinetic
 energy, and whether the run stayed bounded. Writes interaction.md, interaction.json and
 interaction.png.
 """
@@ -50,11 +52,17 @@ class _Out:
 
 
 class ImpedanceTracker:
-    """tau = J' (K (x_d - x) + D (xdot_d - xdot)) + G: a spring on a point lapping the circle."""
+    """
+    tau = J' (K (x_d - x) + D (xdot_d - xdot)) - d qdot + G: a spring on a point on the circle.
+
+    The joint damping d (0 on an arm with no null space) keeps a redundant arm's self-motion, which
+    the task-space spring does not see, from drifting.
+    """
 
     def __init__(self, model, field, tip_speed: float, K: float = 200.0, D: float = 20.0,
-                 x0=None):
+                 x0=None, joint_damping: float | None = None):
         self.model, self.K, self.D = model, K, D
+        self.d = (0.5 if model.n > field.m else 0.0) if joint_damping is None else joint_damping
         self.c, self.r, self.sense = field.center, field.radius, field.sense
         self.a = np.cross(field.normal, [1.0, 0.0, 0.0])
         if np.linalg.norm(self.a) < 1e-9:
@@ -75,7 +83,7 @@ class ImpedanceTracker:
         x, J = self.model.tip_kinematics(q)
         xd, vd = self.reference(t)
         f = self.K * (xd - x) + self.D * (vd - J @ qdot)
-        return _Out(J.T @ f + self.model.gravity_torque(q))
+        return _Out(J.T @ f - self.d * qdot + self.model.gravity_torque(q))
 
 
 class VelocityTracker:
@@ -155,7 +163,10 @@ def _row(name, rate, arm, rec, speed, run, failed) -> dict:
         return dict(row, stable=False, failed=failed)
     t, Q, V, tau = run
     contacts, force, level = (np.array(x) for x in zip(*rec.rows))
-    work = np.einsum('ij,ij->i', tau[:-1], np.diff(Q, axis=0))  # tau_k . (q_k+1 - q_k)
+    # tau_k . (q_k+1 - q_k), less the lift V(q_k+1) - V(q_k): every controller here compensates
+    # gravity with the plant's model, and the work that lifts the arm is storage, not injection
+    lift = np.diff([arm.gravity_potential(x) for x in Q])
+    work = np.einsum('ij,ij->i', tau[:-1], np.diff(Q, axis=0)) - lift
     touching = contacts[: len(work)] > 0
     K = np.array([arm.kinetic_energy(a, b) for a, b in zip(Q, V)])
     # level[k]: the tank after the intervals before sample k; what it paid through interval k

@@ -296,7 +296,8 @@ class SampledPassiveController:
         self._identified = deque(maxlen=100)  # recent intervals: effort matched a command?
         self._n_identified = 0  # how many of those did
         self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
-        self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s of that command or None)
+        self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s) of commands with a tau_s
+        self._last_speed = None  # tau_s of the last command (None: it had none)
         self._peaks = deque(maxlen=COMMAND_MEMORY)  # max |tau_i| of each
         self._last_applied, self._first_age = None, 0
         self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
@@ -421,7 +422,9 @@ class SampledPassiveController:
             tau = tau + tau_s
         tl = tau.tolist()
         self._sent.append((t, tl))
-        self._speed_sent.append((t, tau_s))
+        if tau_s is not None:
+            self._speed_sent.append((t, tau_s))
+        self._last_speed = tau_s
         self._peaks.append(max(map(abs, tl)))
         self._prev = _Sample(t, q.copy(), v, phi, ctrl, tau)
         return SampledTerms(
@@ -533,11 +536,12 @@ class SampledPassiveController:
 
     def _speed_torque(self, j):
         """Return tau_s of the command applied (stamp j; None: the last one sent), or None."""
-        if self.speed is None or not self._speed_sent:
-            return None
         if j is None:
-            return self._speed_sent[-1][1]
-        return next((ts for tj, ts in reversed(self._speed_sent) if tj == j), None)
+            return self._last_speed
+        sent = self._speed_sent
+        if not sent or not sent[0][0] <= j <= sent[-1][0]:  # no regulator in that command
+            return None
+        return next((ts for tj, ts in reversed(sent) if tj == j), None)
 
     def _charge_unmeasured(self, dt: float, prev) -> None:
         """Charge the tank the most tau_s could have done over an interval not measured."""
