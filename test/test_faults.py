@@ -132,12 +132,17 @@ def test_controller_killed_then_restarted(tmp_path):
     # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
     # commands.
     assert active[1:k_kill].all(), np.flatnonzero(~active[1:k_kill]) + 1
-    # After it the sim holds the last command for at most command_timeout (0.05 s = 25 steps), then
-    # zero torque until the new process answers (its discovery takes a second or more).
-    off = int(np.argmax(~active[k_kill:])) + k_kill
+    # After it the sim holds the last commands for at most command_timeout (0.05 s = 25 steps),
+    # then zero torque until the new process answers (its discovery takes a second or more). On a
+    # busy machine the sim can stall just after the kill: it then steps with zero torque first and
+    # applies a command the dead controller sent before it died a tick later. So: the last step
+    # with an old command is within the timeout of the kill, and none follows until the restart.
+    restart = int(t_restart * RATE)
+    old = np.flatnonzero(active[k_kill:restart])
+    off = (int(old[-1]) + 1 if old.size else 0) + k_kill
     assert off - k_kill <= 0.05 * RATE + 3  # + 3 steps: the timer's phase and one late tick
     on = int(np.argmax(active[off:])) + off
-    assert on > t_restart * RATE and not active[off:on].any()
+    assert on > restart and not active[off:on].any()
     assert timeouts_before_restart > 0
     # Free motion: the kinetic energy is constant (RK4 at 500 Hz: ~1e-10 over 2 s measured; 1e-8
     # bound).
