@@ -83,9 +83,11 @@ def test_the_html_replay_plays_and_shows_the_robot(tmp_path, scenario, duration)
             page.wait_for_function('window.viewer && viewer.animator.duration > 0',
                                    timeout=60_000)
             assert page.evaluate('viewer.animator.duration') == pytest.approx(duration, abs=0.05)
-            t0 = page.evaluate('viewer.animator.time')
-            # it plays: the animation's clock moves on by itself (a busy machine: up to 30 s)
-            page.wait_for_function(f'viewer.animator.time > {t0} + 0.2', timeout=30_000)
+            # It plays: from the start, at a fifth of the speed (a slow page may load after the
+            # 1 s run has played out), the animation's clock moves on by itself.
+            t0 = page.evaluate('viewer.animator.reset(); viewer.animator.mixer.timeScale = 0.2; '
+                               'viewer.animator.play(); viewer.animator.time')
+            page.wait_for_function(f'viewer.animator.time > {t0} + 0.02', timeout=30_000)
             page.evaluate(f'viewer.animator.pause(); viewer.animator.seek({duration / 2})')
             page.evaluate(FRAMES)
             shown = _pixels(page)
