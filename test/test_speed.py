@@ -67,7 +67,7 @@ def test_a_kinetic_energy_target_holds_under_joint_friction(tmp_path):
 
 def test_the_tank_never_hands_out_more_than_it_holds():
     """
-    A 0.05 J tank against friction that takes ~0.4 W: it runs dry and the regulator stops.
+    A 0.05 J tank against friction that takes ~0.8 W: it runs dry and the regulator stops.
 
     At every sample injected <= tank + removed (the level >= 0), to rounding (1e-12 J: the level
     is a running sum of the measured works).
