@@ -63,7 +63,8 @@ bench: setup
 # The TypeScript MCAP reader the recordings are cross-checked with (its test skips without it).
 JS_READER := test/js/node_modules/.package-lock.json
 $(JS_READER): test/js/package-lock.json
-	-command -v npm >/dev/null && npm ci --prefix test/js --no-audit --no-fund --loglevel=error
+	-command -v npm >/dev/null && npm ci --prefix test/js --no-audit --no-fund --loglevel=error \
+	  --fetch-timeout=60000 --fetch-retries=1
 
 test: setup $(JS_READER)
 	$(PY) -m pytest -q test
