@@ -13,6 +13,7 @@ import numpy as np
 
 from .fields import ConstantField
 from .runs import Run
+from .sampled import storage
 from .task_curve import desired_geometry, TaskCurveField
 
 
@@ -211,10 +212,9 @@ def contact_metrics(run: Run, s: dict) -> dict:
 
     W_contact measured by robot_sim (contact forces times the velocity of the contact point, over
     MuJoCo's substeps). Exact from applied torques and positions alone: the controller's own work
-    W_actuator never exceeds what the tank paid (plus what a potential or the gravity
-    compensation released, Phi = U - V):
+    W_actuator never exceeds what the tank paid plus what its storage released:
 
-        passivity margin = (tank_0 - T) - W_actuator - (Phi_0 - Phi)  >= 0.
+        passivity margin = (tank_0 - T) + (Phi_0 - Phi) - W_actuator  >= 0.
     """
     c = run.contact()
     if not c:
@@ -225,13 +225,11 @@ def contact_metrics(run: Run, s: dict) -> dict:
     paid = np.zeros_like(c['t'])
     if et and 'speed_tank' in et and tank0:
         paid = tank0 - np.interp(c['t'], et['t'], et['speed_tank'])
-    own = run.controller(run.plant_model())
-    phi = np.array([own.energies(q, np.zeros_like(q)).potential for q in s['q']])
-    phi = phi - np.array([run.plant_model().gravity_potential(q) for q in s['q']]) * bool(
-        run.parameters.get(run.controller_node, {}).get('model.gravity'))
-    release = np.interp(c['t'], s['t'], phi[0] - phi)
-    # the closed loop's energy: the arm's (U_k + V) and the controller's storage Phi = U - V_ctrl
-    E = c['energy'] - release + (phi[0] if phi.size else 0.0)
+    own = run.controller()  # its own model: the gravity it compensates is its model's
+    stored = np.array([storage(own, q) for q in s['q']])  # Phi = U - V_ctrl, as the energy mode's
+    release = np.interp(c['t'], s['t'], stored[0] - stored)
+    # the closed loop's energy: the arm's (U_k + V) and the controller's storage
+    E = c['energy'] - release + stored[0]
     bound = E[0] + c['contact_work'] + c['disturbance_work'] + paid - E
     passivity = paid - c['actuator_work'] + release
     force = np.linalg.norm(np.stack([c['fx'], c['fy'], c['fz']], axis=1), axis=1)

@@ -223,7 +223,8 @@ def plant(p: dict, arm):
     try:
         import mujoco  # noqa: F401 - only to say how to get it
     except ImportError:
-        raise ValueError('plant.type: mujoco needs MuJoCo: pip install mujoco') from None
+        raise ValueError('plant.type: mujoco needs MuJoCo: pip install mujoco==4.0.1 (Python 3.11 '
+                         'or newer)') from None
     return MujocoIntegrator(arm, dt, p['substeps'], friction=friction,
                             urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'],
                             environment=env)

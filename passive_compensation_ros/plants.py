@@ -44,15 +44,14 @@ from .model import RobotModel
 #: The MuJoCo model of a URDF must match Pinocchio's M(q) to this (relative to max |M|): MuJoCo's
 #: and Pinocchio's CRBA agree to ~1e-15; anything above 1e-9 is a different model.
 MASS_MATRIX_TOLERANCE = 1e-9
-PLANT_TYPES = ('rk4', 'mujoco')
 
 
 class JointFriction:
     """tau_f(qdot) = -d qdot - f tanh(qdot / v_s), per joint (d, f arrays of n; None: none)."""
 
     def __init__(self, n: int, damping=(), friction=(), velocity: float = 0.01):
-        self.d = _per_joint('plant.joint_damping', damping, n)
-        self.f = _per_joint('plant.joint_friction', friction, n)
+        self.d = _each('plant.joint_damping', list(damping) or [0.0], n, 'joint')
+        self.f = _each('plant.joint_friction', list(friction) or [0.0], n, 'joint')
         if not (velocity > 0 and math.isfinite(velocity)):
             raise ValueError(f'plant.friction_velocity must be > 0, got {velocity!r}')
         self.v_s = float(velocity)
@@ -61,20 +60,15 @@ class JointFriction:
     def torque(self, qdot: np.ndarray) -> np.ndarray:
         return -self.d * qdot - self.f * np.tanh(qdot / self.v_s)
 
-    def power(self, qdot: np.ndarray) -> float:
-        """Return <tau_f | qdot> <= 0: the power friction takes from the arm [W]."""
-        return float(self.torque(qdot) @ qdot)
 
-
-def _per_joint(name: str, values, n: int) -> np.ndarray:
+def _each(name: str, values, n: int, item: str, positive: bool = False) -> np.ndarray:
+    """Return one value per item from one value (for every item) or n; finite, >= 0 (or > 0)."""
     v = np.asarray(list(values), dtype=float)
-    if v.size == 0:
-        return np.zeros(n)
     if v.size == 1:
         v = np.full(n, float(v[0]))
-    if v.size != n or not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise ValueError(f'{name} must be [] , one value, or {n} values, each finite and >= 0; '
-                         f'got {list(values)}')
+    if v.size != n or not np.all(np.isfinite(v)) or np.any(v <= 0 if positive else v < 0):
+        raise ValueError(f'{name} needs one value or one per {item} ({n}), each finite and '
+                         f'{">" if positive else ">="} 0; got {list(values)}')
     return v
 
 
@@ -98,21 +92,12 @@ class Environment:
         self.centers, self.sizes = c.reshape(-1, 3), z.reshape(-1, 3)
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z)) and np.all(z > 0)):
             raise ValueError('environment boxes need finite centres and half sizes > 0')
-        self.timeconst = self._each('environment.timeconst', timeconst, 0.0)
-        self.dampratio = self._each('environment.dampratio', dampratio, 0.0)
-        self.friction = self._each('environment.friction', friction, -1e-300)
+        self.timeconst = _each('environment.timeconst', timeconst, self.n, 'box', positive=True)
+        self.dampratio = _each('environment.dampratio', dampratio, self.n, 'box', positive=True)
+        self.friction = _each('environment.friction', friction, self.n, 'box')
         if not (tip_radius > 0 and math.isfinite(tip_radius)):
             raise ValueError(f'environment.tip_radius must be > 0 [m], got {tip_radius!r}')
         self.tip_radius = float(tip_radius)
-
-    def _each(self, name, values, above) -> np.ndarray:
-        v = np.asarray(list(values), dtype=float)
-        if v.size == 1:
-            v = np.full(self.n, float(v[0]))
-        if self.n and (v.size != self.n or not np.all(np.isfinite(v)) or np.any(v <= above)):
-            raise ValueError(f'{name} needs one value or one per box ({self.n}), each finite and '
-                             f'> {max(above, 0.0):g}; got {list(values)}')
-        return v
 
     @property
     def on(self) -> bool:

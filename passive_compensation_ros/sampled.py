@@ -829,6 +829,10 @@ def _phi(ctrl: PassiveController, q) -> float:
     return float(ctrl.field.U(ctrl.model, q)) - ctrl.model.gravity_potential(q)
 
 
+#: Phi = U - V of a controller at q: its storage, for the analyses of recorded runs.
+storage = _phi
+
+
 def check_max_speed_change(value) -> float:
     try:
         v = float(value)

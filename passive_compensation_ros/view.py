@@ -21,6 +21,7 @@ run plays).
 from __future__ import annotations
 
 import base64
+import html
 import math
 import os
 
@@ -55,9 +56,6 @@ class CommandLog:
 
     def send(self, command) -> None:
         self.commands.append(umsgpack.packb(command.lower()))
-
-    def size(self) -> int:
-        return sum(len(c) for c in self.commands)
 
 
 class Scene:
@@ -287,12 +285,9 @@ def page(log: CommandLog, title: str, caption: str = '') -> str:
     with open(js, encoding='utf-8') as f:
         viewer_js = f.read()
     commands = ',\n'.join(f'"{base64.b64encode(c).decode("ascii")}"' for c in log.commands)
-    return PAGE.format(title=_escape(title), caption=_escape(caption), viewer_js=viewer_js,
+    return PAGE.format(title=html.escape(title, quote=False),
+                       caption=html.escape(caption, quote=False), viewer_js=viewer_js,
                        commands=commands)
-
-
-def _escape(s: str) -> str:
-    return s.replace('&', '&amp;').replace('<', '&lt;').replace('>', '&gt;')
 
 
 def replay_html(run, path: str, *, meshes: str = 'auto', fps: float = FPS,
@@ -316,9 +311,8 @@ def replay_html(run, path: str, *, meshes: str = 'auto', fps: float = FPS,
     if sim.get('environment.box_center'):
         scene.draw_boxes(sim['environment.box_center'], sim['environment.box_size'])
     frames = scene.animate(t, q, fps=fps)
-    html = page(scene.window, os.path.basename(run.path), caption)
+    text = page(scene.window, os.path.basename(run.path), caption)
     with open(path, 'w', encoding='utf-8') as f:
-        f.write(html)
+        f.write(text)
     return {'path': path, 'frames': len(frames), 'duration': float(t[-1] - t[0]),
-            'meshes': scene.meshes, 'bytes': len(html.encode('utf-8')),
-            'fps': fps, 'dt': math.nan if len(t) < 2 else float(np.median(np.diff(t)))}
+            'meshes': scene.meshes, 'bytes': len(text.encode('utf-8')), 'fps': fps}

@@ -8,6 +8,7 @@ right types, one /tf message per state, and the same decoded values (the same CD
 twice: equal doubles, no tolerance).
 """
 
+import importlib.util
 import json
 import os
 import shutil
@@ -15,14 +16,25 @@ import subprocess
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros import runs
+from passive_compensation_ros import runs, scenario
 from passive_compensation_ros.nodes import run_scenario
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 JS = ROOT / 'test' / 'js'
-SCENARIOS = sorted(p.stem for p in (ROOT / 'config').glob('*.yaml'))  # every scenario
+HAVE_MUJOCO = importlib.util.find_spec('mujoco') is not None
+
+
+def _scenario(path):
+    """A scenario to record; one on the MuJoCo plant is skipped, saying why, without MuJoCo."""
+    plant = scenario.load(path).get('robot_sim', {}).get('plant.type', 'rk4')
+    needs = plant == 'mujoco' and not HAVE_MUJOCO
+    return pytest.param(path.stem, marks=pytest.mark.skipif(
+        needs, reason='its plant is MuJoCo (pip install mujoco; Python 3.11 or newer)'))
+
+
+SCENARIOS = [_scenario(p) for p in sorted((ROOT / 'config').glob('*.yaml'))]  # every scenario
 TYPES = {
     '/robot_description': 'std_msgs/msg/String',
     '/tf': 'tf2_msgs/msg/TFMessage',
