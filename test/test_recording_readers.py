@@ -27,7 +27,7 @@ HAVE_MUJOCO = importlib.util.find_spec('mujoco') is not None
 
 
 def _scenario(path):
-    """A scenario to record; one on the MuJoCo plant is skipped, saying why, without MuJoCo."""
+    """Return a scenario to record: one on the MuJoCo plant skips, saying why, without MuJoCo."""
     plant = scenario.load(path).get('robot_sim', {}).get('plant.type', 'rk4')
     needs = plant == 'mujoco' and not HAVE_MUJOCO
     return pytest.param(path.stem, marks=pytest.mark.skipif(
