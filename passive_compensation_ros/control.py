@@ -176,7 +176,11 @@ class PassiveController:
         The fast form of tau_a_as_printed: the same equations on Python floats (test_control
         checks the two agree to rounding).
         """
-        q, qdot, M, gq, qq = self.metric_terms(q, qdot)  # validated; g, g qdot, <qdot, qdot>
+        return self.evaluate_at(self.metric_terms(q, qdot))  # validated; g, g qdot, <qdot, qdot>
+
+    def evaluate_at(self, metric: Metric) -> ControlTerms:
+        """Return the law at a state whose metric_terms() (or trusted_metric()) are known."""
+        q, qdot, M, gq, qq = metric
         w, gw, dU, g_nww = self.field.evaluate(self.model, q, M)  # g w, and g nabla_w w
         v, gwl = qdot.tolist(), gw.tolist()
         ww = dot(w.tolist(), gwl)  # <w, w>
@@ -200,25 +204,9 @@ class PassiveController:
         if self.model.gravity_enabled:
             tau += self.model.gravity_torque(q)
         return ControlTerms(
-            q=q,
-            qdot=qdot,
-            M=M,
-            g_qdot=gq,
-            qq=qq,
-            w=w,
-            gw=gw,
-            ww=ww,
-            w_norm=w_norm,
-            qw=qw,
-            tau=tau,
-            tau_a=np.array(tau_a),
-            dU=self._zero_dU if dU is None else dU,
-            alpha=alpha,
-            switched_off=switched_off,
-            limited=limited,
-            g_nww=g_nww,
-            a=a,
-            b=b,
+            q=q, qdot=qdot, M=M, g_qdot=gq, qq=qq, w=w, gw=gw, ww=ww, w_norm=w_norm, qw=qw,
+            tau=tau, tau_a=np.array(tau_a), dU=self._zero_dU if dU is None else dU, alpha=alpha,
+            switched_off=switched_off, limited=limited, g_nww=g_nww, a=a, b=b,
         )
 
     def _steering(self, a, b, qw, alpha, w_norm, qq, nwl, gwl, gql) -> list:
@@ -256,12 +244,16 @@ class PassiveController:
         qdot = np.asarray(qdot, dtype=float)
         if q.shape != (self.n,) or qdot.shape != (self.n,):
             self._check_state(q, qdot)  # raises, naming the argument
+        metric = self.trusted_metric(q, qdot)
+        if not math.isfinite(metric.qq + sum(q.tolist())):  # NaN/inf in q or qdot (qq: qdot's)
+            self._check_state(q, qdot)
+        return metric
+
+    def trusted_metric(self, q: np.ndarray, qdot: np.ndarray) -> Metric:
+        """Return metric_terms() of float arrays of the right size, not checked (a prediction)."""
         M = self.model.mass_matrix(q)
         gq = M.dot(qdot)
-        qq = dot(qdot.tolist(), gq.tolist())
-        if not math.isfinite(qq + sum(q.tolist())):  # NaN/inf in q or qdot (qq sums qdot's)
-            self._check_state(q, qdot)
-        return Metric(q, qdot, M, gq, qq)
+        return Metric(q, qdot, M, gq, dot(qdot.tolist(), gq.tolist()))
 
     def sample(self, q, qdot, metric: Metric | None = None) -> Sample:
         """

@@ -119,6 +119,8 @@ EFFORT_FACTOR = 2.0
 COMMAND_MEMORY = 64
 #: Intervals over which the period (median) and the first-application age (median) are learned.
 LEARNING_WINDOW = 31
+#: How long [s] the shortest stamp step is remembered when the period is learned.
+PERIOD_MEMORY = 10.0
 #: Left-out intervals within a second that make the account untrustworthy (a single bad state
 #: costs two: the step to it and the step back).
 MAX_SKIPPED_PER_SECOND = 5
@@ -287,25 +289,30 @@ class SampledPassiveController:
         self.max_energy_error = 0.0  # the most the robot ever held beyond the continuous law [J]
         self.uncertainty = 0.0  # the most energy the account may have missed since it began [J]
         self._prev: _Sample | None = None
-        self._steps = deque(maxlen=LEARNING_WINDOW)  # recent accounted stamp steps [s]
-        self._median_step = None
-        self._first_ages = deque(
-            maxlen=LEARNING_WINDOW
-        )  # age at which each command was first applied
+        self._steps = deque(maxlen=LEARNING_WINDOW)  # recent plausible stamp steps [s]
+        self._min_step = _WindowMax()  # the shortest of them within PERIOD_MEMORY (negated)
+        self._learned_step = None
+        self._shortest = None
+        self._first_ages = deque(maxlen=LEARNING_WINDOW)  # age at which each command first applied
+        self._first_age_median = 0
+        self._n_late_first = 0  # of the ages in _first_ages, how many are > 0
         self._max_age, self._max_held = _WindowMax(), _WindowMax()  # of late commands (age > 0)
         self._identified = deque(maxlen=100)  # recent intervals: effort matched a command?
         self._n_identified = 0  # how many of those did
         self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
         self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s) of commands with a tau_s
         self._last_speed = None  # tau_s of the last command (None: it had none)
-        self._peaks = deque(maxlen=COMMAND_MEMORY)  # max |tau_i| of each
+        self._peaks = _WindowMax()  # max |tau_i| of the last COMMAND_MEMORY commands
+        self._n_sent = 0
         self._last_applied, self._first_age = None, 0
         self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
         self._scale = 0.0  # the largest energy seen [J]
         self._e_hist = deque([0.0], maxlen=GROWTH_WINDOW)  # |e| of the recent samples
         self._fallback_until = None  # in fallback until this stamp [s]
         self._trips = 0
-        self.stats = {'skipped': 0, 'fallbacks': 0, 'identified': 0, 'unidentified': 0}
+        self.stats = {
+            'accounted': 0, 'skipped': 0, 'fallbacks': 0, 'identified': 0, 'unidentified': 0,
+        }
 
     def configure(self, **settings) -> None:
         """
@@ -354,13 +361,35 @@ class SampledPassiveController:
 
     @property
     def h(self) -> float | None:
-        """Return the sample period: the median of recent accounted stamp steps, else as given."""
-        return self._median_step if self._median_step is not None else self.period
+        """
+        Return the sample period h [s]: as given (``period``), else learned from the stamps.
 
-    def _learn_step(self, dt: float) -> None:
+        Learned: the median of the recent steps within 1.5 times the shortest step of the last
+        PERIOD_MEMORY seconds. A late burst makes steps longer, never shorter, so it cannot move h
+        (a median of all steps learned 3 ms of a starved 1 kHz loop, then left out its real 1 ms
+        steps). A given period yields to the stamps only if they are shorter (it was wrong).
+        """
+        learned = self._learned_step
+        if self.period is not None and (learned is None or learned > 0.8 * self.period):
+            return self.period
+        return learned
+
+    def _learn_step(self, t: float, dt: float) -> None:
+        """Learn from a plausible stamp step (see ``h``); 3 in the band are needed to move h."""
         steps = self._steps
         steps.append(dt)
-        self._median_step = sorted(steps)[len(steps) // 2]
+        self._min_step.add(t, -dt)
+        shortest = -self._min_step.value(t - PERIOD_MEMORY)
+        if self._learned_step is not None and len(steps) == LEARNING_WINDOW and (
+            self.stats['accounted'] % 8 and shortest == self._shortest
+        ):
+            return  # nothing new to learn: recomputed every 8th step or on a new shortest
+        self._shortest = shortest
+        band = sorted(x for x in steps if x < 1.5 * shortest)
+        if len(band) >= 3:
+            self._learned_step = band[len(band) // 2]
+        elif self._learned_step is None:
+            self._learned_step = sorted(steps)[len(steps) // 2]
 
     def hold(self, t: float) -> tuple[int, int]:
         """
@@ -415,7 +444,7 @@ class SampledPassiveController:
                 law = None
         terms = None
         if law is None:  # plain hold: the law at the sample
-            terms = law = ctrl.evaluate(q, qdot)
+            terms = law = ctrl.evaluate_at(metric)
             tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
         lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
         if tau_s is not None:
@@ -425,7 +454,8 @@ class SampledPassiveController:
         if tau_s is not None:
             self._speed_sent.append((t, tau_s))
         self._last_speed = tau_s
-        self._peaks.append(max(map(abs, tl)))
+        self._n_sent += 1
+        self._peaks.add(self._n_sent, max(map(abs, tl)))
         self._prev = _Sample(t, q.copy(), v, phi, ctrl, tau)
         return SampledTerms(
             tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
@@ -451,25 +481,23 @@ class SampledPassiveController:
         It starts d h after the sample (d the median first-application age, at most D).
         """
         prev = self._prev
-        d = min(
-            int(sorted(self._first_ages)[len(self._first_ages) // 2]) if self._first_ages else 0, D
-        )
+        d = min(self._first_age_median, D)
         lead = d * h
         need_qddot = self.midpoint or lead > 0.0
         if need_qddot:
             # The torque held until this command applies: the last command if the last interval ran
             # normally, else the law's own torque at the sample.
-            held = prev.tau if accounted else ctrl.evaluate(q, qdot).tau
+            held = prev.tau if accounted else ctrl.evaluate_at(metric).tau
             qddot = ctrl.model.forward_dynamics(q, qdot, held).tolist()
         if lead > 0.0:
-            q_s, qdot_s = _taylor(q, qdot, qddot, lead)
-            metric = ctrl.metric_terms(q_s, qdot_s)
-            phi = _phi(ctrl, q_s)
+            metric = ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead))
+            phi = _phi(ctrl, metric.q)
         q_s, qdot_s, _, g_qdot, qq = metric
+        # The predicted states come from checked ones: the law's own checks need not run again.
         if self.midpoint:
-            law = ctrl.evaluate(*_taylor(q, qdot, qddot, lead + 0.5 * h))
+            law = ctrl.evaluate_at(ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead + 0.5 * h)))
         else:
-            law = ctrl.evaluate(q_s, qdot_s)
+            law = ctrl.evaluate_at(metric)
         tau, steer = self._limit_steering(ctrl, q_s, law, h, D)
         lam, clipped = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
         if lam != 0.0:
@@ -494,9 +522,16 @@ class SampledPassiveController:
             self._charge_unmeasured(dt, prev)
             return False, None  # a repeated state, or the loop was not running
         tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
-        if tau.shape != q.shape or not all_finite(tau.tolist()):
-            raise ValueError(f'applied torque must be {q.size} finite numbers, got {tau.tolist()}')
-        why = self._implausible(dt, q, v, prev, tau)
+        tl = tau.tolist()
+        if tau.shape != q.shape or not all_finite(tl):
+            raise ValueError(f'applied torque must be {q.size} finite numbers, got {tl}')
+        dq = q - prev.q
+        h = self.h  # before this step is learned: a short step is judged against the period so far
+        why = self._implausible(dt, dq.tolist(), v, prev, tl)
+        if why is None:
+            self._learn_step(t, dt)
+            if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
+                why = f'stamp step {dt:.3g} s is shorter than half the period ({h or MIN_PERIOD:.3g} s)'
         if why is not None:
             self._charge_unmeasured(dt, prev)
             self.stats['skipped'] += 1
@@ -508,7 +543,8 @@ class SampledPassiveController:
                 )
             )
             return False, why
-        dE = float(tau.dot(q - prev.q)) + (_phi(prev.controller, q) - prev.phi)
+        self.stats['accounted'] += 1
+        dE = float(tau.dot(dq)) + (_phi(prev.controller, q) - prev.phi)
         if not math.isfinite(dE):
             # Cannot come from checked states and torques: say so as ours.
             self._trip(
@@ -519,18 +555,17 @@ class SampledPassiveController:
                 reset=True,
             )
             return False, None
-        self._learn_step(dt)
         j_before = self._last_applied
-        j = self._identify(t, tau if applied is not None else None)
-        tau_s = self._speed_torque(j)
+        j = self._identify(t, tl if applied is not None else None)
+        tau_s = self._speed_torque(j) if self.speed is not None else None
         if tau_s is not None:  # the regulator's work is meant: its tank's, not the error's
-            work = float(tau_s.dot(q - prev.q))
+            work = float(tau_s.dot(dq))
             dE -= work
             self.speed.account(work)
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
-        if applied is not None and j_before is not None and j != j_before:
+        if applied is not None and j_before is not None and j != j_before and h and dt > 1.5 * h:
             self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot, v, j_before, j)
         return True, None
 
@@ -579,30 +614,22 @@ class SampledPassiveController:
             )
         return total
 
-    def _implausible(self, dt, q, v, prev, tau):
-        """Why the interval cannot be what the states say, or None."""
-        h = self.h
-        if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
-            return (
-                f'stamp step {dt:.3g} s is shorter than half the period ({h or MIN_PERIOD:.3g} s)'
-            )
-        dq = (q - prev.q).tolist()
+    def _implausible(self, dt: float, dq: list, v: list, prev, tl: list) -> str | None:
+        """Why the interval cannot be what the states say (positions, effort), or None."""
+        tol = self.position_tolerance
         for i, (x, a, b) in enumerate(zip(dq, prev.qdot, v)):
-            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + self.position_tolerance:
+            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + tol:
                 return (
                     f'joint {i} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain '
                     f'{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt '
                     'state?)'
                 )
-        if self._peaks:
-            biggest = max(self._peaks)
-            peak = max(map(abs, tau.tolist()))
-            if peak > EFFORT_FACTOR * biggest + 1e-9:
-                return (
-                    f'the reported effort {tau.tolist()} is more than {EFFORT_FACTOR:g} times '
-                    'every recent '
-                    f'command (largest {biggest:.6g} N m)'
-                )
+        biggest = self._peaks.value(self._n_sent - COMMAND_MEMORY + 1)
+        if self._n_sent and (peak := max(map(abs, tl))) > EFFORT_FACTOR * biggest + 1e-9:
+            return (
+                f'the reported effort {tl} (largest {peak:.6g} N m) is more than '
+                f'{EFFORT_FACTOR:g} times every recent command (largest {biggest:.6g} N m)'
+            )
         return None
 
     def _identify(self, t: float, applied):
@@ -614,11 +641,13 @@ class SampledPassiveController:
         matched.
         """
         h = self.h
+        sent = self._sent
         if applied is None:
-            j = self._sent[-1][0] if self._sent else None
+            j = sent[-1][0] if sent else None
+        elif sent and sent[-1][1] == applied:  # on time: the usual case, no search
+            j = sent[-1][0]
         else:
-            tl = applied.tolist()
-            j = next((tj for tj, s in reversed(self._sent) if s == tl), None)
+            j = next((tj for tj, s in reversed(sent) if s == applied), None)
         ident = self._identified
         if len(ident) == ident.maxlen:
             self._n_identified -= ident[0]
@@ -630,7 +659,15 @@ class SampledPassiveController:
         self.stats['identified'] += 1
         age = max(0, round((t - j) / h) - 1) if h else 0
         if j != self._last_applied:
-            self._first_ages.append(age)
+            ages = self._first_ages
+            if len(ages) == ages.maxlen:
+                self._n_late_first -= ages[0] > 0
+            ages.append(age)
+            self._n_late_first += age > 0
+            # The median of ages >= 0 is 0 while most are: sorted only when commands come late.
+            self._first_age_median = (
+                0 if 2 * self._n_late_first < len(ages) else int(sorted(ages)[len(ages) // 2])
+            )
             self._last_applied, self._first_age = j, age
         if age > 0:
             self._max_age.add(t, age)
