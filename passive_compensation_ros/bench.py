@@ -13,6 +13,11 @@ The baseline runs in the same process, so a figure means something on a noisy sh
      command_delay / late_probability / late_burst, the energy mode vs plain hold
   6  real time under load: Fig. 6 across processes (robot_sim realtime + passive_controller) at
      100 Hz, 500 Hz and 1 kHz while two busy loops keep both cores busy
+  7  the PVFC baseline's law per call beside ours
+  8  one plant step: our RK4 against MuJoCo's
+  9  the deadline: the nodes' console scripts in realtime with their default scheduling and
+     without, beside a recorder, an energy subscriber and two busy loops (bench_deadline)
+ 10  the controller callback from the JointState to the command, against the period
 """
 
 from __future__ import annotations
@@ -717,7 +722,8 @@ def main(argv=None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument('--only', default='1,2,3,4,5,6,7,8', help='sections to run, e.g. 1,2')
+    ap.add_argument('--only', default=','.join(map(str, SECTIONS)),
+                    help='sections to run, e.g. 1,2')
     ap.add_argument('--steps', type=int, default=5000, help='section 2: steps per measurement')
     ap.add_argument(
         '--realtime-seconds', type=float, default=20.0, help='section 3: run length [s]'
@@ -942,7 +948,15 @@ SECTIONS = {
     6: _section_6,
     7: _section_7,
     8: _section_8,
+    9: lambda a: _deadline().section_9(a),
+    10: lambda a: _deadline().section_10(a),
 }
+
+
+def _deadline():
+    from . import bench_deadline
+
+    return bench_deadline
 
 
 if __name__ == '__main__':

@@ -42,6 +42,7 @@ TYPES = {
     'string': str,
     'double_array': float,
     'string_array': str,
+    'int_array': int,
 }
 #: validator -> (comparison, the text of the constraint, per element)
 _BOUNDS = {
@@ -61,7 +62,7 @@ class ParameterSpec:
     """One parameter as its schema file describes it."""
 
     name: str
-    kind: str  # the schema's type: bool, int, double, string, double_array, string_array
+    kind: str  # the schema's type: bool, int, double, string, and _array of double, string, int
     default: object
     description: str
     read_only: bool = False

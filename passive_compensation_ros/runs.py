@@ -8,6 +8,7 @@ topics, the parameters each node ran with, and the models rebuilt from them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import struct
 import warnings
 
 from mcap_ros2.decoder import DecoderFactory
@@ -15,10 +16,10 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from . import scenario
+from . import cdr, scenario
 from .control import PassiveController
 from .model import RobotModel
-from .recording import Recording
+from .recording import message_definition, Recording
 
 
 class TruncatedRecording(UserWarning):
@@ -165,9 +166,7 @@ def load(path: str) -> Run:
             dec = decoders.get(m.channel_id)
             if dec is None:
                 ch = rec.channels[m.channel_id]
-                dec = decoders[m.channel_id] = factory.decoder_for(
-                    ch.message_encoding, rec.schemas[ch.schema_id]
-                )
+                dec = decoders[m.channel_id] = _decoder(factory, ch, rec.schemas[ch.schema_id])
             if dec is None:
                 raise LookupError('no decoder')
             run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
@@ -186,6 +185,34 @@ def load(path: str) -> Run:
             TruncatedRecording,
         )
     return run
+
+
+def _decoder(factory, channel, schema):
+    """
+    Return the decoder of a channel's messages.
+
+    cdr's where the schema is the one this package records (the same definition text),
+    mcap_ros2's dynamic one otherwise.
+    """
+    fast = cdr.decoder(schema.name) if channel.message_encoding == 'cdr' else None
+    if fast is not None:
+        try:
+            same = schema.data.decode() == message_definition(schema.name)
+        except (OSError, LookupError, UnicodeDecodeError):
+            same = False
+        if same:
+            dynamic = None
+
+            def decode(data):
+                nonlocal dynamic
+                try:
+                    return fast(data)
+                except (ValueError, struct.error, UnicodeDecodeError):
+                    if dynamic is None:  # e.g. big-endian CDR: the dynamic decoder reads it
+                        dynamic = factory.decoder_for(channel.message_encoding, schema)
+                    return dynamic(data)
+            return decode
+    return factory.decoder_for(channel.message_encoding, schema)
 
 
 def _read_metadata(run: Run, rec: Recording) -> None:

@@ -508,12 +508,7 @@ class SampledPassiveController:
 
     # ------------------------------------------------------------------ the account
     def _account(self, t: float, q: np.ndarray, v: list, applied, events):
-        """
-        Add the interval that ended at t to e if the states explain it.
-
-        Add the interval that ended at t to e if the states explain it; returns (accounted, why
-        not).
-        """
+        """Add the interval that ended at t to e if the states explain it: (accounted, why not)."""
         prev = self._prev
         if prev is None:
             return False, None
@@ -526,12 +521,15 @@ class SampledPassiveController:
         if tau.shape != q.shape or not all_finite(tl):
             raise ValueError(f'applied torque must be {q.size} finite numbers, got {tl}')
         dq = q - prev.q
-        h = self.h  # before this step is learned: a short step is judged against the period so far
+        h = self.h  # before this step is learned: a short step is judged by the period so far
         why = self._implausible(dt, dq.tolist(), v, prev, tl)
         if why is None:
             self._learn_step(t, dt)
             if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
-                why = f'stamp step {dt:.3g} s is shorter than half the period ({h or MIN_PERIOD:.3g} s)'
+                why = (
+                    f'stamp step {dt:.3g} s is shorter than half the period '
+                    f'({h or MIN_PERIOD:.3g} s)'
+                )
         if why is not None:
             self._charge_unmeasured(dt, prev)
             self.stats['skipped'] += 1

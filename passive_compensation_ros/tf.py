@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from mcap_ros2._dynamic import serialize_dynamic
 import numpy as np
 import pinocchio as pin
 
-from .recording import message_definition
+from .cdr import TfEncoder
 
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
 
@@ -40,23 +39,19 @@ class TfFrames:
                 continue
             ids = tuple(self.model.getFrameId(name) for name in pair)
             (self.fixed if joint.get('type') == 'fixed' else self.moving).append((pair, ids))
-        self._encode = serialize_dynamic(TF_TYPE, message_definition(TF_TYPE))[TF_TYPE]
+        # The frames, and so every offset of the CDR, are fixed: a template per message kind.
+        self._moving = TfEncoder([pair for pair, _ in self.moving])
+        self._fixed = TfEncoder([pair for pair, _ in self.fixed])
 
-    def _transforms(self, pairs, q, stamp_ns: int) -> list:
+    def _poses(self, pairs, q) -> list:
+        """Return (x, y, z, qx, qy, qz, qw) of each parent -> child transform at q."""
         pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        stamp = {'sec': int(stamp_ns // 1_000_000_000), 'nanosec': int(stamp_ns % 1_000_000_000)}
+        oMf = self.data.oMf
         out = []
-        for (parent, child), (ip, ic) in pairs:
-            T = self.data.oMf[ip].actInv(self.data.oMf[ic])
-            x, y, z = T.translation.tolist()
-            qx, qy, qz, qw = pin.Quaternion(T.rotation).coeffs().tolist()
-            out.append({
-                'header': {'stamp': stamp, 'frame_id': parent},
-                'child_frame_id': child,
-                'transform': {'translation': {'x': x, 'y': y, 'z': z},
-                              'rotation': {'x': qx, 'y': qy, 'z': qz, 'w': qw}},
-            })
+        for _, (ip, ic) in pairs:
+            T = oMf[ip].actInv(oMf[ic])
+            out.append((*T.translation.tolist(), *pin.Quaternion(T.rotation).coeffs().tolist()))
         return out
 
     def q_of(self, names, positions) -> np.ndarray | None:
@@ -68,9 +63,8 @@ class TfFrames:
 
     def moving_message(self, q, stamp_ns: int) -> bytes:
         """Return the CDR of the /tf message (the movable joints' transforms) at q."""
-        return self._encode({'transforms': self._transforms(self.moving, q, stamp_ns)})
+        return self._moving.encode(stamp_ns, self._poses(self.moving, q))
 
     def static_message(self, stamp_ns: int) -> bytes:
         """Return the CDR of the /tf_static message (the fixed joints' transforms)."""
-        q = pin.neutral(self.model)
-        return self._encode({'transforms': self._transforms(self.fixed, q, stamp_ns)})
+        return self._fixed.encode(stamp_ns, self._poses(self.fixed, pin.neutral(self.model)))

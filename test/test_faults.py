@@ -56,8 +56,14 @@ def _recorder(ctx, path):
     )
 
 
-def _recorded_states(path, steps):
-    """Return the recorded joint_states: every state, t_k = k / RATE for k = 0..steps."""
+def _recorded_states(path, steps, report):
+    """
+    Return the recorded joint_states: t_k = k / RATE for k = 0..steps, every state the sim sent.
+
+    A tick later than a whole period steps the plant through the periods it missed, holding the
+    command, and publishes the state it reached: those states are the ones missing, as many as
+    the report's missed_periods (effort . dq over such a gap is still the actuator's exact work).
+    """
     run = runs.load(path)
     assert run.complete, run.problem
     t, Q, V, effort, _ = run.joint_states()
@@ -71,7 +77,10 @@ def _recorded_states(path, steps):
         and np.all(V[:start] == V[start])
     )
     t, Q, V, effort = t[start:], Q[start:], V[start:], effort[start:]
-    np.testing.assert_allclose(t, np.arange(steps + 1) / RATE, rtol=0, atol=1e-9)
+    k = np.round(t * RATE).astype(int)
+    np.testing.assert_allclose(t, k / RATE, rtol=0, atol=1e-9)
+    assert k[0] == 0 and k[-1] == steps and np.all(np.diff(k) >= 1)
+    assert len(k) == steps + 1 - report.get('missed_periods', 0), (len(k), steps, report)
     return t, Q, V, effort
 
 
@@ -110,9 +119,11 @@ def test_controller_killed_then_restarted(tmp_path):
             # The sim starts at t = 0 once the controller process (and the recorder) are matched.
             assert spin_until(ex, lambda: sim.k >= t_kill * RATE, 60), 'the loop did not start'
             assert np.any(sim.applied != 0.0)
+            k_kill = sim.k  # before the kill: the sim's thread steps on meanwhile
             ctl.send_signal(signal.SIGKILL)
-            ctl.wait(10)
-            k_kill = sim.k
+            # Spinning on: the commands the controller sent before it died arrive now, not when
+            # the test next spins (the sim's thread would hold them 50 ms from then).
+            assert spin_until(ex, lambda: ctl.poll() is not None, 10)
             assert spin_until(ex, lambda: sim.k >= t_restart * RATE, 10)
             timeouts_before_restart = sim.stats['timeouts']
             procs.append(_controller_process())
@@ -120,7 +131,8 @@ def test_controller_killed_then_restarted(tmp_path):
             spin_until(ex, lambda: False, 0.5)  # the recorder takes the last states
         steps = sim.k
         assert steps == duration * RATE
-        t, Q, V, effort = _recorded_states(path, steps)
+        t, Q, V, effort = _recorded_states(path, steps, sim.report())
+        ks = np.round(t * RATE).astype(int)  # the step of each recorded state
     finally:
         for p in procs:
             if p.poll() is None:
@@ -131,16 +143,16 @@ def test_controller_killed_then_restarted(tmp_path):
     active = np.any(effort != 0.0, axis=1)
     # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
     # commands.
+    k_kill, restart = np.searchsorted(ks, k_kill), np.searchsorted(ks, int(t_restart * RATE))
     assert active[1:k_kill].all(), np.flatnonzero(~active[1:k_kill]) + 1
     # After it the sim holds the last commands for at most command_timeout (0.05 s = 25 steps),
     # then zero torque until the new process answers (its discovery takes a second or more). On a
     # busy machine the sim can stall just after the kill: it then steps with zero torque first and
     # applies a command the dead controller sent before it died a tick later. So: the last step
     # with an old command is within the timeout of the kill, and none follows until the restart.
-    restart = int(t_restart * RATE)
     old = np.flatnonzero(active[k_kill:restart])
     off = (int(old[-1]) + 1 if old.size else 0) + k_kill
-    assert off - k_kill <= 0.05 * RATE + 3  # + 3 steps: the timer's phase and one late tick
+    assert ks[off] - ks[k_kill] <= 0.05 * RATE + 3  # + 3 steps: the tick's phase, a late tick
     on = int(np.argmax(active[off:])) + off
     assert on > restart and not active[off:on].any()
     assert timeouts_before_restart > 0
@@ -153,8 +165,8 @@ def test_controller_killed_then_restarted(tmp_path):
     angle = np.degrees([law.angle(q, v) for q, v in zip(Q, V)])
     assert angle[k_kill] < 1.0 and angle[off:on].max() > 10.0, (angle[k_kill], angle[off:on].max())
     # ... until the restarted controller steers it back (offline: < 1 deg 2.5 s after resuming).
-    assert on + 3 * RATE < steps, 'the restarted controller answered too late to judge tracking'
-    assert angle[on:][int(3 * RATE):].max() < 1.0
+    assert ks[on] + 3 * RATE < steps, 'the restarted controller answered too late to judge it'
+    assert angle[ks >= ks[on] + 3 * RATE].max() < 1.0
     assert active[on:].mean() > 0.99
 
 
@@ -245,7 +257,7 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
         assert spin_until(ex, lambda: sim.finished.done(), 60)
         spin_until(ex, lambda: False, 0.5)
     steps = sim.k
-    t, Q, V, effort = _recorded_states(path, steps)
+    t, Q, V, effort = _recorded_states(path, steps, sim.report())
 
     # The loop kept running with a fifth of each lost.
     for kind, (got, sent) in relay.counts.items():
@@ -261,8 +273,16 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     dq = np.diff(Q, axis=0)
     w_ctl = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', effort[1:], dq))])
     k0, k1 = int(np.ceil(push[0] * RATE - 1e-6)), int(np.ceil((push[0] + push[1]) * RATE - 1e-6))
+    # The push's steps k0 <= k < k1, per recorded interval [k_i, k_i+1): an overrun's gap inside
+    # the push or outside it is exact; one across its edge would not be (the plant's state at the
+    # edge was not published).
+    ks = np.round(t * RATE).astype(int)
+    inside = (ks[:-1] >= k0) & (ks[1:] <= k1)
+    assert not np.any(((ks[:-1] < k0) & (ks[1:] > k0)) | ((ks[:-1] < k1) & (ks[1:] > k1))), (
+        'an overrun spans an edge of the push'
+    )
     tau_e = np.zeros_like(dq)
-    tau_e[k0:k1] = push[2]
+    tau_e[inside] = push[2]
     w_dist = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, dq))])
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
     e0 = ek[0]

@@ -98,7 +98,7 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
         makers['viewer'] = lambda ctx: Viewer(context=ctx)  # no window until a URDF arrives
     assert set(makers) >= set(parameter_schema.NODE_FILES) - {'viewer'}
     types = {'bool': 1, 'int': 2, 'double': 3, 'string': 4, 'double_array': 8,
-             'string_array': 9}  # rcl_interfaces/ParameterType
+             'int_array': 7, 'string_array': 9}  # rcl_interfaces/ParameterType
     with ros_context() as (ctx, ex, nodes):
         for name, make in makers.items():
             node = make(ctx)

@@ -28,7 +28,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .. import parameter_schema, scenario
+from .. import parameter_schema, realtime, scenario
 from ..model import RobotModel
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
@@ -144,7 +144,11 @@ def declare(
     ``value_range`` (low, high), inclusive, becomes rclpy's FloatingPointRange or IntegerRange.
     """
     if array_of is not None:
-        ptype = {float: Parameter.Type.DOUBLE_ARRAY, str: Parameter.Type.STRING_ARRAY}[array_of]
+        ptype = {
+            float: Parameter.Type.DOUBLE_ARRAY,
+            str: Parameter.Type.STRING_ARRAY,
+            int: Parameter.Type.INTEGER_ARRAY,
+        }[array_of]
     else:
         ptype = _TYPE_OF_DEFAULT[type(default)]
     desc = ParameterDescriptor(
@@ -392,6 +396,8 @@ def run(node_factory, args=None, schema: str | None = None, doc: str | None = No
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    # Before rclpy.init: DDS's threads, the executor's and a sim's loop thread inherit it.
+    sched = scheduling_from_command_line(schema, sys.argv if args is None else args)
     with stop_signals() as stop:
         try:
             rclpy.init(
@@ -411,6 +417,8 @@ def run(node_factory, args=None, schema: str | None = None, doc: str | None = No
             except ConfigError as exc:
                 print(f'[ERROR] {exc}', file=sys.stderr)
                 return 2
+            if sched is not None:
+                report_scheduling(node, sched)
             executor = make_executor()
             executor.add_node(node)
             freeze_heap()  # for the life of the process
@@ -433,6 +441,52 @@ def run(node_factory, args=None, schema: str | None = None, doc: str | None = No
                 node.destroy_node()
             if rclpy.ok():
                 rclpy.shutdown()
+
+
+def scheduling_from_command_line(schema: str | None, argv) -> realtime.Scheduling | None:
+    """
+    Apply the real-time scheduling a node's command line asks for (thread_priority, ...).
+
+    None where the node has no such parameters, where a value is not one the node will accept
+    (it then refuses it itself, naming it), or for robot_sim in lockstep (no deadline to keep).
+    """
+    specs = parameter_schema.node_schema(schema) if schema else {}
+    if 'thread_priority' not in specs:
+        return None
+    names = realtime.NAMES + (('mode',) if 'mode' in specs else ())
+    wanted = realtime.requested(argv, schema, {n: specs[n].default for n in names})
+    prio, lock, cpus = (wanted[n] for n in realtime.NAMES)
+    typed = (
+        isinstance(prio, int) and not isinstance(prio, bool) and isinstance(lock, bool)
+        and isinstance(cpus, list) and all(type(c) is int for c in cpus)
+    )
+    if not typed or any(specs[n].problem(wanted[n]) for n in realtime.NAMES):
+        return None
+    if wanted.get('mode') == 'lockstep':
+        return None
+    return realtime.apply(wanted['thread_priority'], wanted['lock_memory'], wanted['cpu_affinity'])
+
+
+def report_scheduling(node, sched: realtime.Scheduling) -> None:
+    """Log what scheduling the node got: one info line, or one warning that names the fix."""
+    if sched.problems:
+        node.get_logger().warning(
+            f'real-time scheduling not obtained ({"; ".join(sched.problems)}): running with '
+            f'{sched.describe()}. To get it: {realtime.FIX}; or set thread_priority: 0 and '
+            'lock_memory: false to run without'
+        )
+    else:
+        node.get_logger().info(f'scheduling: {sched.describe()}')
+
+
+def thread_priority() -> int:
+    """Return the SCHED_FIFO/RR priority of the calling thread (0: a normal policy)."""
+    try:
+        if os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR):
+            return os.sched_getparam(0).sched_priority
+    except (OSError, AttributeError):
+        pass
+    return 0
 
 
 def parameters_from_dict(params: dict) -> list:

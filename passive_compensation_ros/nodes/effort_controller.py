@@ -107,6 +107,10 @@ class EffortControllerNode(Node):
         self._command_order()
         self.state_timeout = value(self, 'state_timeout')
         self.publish_energy = value(self, 'publish_energy')
+        rate = value(self, 'energy_rate')
+        self.energy_period_ns = int(1e9 / rate) if rate > 0 else 0
+        self._energy_next_ns = None
+        self._energy_listeners = 0  # counted at every sample while 0, by the watch timer after
         self._messages()
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.reader = JointStateReader(self.model, value(self, 'joint_limit_tolerance'))
@@ -187,9 +191,28 @@ class EffortControllerNode(Node):
         self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
         self.stats['commands'] += 1
-        if self.publish_energy:
+        # Everything else after the command is out: it never delays one.
+        if self._energy_due(stamp):
             self._publish_energy(stamp, r)
+        self._after_command(stamp, r)
         return None
+
+    def _energy_due(self, stamp_ns: int) -> bool:
+        """Tell whether an energy message is due: someone listens, and energy_rate allows it."""
+        if not self.publish_energy:
+            return False
+        if not self._energy_listeners:
+            self._energy_listeners = self.energy_pub.get_subscription_count()  # ~2 us
+            if not self._energy_listeners:
+                return False
+        if self.energy_period_ns:
+            if self._energy_next_ns is not None and stamp_ns < self._energy_next_ns:
+                return False
+            self._energy_next_ns = stamp_ns + self.energy_period_ns
+        return True
+
+    def _after_command(self, stamp_ns: int, reading) -> None:
+        """Work a subclass does after the command is published (markers, diagnostics)."""
 
     def _command(self, stamp_ns: int, reading) -> np.ndarray | None:
         """Return the torque for a checked reading (model order), or None after a refusal."""
@@ -199,6 +222,8 @@ class EffortControllerNode(Node):
         raise NotImplementedError
 
     def _watch_state(self):
+        if self.publish_energy:
+            self._energy_listeners = self.energy_pub.get_subscription_count()
         if (
             not self.silent
             and self.last_state_wall is not None

@@ -21,6 +21,7 @@ from .common import (
     ConfigError,
     guard_declared_ranges,
     run,
+    thread_priority,
     value,
 )
 from .effort_controller import EffortControllerNode
@@ -66,7 +67,11 @@ ENERGY_FIELDS = (
     # the speed regulator (passive_compensation_ros.speed)
     'speed_correction',  # lambda_s of tau_s = lambda_s g qdot [1/s] (0: off or not needed)
     'speed_tank',  # T: the energy its tank holds [J] (= speed.tank + removed - injected)
+    # the scheduling the node got (thread_priority; passive_compensation_ros.realtime)
+    'thread_priority',  # the SCHED_FIFO priority of the node's executor thread (0: normal)
 )
+#: How often [ns of the stamps] beta is checked against beta_0 when no energy message is built.
+BETA_CHECK_NS = 100_000_000
 
 
 #: Every field parameter (parameters/field.yaml) can change while the node runs.
@@ -119,6 +124,9 @@ class PassiveControllerNode(EffortControllerNode):
         self.reader.need_velocity = self.velocity.needs_velocity
         self.markers = Markers(self.model, value(self, 'markers_rate'))
         self._desired = None  # the tip's distance to the field's curve or target (energy message)
+        self._beta_check_ns = 0
+        self._energy_stamp_ns = None  # the stamp of the last energy message (it checks beta)
+        self.thread_priority = float(thread_priority())
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
         ctrl = self.controller
         self.get_logger().info(
@@ -213,10 +221,20 @@ class PassiveControllerNode(EffortControllerNode):
         for level, text in out.events:
             self._log_event(level, text)
         self._out = out
-        markers = self.markers.update(stamp_ns, r.q, self.controller.field, out.state.w)
-        if markers is not None:
-            self.markers_pub.publish(markers)
         return out.tau
+
+    def _after_command(self, stamp_ns: int, r) -> None:
+        out = self._out
+        if self.markers.period_ns:
+            markers = self.markers.update(stamp_ns, r.q, self.controller.field, out.state.w)
+            if markers is not None:
+                self.markers_pub.publish(markers)
+        # Without an energy message, beta against beta_0 (eq. 13) is still watched, at 10 Hz.
+        if stamp_ns >= self._beta_check_ns and stamp_ns != self._energy_stamp_ns:
+            ctrl = self.controller
+            self._check_beta(ctrl.beta, ctrl.beta0(r.q, out.state))
+        if stamp_ns >= self._beta_check_ns:
+            self._beta_check_ns = stamp_ns + BETA_CHECK_NS
 
     def _check_beta(self, beta: float, beta0: float) -> None:
         """
@@ -240,6 +258,7 @@ class PassiveControllerNode(EffortControllerNode):
         return self._desired(q)
 
     def _publish_energy(self, stamp_ns, r):
+        self._energy_stamp_ns = stamp_ns
         s, out, q, qdot = self.sampled, self._out, r.q, self._qdot
         ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
         e = ctrl.energies(q, qdot, at)
@@ -276,6 +295,7 @@ class PassiveControllerNode(EffortControllerNode):
                 self._distance(ctrl, q),
                 out.speed_correction,
                 out.speed_tank,
+                self.thread_priority,
             ],
         )
         self.energy_pub.publish(self.energy)

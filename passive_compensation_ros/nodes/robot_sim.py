@@ -9,8 +9,9 @@ Modes
   lockstep  publish the state at t_k, wait for the command that answers it, step. Deterministic
             and as fast as the loop allows. No answer within ``lockstep_timeout`` (wall) -> zero
             torque, warn.
-  realtime  a wall-clock timer at ``rate_hz`` steps with the latest command; a command older than
-            ``command_timeout`` is replaced by zero torque.
+  realtime  the node's own thread steps at absolute deadlines at ``rate_hz`` with the latest
+            command, and publishes at once; a late tick still steps the robot through every
+            period it missed. A command older than ``command_timeout`` is replaced by zero torque.
 Both start at t = 0 once ``wait_for_subscribers`` subscribers hear joint_states and a command
 publisher is matched; realtime also offers the initial state until a command answers it.
 """
@@ -20,6 +21,8 @@ from __future__ import annotations
 from array import array
 import json
 import math
+import sys
+import threading
 import time
 
 import numpy as np
@@ -105,6 +108,7 @@ class RobotSim(Node):
 
     def _init_loop_state(self):
         self.finished = Future()
+        self.plant_lock = threading.Lock()
         self.stats = {
             'steps': 0,
             'timeouts': 0,
@@ -237,7 +241,8 @@ class RobotSim(Node):
             )
             return
         steps = max(1, int(round(value(self, 'disturbance_topic.hold') * self.rate_hz)))
-        why = self.robot.push(list(msg.data), steps)
+        with self.plant_lock:
+            why = self.robot.push(list(msg.data), steps)
         if why is not None:
             self.stats['disturbances_refused'] += 1
             self.get_logger().error(f'refused: {why}', throttle_duration_sec=1.0)
@@ -273,16 +278,21 @@ class RobotSim(Node):
             self.loop.start()
             self._publish_state()
 
-    def _step(self, tau: np.ndarray):
+    def _step(self, tau: np.ndarray, publish: bool = True) -> bool:
+        """Step the plant with tau and publish the state (publish False: an overrun's step)."""
         if self.finished.done():
-            return
+            return False
         self.loop.stepped()
-        why = self.robot.step(tau)
+        with self.plant_lock:  # a disturbance may come from the executor's thread
+            why = self.robot.step(tau)
         if why is not None:
-            return self._fail(why + '; nothing more is published')
+            self._fail(why + '; nothing more is published')
+            return False
         self.stats['steps'] += 1
-        self._publish_state()
-        if self.steps_total is not None and self.k >= self.steps_total:
+        done = self.steps_total is not None and self.k >= self.steps_total
+        if publish or done:
+            self._publish_state()
+        if done:
             self.get_logger().info(
                 f'duration {self.duration:g} s reached after {self.k} steps '
                 f'({self.stats["timeouts"]} timeouts, {self.stats["rejected"]} refused commands'
@@ -297,6 +307,14 @@ class RobotSim(Node):
             self.loop.stop()
             self._watch_commanders()
             self._write_report()
+            return False
+        return True
+
+    def close(self) -> None:
+        """Stop the realtime loop's thread before the node goes (run() and tests call it)."""
+        join = getattr(self.loop, 'join', None)
+        if join is not None:
+            join()
 
     def _fail(self, why: str):
         """Stop stepping for good, say why once, and finish (the console script then exits 1)."""
@@ -432,27 +450,56 @@ class Lockstep:
             sim._step(np.zeros(sim.n))
 
 
+#: The longest a thread waits for the GIL when another holds it [s] (sys.setswitchinterval).
+GIL_SWITCH = 1e-4
+
+
 class Realtime:
-    """A wall-clock timer at rate_hz steps with the newest command; a stale one is zero torque."""
+    """
+    robot_sim's own thread steps at absolute deadlines t_0 + k h with the newest command.
+
+    The thread sleeps to the next deadline (an absolute one: a late wake-up never shifts the ones
+    after it), steps and publishes the state at once. A wake-up later than a whole period still
+    steps the robot through every period it missed, holding the command (a real arm does not stop
+    moving because its computer was late), then publishes the state it reached: the overrun is
+    counted with its lateness. A command older than ``command_timeout`` is replaced by zero torque.
+    The thread inherits the process's scheduling (thread_priority, set before rclpy started).
+    """
 
     def __init__(self, sim: RobotSim):
         self.sim = sim
         self.command_timeout = value(sim, 'command_timeout')
-        self.latest = None  # (torque, wall time received)
+        self.latest = None  # (torque, wall time received): set by the executor's thread
         self.latest_answer = -1  # the stamp the newest applied command answered [ns]
         self.latency = LatencyStats()  # how fast and how often the answers came
-        self._tick_timer = None
+        self._thread = None
+        self._stop = threading.Event()
+        self.lateness = []  # per tick: how late the thread woke after its deadline [s]
+        self.overruns = 0  # ticks later than a whole period
+        self.missed = 0  # periods stepped without a state published (during overruns)
 
     def needs_answer_to_start(self) -> bool:
         return self.latest is None
 
     def start(self) -> None:
         self.latency = LatencyStats()  # the handshake's answers do not count
-        self._tick_timer = self.sim.create_timer(self.sim.dt, self._tick)
+        # A thread woken at its deadline waits for the GIL until the running one lets it go:
+        # Python asks for it after 5 ms by default, more than a period; ask after GIL_SWITCH.
+        self._switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch, GIL_SWITCH))
+        self._thread = threading.Thread(target=self._run, name='robot_sim_loop', daemon=True)
+        self._thread.start()
 
     def stop(self) -> None:
-        if self._tick_timer is not None:
-            self._tick_timer.cancel()
+        self._stop.set()
+
+    def join(self, timeout: float = 2.0) -> None:
+        """Stop the loop thread and wait for it (before the node is destroyed)."""
+        self._stop.set()
+        t = self._thread
+        if t is not None and t is not threading.current_thread():
+            t.join(timeout)
+            sys.setswitchinterval(self._switch)
 
     def is_answer(self, answers: int) -> bool:
         """Tell whether a tagged command answers a state published since the last one applied."""
@@ -477,25 +524,55 @@ class Realtime:
         self.latency.published(time.monotonic())
 
     def report(self) -> dict:
-        return self.latency.summary(self.sim.dt)
+        out = self.latency.summary(self.sim.dt)
+        if self.lateness:
+            late = np.array(self.lateness) * 1e3
+            out.update(
+                tick_late_ms_p50=float(np.median(late)),
+                tick_late_ms_p99=float(np.percentile(late, 99)),
+                tick_late_ms_max=float(late.max()),
+                overruns=self.overruns,
+                missed_periods=self.missed,
+            )
+        return out
 
-    def _tick(self):
+    def _command(self, now: float) -> np.ndarray:
         sim = self.sim
-        now = time.monotonic()
-        self.latency.tick(now)
-        tau = np.zeros(sim.n)
-        if self.latest is not None:
-            age = now - self.latest[1]
+        latest = self.latest
+        if latest is not None:
+            age = now - latest[1]
             if age <= self.command_timeout:
-                tau = self.latest[0]
-            else:
-                sim.stats['timeouts'] += 1
-                sim.get_logger().warning(
-                    f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
-                    'applying zero torque',
-                    throttle_duration_sec=2.0,
-                )
-        sim._step(tau)
+                return latest[0]
+            sim.stats['timeouts'] += 1
+            sim.get_logger().warning(
+                f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
+                'applying zero torque',
+                throttle_duration_sec=2.0,
+            )
+        return np.zeros(sim.n)
+
+    def _run(self) -> None:
+        sim, h = self.sim, self.sim.dt
+        t0, k = time.monotonic(), 0  # the deadline of tick k is t0 + k h
+        while not self._stop.is_set():
+            k += 1
+            delay = t0 + k * h - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            now = time.monotonic()
+            due = int((now - t0) / h)  # the periods that have ended by now (>= k)
+            self.lateness.append(now - (t0 + k * h))
+            self.latency.tick(now)
+            tau = self._command(now)
+            if due > k:  # woke more than a period late: the robot moved on meanwhile
+                self.overruns += 1
+                self.missed += due - k
+                for _ in range(due - k):
+                    if not sim._step(tau, publish=False):
+                        return
+                k = due
+            if not sim._step(tau):
+                return
 
 
 class LatencyStats:

@@ -32,8 +32,36 @@ effort_controller:
   publish_energy:
     type: bool
     default_value: true
-    description: 'publish the node''s ~/energy once per sample'
+    description: 'publish the node''s ~/energy (built after the command is out, and only while it has a subscriber)'
     read_only: true
+  energy_rate:
+    type: double
+    default_value: 0.0
+    description: 'rate of ~/energy [Hz of the states'' stamps]; 0 = one per sample'
+    read_only: true
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1000000.0]
+  thread_priority:
+    type: int
+    default_value: 50
+    description: 'SCHED_FIFO priority of the node''s threads (1-99, set before DDS starts its threads, as ros2_control''s controller manager does; it needs rtprio: docs/realtime.md); 0 = leave the scheduler alone'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [99]
+  lock_memory:
+    type: bool
+    default_value: true
+    description: 'mlockall the process''s current and future pages (no page fault on the control path; needs memlock: docs/realtime.md)'
+    read_only: true
+  cpu_affinity:
+    type: int_array
+    default_value: []
+    description: 'the cores the node''s threads may run on (e.g. [1] with isolcpus=1); [] = any'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0]
   model.robot_description_topic:
     type: bool
     default_value: false

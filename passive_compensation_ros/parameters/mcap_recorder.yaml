@@ -36,3 +36,23 @@ mcap_recorder:
     default_value: true
     description: 'write /tf and /tf_static (tf2_msgs/msg/TFMessage) into the recording from joint_states and the robot_description heard: one /tf message per state (no tf2_msgs wheel exists to publish them; a ROS install''s robot_state_publisher publishes them live)'
     read_only: true
+  thread_priority:
+    type: int
+    default_value: 0
+    description: 'SCHED_FIFO priority of the recorder''s threads; 0 = leave the scheduler alone (the default: the recorder must never take time from the control loop)'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [99]
+  lock_memory:
+    type: bool
+    default_value: false
+    description: 'mlockall the process''s current and future pages'
+    read_only: true
+  cpu_affinity:
+    type: int_array
+    default_value: []
+    description: 'the cores the recorder may run on (e.g. the ones the control loop does not use); [] = any'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0]

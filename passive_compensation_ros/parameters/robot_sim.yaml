@@ -265,3 +265,23 @@ robot_sim:
     default_value: 0
     description: 'seed of the sensor noise (the same run every time)'
     read_only: true
+  thread_priority:
+    type: int
+    default_value: 50
+    description: 'mode realtime: SCHED_FIFO priority of the node''s threads, its loop thread among them (1-99, set before DDS starts its threads, as ros2_control''s controller manager does; it needs rtprio: docs/realtime.md); 0 = leave the scheduler alone. Lockstep has no deadline and leaves it alone'
+    read_only: true
+    validation:
+      gt_eq<>: [0]
+      lt_eq<>: [99]
+  lock_memory:
+    type: bool
+    default_value: true
+    description: 'mode realtime: mlockall the process''s current and future pages (no page fault in the loop; needs memlock: docs/realtime.md)'
+    read_only: true
+  cpu_affinity:
+    type: int_array
+    default_value: []
+    description: 'mode realtime: the cores the node''s threads may run on (e.g. [1] with isolcpus=1); [] = any'
+    read_only: true
+    validation:
+      lower_element_bounds<>: [0]

@@ -1,0 +1,159 @@
+"""
+CDR at C speed for the few message types a run records every sample (ROS-free).
+
+mcap_ros2's dynamic (de)serializer walks the message definition in Python for every message:
+~4 s of a 21-s Fig. 6 run went to it. The types recorded at every sample have a fixed layout, so
+here they are read and written with ``struct`` and ``numpy.frombuffer`` straight from the bytes:
+
+- JointState, Float64MultiArray and Clock are decoded into light records with the same field
+  names as the ROS messages (``m.header.stamp.sec``, ``m.position``, ``m.layout.dim[0].label``);
+- tf2_msgs/TFMessage is encoded from a template made once per set of frames (their names, and so
+  every offset, are fixed per model): a message is the template with the stamps and poses packed
+  into it.
+
+CDR (XCDR1, little endian: encapsulation 00 01 00 00) aligns each primitive to its size, counted
+from the end of the 4-byte encapsulation header. Anything else (big endian, another layout)
+returns None, and the caller takes the dynamic decoder; test_cdr checks both agree on every
+recording's messages.
+"""
+
+from __future__ import annotations
+
+import struct
+from types import SimpleNamespace
+
+import numpy as np
+
+_CDR_LE = b'\x00\x01'
+_U32 = struct.Struct('<I')
+_TIME = struct.Struct('<iI')
+_POSE = struct.Struct('<7d')
+
+
+class _Reader:
+    __slots__ = ('data', 'pos')
+
+    def __init__(self, data):
+        self.data, self.pos = data, 4
+
+    def align(self, n: int) -> None:
+        self.pos += -(self.pos - 4) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = _U32.unpack_from(self.data, self.pos)
+        self.pos += 4
+        return v
+
+    def time(self) -> SimpleNamespace:
+        self.align(4)
+        sec, nanosec = _TIME.unpack_from(self.data, self.pos)
+        self.pos += 8
+        return SimpleNamespace(sec=sec, nanosec=nanosec)
+
+    def string(self) -> str:
+        n = self.u32()
+        s = bytes(self.data[self.pos:self.pos + n - 1]).decode()
+        self.pos += n
+        return s
+
+    def doubles(self) -> np.ndarray:
+        n = self.u32()
+        if n:
+            self.align(8)
+        a = np.frombuffer(self.data, dtype='<f8', count=n, offset=self.pos)
+        self.pos += 8 * n
+        return a
+
+
+def _joint_state(r: _Reader) -> SimpleNamespace:
+    header = SimpleNamespace(stamp=r.time(), frame_id=r.string())
+    names = [r.string() for _ in range(r.u32())]
+    return SimpleNamespace(
+        header=header, name=names, position=r.doubles(), velocity=r.doubles(),
+        effort=r.doubles(),
+    )
+
+
+def _float64_multi_array(r: _Reader) -> SimpleNamespace:
+    dims = []
+    for _ in range(r.u32()):
+        label = r.string()
+        size, stride = r.u32(), r.u32()
+        dims.append(SimpleNamespace(label=label, size=size, stride=stride))
+    layout = SimpleNamespace(dim=dims, data_offset=r.u32())
+    return SimpleNamespace(layout=layout, data=r.doubles())
+
+
+def _clock(r: _Reader) -> SimpleNamespace:
+    return SimpleNamespace(clock=r.time())
+
+
+DECODERS = {
+    'sensor_msgs/msg/JointState': _joint_state,
+    'std_msgs/msg/Float64MultiArray': _float64_multi_array,
+    'rosgraph_msgs/msg/Clock': _clock,
+}
+
+
+def decoder(type_name: str):
+    """Return a fast decoder of ``type_name``'s CDR (None if there is none), see the module doc."""
+    read = DECODERS.get(type_name)
+    if read is None:
+        return None
+
+    def decode(data):
+        if bytes(data[:2]) != _CDR_LE:
+            raise ValueError('not little-endian CDR')
+        r = _Reader(memoryview(data))
+        msg = read(r)
+        if r.pos > len(data):
+            raise ValueError('message shorter than its fields')
+        return msg
+
+    return decode
+
+
+class TfEncoder:
+    """
+    tf2_msgs/msg/TFMessage of a fixed list of (parent, child) frames, as CDR bytes.
+
+    ``encode(stamp_ns, poses)``: poses is one (x, y, z, qx, qy, qz, qw) per frame pair, in order.
+    """
+
+    def __init__(self, pairs):
+        out = bytearray(b'\x00\x01\x00\x00')
+        self._stamps, self._poses = [], []
+
+        def align(n):
+            out.extend(b'\x00' * (-(len(out) - 4) % n))
+
+        def u32(v):
+            align(4)
+            out.extend(_U32.pack(v))
+
+        def string(s):
+            b = s.encode() + b'\x00'
+            u32(len(b))
+            out.extend(b)
+
+        u32(len(pairs))
+        for parent, child in pairs:
+            align(4)
+            self._stamps.append(len(out))
+            out.extend(b'\x00' * 8)
+            string(parent)
+            string(child)
+            align(8)
+            self._poses.append(len(out))
+            out.extend(b'\x00' * 56)
+        self._template = bytes(out)
+
+    def encode(self, stamp_ns: int, poses) -> bytes:
+        buf = bytearray(self._template)
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        for at in self._stamps:
+            _TIME.pack_into(buf, at, sec, nanosec)
+        for at, pose in zip(self._poses, poses):
+            _POSE.pack_into(buf, at, *pose)
+        return bytes(buf)

@@ -1,0 +1,93 @@
+"""cdr: the fast CDR readers and the /tf template agree with mcap_ros2's dynamic (de)serializer."""
+
+import struct
+
+from mcap_ros2._dynamic import serialize_dynamic
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+from passive_compensation_ros import cdr
+from passive_compensation_ros.model import resolve_urdf, RobotModel
+from passive_compensation_ros.recording import message_definition, Recording
+from passive_compensation_ros.tf import TF_TYPE, TfFrames
+import pinocchio as pin
+import pytest
+
+
+def _same(fast, slow, path=''):
+    """Compare a cdr record with a decoded ROS message, field by field (floats exactly)."""
+    if hasattr(slow, '__slots__') and not isinstance(slow, (str, bytes)):
+        for name in slow.__slots__:
+            _same(getattr(fast, name), getattr(slow, name), f'{path}.{name}')
+    elif isinstance(slow, (list, tuple)) or hasattr(slow, 'tolist'):
+        slow, fast = list(slow), list(fast)
+        assert len(fast) == len(slow), path
+        for i, (a, b) in enumerate(zip(fast, slow)):
+            _same(a, b, f'{path}[{i}]')
+    elif isinstance(slow, float):
+        assert fast == slow or (np.isnan(fast) and np.isnan(slow)), path  # the same float
+    else:
+        assert fast == slow, path
+
+
+def test_every_sample_type_decodes_as_the_dynamic_decoder_does(fig6_recording):
+    """Each JointState, Float64MultiArray and Clock of a recording reads the same both ways."""
+    rec = Recording(str(fig6_recording[0]))
+    factory = DecoderFactory()
+    seen = {}
+    for m in rec.messages:
+        ch = rec.channels[m.channel_id]
+        schema = rec.schemas[ch.schema_id]
+        fast = cdr.decoder(schema.name)
+        if fast is None:
+            continue
+        assert schema.data.decode() == message_definition(schema.name)
+        slow = factory.decoder_for(ch.message_encoding, schema)
+        _same(fast(m.data), slow(m.data), ch.topic)
+        seen[schema.name] = seen.get(schema.name, 0) + 1
+    assert set(seen) == set(cdr.DECODERS), seen  # each type was in the recording
+    assert seen['sensor_msgs/msg/JointState'] >= 500  # 0.5 s at 1 kHz
+
+
+def test_a_truncated_or_foreign_message_is_refused_not_misread():
+    """Bytes cut short or in big-endian CDR raise ValueError (the caller takes the dynamic one)."""
+    enc = serialize_dynamic('std_msgs/msg/Float64MultiArray',
+                            message_definition('std_msgs/msg/Float64MultiArray'))
+    data = enc['std_msgs/msg/Float64MultiArray'](
+        {'layout': {'dim': [{'label': 'a,b', 'size': 2, 'stride': 2}], 'data_offset': 0},
+         'data': [1.0, 2.0]}
+    )
+    decode = cdr.decoder('std_msgs/msg/Float64MultiArray')
+    assert decode(data).data.tolist() == [1.0, 2.0]
+    with pytest.raises((ValueError, struct.error)):
+        decode(data[:-4])
+    with pytest.raises(ValueError, match='little-endian'):
+        decode(b'\x00\x00' + data[2:])
+
+
+PANDA = 'package://example-robot-data/robots/panda_description/urdf/panda.urdf'
+
+
+@pytest.mark.parametrize('urdf', ['two_link', PANDA])
+def test_the_tf_template_is_the_dynamic_serializers_bytes(urdf):
+    """/tf and /tf_static from the template are byte for byte mcap_ros2's serialization."""
+    if urdf == 'two_link':
+        text = RobotModel.two_link().urdf()
+    else:
+        text = open(resolve_urdf(urdf)).read()
+    frames = TfFrames(text)
+    slow = serialize_dynamic(TF_TYPE, message_definition(TF_TYPE))[TF_TYPE]
+    rng = np.random.default_rng(3)
+    for stamp in (0, 1_234_567_891, 2**31 * 1_000_000_000 - 1):
+        q = rng.uniform(-1.0, 1.0, frames.model.nq)
+        for pairs, at, fast in ((frames.moving, q, frames.moving_message(q, stamp)),
+                                (frames.fixed, pin.neutral(frames.model),
+                                 frames.static_message(stamp))):
+            sec, nsec = divmod(stamp, 1_000_000_000)
+            msg = {'transforms': [
+                {'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': p},
+                 'child_frame_id': c,
+                 'transform': {'translation': dict(zip('xyz', pose[:3])),
+                               'rotation': dict(zip('xyzw', pose[3:]))}}
+                for ((p, c), _), pose in zip(pairs, frames._poses(pairs, at))]}
+            assert len(msg['transforms']) == len(pairs)
+            assert fast == slow(msg)
