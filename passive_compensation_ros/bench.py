@@ -682,9 +682,12 @@ def _kept_energy_deviation(params, model, pulses, rate, t, Q, V) -> dict:
     potential = law.field.has_potential
     E = np.array([(lambda e: e.total if potential else e.kinetic)(law.energies(q, v))
                   for q, v in zip(Q, V)])
+    # The push's steps k0 <= k < k1, by the states' stamps (a realtime sim's overrun leaves states
+    # out: positions in the arrays are not steps).
+    k = np.round(t * rate).astype(int)[:-1]
     tau_e = np.zeros((len(t) - 1, model.n))
     for k0, k1, tau in scenario.pulse_steps(pulses, rate):
-        tau_e[k0:k1] = tau
+        tau_e[(k >= k0) & (k < k1)] = tau
     w = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
     return energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses]), len(t)
 

@@ -55,9 +55,8 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     """
     One realtime run of ``config`` (a file in config/) across processes, measured from outside.
 
-    The push (if the scenario has one) moves to half time. Returns robot_sim's report, the
-    controller's energy messages counted by the monitor, and the kept-energy drift of the
-    recorded states (bench._kept_energy_deviation).
+    The push (if the scenario has one) moves to half time. Returns robot_sim's report and the
+    kept-energy drift of the recorded states (bench._kept_energy_deviation).
     """
     from . import bench, runs, scenario
 
@@ -67,44 +66,22 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         'rate_hz', 1000.0), seconds)
     rate = float(sim_p['rate_hz'])
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
-    procs = []
     with tempfile.TemporaryDirectory() as tmp:
         bag, report = os.path.join(tmp, 'run.mcap'), os.path.join(tmp, 'report.json')
-        push = (['-p', f'disturbance.start:=[{seconds / 2}]'] if pulses else [])
-
-        def start(cmd, **kw):
-            procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL, **kw))
-            return procs[-1]
-
+        others, sim_cmd = _commands(cfg, rate, correction, priority, bag, report, seconds,
+                                    bool(pulses))
+        procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                 for _ in range(load)]
         try:
-            busy = [start([sys.executable, '-c', 'while True: pass']) for _ in range(load)]
-            start(_script('passive_controller', '--params-file', cfg,
-                          *_p('energy_correction.enabled', correction),
-                          *_p('energy_correction.period', 1.0 / rate), *sched))
-            start(_script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
-                          '-p', 'record_parameters_of:=[]', *_p('record_tf', False)))
-            start([sys.executable, '-c', _MONITOR])
-            sim = subprocess.run(
-                _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
-                        *_p('duration', seconds), *_p('wait_for_subscribers', 2),
-                        *_p('report_path', report), *push, *sched),
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                timeout=seconds + 90,
-            )
-            for b in busy:
-                b.kill()
+            procs += [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL) for c in others]
+            sim = subprocess.run(sim_cmd, env=env, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True, timeout=seconds + 90)
+            for p in procs[:load]:
+                p.kill()
             time.sleep(1.0)  # the recorder takes the last states
         finally:
-            for p in procs:
-                if p.poll() is None:
-                    p.send_signal(2)  # SIGINT: the recorder closes its file
-            for p in procs:
-                try:
-                    p.wait(15)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+            _stop(procs)
         if sim.returncode != 0 or not os.path.exists(report):
             raise RuntimeError(f'robot_sim failed ({sim.returncode}): {sim.stderr[-2000:]}')
         with open(report) as f:
@@ -114,6 +91,36 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     drift, n = bench._kept_energy_deviation(params, model, pulses, rate, t, Q, V)
     out.update(drift, recorded=n)
     return out
+
+
+def _commands(cfg, rate, correction, priority, bag, report, seconds, push):
+    """Return the command lines of the controller, recorder and monitor, and robot_sim's."""
+    sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
+    others = [
+        _script('passive_controller', '--params-file', cfg,
+                *_p('energy_correction.enabled', correction),
+                *_p('energy_correction.period', 1.0 / rate), *sched),
+        _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
+                '-p', 'record_parameters_of:=[]', *_p('record_tf', False)),
+        [sys.executable, '-c', _MONITOR],
+    ]
+    sim = _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
+                  *_p('duration', seconds), *_p('wait_for_subscribers', 2),
+                  *_p('report_path', report), *sched,
+                  *(['-p', f'disturbance.start:=[{seconds / 2}]'] if push else []))
+    return others, sim
+
+
+def _stop(procs) -> None:
+    """SIGINT every process still running (the recorder closes its file), then wait."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(2)
+    for p in procs:
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
+            p.kill()
 
 
 def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle'),

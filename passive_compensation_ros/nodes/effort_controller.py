@@ -191,10 +191,11 @@ class EffortControllerNode(Node):
         self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
         self.stats['commands'] += 1
-        # Everything else after the command is out: it never delays one.
+        # Everything else after the command is out: it never delays one. (The energy message
+        # last: a recording whose energy is complete has everything else too.)
+        self._after_command(stamp, r)
         if self._energy_due(stamp):
             self._publish_energy(stamp, r)
-        self._after_command(stamp, r)
         return None
 
     def _energy_due(self, stamp_ns: int) -> bool:

@@ -125,7 +125,6 @@ class PassiveControllerNode(EffortControllerNode):
         self.markers = Markers(self.model, value(self, 'markers_rate'))
         self._desired = None  # the tip's distance to the field's curve or target (energy message)
         self._beta_check_ns = 0
-        self._energy_stamp_ns = None  # the stamp of the last energy message (it checks beta)
         self.thread_priority = float(thread_priority())
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
         ctrl = self.controller
@@ -229,12 +228,12 @@ class PassiveControllerNode(EffortControllerNode):
             markers = self.markers.update(stamp_ns, r.q, self.controller.field, out.state.w)
             if markers is not None:
                 self.markers_pub.publish(markers)
-        # Without an energy message, beta against beta_0 (eq. 13) is still watched, at 10 Hz.
-        if stamp_ns >= self._beta_check_ns and stamp_ns != self._energy_stamp_ns:
-            ctrl = self.controller
-            self._check_beta(ctrl.beta, ctrl.beta0(r.q, out.state))
+        # Without energy messages, beta against beta_0 (eq. 13) is still watched, at 10 Hz.
         if stamp_ns >= self._beta_check_ns:
             self._beta_check_ns = stamp_ns + BETA_CHECK_NS
+            if not self._energy_listeners:
+                ctrl = self.controller
+                self._check_beta(ctrl.beta, ctrl.beta0(r.q, out.state))
 
     def _check_beta(self, beta: float, beta0: float) -> None:
         """
@@ -258,7 +257,6 @@ class PassiveControllerNode(EffortControllerNode):
         return self._desired(q)
 
     def _publish_energy(self, stamp_ns, r):
-        self._energy_stamp_ns = stamp_ns
         s, out, q, qdot = self.sampled, self._out, r.q, self._qdot
         ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
         e = ctrl.energies(q, qdot, at)
