@@ -731,6 +731,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         '--realtime-seconds', type=float, default=20.0, help='section 3: run length [s]'
     )
+    ap.add_argument('--repeat', type=int, default=1, help='section 9: runs of each case')
     ap.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.echo:

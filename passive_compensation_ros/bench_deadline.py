@@ -50,6 +50,12 @@ def _p(name: str, v) -> list:
     return ['-p', f'{name}:={text}']
 
 
+#: energy_rate [Hz] per scenario in section 9 (0: every sample). The Panda circle's energy message
+#: costs more than its period (beta_0 of the task curve alone ~0.5 ms): built every sample it would
+#: take the controller past 1 kHz whatever the scheduling.
+ENERGY_RATE = {'panda_circle': 100.0}
+
+
 def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
                  seconds: float = 20.0, load: int = 2, domain_id: int = 170) -> dict:
     """
@@ -69,7 +75,7 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     with tempfile.TemporaryDirectory() as tmp:
         bag, report = os.path.join(tmp, 'run.mcap'), os.path.join(tmp, 'report.json')
         others, sim_cmd = _commands(cfg, rate, correction, priority, bag, report, seconds,
-                                    bool(pulses))
+                                    bool(pulses), ENERGY_RATE.get(config, 0.0))
         procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                  for _ in range(load)]
         try:
@@ -93,11 +99,11 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     return out
 
 
-def _commands(cfg, rate, correction, priority, bag, report, seconds, push):
+def _commands(cfg, rate, correction, priority, bag, report, seconds, push, energy_rate=0.0):
     """Return the command lines of the controller, recorder and monitor, and robot_sim's."""
     sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
     others = [
-        _script('passive_controller', '--params-file', cfg,
+        _script('passive_controller', '--params-file', cfg, *_p('energy_rate', energy_rate),
                 *_p('energy_correction.enabled', correction),
                 *_p('energy_correction.period', 1.0 / rate), *sched),
         _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
@@ -124,16 +130,18 @@ def _stop(procs) -> None:
 
 
 def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle'),
-                   priorities=(50, 0)) -> list:
-    rows = []
+                   priorities=(50, 0), repeat: int = 1):
+    """Yield one row per run: each scenario, priority and mode (energy mode, plain hold)."""
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 170)
-    for config in configs:
-        for priority in priorities:
-            for correction in (True, False):
-                r = deadline_run(config, correction=correction, priority=priority,
-                                 seconds=seconds, domain_id=domain)
-                rows.append(dict(r, config=config, priority=priority, correction=correction))
-    return rows
+    cases = [(c, p, m) for c in configs for p in priorities for _ in range(repeat)
+             for m in (True, False)]
+    for i, (config, priority, correction) in enumerate(cases):
+        try:  # a domain of its own per run: nothing of one run can reach the next
+            r = deadline_run(config, correction=correction, priority=priority, seconds=seconds,
+                             domain_id=domain + i % 50)
+        except (RuntimeError, subprocess.TimeoutExpired) as exc:
+            r = {'failed': str(exc)[-300:]}
+        yield dict(r, config=config, priority=priority, correction=correction)
 
 
 def _ms(r: dict, key: str) -> str:
@@ -148,7 +156,10 @@ def section_9(a) -> None:
     print(f'   {"scenario":13s} {"prio":>4s} {"controller":11s} {"on time":>8s} {"timeouts":>8s} '
           f'{"tick late ms p50/p99/max":>25s} {"answer ms p50/p99/max":>22s} '
           f'{"drift before / after":>20s}')
-    for r in bench_deadline(a.realtime_seconds):
+    for r in bench_deadline(a.realtime_seconds, repeat=a.repeat):
+        if 'failed' in r:
+            print(f'   {r["config"]:13s} {r["priority"]:4d} failed: {r["failed"]}', flush=True)
+            continue
         dev = (f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
                if 'deviation_before_push' in r else f'{r.get("deviation", float("nan")):.1e}')
         print(f'   {r["config"]:13s} {r["priority"]:4d} '

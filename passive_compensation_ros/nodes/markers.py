@@ -82,7 +82,11 @@ class Markers:
             m.action = Marker.DELETE
 
     def update(self, stamp_ns: int, q, field, w) -> MarkerArray | None:
-        """Add the state to the trail when one is due; return the message when due (else None)."""
+        """
+        Add the state to the trail when one is due; return the message when due (else None).
+
+        ``w``: w(q), or a function that returns it (called only when a message is due).
+        """
         if not self.period_ns:
             return None
         due = self.next_ns is None or stamp_ns >= self.next_ns
@@ -99,7 +103,7 @@ class Markers:
             self._set_field(field)
         trail, arrow = self.msg.markers[1], self.msg.markers[2]
         trail.points = [Point(x=a, y=b, z=c) for a, b, c in self.trail]
-        end = x + ARROW_SCALE * (J @ w)
+        end = x + ARROW_SCALE * (J @ (w() if callable(w) else w))
         arrow.points = [trail.points[-1], Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))]
         for m in self.msg.markers:
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)

@@ -225,7 +225,8 @@ class PassiveControllerNode(EffortControllerNode):
     def _after_command(self, stamp_ns: int, r) -> None:
         out = self._out
         if self.markers.period_ns:
-            markers = self.markers.update(stamp_ns, r.q, self.controller.field, out.state.w)
+            markers = self.markers.update(stamp_ns, r.q, self.controller.field,
+                                          lambda: out.state.w)
             if markers is not None:
                 self.markers_pub.publish(markers)
         # Without energy messages, beta against beta_0 (eq. 13) is still watched, at 10 Hz.

@@ -275,8 +275,9 @@ class RobotSim(Node):
                 else ('controller answered' if self.mode == 'realtime' else 'controller matched')
             )
             self.get_logger().info(f'{why}: starting {self.mode}')
+            self.loop.reset()
+            self._publish_state()  # t = 0, before the loop's first tick can come
             self.loop.start()
-            self._publish_state()
 
     def _step(self, tau: np.ndarray, publish: bool = True) -> bool:
         """Step the plant with tau and publish the state (publish False: an overrun's step)."""
@@ -399,6 +400,9 @@ class Lockstep:
     def needs_answer_to_start(self) -> bool:
         return False
 
+    def reset(self) -> None:
+        pass
+
     def start(self) -> None:
         pass
 
@@ -481,8 +485,10 @@ class Realtime:
     def needs_answer_to_start(self) -> bool:
         return self.latest is None
 
-    def start(self) -> None:
+    def reset(self) -> None:
         self.latency = LatencyStats()  # the handshake's answers do not count
+
+    def start(self) -> None:
         # A thread woken at its deadline waits for the GIL until the running one lets it go:
         # Python asks for it after 5 ms by default, more than a period; ask after GIL_SWITCH.
         self._switch = sys.getswitchinterval()
@@ -552,6 +558,12 @@ class Realtime:
         return np.zeros(sim.n)
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except Exception as exc:  # noqa: BLE001 - a fault of ours: say it and stop, never hang
+            self.sim._fail(f'internal error in the realtime loop: {type(exc).__name__}: {exc}')
+
+    def _loop(self) -> None:
         sim, h = self.sim, self.sim.dt
         t0, k = time.monotonic(), 0  # the deadline of tick k is t0 + k h
         while not self._stop.is_set():
@@ -598,7 +610,8 @@ class LatencyStats:
             self.latencies.append(now - self.state_wall)
 
     def tick(self, now: float) -> None:
-        self.budgets.append((now - self.state_wall, self.answered))
+        if self.state_wall is not None:
+            self.budgets.append((now - self.state_wall, self.answered))
 
     def summary(self, dt: float) -> dict:
         """Return the on-time fractions and latency percentiles [ms] of the run so far."""
