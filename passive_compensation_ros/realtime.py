@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import os
+import threading
 
 import yaml
 
@@ -49,15 +50,20 @@ class Scheduling:
 def apply(priority: int = 0, lock_memory: bool = False, cpu_affinity=()) -> Scheduling:
     """Ask the kernel for SCHED_FIFO ``priority``, locked memory and a core set; never raise."""
     problems, got_priority, locked, cpus = [], 0, False, ()
+    # The calling thread first (the ones it creates inherit), then any the process has already
+    # (a BLAS pool started at import).
+    threads = [0] + [t for t in _threads() if t != threading.get_native_id()]
     if cpu_affinity:
         try:
-            os.sched_setaffinity(0, {int(c) for c in cpu_affinity})
+            for t in threads:
+                os.sched_setaffinity(t, {int(c) for c in cpu_affinity})
             cpus = tuple(sorted(os.sched_getaffinity(0)))
         except (OSError, ValueError) as exc:
             problems.append(f'cpu_affinity {list(cpu_affinity)}: {_why(exc)}')
     if priority:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+            for t in threads:
+                os.sched_setscheduler(t, os.SCHED_FIFO, os.sched_param(int(priority)))
             got_priority = os.sched_getparam(0).sched_priority
         except (OSError, AttributeError) as exc:
             problems.append(f'SCHED_FIFO priority {priority}: {_why(exc)}')
@@ -68,6 +74,14 @@ def apply(priority: int = 0, lock_memory: bool = False, cpu_affinity=()) -> Sche
         except OSError as exc:
             problems.append(f'lock_memory: {_why(exc)}')
     return Scheduling(got_priority, locked, cpus, tuple(problems))
+
+
+def _threads() -> list:
+    """Return the ids of the process's threads (Linux; [] elsewhere)."""
+    try:
+        return [int(t) for t in os.listdir('/proc/self/task')]
+    except OSError:
+        return []
 
 
 def _why(exc: Exception) -> str:

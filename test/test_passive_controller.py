@@ -673,3 +673,39 @@ def test_the_model_can_come_from_robot_description(tmp_path):
     assert len(rec.commands()) == m['samples'] == 301
     model = RobotModel.from_urdf_string(rec.messages['/robot_description'][0][1].data)
     assert model.joint_names == ['joint1', 'joint2']
+
+
+def test_the_energy_message_is_built_after_the_command_for_a_listener_at_energy_rate():
+    """
+    Nothing is built for an energy topic nobody hears; a listener gets it at energy_rate.
+
+    Lockstep Fig. 6, 0.2 s. Without a subscriber the energy message is never built (its cost,
+    ~60 us a sample on the two-link arm, stays off the loop) and the controller's priority is
+    what this process runs at; with one and energy_rate 100 Hz, one message every 10 ms of the
+    stamps, each after the command that answers its state.
+    """
+    with ros_context() as (ctx, ex, nodes):
+        sim, ctl = fig6_nodes(ctx, duration=0.2)
+        built = []
+        publish = ctl._publish_energy
+        ctl._publish_energy = lambda stamp, r: (built.append(stamp), publish(stamp, r))
+        add(ex, nodes, sim, ctl)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+    assert ctl.stats['commands'] >= 200 and built == []
+
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=scenario_parameters(
+            'fig6_lines', 'robot_sim', duration=0.2, wait_for_subscribers=2))
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=scenario_parameters(
+            'fig6_lines', 'passive_controller', energy_rate=100.0))
+        col = Collector(ctx, {'joint_states': JointState,
+                              'passive_controller/energy': Float64MultiArray,
+                              'effort_controller/commands': Float64MultiArray})
+        add(ex, nodes, sim, ctl, col)
+        assert spin_until(ex, lambda: sim.finished.done(), 30)
+        spin_until(ex, lambda: len(col.msgs['passive_controller/energy']) >= 21, 5)
+    t = np.array([m.data[F['t']] for m in col.msgs['passive_controller/energy']])
+    assert len(t) >= 15 and np.all(np.diff(t) >= 0.01 - 1e-9), t  # 100 Hz of the stamps
+    assert np.all(np.abs(t * 100 - np.round(t * 100)) < 1e-6)  # the first state of each 10 ms
+    e = col.msgs['passive_controller/energy'][-1]
+    assert e.data[F['thread_priority']] == 0.0  # pytest runs at normal priority

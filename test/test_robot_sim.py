@@ -382,3 +382,53 @@ def test_a_second_commander_is_ignored_in_realtime():
         spin_until(ex, lambda: len(col.msgs['joint_states']) >= 201, 5)
     assert rogue.sent > 100 and sim.stats['foreign'] > 50, (rogue.sent, sim.stats)
     assert not any(list(m.effort) == [0.9, -0.9] for m in col.msgs['joint_states'])
+
+
+def test_a_late_tick_steps_every_missed_period_and_never_drifts():
+    """
+    The realtime loop keeps absolute deadlines: a late tick costs no time.
+
+    Every 50th plant step is made 3.5 ms slow (a stall of the sim's own thread, at 1 kHz). The
+    ticks after it step the arm through the periods it missed with the held command and publish
+    the state reached: the run still takes its duration in wall time (within 25 %: thread start and
+    the last ticks; a loop that drifted would take ~2 ms more per stall, +14 % here, and one that
+    waited a period after each late tick +20 %), every period is stepped, the states that come
+    out are on the grid, and the report counts the overruns and the missed periods.
+    """
+    import time
+
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[
+            Parameter('mode', value='realtime'), Parameter('rate_hz', value=1000.0),
+            Parameter('duration', value=2.0), Parameter('initial.qdot', value=[0.5, -0.3]),
+            Parameter('wait_for_subscribers', value=2),  # the collector and the commander
+        ])
+        step = sim.robot.step
+
+        def slow_every_50th(tau):
+            if sim.robot.k % 50 == 49:
+                end = time.perf_counter() + 3.5e-3
+                while time.perf_counter() < end:  # the thread itself is late
+                    pass
+            return step(tau)
+
+        sim.robot.step = slow_every_50th
+        col = Collector(ctx, {'joint_states': JointState})
+        add(ex, nodes, sim, col, FakeController(ctx, lambda k: [0.0, 0.0]))
+        assert spin_until(ex, lambda: sim.k > 0, 20)
+        t0, k0 = time.monotonic(), sim.k
+        assert spin_until(ex, lambda: sim.finished.done(), 20)
+        elapsed = time.monotonic() - t0 + k0 / 1000.0  # the wall time since t = 0
+        spin_until(ex, lambda: False, 0.3)
+    report = sim.report()
+    assert sim.stats['steps'] == 2000
+    assert 1.9 < elapsed < 2.5, elapsed
+    assert report['overruns'] >= 30 and report['missed_periods'] >= 2 * 30, report
+    assert report['tick_late_ms_max'] > 2.0
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in col.msgs['joint_states']])
+    stamps = stamps[int(np.argmax(stamps > 0)) - 1:]  # the handshake offers t = 0 until answered
+    k = np.round(stamps * 1000.0)
+    np.testing.assert_allclose(stamps * 1000.0, k, atol=1e-6)
+    assert np.all(np.diff(k) >= 1) and k[-1] == 2000
+    assert len(k) == 2001 - report['missed_periods']  # t = 0 and every state published

@@ -295,3 +295,41 @@ def test_ros_loop_keeps_the_energy_and_reports_the_account(tmp_path):
     assert np.abs(e['energy_error']).max() < 1e-7 and np.all(e['tank'] >= 0)
     assert np.all(np.isfinite(e['correction'])) and np.any(e['correction'] != 0)
     np.testing.assert_allclose(e['tank'], np.maximum(0, -e['energy_error']))
+
+
+@pytest.mark.parametrize('declared', [None, 1e-3], ids=['learned', 'declared'])
+def test_a_burst_of_late_states_cannot_move_the_period(declared):
+    """
+    The period a starved loop learns is its real one, and its on-time steps stay in the account.
+
+    A 1 kHz loop whose states come every 3 ms for 0.5 s (a starved controller sees every third
+    state), then on time again: the period stays 1 ms (the median of all recent steps would
+    learn 3 ms and then leave the real 1 ms steps out as "shorter than half the period"), no
+    interval is left out, and D (the longest age) is the 2 extra intervals a command was held.
+    One rogue state 0.1 ms after a real one is left out and does not move the period.
+    """
+    from passive_compensation_ros.integration import SimulatedRobot
+
+    arm = RobotModel.two_link()
+    law = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
+    s = SampledPassiveController(law, period=declared)
+    robot = SimulatedRobot(arm, 1000.0, FIG6_Q0, FIG6_QDOT0)
+    applied = None
+    periods = []
+    for i in range(1200):
+        every = 3 if 200 <= i < 367 else 1  # 167 states 3 ms apart: 0.5 s starved
+        out = s.command(robot.k * 1e-3, robot.q, robot.qdot, applied)
+        for _ in range(every):
+            robot.step(out.tau)
+        applied = robot.applied
+        periods.append(s.h)
+    assert s.stats['skipped'] == 0, s.stats
+    assert periods[-1] == pytest.approx(1e-3, rel=1e-9)
+    assert all(h == pytest.approx(1e-3, rel=1e-9) for h in periods[5:]), set(periods)
+    assert s.hold(robot.k * 1e-3)[0] <= 2  # a held state is one answer late, at most
+    # A rogue state 0.1 ms after the last real one: left out, the period stays.
+    t = robot.k * 1e-3
+    out = s.command(t, robot.q, robot.qdot, applied)  # the real state, then the rogue
+    bad = s.command(t + 1e-4, robot.q + 1e-4 * robot.qdot, robot.qdot, out.tau)
+    assert bad.skipped is not None and 'shorter than half the period' in bad.skipped
+    assert s.h == pytest.approx(1e-3, rel=1e-9)

@@ -474,6 +474,7 @@ class Realtime:
         self.sim = sim
         self.command_timeout = value(sim, 'command_timeout')
         self.latest = None  # (torque, wall time received): set by the executor's thread
+        self.previous = None  # the one before it (what a drive held until the latest came)
         self.latest_answer = -1  # the stamp the newest applied command answered [ns]
         self.latency = LatencyStats()  # how fast and how often the answers came
         self._thread = None
@@ -515,7 +516,7 @@ class Realtime:
     def take(self, tau, answers) -> None:
         """Keep the newest command for the next tick (before the start: the handshake's)."""
         now = time.monotonic()
-        self.latest = (tau, now)
+        self.previous, self.latest = self.latest, (tau, now)
         if answers is not None:
             self.latest_answer = answers
         self.latency.answer(now)
@@ -543,8 +544,11 @@ class Realtime:
         return out
 
     def _command(self, now: float) -> np.ndarray:
+        """Return what a drive would apply at ``now``: the newest command received by then."""
         sim = self.sim
         latest = self.latest
+        if latest is not None and latest[1] > now:  # came after that deadline (a missed period)
+            latest = self.previous
         if latest is not None:
             age = now - latest[1]
             if age <= self.command_timeout:
@@ -575,15 +579,14 @@ class Realtime:
             due = int((now - t0) / h)  # the periods that have ended by now (>= k)
             self.lateness.append(now - (t0 + k * h))
             self.latency.tick(now)
-            tau = self._command(now)
-            if due > k:  # woke more than a period late: the robot moved on meanwhile
-                self.overruns += 1
+            if due > k:  # woke more than a period late: the robot moved on meanwhile, under the
+                self.overruns += 1  # command a drive held at each of those deadlines
                 self.missed += due - k
-                for _ in range(due - k):
-                    if not sim._step(tau, publish=False):
+                for i in range(k, due):
+                    if not sim._step(self._command(t0 + i * h), publish=False):
                         return
                 k = due
-            if not sim._step(tau):
+            if not sim._step(self._command(now)):
                 return
 
 
