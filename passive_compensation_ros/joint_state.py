@@ -17,6 +17,10 @@ from .model import RobotModel
 
 #: A JointState with more names than this is refused at once (no robot has that many joints).
 MAX_JOINT_NAMES = 10_000
+#: Joint speeds above this [rad/s or m/s] are no robot's: the fastest drives (spindles) turn at
+#: ~1e4 rad/s. Finite but absurd velocities used to reach the law: q_dot = 1e100 was answered with
+#: a full-torque command, and from 1e155 on its square overflows the kinetic energy.
+MAX_SPEED = 1e4
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,12 @@ class JointStateReader:
         qdot = None if no_velocity else _take(velocity, idx)
         if not (all_finite(q.tolist()) and (qdot is None or all_finite(qdot.tolist()))):
             return f'non-finite state q = {q.tolist()}, qdot = {_list(qdot)}'
+        if qdot is not None and (fast := np.flatnonzero(np.abs(qdot) > MAX_SPEED)).size:
+            joints = ', '.join(f'{self.model.joint_names[i]} = {float(qdot[i])!r}' for i in fast)
+            return (
+                f'velocity beyond what a robot can reach (|qdot| > {MAX_SPEED:g} rad/s or m/s, '
+                f'the fastest drives): {joints}'
+            )
         outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
             return (

@@ -59,3 +59,13 @@ def test_a_position_beyond_the_urdf_limits_is_refused(tmp_path):
     assert isinstance(reader.read(names, [1.05, 0.0], [0.0, 0.0]), JointReading)  # in tolerance
     r = reader.read(names, [1.2, 0.0], [0.0, 0.0])
     assert isinstance(r, str) and "beyond the model's joint limits" in r and 'joint1 = 1.2' in r
+
+
+@pytest.mark.parametrize('speed', [1.0e4 * (1 + 1e-12), 1e100, 1e155, 1e308])
+def test_a_velocity_no_robot_can_reach_is_refused_naming_the_joint(reader, speed):
+    """Finite but absurd: 1e100 rad/s was answered with a full-torque command; now refused."""
+    why = reader.read(['joint1', 'joint2'], [0.1, 0.2], [0.5, -speed])
+    assert isinstance(why, str), why
+    assert 'joint2 = ' in why and 'joint1 = ' not in why and '> 10000 rad/s' in why
+    ok = reader.read(['joint1', 'joint2'], [0.1, 0.2], [0.5, -1.0e4])  # the bound itself: a state
+    assert isinstance(ok, JointReading)

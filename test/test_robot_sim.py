@@ -432,3 +432,51 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
     np.testing.assert_allclose(stamps * 1000.0, k, atol=1e-6)
     assert np.all(np.diff(k) >= 1) and k[-1] == 2000
     assert len(k) == 2001 - report['missed_periods']  # t = 0 and every state published
+
+
+_ROGUE = '''
+import rclpy, sys, time
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+n = rclpy.create_node('rogue')
+pub = n.create_publisher(Float64MultiArray, 'effort_controller/commands', 10)
+junk = Float64MultiArray(data=[1.0, 2.0, 3.0])  # the wrong length: refused by the sim
+end = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < end:
+    pub.publish(junk)
+    time.sleep(0.001)
+'''
+
+
+def test_a_flood_of_junk_commands_costs_the_sim_no_state():
+    """
+    A rogue publishing junk commands at ~1 kHz: every one refused, counted, and the states go on.
+
+    Each refusal used to go through rclpy's throttled logger (0.5-0.7 ms a call even when the
+    line was suppressed): in realtime no state came for 2.5-3.3 s. Now the longest gap between
+    states stays within 50 ms (a few periods of a loaded test process; the flood lasts the run).
+    """
+    import os
+    import subprocess
+    import sys
+
+    rogue = subprocess.Popen([sys.executable, '-c', _ROGUE, '6'], env=dict(os.environ))
+    try:
+        with ros_context() as (ctx, ex, nodes):
+            sim = RobotSim(context=ctx, parameter_overrides=[
+                Parameter('mode', value='realtime'), Parameter('rate_hz', value=500.0),
+                Parameter('duration', value=3.0), Parameter('initial.qdot', value=[0.5, -0.3]),
+                Parameter('wait_for_subscribers', value=2),
+            ])
+            col = Collector(ctx, {'joint_states': JointState})
+            add(ex, nodes, sim, col, FakeController(ctx, lambda k: [0.0, 0.0]))
+            assert spin_until(ex, lambda: sim.finished.done(), 30)
+            spin_until(ex, lambda: False, 0.3)
+    finally:
+        rogue.kill()
+        rogue.wait(10)
+    assert sim.stats['rejected'] > 500, sim.stats  # the rogue was heard (~1 kHz for 3 s)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in col.msgs['joint_states']])
+    assert stamps[-1] == pytest.approx(3.0)
+    assert np.max(np.diff(stamps)) < 0.05, np.max(np.diff(stamps))

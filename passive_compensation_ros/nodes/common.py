@@ -14,6 +14,7 @@ import gc
 import os
 import signal
 import sys
+import time
 
 import numpy as np
 from rcl_interfaces.msg import (
@@ -348,6 +349,41 @@ def stamp_to_ns(stamp) -> int:
 
 def ns_to_stamp(ns: int, stamp) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+class LogSummary:
+    """
+    Log a repeated event at most once per ``period`` seconds per kind, counting the rest.
+
+    rclpy's own throttled logger cost 0.5-0.7 ms per call here even when the line is suppressed: a
+    rogue publishing junk at 1 kHz stalled robot_sim for seconds. This costs a dict lookup and a
+    clock read per event; the line that is logged says how many it stands for.
+    """
+
+    def __init__(self, logger, period: float = 1.0):
+        self.logger, self.period = logger, period
+        self._next, self._count = {}, {}
+
+    def __call__(self, level: str, kind: str, text: str) -> None:
+        now = time.monotonic()
+        count = self._count.get(kind, 0) + 1
+        if now < self._next.get(kind, 0.0):
+            self._count[kind] = count
+            return
+        self._next[kind], self._count[kind] = now + self.period, 0
+        more = f' ({count - 1} more like it in the last {self.period:g} s)' if count > 1 else ''
+        getattr(self.logger, level)(text + more)
+
+
+def short(text: str, limit: int = 500) -> str:
+    """
+    Keep a log line a line.
+
+    A refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
+    """
+    return (
+        text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
+    )
 
 
 # ---------------------------------------------------------------------- console scripts

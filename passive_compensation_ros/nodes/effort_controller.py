@@ -26,8 +26,10 @@ from .common import (
     ConfigError,
     declare_from_schema,
     DESCRIPTION_QOS,
+    LogSummary,
     model_from_parameters,
     MODEL_PARAMETERS,
+    short as _short,
     stamp_to_ns,
     STATE_QOS,
     value,
@@ -118,6 +120,7 @@ class EffortControllerNode(Node):
         self.last_state_wall = None
         self.silent = False
         self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
+        self.log = LogSummary(self.get_logger())  # refusals cost microseconds (a flood of them)
         self.create_timer(self.state_timeout / 2, self._watch_state)
 
     def _command_order(self):
@@ -147,17 +150,13 @@ class EffortControllerNode(Node):
 
     def _refuse(self, problem: str):
         self.stats['refused'] += 1
-        self.get_logger().error(
-            f'refused joint_states: {_short(problem)}; no command published',
-            throttle_duration_sec=1.0,
-        )
+        self.log('error', 'refused',
+                 f'refused joint_states: {_short(problem)}; no command published')
 
     def _internal(self, problem: str):
         self.stats['internal'] += 1
-        self.get_logger().error(
-            f"internal error, not the input's: {problem}; no command published",
-            throttle_duration_sec=1.0,
-        )
+        self.log('error', 'internal',
+                 f"internal error, not the input's: {problem}; no command published")
 
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
@@ -180,7 +179,7 @@ class EffortControllerNode(Node):
             self.silent = False
             self.get_logger().info('joint_states resumed: commanding again')
         if r.effort_problem:
-            self.get_logger().warning(r.effort_problem, throttle_duration_sec=1.0)
+            self.log('warning', 'effort', r.effort_problem)
         tau = self._command(stamp, r)
         if tau is None:
             return None
@@ -234,14 +233,3 @@ class EffortControllerNode(Node):
             self.get_logger().warning(
                 f'no joint_states for {self.state_timeout:g} s: not commanding until they resume'
             )
-
-
-def _short(text: str, limit: int = 500) -> str:
-    """
-    Keep a log line a line.
-
-    A refused message's contents are cut (a 1e6-name message was echoed into one 10.9 MB line).
-    """
-    return (
-        text if len(text) <= limit else f'{text[:limit]}... ({len(text) - limit} more characters)'
-    )

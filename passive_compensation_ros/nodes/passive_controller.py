@@ -194,7 +194,7 @@ class PassiveControllerNode(EffortControllerNode):
     # ------------------------------------------------------------------ the loop
     def _log_event(self, kind: str, text: str):
         if kind == 'skipped':  # one per bad interval: a rogue publisher makes many
-            self.get_logger().warning(text, throttle_duration_sec=1.0)
+            self.log('warning', 'skipped', text)
         elif kind == 'warning':  # fallbacks: one per transition
             self.get_logger().warning(text)
         else:

@@ -41,9 +41,11 @@ from .common import (
     declare_from_schema,
     DESCRIPTION_QOS,
     enforce_declared_ranges,
+    LogSummary,
     model_from_parameters,
     ns_to_stamp,
     run,
+    short as _short,
     STATE_QOS,
     value,
 )
@@ -109,6 +111,7 @@ class RobotSim(Node):
     def _init_loop_state(self):
         self.finished = Future()
         self.plant_lock = threading.Lock()
+        self.log = LogSummary(self.get_logger())  # a flood of refusals costs microseconds
         self.stats = {
             'steps': 0,
             'timeouts': 0,
@@ -167,18 +170,15 @@ class RobotSim(Node):
         answers = answered_stamp(msg)
         if not self._from_the_commander(answers):
             self.stats['foreign'] += 1
-            self.get_logger().warning(
-                'command ignored: it answers no state this sim published (another '
-                'commander on the topic?)',
-                throttle_duration_sec=1.0,
-            )
+            self.log('warning', 'foreign', 'command ignored: it answers no state this sim '
+                     'published (another commander on the topic?)')
             return
         tau, problem = self.robot.check_command(msg.data)
         if problem is not None:
             # Refused, and it costs the loop nothing: no step, the last good command stays (a
             # rogue's malformed message used to be applied as a zero-torque step).
             self.stats['rejected'] += 1
-            self.get_logger().error(f'refused: {problem}; ignored', throttle_duration_sec=1.0)
+            self.log('error', 'refused', f'refused: {_short(problem)}; ignored')
             return
         if self.tagged is None:
             self.tagged = answers is not None  # the first good command decides the protocol
@@ -235,17 +235,15 @@ class RobotSim(Node):
 
     def _on_disturbance(self, msg: Float64MultiArray):
         if not value(self, 'disturbance_topic.enabled'):
-            self.get_logger().warning(
-                "'disturbance' message ignored: disturbance_topic.enabled is false",
-                throttle_duration_sec=5.0,
-            )
+            self.log('warning', 'disturbance',
+                     "'disturbance' message ignored: disturbance_topic.enabled is false")
             return
         steps = max(1, int(round(value(self, 'disturbance_topic.hold') * self.rate_hz)))
         with self.plant_lock:
             why = self.robot.push(list(msg.data), steps)
         if why is not None:
             self.stats['disturbances_refused'] += 1
-            self.get_logger().error(f'refused: {why}', throttle_duration_sec=1.0)
+            self.log('error', 'disturbance_refused', f'refused: {_short(why)}')
 
     # ------------------------------------------------------------------ the loop
     def _try_start(self):
