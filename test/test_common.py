@@ -6,6 +6,7 @@ from passive_compensation_ros.nodes.common import LogSummary
 
 
 class _Logger:
+
     def __init__(self):
         self.lines = []
 

@@ -434,7 +434,7 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
     assert len(k) == 2001 - report['missed_periods']  # t = 0 and every state published
 
 
-_ROGUE = '''
+_ROGUE = """
 import rclpy, sys, time
 from std_msgs.msg import Float64MultiArray
 rclpy.init()
@@ -445,7 +445,7 @@ end = time.monotonic() + float(sys.argv[1])
 while time.monotonic() < end:
     pub.publish(junk)
     time.sleep(0.001)
-'''
+"""
 
 
 def test_a_flood_of_junk_commands_costs_the_sim_no_state():
