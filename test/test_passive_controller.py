@@ -709,3 +709,39 @@ def test_the_energy_message_is_built_after_the_command_for_a_listener_at_energy_
     assert np.all(np.abs(t * 100 - np.round(t * 100)) < 1e-6)  # the first state of each 10 ms
     e = col.msgs['passive_controller/energy'][-1]
     assert e.data[F['thread_priority']] == 0.0  # pytest runs at normal priority
+
+
+def test_one_state_stamped_far_ahead_neither_silences_nor_resets_the_controller():
+    """
+    A state stamped 2^31 s ahead is refused, and the real states after it are answered.
+
+    It used to become the reference: every real state was then "older than the last one" and the
+    controller stayed silent for state_timeout. A time base that really jumps (the next state
+    follows the jump) is taken from its second state on.
+    """
+    q, v = FIG6_Q0, FIG6_QDOT0
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx)
+        src = StatePublisher(ctx)
+        add(ex, nodes, ctl, src)
+        assert spin_until(ex, lambda: src.pub.get_subscription_count() > 0
+                          and ctl.cmd_pub.get_subscription_count() > 0, 10)
+        names = ['joint1', 'joint2']
+        for _ in range(3):
+            src.send(names, list(q), list(v))
+        assert spin_until(ex, lambda: len(src.commands) >= 3, 10)
+        real = src.sec
+        src.sec = 2**31 - 2  # one rogue state from another clock
+        src.send(names, list(q), list(v))
+        src.sec = real
+        for _ in range(3):  # the real states go on
+            src.send(names, list(q), list(v))
+        assert spin_until(ex, lambda: len(src.commands) >= 6, 10)
+        assert ctl.stats['refused'] == 1 and ctl.last_stamp_ns == src.sec * 10**9
+        src.sec += 1000  # the time base jumps for real: the first state is refused, then followed
+        src.send(names, list(q), list(v))
+        src.send(names, list(q), list(v))
+        assert spin_until(ex, lambda: len(src.commands) >= 7, 10)
+        spin_until(ex, lambda: False, 0.2)
+    assert ctl.stats['refused'] == 2 and len(src.commands) == 7
+    assert ctl.last_stamp_ns == src.sec * 10**9

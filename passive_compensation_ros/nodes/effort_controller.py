@@ -39,6 +39,11 @@ from ..floats import all_finite
 from ..joint_state import JointStateReader
 
 
+#: A state stamped more than this ahead of the last one, while the states keep coming, is not the
+#: next state [ns]: no loop's time moves a minute between two of its states.
+FUTURE_JUMP_NS = 60_000_000_000
+
+
 class EffortControllerNode(Node):
     """Joint states in, effort commands out; the law is the subclass's ``_command``."""
 
@@ -118,6 +123,7 @@ class EffortControllerNode(Node):
         self.reader = JointStateReader(self.model, value(self, 'joint_limit_tolerance'))
         self.last_stamp_ns = None
         self.last_state_wall = None
+        self._ahead_ns = None  # a stamp far ahead of the last: a new time base if the next follows
         self.silent = False
         self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
         self.log = LogSummary(self.get_logger())  # refusals cost microseconds (a flood of them)
@@ -164,15 +170,9 @@ class EffortControllerNode(Node):
             return self._refuse(r)
         stamp = stamp_to_ns(msg.header.stamp)
         now = time.monotonic()
-        if (
-            self.last_stamp_ns is not None
-            and stamp < self.last_stamp_ns
-            and now - self.last_state_wall < self.state_timeout
-        ):
-            return self._refuse(
-                f'stamp {stamp * 1e-9:.6f} s is older than the last one '
-                f'({self.last_stamp_ns * 1e-9:.6f} s)'
-            )
+        why = self._stamp_problem(stamp, now)
+        if why is not None:
+            return self._refuse(why)
         self.last_stamp_ns = stamp
         self.last_state_wall = now
         if self.silent:
@@ -213,6 +213,35 @@ class EffortControllerNode(Node):
 
     def _after_command(self, stamp_ns: int, reading) -> None:
         """Work a subclass does after the command is published (markers, diagnostics)."""
+
+    def _stamp_problem(self, stamp: int, now: float) -> str | None:
+        """
+        Say why a stamp cannot be the next state's while the states keep coming, or None.
+
+        Older than the last one: out of order. More than FUTURE_JUMP ahead of it: a state from
+        another clock (one stamped 2^31 s ahead used to become the reference and silence the
+        controller for state_timeout). A real jump of the time base is taken at the second state
+        that follows it.
+        """
+        last = self.last_stamp_ns
+        if last is None or now - self.last_state_wall >= self.state_timeout:
+            return None  # the first state, or after a silence: any time base
+        if stamp < last:
+            return f'stamp {stamp * 1e-9:.6f} s is older than the last one ({last * 1e-9:.6f} s)'
+        if stamp - last > FUTURE_JUMP_NS:
+            ahead, self._ahead_ns = self._ahead_ns, stamp
+            if ahead is not None and 0 <= stamp - ahead <= FUTURE_JUMP_NS:
+                self._ahead_ns = None
+                self.get_logger().warning(
+                    f'the states\' time base jumped by {(stamp - last) * 1e-9:.6g} s: following it'
+                )
+                return None
+            return (
+                f'stamp {stamp * 1e-9:.6f} s is {(stamp - last) * 1e-9:.6g} s ahead of the last '
+                f'one ({last * 1e-9:.6f} s, {now - self.last_state_wall:.3g} s ago): not the next '
+                'state (taken as a new time base only if the next state follows it)'
+            )
+        return None
 
     def _command(self, stamp_ns: int, reading) -> np.ndarray | None:
         """Return the torque for a checked reading (model order), or None after a refusal."""
