@@ -8,12 +8,36 @@ as ``--ros-args --params-file`` for each node. ROS-free (PyYAML only).
 from __future__ import annotations
 
 import os
+import re
 
 import yaml
 
 
 class ScenarioError(ValueError):
     pass
+
+
+class _Yaml12Numbers(yaml.SafeLoader):
+    """
+    PyYAML's safe loader with YAML 1.2's floats, as ROS reads a params file (yaml-cpp).
+
+    PyYAML follows YAML 1.1, whose floats need a dot and a signed exponent: `2e0`, `1e300` and
+    `1.0e300` came out as strings, so a scenario ran otherwise than the same file given to a node
+    with --params-file (or stopped on a TypeError).
+    """
+
+
+_FLOAT = 'tag:yaml.org,2002:float'
+_Yaml12Numbers.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != _FLOAT]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Yaml12Numbers.add_implicit_resolver(
+    _FLOAT,
+    re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)(?:[eE][-+]?[0-9]+)?'
+               r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$'),
+    list('-+0123456789.'),
+)
 
 
 def load(path: str | os.PathLike) -> dict:
@@ -23,7 +47,7 @@ def load(path: str | os.PathLike) -> dict:
         raise ScenarioError(f'scenario file not found: {path}')
     try:
         with open(path) as f:
-            doc = yaml.safe_load(f)
+            doc = yaml.load(f, Loader=_Yaml12Numbers)  # a SafeLoader with YAML 1.2's floats
     except yaml.YAMLError as exc:
         raise ScenarioError(f'{path} is not valid YAML: {exc}') from None
     if not isinstance(doc, dict):

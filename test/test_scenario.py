@@ -257,3 +257,14 @@ def test_markers_show_the_curve_the_trail_and_j_w(tmp_path):
     k = int(np.argmin(np.abs(t - e['t'][-1])))
     assert e['distance'][-1] == pytest.approx(field.distance(model.tip_position(q[k])), abs=1e-12)
     assert np.all(np.isfinite(e['distance']))
+
+
+def test_numbers_are_read_as_yaml_1_2_reads_them_as_ros_does(tmp_path):
+    """2e0, 1e300 and 1.0e300 are floats (YAML 1.1 read them as strings); quoted ones stay text."""
+    f = tmp_path / 's.yaml'
+    f.write_text('passive_controller:\n  ros__parameters:\n    beta: 2e0\n    w_min: 1.0e-6\n'
+                 "    field.w: [1e0, -2E+0]\n    note: '2e0'\n    n: 12\n    big: 1.0e300\n")
+    p = scenario.load(f)['passive_controller']
+    assert p == {'beta': 2.0, 'w_min': 1e-6, 'field.w': [1.0, -2.0], 'note': '2e0', 'n': 12,
+                 'big': 1e300}
+    assert type(p['n']) is int and type(p['beta']) is float

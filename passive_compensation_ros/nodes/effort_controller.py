@@ -233,7 +233,7 @@ class EffortControllerNode(Node):
             if ahead is not None and 0 <= stamp - ahead <= FUTURE_JUMP_NS:
                 self._ahead_ns = None
                 self.get_logger().warning(
-                    f'the states\' time base jumped by {(stamp - last) * 1e-9:.6g} s: following it'
+                    f"the states' time base jumped by {(stamp - last) * 1e-9:.6g} s: following it"
                 )
                 return None
             return (
