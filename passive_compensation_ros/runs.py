@@ -93,8 +93,13 @@ class Run:
 
     @property
     def analysis(self) -> dict:
-        """Return the scenario's analysis section (``settle``, ...) as recorded."""
-        return self.parameters.get('analysis', {})
+        """Return the scenario's analysis section (``settle``, ...) as recorded, if it is valid."""
+        section = self.parameters.get('analysis', {})
+        why = scenario.check_analysis(section)
+        if why:  # a recording made before the check, or edited: its defaults, and say so
+            warnings.warn(f'{self.path}: {why}; the defaults are used', UserWarning)
+            return {}
+        return section
 
     def plant_model(self) -> RobotModel:
         return scenario.model_from_params(self._model_parameters('robot_sim'))

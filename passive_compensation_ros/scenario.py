@@ -7,6 +7,7 @@ as ``--ros-args --params-file`` for each node. ROS-free (PyYAML only).
 
 from __future__ import annotations
 
+import math
 import os
 import re
 
@@ -168,3 +169,32 @@ def pulse_steps(pulses, rate_hz: float):
         (int(np.ceil(s * rate_hz - 1e-6)), int(np.ceil((s + d) * rate_hz - 1e-6)), tau)
         for s, d, tau in pulses
     ]
+
+
+#: The keys of a scenario's analysis section: what each must be.
+ANALYSIS_KEYS = {
+    'settle': 'the time [s] from which the tracking is judged: a number >= 0',
+    'spread_windows': 'the windows of the tip-direction spread [s]: [a1, b1, a2, b2, ...], '
+                      'a_i < b_i, numbers >= 0',
+}
+
+
+def check_analysis(section: dict) -> str | None:
+    """Say what is wrong with a scenario's ``analysis:`` section (before a run), or None."""
+    unknown = sorted(set(section) - set(ANALYSIS_KEYS))
+    if unknown:
+        return (f"analysis: unknown key(s) {', '.join(map(repr, unknown))} (known: "
+                f"{', '.join(sorted(ANALYSIS_KEYS))})")
+
+    def number(x):
+        ok = not isinstance(x, bool) and isinstance(x, (int, float))
+        return ok and math.isfinite(x) and x >= 0
+
+    if 'settle' in section and not number(section['settle']):
+        return f"analysis.settle must be {ANALYSIS_KEYS['settle']}, got {section['settle']!r}"
+    if 'spread_windows' in section:
+        w = section['spread_windows']
+        if not (isinstance(w, list) and w and len(w) % 2 == 0 and all(map(number, w))
+                and all(a < b for a, b in zip(w[::2], w[1::2]))):
+            return f"analysis.spread_windows must be {ANALYSIS_KEYS['spread_windows']}, got {w!r}"
+    return None

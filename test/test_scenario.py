@@ -268,3 +268,22 @@ def test_numbers_are_read_as_yaml_1_2_reads_them_as_ros_does(tmp_path):
     assert p == {'beta': 2.0, 'w_min': 1e-6, 'field.w': [1.0, -2.0], 'note': '2e0', 'n': 12,
                  'big': 1e300}
     assert type(p['n']) is int and type(p['beta']) is float
+
+
+@pytest.mark.parametrize('section, reason', [
+    ('spread_windows: banana', 'analysis.spread_windows must be'),
+    ('spread_windows: [5.0, 1.0]', 'analysis.spread_windows must be'),
+    ('spread_windows: [1.0, 2.0, 3.0]', 'analysis.spread_windows must be'),
+    ('settle: -1.0', 'analysis.settle must be'),
+    ('settle: .nan', 'analysis.settle must be'),
+    ('setle: 10.0', "analysis: unknown key(s) 'setle'"),
+])
+def test_a_bad_analysis_section_is_refused_before_the_run(tmp_path, capfd, section, reason):
+    """It crashed the metrics after the run (a numpy error, exit 1); unknown keys went unseen."""
+    text = (ROOT / 'config' / 'fig6_lines.yaml').read_text().split('analysis:')[0]
+    path = tmp_path / 's.yaml'
+    path.write_text(text + f'analysis:\n  ros__parameters:\n    {section}\n')
+    assert run_scenario.main([str(path), '--out', str(tmp_path / 'out'), '--no-figures']) == 2
+    err = capfd.readouterr().err.strip()
+    assert err.startswith('[ERROR]') and reason in err and 'Traceback' not in err, err
+    assert not (tmp_path / 'out' / 'run.mcap').exists()  # refused before anything ran

@@ -103,6 +103,9 @@ def _node_parameters(config, overrides, rate_hz, duration, controller='passive_c
     """Return (scenario name, robot_sim parameters, the controller's parameters) of a run."""
     params = scenario.load(config)
     _check_sections(config, params)
+    why = scenario.check_analysis(params.get(ANALYSIS, {}))
+    if why:  # before the run: a bad section used to fail after it, with no metrics
+        raise ConfigError(f'{config}: {why}')
     for node, values in (overrides or {}).items():
         if node not in RUN_NODES:
             raise ConfigError(f"--set: unknown node '{node}' ({', '.join(RUN_NODES)})")
