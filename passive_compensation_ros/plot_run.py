@@ -32,6 +32,9 @@ def main(argv=None) -> int:
     except FileNotFoundError as exc:
         print(f'[ERROR] {exc}', file=sys.stderr)
         return 2
+    for topic, why in run.mismatched.items():
+        print(f'[ERROR] {a.mcap}: {topic}: {why}', file=sys.stderr)
+        return 2
     if not run.messages.get('/joint_states'):
         print(f'[ERROR] {a.mcap} has no joint_states to plot', file=sys.stderr)
         return 2

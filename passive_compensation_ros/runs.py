@@ -19,7 +19,7 @@ import yaml
 from . import cdr, scenario
 from .control import PassiveController
 from .model import RobotModel
-from .recording import message_definition, Recording
+from .recording import message_definition, Recording, SEPARATOR
 
 
 class TruncatedRecording(UserWarning):
@@ -35,6 +35,7 @@ class Run:
     urdf: dict = field(default_factory=dict)  # node -> the URDF text of its model, if recorded
     complete: bool = True
     problem: str = ''
+    mismatched: dict = field(default_factory=dict)  # topic -> how its schema is not the type
 
     # -- arrays
     def joint_states(self, topic: str = '/joint_states'):
@@ -150,6 +151,10 @@ class Run:
         return [(s, d) for s, d, _ in scenario.pulses_from_params(sim, self.plant_model().n)]
 
 
+#: The decoder of a channel left out (its schema is not the type it is named).
+_REFUSED = object()
+
+
 def load(path: str) -> Run:
     """
     Read and decode every message of an MCAP file.
@@ -171,12 +176,22 @@ def load(path: str) -> Run:
             dec = decoders.get(m.channel_id)
             if dec is None:
                 ch = rec.channels[m.channel_id]
-                dec = decoders[m.channel_id] = _decoder(factory, ch, rec.schemas[ch.schema_id])
+                schema = rec.schemas[ch.schema_id]
+                why = _schema_mismatch(schema) if schema.name in cdr.DECODERS else None
+                if why:  # read as the analysis expects it would mislead; say it, leave it out
+                    run.mismatched[ch.topic] = why
+                    dec = decoders[m.channel_id] = _REFUSED
+                else:
+                    dec = decoders[m.channel_id] = _decoder(factory, ch, schema)
+            if dec is _REFUSED:
+                continue
             if dec is None:
                 raise LookupError('no decoder')
             run.messages.setdefault(rec.topic(m.channel_id), []).append((m.log_time, dec(m.data)))
         except Exception:  # noqa: BLE001 - whatever the decoder raises on bytes it cannot read
             bad += 1
+    for topic, why in run.mismatched.items():
+        run.problem = (run.problem + '; ' if run.problem else '') + f'{topic}: {why}'
     if bad:
         run.complete = False
         run.problem = (
@@ -190,6 +205,37 @@ def load(path: str) -> Run:
             TruncatedRecording,
         )
     return run
+
+
+def definition_fields(text: str) -> list:
+    """Return the (type, name) fields of a ros2msg definition's own message (not its constants)."""
+    own = text.split(SEPARATOR)[0]
+    out = []
+    for line in own.splitlines():
+        line = line.split('#', 1)[0].strip()
+        parts = line.split()
+        if len(parts) >= 2 and '=' not in parts[1]:
+            out.append((parts[0], parts[1]))
+    return out
+
+
+def _schema_mismatch(schema) -> str | None:
+    """Say how a channel's schema differs from the type this package reads it as, or None."""
+    try:
+        expected = definition_fields(message_definition(schema.name))
+    except (OSError, LookupError):
+        return None  # a type the analysis does not read: decoded as the file defines it
+    try:
+        got = definition_fields(schema.data.decode())
+    except UnicodeDecodeError:
+        got = None
+    if got == expected:
+        return None
+
+    def show(fields):
+        return 'unreadable' if fields is None else ', '.join(f'{t} {n}' for t, n in fields)
+    return (f'its schema defines {schema.name} as ({show(got)}), not as ROS does '
+            f'({show(expected)})')
 
 
 def _decoder(factory, channel, schema):

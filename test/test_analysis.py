@@ -71,3 +71,38 @@ def test_plot_run_cli(fig6_recording, tmp_path, capsys):
     assert (tmp_path / 'tip_path.png').stat().st_size > 10_000
     assert plot_run_main([str(tmp_path / 'nope.mcap')]) == 2
     assert 'recording not found' in capsys.readouterr().err
+
+
+def test_a_recording_whose_types_are_not_ros_types_gets_one_line_naming_the_topic(
+        fig6_recording, tmp_path, capsys):
+    """
+    A valid file whose JointState schema says `int32 x`: one line naming the topic, exit 2.
+
+    It was decoded with the file's own schema: AttributeError 'no attribute header', and with
+    --html "Unknown format code 'g'". The other messages are copied as they were.
+    """
+    from mcap.writer import Writer
+    from passive_compensation_ros.recording import Recording
+
+    src = Recording(str(fig6_recording[0]))
+    path = tmp_path / 'lying.mcap'
+    with open(path, 'wb') as f:
+        w = Writer(f)
+        w.start(profile='ros2')
+        schema_ids, channel_ids = {}, {}
+        for cid, ch in src.channels.items():
+            sc = src.schemas[ch.schema_id]
+            data = b'int32 x\n' if sc.name == 'sensor_msgs/msg/JointState' else sc.data
+            if (sc.name, data) not in schema_ids:
+                schema_ids[(sc.name, data)] = w.register_schema(sc.name, sc.encoding, data)
+            channel_ids[cid] = w.register_channel(ch.topic, ch.message_encoding,
+                                                  schema_ids[(sc.name, data)], ch.metadata)
+        for m in src.messages:
+            w.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time)
+        w.finish()
+    run = runs.load(str(path))
+    assert set(run.mismatched) == {'/joint_states'} and '/joint_states' not in run.messages
+    assert plot_run_main([str(path), '--out', str(tmp_path / 'out')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and '/joint_states' in err[0] and 'int32 x' in err[0], err
+    assert 'float64[] position' in err[0]  # what ROS's JointState is
