@@ -244,8 +244,9 @@ class RobotModel:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f'cannot parse {what}: {exc}') from None
-        out = cls(_lock(model, locked_joints, locked_positions), tip_frame, gravity=gravity,
-                  source=source)
+        locked = _lock(model, locked_joints, locked_positions)  # names the unknown ones first
+        _refuse_mimic(xml, what, locked_joints)
+        out = cls(locked, tip_frame, gravity=gravity, source=source)
         out._set_urdf(xml, locked_joints, locked_positions)
         return out
 
@@ -396,6 +397,31 @@ class RobotModel:
 
     def describe(self) -> str:
         return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"
+
+
+def _refuse_mimic(xml: str, what: str, locked_joints) -> None:
+    """
+    Refuse a <mimic> joint that is not locked, naming it.
+
+    A mimic joint moves with another (an equality constraint); Pinocchio 4.1's URDF parser builds
+    it as one more free joint, so the sim, the controller and the viewer would each drive a joint
+    the robot does not have (a 2-DOF arm with a mimicking finger reported 3 DOF).
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return  # Pinocchio read it; what it cannot parse here has no mimic to find
+    for joint in root.iter('joint'):
+        mimic = joint.find('mimic')
+        name = joint.get('name')
+        if mimic is not None and name not in set(locked_joints):
+            raise ValueError(
+                f"{what}: joint '{name}' mimics '{mimic.get('joint')}' (<mimic>): its motion is "
+                'bound to another joint, which this package does not model; lock it '
+                '(model.locked_joints) or remove the tag'
+            )
 
 
 def _lock(model: pin.Model, names, positions) -> pin.Model:

@@ -244,3 +244,19 @@ def test_urdf_text_of_a_model_rebuilds_the_same_model(rng):
         for q in rng.uniform(-1.5, 1.5, size=(10, model.n)):
             assert np.abs(again.mass_matrix(q) - model.mass_matrix(q)).max() < 1e-12
             assert np.abs(again.tip_position(q) - model.tip_position(q)).max() < 1e-12
+
+
+def test_a_mimic_joint_is_refused_naming_it_unless_locked():
+    """A <mimic> joint became one more free, driven joint (3 DOF for a 2-DOF arm); now refused."""
+    text = RobotModel.two_link().urdf()
+    link = ('<link name="finger"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" '
+            'izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    joint = ('<joint name="finger_joint" type="revolute"><parent link="tip"/>'
+             '<child link="finger"/><axis xyz="0 0 1"/>'
+             '<limit lower="-1" upper="1" effort="1" velocity="1"/>'
+             '<mimic joint="joint2" multiplier="1"/></joint>')
+    mimicking = text.replace('</robot>', f'{link}{joint}</robot>')
+    with pytest.raises(ValueError, match="joint 'finger_joint' mimics 'joint2'"):
+        RobotModel.from_urdf_string(mimicking)
+    locked = RobotModel.from_urdf_string(mimicking, locked_joints=['finger_joint'])
+    assert locked.n == 2

@@ -63,7 +63,7 @@ def test_mujoco_pitfalls_are_handled_not_inherited(tmp_path):
     assert urdf.m.dof_damping.tolist() == [3.0, 3.0]
     assert urdf.m.dof_frictionloss.tolist() == [1.0, 1.0] and urdf.m.jnt_limited.all()
     assert np.abs(urdf.step(q, v, tau)[1] - rk.step(q, v, tau)[1]).max() > 1e-3
-    # a mimic joint is an equality constraint our model does not have
+    # a mimic joint is an equality constraint our model does not have: the model refuses it
     mimic = text.replace('<axis xyz="0 0 1"/><dynamics damping="3.0" friction="1.0"/>\n'
                          '    <limit lower="-0.1" upper="0.1" effort="0.01" velocity="1000"/>\n'
                          '  </joint>\n  <link name="link2">',
@@ -71,7 +71,7 @@ def test_mujoco_pitfalls_are_handled_not_inherited(tmp_path):
                          'velocity="1000"/>\n    <mimic joint="joint1"/>\n  </joint>\n'
                          '  <link name="link2">', 1)
     assert mimic != text
-    with pytest.raises(ValueError, match='equality'):
+    with pytest.raises(ValueError, match="joint 'joint2' mimics 'joint1'"):
         MujocoIntegrator(RobotModel.from_urdf_string(mimic), 1e-3)
     assert '<visual' not in mujoco_urdf(arm.urdf()) and 'fusestatic="false"' in mujoco_urdf(
         arm.urdf())
