@@ -70,6 +70,33 @@ def _inverse(A: np.ndarray) -> np.ndarray:
     return np.array(co) / det
 
 
+#: The smallest curve size [m]: a circle of radius r turns the tip's direction at 1/r per metre, so
+#: at 1 mm the steering needs beta ~ 1e3 (eq. 13), and below it the field is a point to a robot.
+MIN_SIZE = 1e-3
+
+
+def _size(name: str, value) -> float:
+    v = _positive(name, value)
+    if v < MIN_SIZE:
+        raise ValueError(f'{name} must be >= {MIN_SIZE:g} m (a smaller curve is a point to an arm '
+                         f'and needs beta ~ 1/size, eq. 13), got {value!r}')
+    return v
+
+
+def _reach(model: RobotModel, frame_id: int) -> tuple[np.ndarray, float]:
+    """Return the first joint's origin and an upper bound of a frame's distance from it."""
+    m = model.model
+    joint = m.frames[frame_id].parentJoint
+    chain = []
+    while joint > 0:
+        chain.append(joint)
+        joint = m.parents[joint]
+    reach = float(np.linalg.norm(m.frames[frame_id].placement.translation))
+    reach += sum(float(np.linalg.norm(m.jointPlacements[j].translation)) for j in chain[:-1])
+    origin = m.jointPlacements[chain[-1]].translation if chain else np.zeros(3)
+    return np.asarray(origin, dtype=float).copy(), reach + 1e-9
+
+
 def _unit(name: str, v) -> np.ndarray:
     v = _finite_vector(name, v, 3)
     norm = float(np.linalg.norm(v))
@@ -92,13 +119,14 @@ class TaskCurveField(CurveField):
             raise ValueError(f'a {self.m}-D curve needs at least {self.m} joints; the model has '
                              f'{model.n}')
         self.center = np.append(center, 0.0) if self.m == 2 else center
-        self.normal = np.array([0.0, 0.0, 1.0]) if self.m == 2 else _unit('curve.normal', normal)
+        unit_normal = _unit('curve.normal', normal)  # checked for planar curves too
+        self.normal = np.array([0.0, 0.0, 1.0]) if self.m == 2 else unit_normal
         self.shape = shape
         if shape == 'circle':
-            self.radius = _positive('curve.radius', radius)
+            self.radius = _size('curve.radius', radius)
         elif shape == 'ellipse':
             A, B = _finite_vector('curve.axes', axes, 2)
-            self.axes = (_positive('curve.axes[0]', A), _positive('curve.axes[1]', B))
+            self.axes = (_size('curve.axes[0]', A), _size('curve.axes[1]', B))
             a = _unit('curve.major', major)
             a = a - self.normal * (a @ self.normal)  # in the curve's plane
             if np.linalg.norm(a) < 1e-9:
@@ -126,6 +154,19 @@ class TaskCurveField(CurveField):
         if not model.model.existFrame(self.frame):
             raise ValueError(f"curve frame '{self.frame}' is not in the model")
         self._fid = model.model.getFrameId(self.frame)
+        self._check_reach(model)
+
+    def _check_reach(self, model: RobotModel) -> None:
+        """Refuse a curve with points beyond the frame's reach (as potential.target is)."""
+        origin, reach = _reach(model, self._fid)
+        pts = self.points(72)
+        d = np.linalg.norm(pts[:, : self.m] - origin[: self.m], axis=1)
+        if d.max() > reach:
+            raise ValueError(
+                f"the curve (curve.center {self.center[: self.m].tolist()}) runs {d.max():.4g} m "
+                f"from the arm's first joint, beyond the reach of '{self.frame}' "
+                f'({reach:.4g} m, its links laid end to end): out of reach'
+            )
 
     @classmethod
     def circle(cls, model, center, radius, normal=(0.0, 0.0, 1.0), gain=1.0, sense=1,

@@ -140,3 +140,18 @@ def test_bad_curves_are_refused_with_the_parameter(kwargs, text):
         TaskCurveField(RobotModel.two_link(), shape, [0.0, 1.2], **kwargs)
     with pytest.raises(ValueError, match='curve.center'):
         TaskCurveField(RobotModel.two_link(), 'circle', [0.0, 1.0, 2.0, 3.0], radius=1.0)
+
+
+@pytest.mark.parametrize('kwargs, reason', [
+    ({'center': [50.0, 50.0], 'radius': 0.4}, 'out of reach'),
+    ({'center': [0.0, 1.7], 'radius': 0.31}, 'out of reach'),  # 2.01 m of a 2 m arm
+    ({'center': [0.0, 1.2], 'radius': 1e-9}, 'curve.radius must be >= 0.001 m'),
+    ({'center': [0.0, 1.2], 'radius': 0.4, 'normal': [0.0, 0.0, 0.0]},
+     'curve.normal must be a nonzero vector'),
+])
+def test_a_curve_no_arm_can_follow_is_refused_as_a_target_out_of_reach_is(kwargs, reason):
+    """Out of reach, a point-sized circle, a zero normal: each was accepted, also live."""
+    arm = RobotModel.two_link()
+    with pytest.raises(ValueError, match=reason):
+        TaskCurveField.circle(arm, **kwargs)
+    TaskCurveField.circle(arm, [0.0, 1.2], 0.4)  # the scenario's own circle is fine
