@@ -163,7 +163,7 @@ class TaskCurveField(CurveField):
         d = np.linalg.norm(pts[:, : self.m] - origin[: self.m], axis=1)
         if d.max() > reach:
             raise ValueError(
-                f"the curve (curve.center {self.center[: self.m].tolist()}) runs {d.max():.4g} m "
+                f'the curve (curve.center {self.center[: self.m].tolist()}) runs {d.max():.4g} m '
                 f"from the arm's first joint, beyond the reach of '{self.frame}' "
                 f'({reach:.4g} m, its links laid end to end): out of reach'
             )
