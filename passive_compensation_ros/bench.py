@@ -408,13 +408,23 @@ def _echo_main():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from .nodes.common import COMMAND_QOS, make_executor, STATE_QOS
+    from std_msgs.msg import MultiArrayDimension
+
+    from .nodes.common import command_label, COMMAND_QOS, make_executor, STATE_QOS
 
     rclpy.init()
     node = Node('passive_controller')
     pub = node.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
     cmd = Float64MultiArray(data=[0.0, 0.0])
-    node.create_subscription(JointState, 'joint_states', lambda m: pub.publish(cmd), STATE_QOS)
+    cmd.layout.dim = [MultiArrayDimension(label='')]
+    label = command_label(['joint1', 'joint2'])
+
+    def answer(m):  # labelled with the state it answers, as robot_sim requires by default
+        cmd.layout.dim[0].label = label + str(m.header.stamp.sec * 1_000_000_000
+                                              + m.header.stamp.nanosec)
+        pub.publish(cmd)
+
+    node.create_subscription(JointState, 'joint_states', answer, STATE_QOS)
     ex = make_executor()
     ex.add_node(node)
     try:

@@ -605,7 +605,8 @@ def test_the_torque_is_bounded_by_default():
     """
     The torque is bounded by default.
 
-    Before: no bound by default, and a state with qdot = 1e5 gave a command of 9.7e8 N m. Now the
+    Before: no bound by default, and a state with qdot = 1e5 gave a command of 9.7e8 N m (such a
+    state is now refused: joint_state.MAX_SPEED; 9e3 rad/s is not). Now the
     model's bound applies unless torque_limit is set: the built-in arm's stated 50 N m (its URDF
     says the same), the smallest effort limit of another URDF.
     """
@@ -621,7 +622,7 @@ def test_the_torque_is_bounded_by_default():
             ),
             10,
         )
-        src.send(['joint1', 'joint2'], list(FIG6_Q0), [1e5, -2e5])
+        src.send(['joint1', 'joint2'], list(FIG6_Q0), [5e3, -9e3])  # within MAX_SPEED
         assert spin_until(ex, lambda: len(src.commands) == 1, 5)
     assert np.all(np.isfinite(src.commands[0])) and np.abs(src.commands[0]).max() <= 50.0 + 1e-9
     assert RobotModel.from_urdf(str(ROOT / 'urdf' / 'two_link.urdf')).default_torque_limit == 50.0

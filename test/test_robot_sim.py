@@ -9,7 +9,12 @@ from passive_compensation_ros import (
     simulate,
 )
 from passive_compensation_ros.channel import CommandChannel
-from passive_compensation_ros.nodes.common import COMMAND_QOS, ConfigError, STATE_QOS
+from passive_compensation_ros.nodes.common import (
+    command_label,
+    COMMAND_QOS,
+    ConfigError,
+    STATE_QOS,
+)
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
 import pytest
@@ -25,7 +30,7 @@ from rosutil import (
     spin_until,
 )
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 pytestmark = pytest.mark.ros
 
@@ -125,7 +130,11 @@ class FakeController(Node):
 
     def _on(self, msg):
         self.answers += 1
-        self.pub.publish(Float64MultiArray(data=list(self.command(self.answers))))
+        out = Float64MultiArray(data=list(self.command(self.answers)))
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        # The answers label, as passive_controller's (robot_sim applies only labelled answers).
+        out.layout.dim = [MultiArrayDimension(label=command_label(msg.name) + str(stamp))]
+        self.pub.publish(out)
 
 
 @pytest.mark.parametrize(
@@ -475,8 +484,70 @@ def test_a_flood_of_junk_commands_costs_the_sim_no_state():
     finally:
         rogue.kill()
         rogue.wait(10)
-    assert sim.stats['rejected'] > 500, sim.stats  # the rogue was heard (~1 kHz for 3 s)
+    # the rogue was heard (~1 kHz for 3 s), and ignored: it names no state
+    assert sim.stats['foreign'] + sim.stats['rejected'] > 500, sim.stats
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     assert stamps[-1] == pytest.approx(3.0)
     assert np.max(np.diff(stamps)) < 0.05, np.max(np.diff(stamps))
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_a_rogue_commander_that_comes_first_never_reaches_the_plant(mode):
+    """
+    An unlabelled commander on the graph before the controller: its torques are never applied.
+
+    The first good command used to decide whether commands must carry the answers label, so a
+    rogue that came first switched the protection off (lockstep: applied on 3 117 of 8 000 steps,
+    kinetic energy 0.635 -> 65.6 J). Labels are required now (commands_labelled, default true).
+    """
+    with ros_context() as (ctx, ex, nodes):
+        rogue = Rogue(ctx, [0.9, -0.9])
+        add(ex, nodes, rogue)
+        spin_until(ex, lambda: rogue.sent > 50, 5)  # it is there, and talking, first
+        if mode == 'lockstep':
+            sim, ctl = fig6_nodes(ctx, duration=0.3)
+            col = Collector(ctx, {'joint_states': JointState})
+            add(ex, nodes, ctl, col, sim)
+        else:
+            sim, ctl, col = realtime_fig6(ctx)
+            add(ex, nodes, sim, ctl, col)
+        assert spin_until(ex, lambda: sim.finished.done(), 60)
+        spin_until(ex, lambda: False, 0.3)
+    assert rogue.sent > 200 and sim.stats['foreign'] > 50, (rogue.sent, sim.stats)
+    efforts = [list(m.effort) for m in col.msgs['joint_states']]
+    assert [0.9, -0.9] not in efforts
+    assert sim.stats['blocked'] == 0
+
+
+def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
+    """
+    A rogue answering each state with the right label: two answers to one state stop all commands.
+
+    Without a publisher identity per message (rclpy on Jazzy gives none) the sim cannot tell which
+    answer is the controller's; it used to apply whichever came first (+37 % kinetic energy in
+    lockstep). Now the second answer to a state is a fault: from then on zero torque, the run goes
+    on, the report says why. At most the one command applied before the duplicate came can be the
+    rogue's.
+    """
+
+    class LabelCopier(FakeController):
+        pass
+
+    with ros_context() as (ctx, ex, nodes):
+        sim, ctl = fig6_nodes(ctx, duration=0.3)
+        col = Collector(ctx, {'joint_states': JointState})
+        add(ex, nodes, ctl, col)
+        add(ex, nodes, sim)
+        assert spin_until(ex, lambda: sim.k >= 20, 30)  # the controller runs the loop alone
+        add(ex, nodes, LabelCopier(ctx, lambda k: [0.9, -0.9]))
+        assert spin_until(ex, lambda: sim.finished.done(), 60)
+        spin_until(ex, lambda: False, 0.3)
+    report = sim.report()
+    assert sim.stats['blocked'] >= 1 and 'two commands answered the state' in report['blocked_why']
+    efforts = np.array([list(m.effort) for m in col.msgs['joint_states']])
+    rogue = np.all(efforts == [0.9, -0.9], axis=1)
+    assert rogue.sum() <= 1, rogue.sum()
+    first_zero = int(np.argmax(np.all(efforts[20:] == 0.0, axis=1))) + 20
+    assert np.all(efforts[first_zero + 1:] == 0.0)  # after the fault: zero torque, to the end
+    assert len(efforts) == 301  # the run went on to its end

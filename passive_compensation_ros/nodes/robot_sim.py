@@ -119,9 +119,12 @@ class RobotSim(Node):
             'disturbances_refused': 0,
             'foreign': 0,
             'commanders': 0,
+            'blocked': 0,
         }
-        # Commands carry the stamp of the state they answer (decided by the first good one).
-        self.tagged = None
+        # Commands must carry the stamp of the state they answer (commands_labelled): a rogue
+        # publisher without the label then never reaches the arm, whoever comes first.
+        self.tagged = value(self, 'commands_labelled')
+        self.blocked = None  # why commands are no longer applied (two answers to one state)
         self._commanders = []
         self.failed = None  # why the sim stopped before its duration (its own state went bad)
 
@@ -168,6 +171,12 @@ class RobotSim(Node):
         if self.finished.done():
             return  # the answer to the final state, or the run has stopped
         answers = answered_stamp(msg)
+        if self.blocked is not None:
+            self.stats['blocked'] += 1
+            self.loop.blocked_command(answers)
+            return
+        if self.tagged and answers is not None and answers == self.loop.applied_answer:
+            return self._block(answers)
         if not self._from_the_commander(answers):
             self.stats['foreign'] += 1
             self.log('warning', 'foreign', 'command ignored: it answers no state this sim '
@@ -180,13 +189,25 @@ class RobotSim(Node):
             self.stats['rejected'] += 1
             self.log('error', 'refused', f'refused: {_short(problem)}; ignored')
             return
-        if self.tagged is None:
-            self.tagged = answers is not None  # the first good command decides the protocol
-            if self.tagged:
-                self.get_logger().info(
-                    'commands carry the stamp of the state they answer: others are ignored'
-                )
         self.loop.take(tau, answers)
+
+    def _block(self, answers: int) -> None:
+        """
+        Two answers to one state: two commanders copy the protocol. Stop applying commands.
+
+        rclpy gives a subscriber no publisher identity per message, so which of them is the
+        controller cannot be told: from now on the arm gets zero torque (it moves freely, passive)
+        and the run goes on; the report says why (``blocked``).
+        """
+        self.blocked = (
+            f'two commands answered the state of t = {answers * 1e-9:.6f} s: another commander '
+            'copies the answers label, and the sim cannot tell which is the controller; no more '
+            'commands are applied (zero torque). Run one controller per sim, or secure the graph '
+            '(SROS2)'
+        )
+        self.stats['blocked'] += 1
+        self.loop.block()
+        self.get_logger().error(self.blocked)
 
     def _from_the_commander(self, answers) -> bool:
         """
@@ -197,7 +218,7 @@ class RobotSim(Node):
         published since the last one applied. rclpy gives a subscriber no publisher identity per
         message, so the stamp is what tells a rogue apart.
         """
-        if not self.tagged:  # undecided, or a controller that does not say (any ros2_control one)
+        if not self.tagged:  # a commander that does not say (any ros2_control one): all count
             return True
         if answers is None:
             return False
@@ -327,6 +348,8 @@ class RobotSim(Node):
         out = dict(self.stats, mode=self.mode, rate_hz=self.rate_hz)
         if self.failed:
             out['failed'] = self.failed
+        if self.blocked:
+            out['blocked_why'] = self.blocked
         if self.channel.active:
             out.update(
                 held=self.channel.stats['held'], overwritten=self.channel.stats['overwritten']
@@ -395,11 +418,21 @@ class Lockstep:
         self.waiting_since = None  # wall time the pending state was published
         sim.create_timer(min(0.05, self.timeout / 4), self._watchdog)
 
+    applied_answer = None  # the stamp the last applied command answered [ns]
+
     def needs_answer_to_start(self) -> bool:
         return False
 
     def reset(self) -> None:
         pass
+
+    def block(self) -> None:
+        """From now on each pending state is stepped with zero torque when it is answered."""
+
+    def blocked_command(self, answers) -> None:
+        sim = self.sim
+        if self.is_answer(answers) if answers is not None else self.waiting_since is not None:
+            sim._step(np.zeros(sim.n))
 
     def start(self) -> None:
         pass
@@ -422,6 +455,8 @@ class Lockstep:
                 throttle_duration_sec=1.0,
             )
             return
+        if answers is not None:
+            self.applied_answer = answers
         if sim.channel.active:
             sim.channel.offer(sim.k, tau)
             tau = sim.channel.take(sim.k)[0]
@@ -483,6 +518,18 @@ class Realtime:
 
     def needs_answer_to_start(self) -> bool:
         return self.latest is None
+
+    @property
+    def applied_answer(self):
+        """Return the stamp the newest command answered after t = 0 (the handshake repeats it)."""
+        return self.latest_answer if self.latest_answer > 0 else None
+
+    def block(self) -> None:
+        """From now on the ticks apply zero torque."""
+        self.latest = self.previous = None
+
+    def blocked_command(self, answers) -> None:
+        pass
 
     def reset(self) -> None:
         self.latency = LatencyStats()  # the handshake's answers do not count

@@ -170,6 +170,11 @@ robot_sim:
     read_only: true
     validation:
       gt_eq<>: [0]
+  commands_labelled:
+    type: bool
+    default_value: true
+    description: 'apply only commands that name the state they answer (passive_controller and pvfc_controller do: the label of their layout); a publisher without it never reaches the arm, and two answers to one state stop all commands (zero torque). false: any valid command on the topic is applied (a commander that does not label, e.g. a ros2_control controller)'
+    read_only: true
   wait_for_clock_subscribers:
     type: int
     default_value: 0
