@@ -29,6 +29,8 @@ from .model import RobotModel
 #: flows through the point along a geodesic (plus -dU). At |w| = 1e-6 the rounding error of the
 #: cancelling 1/|w| terms of eq. (11) near a potential minimum is ~1e-16/|w| = 1e-10 N m.
 DEFAULT_W_MIN = 1e-6
+#: The smallest torque limit [N m] (a tiny one, 1e-300, scaled the law to nothing without a word).
+MIN_TORQUE_LIMIT = 1e-3
 
 
 class Metric(NamedTuple):
@@ -418,5 +420,10 @@ def per_joint_limits(torque_limit, n: int) -> list | None:
     if values.shape != (n,) or not np.all(np.isfinite(values)) or not np.all(values > 0):
         raise ValueError(
             f'torque_limit must be a finite number > 0 or {n} of them, got {values.tolist()}'
+        )
+    if np.any(values < MIN_TORQUE_LIMIT):
+        raise ValueError(
+            f'torque_limit must be >= {MIN_TORQUE_LIMIT:g} N m (below it no arm moves: the law '
+            f"would be scaled to nothing), or 0 for the model's limits, got {values.tolist()}"
         )
     return values.tolist()

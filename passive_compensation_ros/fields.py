@@ -86,6 +86,10 @@ class CurveField:
         return S
 
 
+#: The shortest constant field [rad/s]: at the default w_min (1e-6) a shorter one is switched off.
+MIN_W = 1e-6
+
+
 class ConstantField(CurveField):
     """w(q) = w for all q (paper Section VI, Fig. 6: w = [1, -2] gives straight tip lines)."""
 
@@ -93,8 +97,11 @@ class ConstantField(CurveField):
 
     def __init__(self, w):
         self._w = _finite_vector('field.w', w)
-        if not np.any(self._w != 0.0):
-            raise ValueError('field.w must be nonzero (the curves are its integral curves)')
+        if not np.linalg.norm(self._w) >= MIN_W:
+            raise ValueError(
+                f'field.w must have a length >= {MIN_W:g} (the curves are its integral curves; '
+                f'the law switches off where |w| < w_min, footnote 1), got {self._w.tolist()}'
+            )
 
     @property
     def vector(self) -> np.ndarray:

@@ -93,7 +93,7 @@ def test_killing_form_gives_nabla_v_w_dot_v(kind, arm, fig7, rng):
 
 
 def test_field_validation(arm):
-    with pytest.raises(ValueError, match='nonzero'):
+    with pytest.raises(ValueError, match='field.w must have a length >='):
         ConstantField([0.0, 0.0])
     with pytest.raises(ValueError, match='finite'):
         ConstantField([1.0, float('nan')])

@@ -56,7 +56,8 @@ def test_validators_refuse_with_the_reason(spec, value, why):
 def test_inclusive_scalar_bounds_become_rclpy_ranges():
     pc = node_schema('passive_controller')
     assert pc['w_min'].inclusive_range == (0.0, 1e3)
-    assert pc['beta'].inclusive_range is None  # > 0 is strict: our check only
+    assert pc['beta'].inclusive_range == (1e-3, 1e4)
+    assert pc['curve.radius'].inclusive_range is None  # > 0 is strict: our check only
     assert pc['field.w'].inclusive_range is None  # arrays: rclpy ranges are for scalars
     assert pc['energy_correction.period'].inclusive_range is None  # >= 0 alone: no upper end
 

@@ -175,11 +175,12 @@ def test_live_parameter_changes_through_the_service():
         # Refused, with a reason a person understands; the node keeps running on its last good
         # values.
         refused = {
-            'beta': (Parameter('beta', value=0.0), "'beta' must be > 0, <= 1e4, got 0"),
-            'beta_nan': (Parameter('beta', value=float('nan')), "'beta' must be finite"),
+            # an inclusive range: rclpy's own check refuses it first, naming the range
+            'beta': (Parameter('beta', value=0.0), 'beta out of range Min: 0.001, Max: 10000.0'),
+            'beta_nan': (Parameter('beta', value=float('nan')), 'beta out of range'),
             # Huge finite values used to be accepted and quietly switch the law off or refuse every
             # state.
-            'beta_huge': (Parameter('beta', value=1e308), "'beta' must be > 0, <= 1e4"),
+            'beta_huge': (Parameter('beta', value=1e308), 'beta out of range Min: 0.001'),
             # Inclusive bounds are rclpy's FloatingPointRange too: it refuses first, in its words.
             'w_min_huge': (
                 Parameter('w_min', value=1e308),
@@ -193,7 +194,11 @@ def test_live_parameter_changes_through_the_service():
                 Parameter('potential.mu', value=1e308),
                 "'potential.mu' must be > 0, <= 1e6",
             ),
-            'w_zero': (Parameter('field.w', value=[0.0, 0.0]), 'field.w must be nonzero'),
+            'w_zero': (Parameter('field.w', value=[0.0, 0.0]), 'field.w must have a length >='),
+            'w_tiny': (Parameter('field.w', value=[1e-300, 0.0]), 'field.w must have a length >='),
+            'beta_tiny': (Parameter('beta', value=1e-300), 'beta out of range Min: 0.001'),
+            'torque_limit_tiny': (Parameter('torque_limit', value=1e-300),
+                                  'torque_limit must be >= 0.001 N m'),
             'type': (
                 Parameter('field.type', value='spline'),
                 "'field.type' must be 'constant' or 'potential'",
@@ -399,7 +404,7 @@ def test_realtime_closed_loop():
 def test_bad_start_parameters_name_the_parameter(tmp_path):
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [
-            ([Parameter('beta', value=-1.0)], "'beta' must be > 0"),
+            ([Parameter('beta', value=-1.0)], "'beta' must be >= 0.001"),
             ([Parameter('field.w', value=[1.0])], 'field.w has 1 entries but the model has 2'),
             ([Parameter('field.type', value='x')], "'field.type' must be"),
             ([Parameter('joints', value=['joint1', 'wrist'])], "'joints'"),
@@ -407,7 +412,7 @@ def test_bad_start_parameters_name_the_parameter(tmp_path):
             ([Parameter('fiel.w', value=[1.0, 2.0])], 'unknown parameter.*fiel.w'),
             # Before: "parameter max_gap must be > 0", an internal name.
             ([Parameter('state_timeout', value=-1.0)], "'state_timeout' must be > 0"),
-            ([Parameter('beta', value=1e308)], "'beta' must be > 0, <= 1e4"),
+            ([Parameter('beta', value=1e308)], "'beta' must be >= 0.001, <= 1e4"),
         ]:
             with pytest.raises(ConfigError, match=msg):
                 PassiveControllerNode(context=ctx, parameter_overrides=overrides)

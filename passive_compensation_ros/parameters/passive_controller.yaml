@@ -7,10 +7,10 @@ passive_controller:
   beta:
     type: double
     default_value: 1.5
-    description: 'convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13)'
+    description: 'convergence gain of eq. (12) [1/s]; Theorem 2 needs beta > beta_0 (eq. 13); below 1e-3 (a time constant of 17 min) the steering is off in all but name'
     read_only: false
     validation:
-      gt<>: [0.0]
+      gt_eq<>: [0.001]
       lt_eq<>: [10000.0]
   w_min:
     type: double
