@@ -39,6 +39,14 @@ VELOCITY_REPORTS = ('exact', 'none', 'differenced')
 VELOCITY_SOURCES = ('measured', 'difference', 'filter', 'observer')
 
 
+#: The coarsest encoder robot_sim simulates [counts per turn]. Fig. 6 over 1 s, position quantized
+#: (run_scenario --set robot_sim:sensor.encoder_counts=N): 1 count ends 96 deg off the field (the
+#: position is meaningless); 64, 1024, 4096 and 65536 counts end 5.44-5.50 deg off, as exact
+#: positions do at 1 s. The energy account's position check (one count of 2^16 at low speed) leaves
+#: coarse steps out: docs/sensors.md has what that costs.
+MIN_ENCODER_COUNTS = 64
+
+
 class Sensor:
     """The measurement of a simulated robot (off when every setting is at its default)."""
 
@@ -64,6 +72,13 @@ class Sensor:
                 raise ValueError(f'{name} must be a finite number >= 0, got {x}')
         if int(encoder_counts) < 0 or int(latency) < 0:
             raise ValueError('sensor.encoder_counts and sensor.latency must be >= 0')
+        if 0 < int(encoder_counts) < MIN_ENCODER_COUNTS:
+            raise ValueError(
+                f'sensor.encoder_counts must be 0 (exact) or >= {MIN_ENCODER_COUNTS} (a count of '
+                f'{360 / MIN_ENCODER_COUNTS:g} deg or finer): coarser, the reported position is '
+                "no longer the arm's (at 1 count, Fig. 6 ended 96 deg off the field after 1 s), "
+                f'got {encoder_counts}'
+            )
         self.n, self.h = n, 1.0 / float(rate_hz)
         self.step = 2.0 * math.pi / encoder_counts if encoder_counts else 0.0
         self.position_noise, self.velocity_noise = float(position_noise), float(velocity_noise)

@@ -120,3 +120,11 @@ def test_the_energy_account_closes_from_measured_positions_whatever_the_velocity
     t, Q, V, _ = simulate(arm, Loop(), FIG6_Q0, FIG6_QDOT0, 2.0, 1000.0)
     K = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
     assert np.abs(np.array(errors) - (K[:-1] - K[0])).max() < 1e-11
+
+
+@pytest.mark.parametrize('counts', [1, 2, 63])
+def test_an_encoder_too_coarse_to_tell_where_the_arm_is_is_refused_before_the_run(counts):
+    """1 count a turn (2 pi) was accepted: Fig. 6 then ended 96 deg off the field after 1 s."""
+    with pytest.raises(ValueError, match='sensor.encoder_counts must be 0 .exact. or >= 64'):
+        Sensor(2, 1000.0, encoder_counts=counts)
+    assert Sensor(2, 1000.0, encoder_counts=64).step == pytest.approx(2 * math.pi / 64)
