@@ -110,3 +110,37 @@ def test_damaged_recordings(fig6_recording, tmp_path):
     with pytest.warns(runs.TruncatedRecording):
         r = runs.load(str(cut))
     assert not r.complete and 0 < len(r.messages['/joint_states']) < 501
+
+
+def test_a_gap_no_one_would_wait_for_is_replayed_without_the_wait(fig6_recording, tmp_path):
+    """A recording whose second half is 1e18 ns later: replayed at once, /clock as recorded."""
+    from mcap.writer import Writer
+    from passive_compensation_ros.recording import Recording
+
+    src = Recording(str(fig6_recording[0]))
+    path = tmp_path / 'gap.mcap'
+    states = [m for m in src.messages if src.topic(m.channel_id) == '/joint_states']
+    half = len(states) // 2
+    with open(path, 'wb') as f:
+        w = Writer(f)
+        w.start(profile='ros2')
+        ch = src.channels[states[0].channel_id]
+        sc = src.schemas[ch.schema_id]
+        cid = w.register_channel(ch.topic, ch.message_encoding,
+                                 w.register_schema(sc.name, sc.encoding, sc.data), ch.metadata)
+        for i, m in enumerate(states):
+            t = m.log_time + (10**18 if i >= half else 0)  # 31.7 years: int32 seconds still
+            w.add_message(cid, t, m.data, t)
+        w.finish()
+    with ros_context() as (ctx, ex, nodes):
+        col = Collector(ctx, {'joint_states': JointState, '/clock': Clock})
+        add(ex, nodes, col)
+        rep = McapReplay(context=ctx, parameter_overrides=[
+            Parameter('path', value=str(path)), Parameter('publish_clock', value=True),
+            Parameter('start_delay', value=0.3)])
+        add(ex, nodes, rep)
+        assert spin_until(ex, lambda: rep.finished.done(), 20)  # it used to wait for ever
+        spin_until(ex, lambda: len(col.msgs['joint_states']) >= len(states), 5)
+    assert len(col.msgs['joint_states']) == len(states)
+    clock = [c.clock.sec * 10**9 + c.clock.nanosec for c in col.msgs['/clock']]
+    assert clock[-1] - clock[0] > 10**18  # the stamps as recorded

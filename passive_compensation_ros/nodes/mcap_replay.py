@@ -110,7 +110,8 @@ class McapReplay(Node):
             )
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if self.publish_clock else None
         self.clock = Clock()
-        self.t0_log = self.messages[0].log_time
+        self.times = self._replay_times()  # log times with the gaps no one would wait for cut
+        self.t0_log = self.times[0]
         self.index = 0
         self.published = 0
         self.loops = 0
@@ -122,6 +123,29 @@ class McapReplay(Node):
             f'{sorted(p.topic_name for p in self.publishers_by_channel.values())} at rate '
             f'{self.rate:g}'
         )
+
+    def _replay_times(self) -> list:
+        """
+        Return when each message is due [ns of the log], gaps over MAX_GAP_NS cut to one period.
+
+        A recording with a 2^63 ns gap made the replay wait silently for ever; such gaps are now
+        said once and replayed without the wait (the /clock stamps stay as recorded).
+        """
+        times, cut, longest, at = [], 0, 0, 0
+        prev = self.messages[0].log_time
+        for m in self.messages:
+            gap = m.log_time - prev
+            if gap > MAX_GAP_NS:
+                cut, longest, at = cut + gap - 1_000_000, max(longest, gap), at or prev
+            times.append(m.log_time - cut)
+            prev = m.log_time
+        if cut:
+            self.get_logger().warning(
+                f'the recording has gaps longer than {MAX_GAP_NS * 1e-9:g} s (the longest '
+                f'{longest * 1e-9:.6g} s, the first at t = {at * 1e-9:.6f} s): replayed without '
+                'waiting for them'
+            )
+        return times
 
     def _tick(self):
         if self.finished.done():
@@ -136,7 +160,7 @@ class McapReplay(Node):
         burst = 0
         while (
             self.index < len(self.messages)
-            and self.messages[self.index].log_time <= due
+            and self.times[self.index] <= due
             and burst < MAX_BURST
         ):
             burst += 1
@@ -156,6 +180,9 @@ class McapReplay(Node):
                 self.get_logger().info(f'replayed {self.published} messages')
                 self.finished.set_result(True)
 
+
+#: A gap in a recording longer than this [ns of the log] is replayed without the wait.
+MAX_GAP_NS = 60_000_000_000
 
 RECOVER_USAGE = (
     'usage: mcap_replay --recover IN.mcap OUT.mcap  (write the readable part of IN as a complete '
