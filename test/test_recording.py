@@ -301,6 +301,9 @@ def test_a_full_disk_stops_the_recording_says_so_and_leaves_a_recoverable_file(t
     # The write that failed may have come after the chunk holding its message was on disk: kept +
     # 1.
     assert problem and 0 < n <= kept + 1
+    # The error says how many are readable: the recovered file's count (it said `kept` before:
+    # 18 902 where 17 748 could be read).
+    assert rec.readable == n
     with open(tmp_path / 'fixed.mcap', 'rb') as f:
         assert make_reader(f).get_summary().statistics.message_count == n
 

@@ -28,7 +28,7 @@ from std_msgs.msg import String
 import yaml
 
 from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
-from ..recording import BagWriter, share_directories
+from ..recording import BagWriter, Recording, share_directories
 from ..tf import TF_TYPE, TfFrames
 
 #: The QoS /tf and /tf_static are recorded as offered with (tf2_ros's publishers').
@@ -91,6 +91,7 @@ class McapRecorder(Node):
         except (OSError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
         self.failed = None  # why writing stopped (a full disk), else None
+        self.readable = None  # then: the messages a reader gets (those of the completed chunks)
         self.wanted = {self.resolve_topic_name(t): t for t in value(self, 'topics')}
         self.subscribed = {}
         self.problems = {}  # topic -> why it cannot be recorded
@@ -242,11 +243,16 @@ class McapRecorder(Node):
             if sub is not None:
                 self.destroy_subscription(sub)
         self.subscribed = dict.fromkeys(self.subscribed)
+        # What a reader gets: the messages of the completed chunks (the one being filled is lost).
+        try:
+            self.readable = len(Recording(self.bag.path).messages)
+            readable = f'{self.readable} of them readable'
+        except OSError as read_exc:
+            readable = f'the file cannot be read back ({read_exc.strerror or read_exc})'
         self.get_logger().error(
-            f'{self.failed} after {self.bag.count} messages; recording stopped. The completed '
-            'chunks are '
-            f'readable; a complete file from them: mcap_replay --recover {self.bag.path} '
-            f'{os.path.splitext(self.bag.path)[0]}.recovered.mcap'
+            f'{self.failed} after {self.bag.count} messages ({readable}: the completed chunks); '
+            f'recording stopped. A complete file from them: mcap_replay --recover '
+            f'{self.bag.path} {os.path.splitext(self.bag.path)[0]}.recovered.mcap'
         )
 
     def ready(self, topics) -> bool:
