@@ -437,7 +437,10 @@ def _finish(fig, ax, xlabel, ylabel, title, path):
     ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     if title is not None:
         ax.set_title(title, fontsize=10)
-    fig.savefig(path, dpi=110, bbox_inches='tight', pad_inches=0.05)
+    try:
+        fig.savefig(path, dpi=110, bbox_inches='tight', pad_inches=0.05)
+    except OSError as exc:  # a full disk: name the file (the bare error named none)
+        raise OSError(f'cannot write {path}: {exc.strerror or exc}') from None
     return path
 
 

@@ -258,6 +258,13 @@ def recover(src: str, dst: str) -> tuple[int, str]:
     rec = Recording(src)
     if os.path.abspath(src) == os.path.abspath(dst):
         raise ValueError('recover writes a new file: give another output path')
+    try:
+        return _rewrite(rec, dst)
+    except OSError as exc:  # a full disk: name the file (the bare error named none)
+        raise OSError(f'cannot write {dst}: {exc.strerror or exc}') from None
+
+
+def _rewrite(rec, dst: str) -> tuple[int, str]:
     with open(dst, 'wb') as f:
         writer = Writer(f, compression=CompressionType.ZSTD)
         writer.start(

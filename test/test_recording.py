@@ -402,3 +402,15 @@ def test_every_recording_opens_with_the_robot_moving_in_a_3d_panel(fig6_recordin
             js[k].header.stamp.sec, js[k].header.stamp.nanosec)
         x = (matrix(a) @ matrix(b) @ matrix(tip))[:3, 3]
         np.testing.assert_allclose(x, arm.tip_position(np.array(js[k].position)), atol=1e-12)
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full (Linux)')
+def test_a_write_error_names_the_file(fig6_recording, capsys):
+    """Recovering onto a full disk names the file it could not write (the bare OSError did not)."""
+    from passive_compensation_ros.nodes import mcap_replay
+    from passive_compensation_ros.recording import recover
+
+    with pytest.raises(OSError, match='cannot write /dev/full: No space left on device'):
+        recover(str(fig6_recording[0]), '/dev/full')
+    assert mcap_replay.recover_main([str(fig6_recording[0]), '/dev/full']) == 2
+    assert 'cannot write /dev/full' in capsys.readouterr().err

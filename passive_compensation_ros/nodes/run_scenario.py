@@ -222,8 +222,12 @@ def _report(bag_path, out_dir, name, sim, wall, figures, say, count) -> dict:
     m['steps_per_second'] = sim.k / wall
     m['rate_hz'] = sim.rate_hz
     m['lockstep_timeouts'] = sim.stats['timeouts']
-    with open(os.path.join(out_dir, 'metrics.json'), 'w') as f:
-        json.dump(m, f, indent=2)
+    path = os.path.join(out_dir, 'metrics.json')
+    try:
+        with open(path, 'w') as f:
+            json.dump(m, f, indent=2)
+    except OSError as exc:  # a full disk: name the file (the bare error named none)
+        raise OSError(f'cannot write {path}: {exc.strerror or exc}') from None
     paths = analysis.plot(run_, out_dir, name, s)[0] if figures else []
     say(f'{name}: {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB, {count} messages)')
     for p in paths:
