@@ -449,7 +449,7 @@ from std_msgs.msg import Float64MultiArray
 rclpy.init()
 n = rclpy.create_node('rogue')
 pub = n.create_publisher(Float64MultiArray, 'effort_controller/commands', 10)
-junk = Float64MultiArray(data=[1.0, 2.0, 3.0])  # the wrong length: refused by the sim
+junk = Float64MultiArray(data=[float(x) for x in sys.argv[2].split(',')])
 end = time.monotonic() + float(sys.argv[1])
 while time.monotonic() < end:
     pub.publish(junk)
@@ -457,7 +457,18 @@ while time.monotonic() < end:
 """
 
 
-def test_a_flood_of_junk_commands_costs_the_sim_no_state():
+def _rogue_process(seconds: float, data: str):
+    """Start a commander in a process of its own, publishing ``data`` at ~1 kHz for ``seconds``."""
+    import os
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, '-c', _ROGUE, str(seconds), data],
+                            env=dict(os.environ))
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_a_flood_of_junk_commands_costs_the_sim_no_state(mode):
     """
     A rogue publishing junk commands at ~1 kHz: every one refused, counted, and the states go on.
 
@@ -465,27 +476,28 @@ def test_a_flood_of_junk_commands_costs_the_sim_no_state():
     line was suppressed): in realtime no state came for 2.5-3.3 s. Now the longest gap between
     states stays within 50 ms (a few periods of a loaded test process; the flood lasts the run).
     """
-    import os
-    import subprocess
-    import sys
-
-    rogue = subprocess.Popen([sys.executable, '-c', _ROGUE, '6'], env=dict(os.environ))
+    rogue = _rogue_process(10, '1,2,3')  # the wrong length: refused by the sim
     try:
         with ros_context() as (ctx, ex, nodes):
             sim = RobotSim(context=ctx, parameter_overrides=[
-                Parameter('mode', value='realtime'), Parameter('rate_hz', value=500.0),
+                Parameter('mode', value=mode), Parameter('rate_hz', value=500.0),
                 Parameter('duration', value=3.0), Parameter('initial.qdot', value=[0.5, -0.3]),
                 Parameter('wait_for_subscribers', value=2),
             ])
             col = Collector(ctx, {'joint_states': JointState})
-            add(ex, nodes, sim, col, FakeController(ctx, lambda k: [0.0, 0.0]))
+            add(ex, nodes, sim, col)
+            # The flood is on before the run starts (the commander comes after it).
+            assert spin_until(ex, lambda: sim.stats['foreign'] + sim.stats['rejected'] > 20, 20)
+            add(ex, nodes, FakeController(ctx, lambda k: [0.0, 0.0]))
             assert spin_until(ex, lambda: sim.finished.done(), 30)
             spin_until(ex, lambda: False, 0.3)
     finally:
         rogue.kill()
         rogue.wait(10)
-    # the rogue was heard (~1 kHz for 3 s), and ignored: it names no state
-    assert sim.stats['foreign'] + sim.stats['rejected'] > 500, sim.stats
+    # the rogue was heard (~1 kHz through the run), and ignored: it names no state
+    assert sim.stats['foreign'] + sim.stats['rejected'] > (500 if mode == 'realtime' else 50), (
+        sim.stats)
+    assert sim.stats['timeouts'] == 0  # lockstep: no answer waited for in vain
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     assert stamps[-1] == pytest.approx(3.0)
@@ -501,20 +513,22 @@ def test_a_rogue_commander_that_comes_first_never_reaches_the_plant(mode):
     rogue that came first switched the protection off (lockstep: applied on 3 117 of 8 000 steps,
     kinetic energy 0.635 -> 65.6 J). Labels are required now (commands_labelled, default true).
     """
+    rogue = _rogue_process(10, '0.9,-0.9')  # a process of its own, on the graph first
     with ros_context() as (ctx, ex, nodes):
-        rogue = Rogue(ctx, [0.9, -0.9])
-        add(ex, nodes, rogue)
-        spin_until(ex, lambda: rogue.sent > 50, 5)  # it is there, and talking, first
         if mode == 'lockstep':
-            sim, ctl = fig6_nodes(ctx, duration=0.3)
+            sim, ctl = fig6_nodes(ctx, duration=0.3, wait_for_subscribers=2)
             col = Collector(ctx, {'joint_states': JointState})
-            add(ex, nodes, ctl, col, sim)
         else:
             sim, ctl, col = realtime_fig6(ctx)
-            add(ex, nodes, sim, ctl, col)
+        add(ex, nodes, sim, col)
+        # The rogue's commands reach the sim before the controller exists.
+        assert spin_until(ex, lambda: sim.stats['foreign'] + sim.stats['rejected'] > 20, 20)
+        add(ex, nodes, ctl)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
         spin_until(ex, lambda: False, 0.3)
-    assert rogue.sent > 200 and sim.stats['foreign'] > 50, (rogue.sent, sim.stats)
+    rogue.kill()
+    rogue.wait(10)
+    assert sim.stats['foreign'] > 50, sim.stats
     efforts = [list(m.effort) for m in col.msgs['joint_states']]
     assert [0.9, -0.9] not in efforts
     assert sim.stats['blocked'] == 0
