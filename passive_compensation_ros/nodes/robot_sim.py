@@ -213,10 +213,10 @@ class RobotSim(Node):
         """
         Tell whether this command is an answer of the loop's controller.
 
-        Once the first good command carried the stamp of the state it answers (passive_controller
-        does), only such answers count: in lockstep to the pending state, in realtime to a state
-        published since the last one applied. rclpy gives a subscriber no publisher identity per
-        message, so the stamp is what tells a rogue apart.
+        With commands_labelled (the default) only commands that carry the stamp of the state they
+        answer count (passive_controller's do): in lockstep to the pending state, in realtime to a
+        state published since the last one applied. rclpy gives a subscriber no publisher
+        identity per message, so the stamp is what tells a rogue apart.
         """
         if not self.tagged:  # a commander that does not say (any ros2_control one): all count
             return True
