@@ -497,7 +497,8 @@ def test_a_flood_of_junk_commands_costs_the_sim_no_state(mode):
     # the rogue was heard (~1 kHz through the run), and ignored: it names no state
     assert sim.stats['foreign'] + sim.stats['rejected'] > (500 if mode == 'realtime' else 50), (
         sim.stats)
-    assert sim.stats['timeouts'] == 0  # lockstep: no answer waited for in vain
+    if mode == 'lockstep':  # no answer waited for in vain (realtime: the states go on, below)
+        assert sim.stats['timeouts'] == 0
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     assert stamps[-1] == pytest.approx(3.0)

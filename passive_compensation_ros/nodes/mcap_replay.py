@@ -78,30 +78,8 @@ class McapReplay(Node):
                 f'{rec.path} is truncated or corrupt ({rec.problem}{lost}): replaying the '
                 f'{len(rec.messages)} readable messages'
             )
-        remap = {}
-        for rule in value(self, 'remap'):
-            src, sep, dst = rule.partition(':=')
-            if not sep or not src or not dst:
-                raise ConfigError(f"parameter 'remap': '{rule}' is not 'from:=to'")
-            remap[src if src.startswith('/') else '/' + src] = dst
-        wanted = value(self, 'topics')
-        wanted = {t if t.startswith('/') else '/' + t for t in wanted}
         self.publish_clock = value(self, 'publish_clock')
-        self.publishers_by_channel = {}
-        for cid, ch in rec.channels.items():
-            topic = ch.topic
-            if (wanted and topic not in wanted) or (not wanted and topic == '/parameter_events'):
-                continue
-            if self.publish_clock and topic == '/clock':
-                continue
-            try:
-                cls = message_class(rec.type_name(cid))
-            except LookupError as exc:
-                self.get_logger().warning(f'not replaying {topic!r}: {exc}')
-                continue
-            self.publishers_by_channel[cid] = self.create_publisher(
-                cls, remap.get(topic, topic), _offered_qos(ch.metadata)
-            )
+        self.publishers_by_channel = self._replay_publishers(rec)
         self.messages = [m for m in rec.messages if m.channel_id in self.publishers_by_channel]
         if not self.messages:
             raise ConfigError(
@@ -123,6 +101,33 @@ class McapReplay(Node):
             f'{sorted(p.topic_name for p in self.publishers_by_channel.values())} at rate '
             f'{self.rate:g}'
         )
+
+    def _replay_publishers(self, rec) -> dict:
+        """Return {channel id: publisher} of the recording's topics to replay (remapped)."""
+        remap = {}
+        for rule in value(self, 'remap'):
+            src, sep, dst = rule.partition(':=')
+            if not sep or not src or not dst:
+                raise ConfigError(f"parameter 'remap': '{rule}' is not 'from:=to'")
+            remap[src if src.startswith('/') else '/' + src] = dst
+        wanted = value(self, 'topics')
+        wanted = {t if t.startswith('/') else '/' + t for t in wanted}
+        publishers = {}
+        for cid, ch in rec.channels.items():
+            topic = ch.topic
+            if (wanted and topic not in wanted) or (not wanted and topic == '/parameter_events'):
+                continue
+            if self.publish_clock and topic == '/clock':
+                continue
+            try:
+                cls = message_class(rec.type_name(cid))
+            except LookupError as exc:
+                self.get_logger().warning(f'not replaying {topic!r}: {exc}')
+                continue
+            publishers[cid] = self.create_publisher(
+                cls, remap.get(topic, topic), _offered_qos(ch.metadata)
+            )
+        return publishers
 
     def _replay_times(self) -> list:
         """
