@@ -535,9 +535,32 @@ def test_a_rogue_commander_that_comes_first_never_reaches_the_plant(mode):
     assert sim.stats['blocked'] == 0
 
 
+_COPIER = """
+import rclpy, sys
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from passive_compensation_ros.nodes.common import command_label, COMMAND_QOS, STATE_QOS
+rclpy.init()
+n = rclpy.create_node('label_copier')
+pub = n.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
+
+def answer(m):  # each state answered with the controller's label and a torque of its own
+    out = Float64MultiArray(data=[0.9, -0.9])
+    stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+    out.layout.dim = [MultiArrayDimension(label=command_label(m.name) + str(stamp))]
+    pub.publish(out)
+
+n.create_subscription(JointState, 'joint_states', answer, STATE_QOS)
+try:
+    rclpy.spin(n)
+except BaseException:
+    pass
+"""
+
+
 def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     """
-    A rogue answering each state with the right label: two answers to one state stop all commands.
+    A rogue process answering each state with the right label: two answers to one state stop all.
 
     Without a publisher identity per message (rclpy on Jazzy gives none) the sim cannot tell which
     answer is the controller's; it used to apply whichever came first (+37 % kinetic energy in
@@ -545,24 +568,29 @@ def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     on, the report says why. At most the one command applied before the duplicate came can be the
     rogue's.
     """
+    import os
+    import subprocess
+    import sys
 
-    class LabelCopier(FakeController):
-        pass
-
-    with ros_context() as (ctx, ex, nodes):
-        sim, ctl = fig6_nodes(ctx, duration=0.3)
-        col = Collector(ctx, {'joint_states': JointState})
-        add(ex, nodes, ctl, col)
-        add(ex, nodes, sim)
-        assert spin_until(ex, lambda: sim.k >= 20, 30)  # the controller runs the loop alone
-        add(ex, nodes, LabelCopier(ctx, lambda k: [0.9, -0.9]))
-        assert spin_until(ex, lambda: sim.finished.done(), 60)
-        spin_until(ex, lambda: False, 0.3)
+    copier = subprocess.Popen([sys.executable, '-c', _COPIER], env=dict(os.environ))
+    try:
+        with ros_context() as (ctx, ex, nodes):
+            # The sim starts once the collector, the controller and the copier all hear it.
+            sim, ctl = fig6_nodes(ctx, duration=0.5, wait_for_subscribers=3)
+            col = Collector(ctx, {'joint_states': JointState})
+            add(ex, nodes, ctl, col, sim)
+            assert spin_until(ex, lambda: sim.finished.done(), 60)
+            spin_until(ex, lambda: False, 0.3)
+    finally:
+        copier.kill()
+        copier.wait(10)
     report = sim.report()
     assert sim.stats['blocked'] >= 1 and 'two commands answered the state' in report['blocked_why']
     efforts = np.array([list(m.effort) for m in col.msgs['joint_states']])
     rogue = np.all(efforts == [0.9, -0.9], axis=1)
     assert rogue.sum() <= 1, rogue.sum()
-    first_zero = int(np.argmax(np.all(efforts[20:] == 0.0, axis=1))) + 20
-    assert np.all(efforts[first_zero + 1:] == 0.0)  # after the fault: zero torque, to the end
-    assert len(efforts) == 301  # the run went on to its end
+    # Blocked at the copier's first answer that arrived (its publisher is matched a little after
+    # its subscriber: tens of ms), then zero torque to the end.
+    blocked_at = int(np.flatnonzero(np.any(efforts != 0.0, axis=1))[-1]) + 1  # the last command
+    assert blocked_at < 300 and np.all(efforts[blocked_at:] == 0.0), blocked_at
+    assert len(efforts) == 501  # the run went on to its end

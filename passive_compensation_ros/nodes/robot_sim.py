@@ -19,6 +19,7 @@ publisher is matched; realtime also offers the initial state until a command ans
 from __future__ import annotations
 
 from array import array
+from collections import deque
 import json
 import math
 import sys
@@ -51,6 +52,8 @@ from .common import (
 )
 from .. import build, parameter_schema
 
+#: The states whose answers are remembered: a second answer to one of them is a second commander.
+ANSWERS_KEPT = 256
 #: robot_sim/contact (environment.* only), one per state: layout.dim[0].label lists them.
 CONTACT_FIELDS = (
     't',  # the state's stamp [s]
@@ -125,6 +128,7 @@ class RobotSim(Node):
         # publisher without the label then never reaches the arm, whoever comes first.
         self.tagged = value(self, 'commands_labelled')
         self.blocked = None  # why commands are no longer applied (two answers to one state)
+        self._answered, self._answered_order = set(), deque(maxlen=ANSWERS_KEPT)
         self._commanders = []
         self.failed = None  # why the sim stopped before its duration (its own state went bad)
 
@@ -175,7 +179,7 @@ class RobotSim(Node):
             self.stats['blocked'] += 1
             self.loop.blocked_command(answers)
             return
-        if self.tagged and answers is not None and answers == self.loop.applied_answer:
+        if self.tagged and answers and answers in self._answered:  # t = 0: the handshake's
             return self._block(answers)
         if not self._from_the_commander(answers):
             self.stats['foreign'] += 1
@@ -189,7 +193,17 @@ class RobotSim(Node):
             self.stats['rejected'] += 1
             self.log('error', 'refused', f'refused: {_short(problem)}; ignored')
             return
+        if answers is not None:
+            self._remember_answer(answers)
         self.loop.take(tau, answers)
+
+    def _remember_answer(self, answers: int) -> None:
+        """Keep the stamps of the last ANSWERS_KEPT states answered (a second answer: a fault)."""
+        kept = self._answered_order
+        if len(kept) == kept.maxlen:
+            self._answered.discard(kept[0])
+        kept.append(answers)
+        self._answered.add(answers)
 
     def _block(self, answers: int) -> None:
         """
@@ -418,8 +432,6 @@ class Lockstep:
         self.waiting_since = None  # wall time the pending state was published
         sim.create_timer(min(0.05, self.timeout / 4), self._watchdog)
 
-    applied_answer = None  # the stamp the last applied command answered [ns]
-
     def needs_answer_to_start(self) -> bool:
         return False
 
@@ -455,8 +467,6 @@ class Lockstep:
                 throttle_duration_sec=1.0,
             )
             return
-        if answers is not None:
-            self.applied_answer = answers
         if sim.channel.active:
             sim.channel.offer(sim.k, tau)
             tau = sim.channel.take(sim.k)[0]
@@ -518,11 +528,6 @@ class Realtime:
 
     def needs_answer_to_start(self) -> bool:
         return self.latest is None
-
-    @property
-    def applied_answer(self):
-        """Return the stamp the newest command answered after t = 0 (the handshake repeats it)."""
-        return self.latest_answer if self.latest_answer > 0 else None
 
     def block(self) -> None:
         """From now on the ticks apply zero torque."""
