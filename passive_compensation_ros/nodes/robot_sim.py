@@ -113,6 +113,7 @@ class RobotSim(Node):
 
     def _init_loop_state(self):
         self.finished = Future()
+        self.started = False  # the loop runs (a second start would run a second loop)
         self.plant_lock = threading.Lock()
         self.log = LogSummary(self.get_logger())  # a flood of refusals costs microseconds
         self.stats = {
@@ -288,6 +289,8 @@ class RobotSim(Node):
         It hears the state and we hear it, so no step runs before the loop can close: t = 0 is the
         first state the controller can answer.
         """
+        if self.started:  # a timer event queued before the cancel: the loop runs already
+            return
         wanted = value(self, 'wait_for_subscribers')
         if (
             self.state_pub.get_subscription_count() >= wanted
@@ -308,6 +311,7 @@ class RobotSim(Node):
                 else ('controller answered' if self.mode == 'realtime' else 'controller matched')
             )
             self.get_logger().info(f'{why}: starting {self.mode}')
+            self.started = True
             self.loop.reset()
             self._publish_state()  # t = 0, before the loop's first tick can come
             self.loop.start()
