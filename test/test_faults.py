@@ -61,8 +61,8 @@ def _recorded_states(path, steps, report):
     Return the recorded joint_states: t_k = k / RATE for k = 0..steps, every state the sim sent.
 
     A tick later than a whole period steps the plant through the periods it missed, holding the
-    command, and publishes the state it reached: those states are the ones missing, as many as
-    the report's missed_periods (effort . dq over such a gap is still the actuator's exact work).
+    command a drive held at each deadline, and publishes the state it reached: those states are the
+    ones missing, as many as the report's missed_periods.
     """
     run = runs.load(path)
     assert run.complete, run.problem
@@ -77,7 +77,7 @@ def _recorded_states(path, steps, report):
         and np.all(V[:start] == V[start])
     )
     t, Q, V, effort = t[start:], Q[start:], V[start:], effort[start:]
-    k = np.round(t * RATE).astype(int)
+    k = np.round(t * RATE).astype(int)  # an overrun's gap: the steps it held were not published
     np.testing.assert_allclose(t, k / RATE, rtol=0, atol=1e-9)
     assert k[0] == 0 and k[-1] == steps and np.all(np.diff(k) >= 1)
     assert len(k) == steps + 1 - report.get('missed_periods', 0), (len(k), steps, report)
@@ -118,7 +118,7 @@ def test_controller_killed_then_restarted(tmp_path):
             add(ex, nodes, sim, rec)
             # The sim starts at t = 0 once the controller process (and the recorder) are matched.
             assert spin_until(ex, lambda: sim.k >= t_kill * RATE, 60), 'the loop did not start'
-            assert np.any(sim.applied != 0.0)
+            assert np.any(sim.applied != 0.0), (sim.stats, sim.blocked, sim.report())
             k_kill = sim.k  # before the kill: the sim's thread steps on meanwhile
             ctl.send_signal(signal.SIGKILL)
             # Spinning on: the commands the controller sent before it died arrive now, not when
@@ -271,23 +271,28 @@ def test_lossy_network_keeps_the_loop_passive(tmp_path, correction):
     # Energy exchanged over each step, exact under zero-order hold: tau . (q_k+1 - q_k) (the
     # interval account).
     dq = np.diff(Q, axis=0)
-    w_ctl = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', effort[1:], dq))])
     k0, k1 = int(np.ceil(push[0] * RATE - 1e-6)), int(np.ceil((push[0] + push[1]) * RATE - 1e-6))
-    # The push's steps k0 <= k < k1, per recorded interval [k_i, k_i+1): an overrun's gap inside
-    # the push or outside it is exact; one across its edge would not be (the plant's state at the
-    # edge was not published).
+    # Per recorded interval [k_i, k_i+1): one step, or an overrun's gap, whose steps held the
+    # commands a drive held at their deadlines; a state's effort covers its last step only. So the
+    # exact balance is checked over the one-step intervals, and over a gap the controller's work
+    # is what the energy says (the push's steps k0 <= k < k1 counted whole).
     ks = np.round(t * RATE).astype(int)
-    inside = (ks[:-1] >= k0) & (ks[1:] <= k1)
-    assert not np.any(((ks[:-1] < k0) & (ks[1:] > k0)) | ((ks[:-1] < k1) & (ks[1:] > k1))), (
-        'an overrun spans an edge of the push'
-    )
+    one = np.diff(ks) == 1
+    assert one.mean() > 0.95, one.mean()  # overruns are rare
     tau_e = np.zeros_like(dq)
-    tau_e[inside] = push[2]
-    w_dist = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, dq))])
+    tau_e[(ks[:-1] >= k0) & (ks[:-1] < k1)] = push[2]
+    dw_dist = np.einsum('ij,ij->i', tau_e, dq)
     ek = np.array([arm.kinetic_energy(q, v) for q, v in zip(Q, V)])
     e0 = ek[0]
-    # The measurement is right: the energy balance closes to the RK4 error (~1e-10 relative).
-    np.testing.assert_allclose(ek - e0, w_ctl + w_dist, rtol=0, atol=1e-8 * e0)
+    dw_ctl = np.einsum('ij,ij->i', effort[1:], dq)
+    # The measurement is right: over each step the energy balance closes to the RK4 error (~1e-10
+    # relative).
+    np.testing.assert_allclose(np.diff(ek)[one], (dw_ctl + dw_dist)[one], rtol=0,
+                               atol=1e-10 * e0)
+    gap = ~one & ~((ks[:-1] < k1) & (ks[1:] > k0))  # gaps away from the push
+    dw_ctl[gap] = np.diff(ek)[gap]  # the controller's work over them, from the energy
+    w_ctl = np.concatenate([[0.0], np.cumsum(dw_ctl)])
+    w_dist = np.concatenate([[0.0], np.cumsum(dw_dist)])
     assert w_dist[-1] < -0.05 * e0  # the push did take energy out
     # On the way a lost command is held for one or more intervals the plan did not make it for;
     # that excess (1.6e-5 J = 2.5e-5 e0 measured per loss at the start, where tau_a is largest) is

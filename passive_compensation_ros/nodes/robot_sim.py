@@ -520,6 +520,7 @@ class Realtime:
     def __init__(self, sim: RobotSim):
         self.sim = sim
         self.command_timeout = value(sim, 'command_timeout')
+        self.timeout_ns = round(self.command_timeout * 1e9)
         self.latest = None  # (torque, wall time received): set by the executor's thread
         self.previous = None  # the one before it (what a drive held until the latest came)
         self.latest_answer = -1  # the stamp the newest applied command answered [ns]
@@ -563,9 +564,15 @@ class Realtime:
             sys.setswitchinterval(self._switch)
 
     def is_answer(self, answers: int) -> bool:
-        """Tell whether a tagged command answers a state published since the last one applied."""
+        """
+        Tell whether a tagged command answers a state published since the last one applied.
+
+        An answer to a state older than command_timeout is stale whenever it arrives (a dead
+        controller's last commands, delivered late, were applied for another command_timeout).
+        """
         sim = self.sim
-        return self.latest_answer <= answers <= sim._stamp_ns(sim.k)
+        now = sim._stamp_ns(sim.k)
+        return self.latest_answer <= answers <= now and now - answers <= self.timeout_ns
 
     def take(self, tau, answers) -> None:
         """Keep the newest command for the next tick (before the start: the handshake's)."""
