@@ -78,33 +78,44 @@ def test_sigint_and_sigterm_at_any_moment_exit_cleanly(mode):
             domain = claim_domain()  # own graph per trial
             sim, ctl = _node('robot_sim', mode, domain), _node('passive_controller', mode, domain)
             running.append((i, target, sig, delay, sim, ctl, domain))
-        for i, target, sig, delay, sim, ctl, _ in running:
-            log = _wait_running(sim, 'starting')
-            time.sleep(delay)
-            victim = sim if target == 'robot_sim' else ctl
-            victim.send_signal(sig)
-            try:
-                out, _ = victim.communicate(timeout=15)
-            except subprocess.TimeoutExpired:
-                victim.kill()
-                out, _ = victim.communicate()
-                failures.append((i, target, sig.name, 'did not exit within 15 s'))
-                continue
-            if target == 'robot_sim':
-                out = ''.join(log) + out
-            if victim.returncode != 0 or 'Traceback' in out or 'FATAL' in out:
-                failures.append((i, target, sig.name, victim.returncode, out[-1500:]))
-        for *_, sim, ctl, domain in running:
-            for p in (sim, ctl):
-                if p.poll() is None:
-                    p.send_signal(signal.SIGINT)
-                    try:
-                        p.communicate(timeout=15)
-                    except subprocess.TimeoutExpired:
-                        p.kill()
-                        p.communicate()
-            release_domain(domain)
+        try:
+            _signal_each(running, failures)
+        finally:  # also when a node did not start: no process outlives the test
+            _stop_all(running)
     assert not failures, failures
+
+
+def _signal_each(running, failures) -> None:
+    """Signal each pair's chosen node at its moment; record what did not end cleanly."""
+    for i, target, sig, delay, sim, ctl, _ in running:
+        log = _wait_running(sim, 'starting')
+        time.sleep(delay)
+        victim = sim if target == 'robot_sim' else ctl
+        victim.send_signal(sig)
+        try:
+            out, _ = victim.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            victim.kill()
+            out, _ = victim.communicate()
+            failures.append((i, target, sig.name, 'did not exit within 15 s'))
+            continue
+        if target == 'robot_sim':
+            out = ''.join(log) + out
+        if victim.returncode != 0 or 'Traceback' in out or 'FATAL' in out:
+            failures.append((i, target, sig.name, victim.returncode, out[-1500:]))
+
+
+def _stop_all(running) -> None:
+    for *_, sim, ctl, domain in running:
+        for p in (sim, ctl):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.communicate(timeout=15)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.communicate()
+        release_domain(domain)
 
 
 def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
