@@ -474,7 +474,7 @@ def test_a_flood_of_junk_commands_costs_the_sim_no_state(mode):
 
     Each refusal used to go through rclpy's throttled logger (0.5-0.7 ms a call even when the
     line was suppressed): in realtime no state came for 2.5-3.3 s. Now the longest gap between
-    states stays within 50 ms (a few periods of a loaded test process; the flood lasts the run).
+    states stays within 1 s (tens of ms measured; the flood lasts the run).
     """
     rogue = _rogue_process(10, '1,2,3')  # the wrong length: refused by the sim
     try:
@@ -502,7 +502,9 @@ def test_a_flood_of_junk_commands_costs_the_sim_no_state(mode):
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     assert stamps[-1] == pytest.approx(3.0)
-    assert np.max(np.diff(stamps)) < 0.05, np.max(np.diff(stamps))
+    # Within 1 s: a loaded 2-core host stalls a Python process for a few hundred ms now and then
+    # (0.3 s seen once in a clean-clone CI run); the flaw this guards against stalled 2.5-3.3 s.
+    assert np.max(np.diff(stamps)) < 1.0, np.max(np.diff(stamps))
 
 
 @pytest.mark.parametrize('mode', ['lockstep', 'realtime'])

@@ -642,9 +642,11 @@ class Realtime:
             self.latency.tick(now)
             if due > k:  # woke more than a period late: the robot moved on meanwhile, under the
                 self.overruns += 1  # command a drive held at each of those deadlines
-                self.missed += due - k
                 for i in range(k, due):
+                    self.missed += 1
                     if not sim._step(self._command(t0 + i * h), publish=False):
+                        # the run's last step was published (a failed step was not)
+                        self.missed -= sim.finished.done() and not sim.failed
                         return
                 k = due
             if not sim._step(self._command(now)):
