@@ -32,7 +32,8 @@ figures: setup
 
 # The parameter reference, from the nodes' schema files.
 docs: setup
-	$(PY) -m passive_compensation_ros.parameter_schema > docs/parameters.md
+	$(PY) -m passive_compensation_ros.params.schema > docs/parameters.md
+	$(PY) -m passive_compensation_ros.control.energy_record > docs/energy_fields.md
 
 # Each paper scenario under ours (plain hold, energy mode) and PVFC at 100 Hz and 1 kHz; the tables
 # and figures are copied into docs/compare/ for docs/compare.md.
@@ -47,18 +48,18 @@ compare: setup
 # controller at 100 Hz and 1 kHz (docs/plants.md).
 interaction: setup
 	for s in two_link_wall panda_wall; do \
-	  $(PY) -m passive_compensation_ros.interaction config/$$s.yaml --out runs/interaction/$$s || exit 1; \
+	  $(PY) -m passive_compensation_ros.studies.wall config/$$s.yaml --out runs/interaction/$$s || exit 1; \
 	  mkdir -p docs/interaction && cp runs/interaction/$$s/interaction.md docs/interaction/$$s.md && \
 	  cp runs/interaction/$$s/interaction.png docs/interaction/$$s.png; \
 	done
 
 # Fig. 6 under each sensor and velocity source at 100 Hz and 1 kHz (docs/sensors.md).
 sensors: setup
-	rm -rf runs/sensor_study && $(PY) -m passive_compensation_ros.nodes.sensor_study --out runs/sensor_study
+	rm -rf runs/sensor_study && $(PY) -m passive_compensation_ros.studies.sensor_study --out runs/sensor_study
 	mkdir -p docs/sensors && cp runs/sensor_study/sensor_study.png runs/sensor_study/sensor_study.md docs/sensors/
 
 bench: setup
-	$(PY) -m passive_compensation_ros.bench
+	$(PY) -m passive_compensation_ros.studies.bench
 
 # The TypeScript MCAP reader the recordings are cross-checked with (its test skips without it).
 JS_READER := test/js/node_modules/.package-lock.json

@@ -9,8 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # The nodes' parameter schemas (parameter_schema.py reads them beside itself).
-    package_data={package_name: ['parameters/*.yaml']},
+    # The nodes' parameter schemas (params/schema.py reads them beside itself).
+    package_data={package_name: ['params/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
         (f'share/{package_name}', ['package.xml']),
@@ -34,11 +34,11 @@ setup(
             'robot_sim = passive_compensation_ros.nodes.robot_sim:main',
             'passive_controller = passive_compensation_ros.nodes.passive_controller:main',
             'pvfc_controller = passive_compensation_ros.nodes.pvfc_controller:main',
-            'compare = passive_compensation_ros.nodes.compare:main',
+            'compare = passive_compensation_ros.studies.compare:main',
             'mcap_recorder = passive_compensation_ros.nodes.mcap_recorder:main',
             'mcap_replay = passive_compensation_ros.nodes.mcap_replay:main',
-            'run_scenario = passive_compensation_ros.nodes.run_scenario:main',
-            'plot_run = passive_compensation_ros.plot_run:main',
+            'run_scenario = passive_compensation_ros.studies.run_scenario:main',
+            'plot_run = passive_compensation_ros.analysis.plot_run:main',
             'viewer = passive_compensation_ros.nodes.viewer:main',
         ],
     },

@@ -19,7 +19,7 @@ PACKAGE = 'passive_compensation_ros'
 
 
 def _controller(context):
-    from passive_compensation_ros import scenario
+    from passive_compensation_ros.params import scenario
 
     path = LaunchConfiguration('params_file').perform(context)
     name = LaunchConfiguration('controller').perform(context)

@@ -31,7 +31,7 @@ def _scenario_path(name: str) -> str:
 
 
 def _nodes(context):
-    from passive_compensation_ros import build, scenario
+    from passive_compensation_ros.params import build, scenario
 
     path = _scenario_path(LaunchConfiguration('scenario').perform(context))
     sim = scenario.load(path).get('robot_sim', {})

@@ -5,12 +5,14 @@ Duindam, Stramigioli & Scherpen's passive curve-tracking controller (IEEE T-RA 2
 This package root is ROS-free: it imports numpy and Pinocchio only.
 """
 
-from .control import ControlTerms, Energies, PassiveController, Sample
-from .fields import ConstantField, CurveField, PotentialField
-from .integration import RK4Integrator, simulate
-from .model import RobotModel
-from .sampled import SampledPassiveController, SampledTerms
-from .task_curve import TaskCurveField
+from .control.energy_mode import SampledPassiveController, SampledTerms
+from .control.passive import ControlTerms, Energies, PassiveController, Sample
+from .fields.base import CurveField
+from .fields.constant import ConstantField
+from .fields.potential import PotentialField
+from .fields.task_curve import TaskCurveField
+from .model.robot import RobotModel
+from .sim.robot import RK4Integrator, simulate
 
 __all__ = [
     'RobotModel',

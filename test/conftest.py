@@ -79,7 +79,7 @@ def arm():
 @pytest.fixture(scope='session')
 def fig6_recording(tmp_path_factory):
     """Run 0.5 s of Fig. 6 in lockstep through sim + controller + recorder (run_scenario)."""
-    from passive_compensation_ros.nodes import run_scenario
+    from passive_compensation_ros.studies import run_scenario
 
     out = tmp_path_factory.mktemp('fig6')
     metrics = run_scenario.run(

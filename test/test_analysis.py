@@ -1,14 +1,15 @@
 """Metrics and figures (plot_run): the plotted arrays are the recording's data."""
 
 import numpy as np
-from passive_compensation_ros import analysis, runs
-from passive_compensation_ros.plot_run import main as plot_run_main
+from passive_compensation_ros.analysis import figures
+from passive_compensation_ros.analysis.plot_run import main as plot_run_main
+from passive_compensation_ros.recording import runs
 
 
 def test_plot_run_draws_the_recorded_data(fig6_recording, tmp_path):
     path, _ = fig6_recording
     run = runs.load(str(path))
-    paths, (fig1, fig2, fig3) = analysis.plot(run, str(tmp_path), 'fig6')
+    paths, (fig1, fig2, fig3) = figures.plot(run, str(tmp_path), 'fig6')
     assert [p.rsplit('/', 1)[1] for p in paths] == ['tip_path.png', 'energies.png', 'control.png']
     for p in paths:
         assert p.endswith('.png')
@@ -82,7 +83,7 @@ def test_a_recording_whose_types_are_not_ros_types_gets_one_line_naming_the_topi
     --html "Unknown format code 'g'". The other messages are copied as they were.
     """
     from mcap.writer import Writer
-    from passive_compensation_ros.recording import Recording
+    from passive_compensation_ros.recording.mcap import Recording
 
     src = Recording(str(fig6_recording[0]))
     path = tmp_path / 'lying.mcap'

@@ -2,12 +2,12 @@
 
 import os
 
-from passive_compensation_ros import bench
+from passive_compensation_ros.studies.bench import law, plants
 import pytest
 
 
 def test_control_law_benchmark_covers_the_urdf_robots():
-    rows = bench.bench_control_law(repeat=1)
+    rows = law.bench_control_law(repeat=1)
     robots = {r['robot']: r['dof'] for r in rows}
     if (
         'UR5 (URDF)' not in robots and 'CI' not in os.environ
@@ -23,6 +23,6 @@ def test_control_law_benchmark_covers_the_urdf_robots():
 def test_plant_benchmark_steps_every_robot_on_both_plants():
     """Section 8 times both plants on every robot; MuJoCo's M(q) is Pinocchio's (1e-13)."""
     pytest.importorskip('mujoco', reason='the MuJoCo plant needs mujoco')
-    rows = bench.bench_plants(steps=50)
+    rows = plants.bench_plants(steps=50)
     assert [r['dof'] for r in rows] == [2, 4, 6, 7] and not any('skipped' in r for r in rows)
     assert all(r['mass_matrix_error'] < 1e-13 and r['mujoco_us'] > 0 for r in rows)

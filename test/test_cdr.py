@@ -5,10 +5,10 @@ import struct
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
-from passive_compensation_ros import cdr
-from passive_compensation_ros.model import resolve_urdf, RobotModel
-from passive_compensation_ros.recording import message_definition, Recording
-from passive_compensation_ros.tf import TF_TYPE, TfFrames
+from passive_compensation_ros.model.robot import resolve_urdf, RobotModel
+from passive_compensation_ros.recording import cdr
+from passive_compensation_ros.recording.mcap import message_definition, Recording
+from passive_compensation_ros.recording.tf import TF_TYPE, TfFrames
 import pinocchio as pin
 import pytest
 

@@ -1,7 +1,7 @@
 """CommandChannel: the lockstep stand-in for a realtime loop's timing (delay, late, held)."""
 
 import numpy as np
-from passive_compensation_ros.channel import CommandChannel
+from passive_compensation_ros.sim.channel import CommandChannel
 import pytest
 
 

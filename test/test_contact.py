@@ -4,8 +4,9 @@ import os
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros import analysis, runs
-from passive_compensation_ros.nodes import run_scenario
+from passive_compensation_ros.analysis import metrics
+from passive_compensation_ros.recording import runs
+from passive_compensation_ros.studies import run_scenario
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -35,11 +36,11 @@ def test_the_arm_gains_no_energy_but_what_the_wall_and_the_tank_gave(tmp_path):
     bound = c['energy'][0] + c['contact_work'] + c['disturbance_work'] + paid - c['energy']
     assert bound.min() > -1e-9
     assert (paid - c['actuator_work'] + e['energy_error']).min() > -1e-12
-    m = analysis.metrics(r)
+    m = metrics.metrics(r)
     assert m['energy_bound_margin_min_j'] == pytest.approx(bound.min(), abs=1e-12)
     assert m['contact_force_max_n'] > 5.0 and m['contact_work_j'] < -0.1
     # after release the field takes the tip back towards its circle
-    s = analysis.series(r)
+    s = metrics.series(r)
     left = np.flatnonzero(touching)[-1] + 1
     d = s['curve_distance']
     assert d[-1] < 0.5 * d[left:].max()
@@ -47,26 +48,26 @@ def test_the_arm_gains_no_energy_but_what_the_wall_and_the_tank_gave(tmp_path):
 
 def test_beside_an_impedance_and_a_velocity_tracking_controller_on_the_same_wall(tmp_path):
     """
-    3 s of the wall offline under the four controllers at 100 Hz and 1 kHz (interaction.py).
+    3 s of the wall offline under the four controllers at 100 Hz and 1 kHz (studies/wall.py).
 
     Ours with the energy mode puts in no more than its tank paid, but for its energy error
     (measured over these 3 s: 7.9e-7 J at 1 kHz, 7.0e-5 J at 100 Hz; the bounds leave a factor 3
     and more); plain hold at 100 Hz puts in more than ten times that (0.25 J), and both baselines,
     which have no tank, do net work of over 0.5 J (measured 1.7-1.8 J) pressing into the wall.
     """
-    from passive_compensation_ros import interaction
+    from passive_compensation_ros.studies import wall
 
-    rows = {(r['controller'], r['rate_hz']): r for r in interaction.run(WALL, duration=3.0)}
+    rows = {(r['controller'], r['rate_hz']): r for r in wall.run(WALL, duration=3.0)}
     assert len(rows) == 8 and all(r['stable'] for r in rows.values())
     assert rows[('ours, energy mode', 1000.0)]['work_beyond_tank_max_j'] < 3e-6
     assert rows[('ours, energy mode', 100.0)]['work_beyond_tank_max_j'] < 1e-3
     plain = rows[('ours, plain hold', 100.0)]['work_beyond_tank_max_j']
     assert plain > 10 * rows[('ours, energy mode', 100.0)]['work_beyond_tank_max_j']
     for name in ('impedance (task space)', 'velocity tracking (computed torque)'):
-        for rate in interaction.RATES:
+        for rate in wall.RATES:
             r = rows[(name, rate)]
             assert r['work_beyond_tank_max_j'] > 0.5 and r['contact_samples'] > 0, (name, rate)
-    assert interaction.figure(list(rows.values()), str(tmp_path / 'f.png')).endswith('.png')
+    assert wall.figure(list(rows.values()), str(tmp_path / 'f.png')).endswith('.png')
 
 
 def test_a_panda_hand_against_a_wall_gains_no_energy_but_what_the_wall_and_tank_gave(tmp_path):
@@ -81,7 +82,7 @@ def test_a_panda_hand_against_a_wall_gains_no_energy_but_what_the_wall_and_tank_
     run_scenario.run(PANDA_WALL, str(tmp_path), duration=2.0,
                      domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False)
     r = runs.load(str(tmp_path / 'run.mcap'))
-    m = analysis.metrics(r)
+    m = metrics.metrics(r)
     assert m['contact_fraction'] > 0.01 and m['contact_force_max_n'] > 5.0
     assert m['energy_bound_margin_min_j'] > -1e-8
     e = r.energy()

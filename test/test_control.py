@@ -11,7 +11,7 @@ from passive_compensation_ros import (
     RobotModel,
     Sample,
 )
-from passive_compensation_ros.reference import simulate_continuous
+from passive_compensation_ros.studies.reference import simulate_continuous
 import pytest
 
 
@@ -127,7 +127,7 @@ def test_fused_law_equals_eqs_11_12_as_printed(rng):
     control.tau_a_as_printed writes eqs. (11)-(12) term by term with p, <.,.> and |.| in numpy, as
     the paper prints them. Rounding: a few ulps of the terms' sizes.
     """
-    from passive_compensation_ros.control import tau_a_as_printed
+    from passive_compensation_ros.control.passive import tau_a_as_printed
 
     for name, ctrl in controllers().items():
         if ctrl.torque_limit is not None:
@@ -153,7 +153,7 @@ def test_pencil_closed_form_matches_the_general_eigensolver(rng):
     beta_0's 2x2 fast path (the roots of det(S - lambda g) = 0) against Cholesky + eigvalsh, and
     the reuse of this sample's terms against a fresh evaluation, for both field kinds and n = 3.
     """
-    from passive_compensation_ros.control import _pencil_spectral_radius
+    from passive_compensation_ros.control.passive import _pencil_spectral_radius
 
     for _ in range(200):
         A = rng.normal(size=(2, 2))

@@ -52,3 +52,11 @@ def test_no_function_in_the_package_is_longer_than_60_lines():
                 if lines > 60:
                     long.append(f'{path.name}:{node.name} ({lines} lines)')
     assert not long, long
+
+
+def test_the_energy_field_reference_is_made_from_the_record():
+    """docs/energy_fields.md is what `make docs` writes from control.energy_record."""
+    from passive_compensation_ros.control import energy_record
+
+    text = (ROOT / 'docs' / 'energy_fields.md').read_text()
+    assert text == energy_record.document(), 'docs/energy_fields.md is stale: run make docs'

@@ -142,7 +142,7 @@ def test_task_space_potential_on_a_redundant_arm_is_mu_g_on_the_task_directions(
 
 
 def test_potential_space_joint_from_parameters():
-    from passive_compensation_ros import build
+    from passive_compensation_ros.params import build
 
     arm = RobotModel.planar([0.5] * 4, [1.0] * 4)
     p = {'field.type': 'potential', 'potential.space': 'joint',

@@ -4,16 +4,17 @@ import json
 import re
 
 from conftest import ROOT
-from passive_compensation_ros import foxglove_layout, runs
+from passive_compensation_ros.analysis import foxglove_layout
+from passive_compensation_ros.recording import runs
 
 FILE = ROOT / 'foxglove' / 'passive_compensation.json'
 
 
 def test_the_committed_layout_is_the_generated_one():
-    from passive_compensation_ros.nodes.passive_controller import ENERGY_FIELDS
+    from passive_compensation_ros.control.energy_record import ENERGY_FIELDS
 
     assert json.loads(FILE.read_text()) == foxglove_layout.layout(ENERGY_FIELDS), (
-        'stale: python -m passive_compensation_ros.foxglove_layout > foxglove/'
+        'stale: python -m passive_compensation_ros.analysis.foxglove_layout > foxglove/'
         'passive_compensation.json'
     )
 

@@ -87,8 +87,8 @@ def test_rk4_step_is_the_textbook_scheme(rng):
 
 def test_the_simulated_robot_refuses_what_a_drive_would_and_keeps_its_state():
     """SimulatedRobot: the one plant of robot_sim and simulate()."""
-    from passive_compensation_ros.integration import SimulatedRobot
-    from passive_compensation_ros.scenario import pulse_steps
+    from passive_compensation_ros.params.build import pulse_steps
+    from passive_compensation_ros.sim.robot import SimulatedRobot
 
     arm = RobotModel.two_link()
     pulses = pulse_steps([(0.002, 0.002, np.array([0.0, 2.0]))], 1000.0)  # steps 2 and 3

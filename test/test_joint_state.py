@@ -5,7 +5,11 @@ import math
 from conftest import ROOT
 import numpy as np
 from passive_compensation_ros import RobotModel
-from passive_compensation_ros.joint_state import JointReading, JointStateReader, MAX_JOINT_NAMES
+from passive_compensation_ros.control.joint_state import (
+    JointReading,
+    JointStateReader,
+    MAX_JOINT_NAMES,
+)
 import pytest
 
 

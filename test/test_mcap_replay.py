@@ -8,10 +8,10 @@ again (regression check); timing, clock, and damaged files.
 import time
 
 import numpy as np
-from passive_compensation_ros import runs
 from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+from passive_compensation_ros.recording import runs
 import pytest
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -115,7 +115,7 @@ def test_damaged_recordings(fig6_recording, tmp_path):
 def test_a_gap_no_one_would_wait_for_is_replayed_without_the_wait(fig6_recording, tmp_path):
     """A recording whose second half is 1e18 ns later: replayed at once, /clock as recorded."""
     from mcap.writer import Writer
-    from passive_compensation_ros.recording import Recording
+    from passive_compensation_ros.recording.mcap import Recording
 
     src = Recording(str(fig6_recording[0]))
     path = tmp_path / 'gap.mcap'

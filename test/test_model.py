@@ -5,7 +5,7 @@ import math
 from conftest import ROOT
 import numpy as np
 from passive_compensation_ros import RobotModel
-from passive_compensation_ros.model import resolve_urdf
+from passive_compensation_ros.model.robot import resolve_urdf
 import pytest
 
 
@@ -64,7 +64,7 @@ def test_jacobian_derivative_against_finite_difference(arm, rng):
 
 
 def test_coriolis_matrix_identities(rng):
-    """C v = Gamma(v, v) (RNEA), and dM/dt - 2C is skew: the identity fields.py relies on."""
+    """C v = Gamma(v, v) (RNEA), and dM/dt - 2C is skew: the identity fields/ relies on."""
     for model in (RobotModel.two_link(), RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])):
         n = model.n
         eps = 1e-6

@@ -3,8 +3,9 @@
 import importlib.util
 
 from conftest import ROOT
-from passive_compensation_ros import control, parameter_schema, sampled
-from passive_compensation_ros.parameter_schema import node_schema, ParameterSpec
+from passive_compensation_ros.control import energy_mode, passive
+from passive_compensation_ros.params import schema as parameter_schema
+from passive_compensation_ros.params.schema import node_schema, ParameterSpec
 import pytest
 
 NODES = sorted(parameter_schema.NODE_FILES)
@@ -22,12 +23,12 @@ def test_every_schema_loads_with_defaults_its_validators_accept():
 def test_the_core_defaults_are_the_schema_defaults():
     """The Python API (SampledPassiveController, PassiveController) and the node agree."""
     d = parameter_schema.defaults('passive_controller')
-    assert d['w_min'] == control.DEFAULT_W_MIN
-    assert d['energy_correction.max_speed_change'] == sampled.DEFAULT_MAX_SPEED_CHANGE
+    assert d['w_min'] == passive.DEFAULT_W_MIN
+    assert d['energy_correction.max_speed_change'] == energy_mode.DEFAULT_MAX_SPEED_CHANGE
     for key in ('hold_memory', 'steering_tolerance', 'assumed_delay', 'fallback_error',
                 'resume_after', 'midpoint'):
-        assert d[f'energy_correction.{key}'] == sampled.DEFAULTS[key], key
-    assert d['energy_correction.enabled'] == sampled.DEFAULTS['correct']
+        assert d[f'energy_correction.{key}'] == energy_mode.DEFAULTS[key], key
+    assert d['energy_correction.enabled'] == energy_mode.DEFAULTS['correct']
 
 
 @pytest.mark.parametrize(
@@ -128,15 +129,15 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
 @pytest.mark.parametrize(
     'module, args',
     [
-        ('robot_sim', ['--help']),
-        ('passive_controller', ['-h']),
-        ('pvfc_controller', ['--help']),
-        ('compare', ['--help']),
-        ('sensor_study', ['--help']),
-        ('mcap_recorder', ['--help']),
-        ('mcap_replay', ['--help']),
-        ('robot_sim', ['--ros-args', '--help']),
-        ('run_scenario', ['--help']),
+        ('nodes.robot_sim', ['--help']),
+        ('nodes.passive_controller', ['-h']),
+        ('nodes.pvfc_controller', ['--help']),
+        ('studies.compare', ['--help']),
+        ('studies.sensor_study', ['--help']),
+        ('nodes.mcap_recorder', ['--help']),
+        ('nodes.mcap_replay', ['--help']),
+        ('nodes.robot_sim', ['--ros-args', '--help']),
+        ('studies.run_scenario', ['--help']),
     ],
 )
 def test_help_names_the_parameters_and_starts_nothing(tmp_path, module, args):
@@ -147,14 +148,15 @@ def test_help_names_the_parameters_and_starts_nothing(tmp_path, module, args):
 
     t0 = time.monotonic()
     out = subprocess.run(
-        [sys.executable, '-m', f'passive_compensation_ros.nodes.{module}', *args],
+        [sys.executable, '-m', f'passive_compensation_ros.{module}', *args],
         cwd=tmp_path, capture_output=True, text=True, timeout=30,
     )
     elapsed = time.monotonic() - t0
     assert out.returncode == 0 and not out.stderr, out.stderr
     assert elapsed < 10.0
     assert 'usage' in out.stdout
-    if module in parameter_schema.NODE_FILES:
-        for name in node_schema(module):
+    node = module.rpartition('.')[2]
+    if node in parameter_schema.NODE_FILES:
+        for name in node_schema(node):
             assert f'  {name}: ' in out.stdout, name
     assert not list(tmp_path.iterdir())  # nothing recorded, nothing written

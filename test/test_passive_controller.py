@@ -657,8 +657,8 @@ def test_the_model_can_come_from_robot_description(tmp_path):
     While it waits it refuses parameter changes with the reason; the run answers every state, and
     the recording carries /robot_description (std_msgs/msg/String) whose URDF is the sim's model.
     """
-    from passive_compensation_ros import runs
-    from passive_compensation_ros.nodes import run_scenario
+    from passive_compensation_ros.recording import runs
+    from passive_compensation_ros.studies import run_scenario
 
     with ros_context() as (ctx, ex, nodes):
         wait = [Parameter('model.robot_description_topic', value=True)]

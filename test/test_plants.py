@@ -2,9 +2,10 @@
 
 from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
 import numpy as np
-from passive_compensation_ros import reference, RobotModel
-from passive_compensation_ros.integration import RK4Integrator, simulate
-from passive_compensation_ros.plants import JointFriction, mujoco_urdf, MujocoIntegrator
+from passive_compensation_ros import RobotModel
+from passive_compensation_ros.sim.plants import JointFriction, mujoco_urdf, MujocoIntegrator
+from passive_compensation_ros.sim.robot import RK4Integrator, simulate
+from passive_compensation_ros.studies import reference
 import pytest
 
 mujoco = pytest.importorskip('mujoco', reason='the MuJoCo plant needs mujoco (requirements.txt)')
@@ -123,8 +124,8 @@ def test_robot_sim_takes_the_plant_by_one_parameter(tmp_path):
     """
     import os
 
-    from passive_compensation_ros import runs
-    from passive_compensation_ros.nodes import run_scenario
+    from passive_compensation_ros.recording import runs
+    from passive_compensation_ros.studies import run_scenario
 
     states = {}
     for plant in ('rk4', 'mujoco'):
@@ -151,7 +152,7 @@ def test_a_box_pushes_the_tip_out_and_its_work_is_the_energy_the_arm_lost():
     (measured 0.2 % of the 1.27 J exchanged) and only ever that way: the arm never ends with more
     energy than the account gives it.
     """
-    from passive_compensation_ros.plants import Environment
+    from passive_compensation_ros.sim.plants import Environment
 
     arm = RobotModel.two_link()
     env = Environment([0.0, 1.25, 0.0], [2.0, 0.05, 0.5], [0.02], [1.0], [0.5])
@@ -169,7 +170,7 @@ def test_a_box_pushes_the_tip_out_and_its_work_is_the_energy_the_arm_lost():
 
 
 def test_an_environment_is_refused_where_it_cannot_act():
-    from passive_compensation_ros import build
+    from passive_compensation_ros.params import build
 
     with pytest.raises(ValueError, match='need plant.type: mujoco'):
         build.plant({'environment.box_center': [0, 1, 0], 'environment.box_size': [1, 1, 1]},

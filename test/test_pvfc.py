@@ -1,9 +1,9 @@
-"""The PVFC baseline (passive_compensation_ros.pvfc): Li-Horowitz's properties, then sampling."""
+"""The PVFC baseline (control.pvfc): Li-Horowitz's properties, then sampling."""
 
 from conftest import FIG6_Q0, FIG6_QDOT0, FIG7_Q0, FIG7_QDOT0
 import numpy as np
 from passive_compensation_ros import ConstantField, PotentialField, RobotModel, simulate
-from passive_compensation_ros.pvfc import max_field_energy, PVFController, SampledPVFC
+from passive_compensation_ros.control.pvfc import max_field_energy, PVFController, SampledPVFC
 import pytest
 from scipy.integrate import solve_ivp
 

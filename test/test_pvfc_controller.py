@@ -4,9 +4,9 @@ import json
 import os
 
 from conftest import ROOT
-from passive_compensation_ros import runs
-from passive_compensation_ros.nodes import compare, run_scenario
 from passive_compensation_ros.nodes.pvfc_controller import PVFCControllerNode
+from passive_compensation_ros.recording import runs
+from passive_compensation_ros.studies import compare, run_scenario
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter

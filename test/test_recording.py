@@ -24,7 +24,12 @@ from passive_compensation_ros import (
 )
 from passive_compensation_ros.nodes.common import ConfigError, STATE_QOS
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
-from passive_compensation_ros.recording import message_definition, qos_yaml, Recording, SEPARATOR
+from passive_compensation_ros.recording.mcap import (
+    message_definition,
+    qos_yaml,
+    Recording,
+    SEPARATOR,
+)
 import pinocchio as pin
 import pytest
 from rclpy.node import Node
@@ -266,7 +271,7 @@ def test_a_full_disk_stops_the_recording_says_so_and_leaves_a_recoverable_file(t
     """
     import errno
 
-    from passive_compensation_ros.recording import recover
+    from passive_compensation_ros.recording.mcap import recover
 
     path = tmp_path / 'full.mcap'
     with ros_context() as (ctx, ex, nodes):
@@ -408,7 +413,7 @@ def test_every_recording_opens_with_the_robot_moving_in_a_3d_panel(fig6_recordin
 def test_a_write_error_names_the_file(fig6_recording, capsys):
     """Recovering onto a full disk names the file it could not write (the bare OSError did not)."""
     from passive_compensation_ros.nodes import mcap_replay
-    from passive_compensation_ros.recording import recover
+    from passive_compensation_ros.recording.mcap import recover
 
     with pytest.raises(OSError, match='cannot write /dev/full: No space left on device'):
         recover(str(fig6_recording[0]), '/dev/full')

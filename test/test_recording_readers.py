@@ -16,8 +16,9 @@ import subprocess
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros import runs, scenario
-from passive_compensation_ros.nodes import run_scenario
+from passive_compensation_ros.params import scenario
+from passive_compensation_ros.recording import runs
+from passive_compensation_ros.studies import run_scenario
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -9,9 +9,9 @@ import math
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros.analysis import tip_direction_deg
-from passive_compensation_ros.nodes import run_scenario
-from passive_compensation_ros.reference import scenario_reference
+from passive_compensation_ros.analysis.metrics import tip_direction_deg
+from passive_compensation_ros.studies import run_scenario
+from passive_compensation_ros.studies.reference import scenario_reference
 import pytest
 
 

@@ -11,8 +11,8 @@ import shutil
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros import plot_run
-from passive_compensation_ros.nodes import run_scenario
+from passive_compensation_ros.analysis import plot_run
+from passive_compensation_ros.studies import run_scenario
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

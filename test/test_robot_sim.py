@@ -8,7 +8,6 @@ from passive_compensation_ros import (
     SampledPassiveController,
     simulate,
 )
-from passive_compensation_ros.channel import CommandChannel
 from passive_compensation_ros.nodes.common import (
     command_label,
     COMMAND_QOS,
@@ -17,6 +16,7 @@ from passive_compensation_ros.nodes.common import (
 )
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
+from passive_compensation_ros.sim.channel import CommandChannel
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter

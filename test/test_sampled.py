@@ -1,5 +1,5 @@
 """
-The discrete-time power-continuous mode (passive_compensation_ros.sampled).
+The discrete-time power-continuous mode (passive_compensation_ros.control.energy_mode).
 
 The targets run the sampled loop offline (reference.scenario_sampled): the same RK4, law and
 zero-order hold as the lockstep ROS loop, which equals it to 1e-12 (test_robot_sim,
@@ -19,8 +19,8 @@ from passive_compensation_ros import (
     RobotModel,
     SampledPassiveController,
 )
-from passive_compensation_ros.nodes import run_scenario
-from passive_compensation_ros.reference import scenario_sampled
+from passive_compensation_ros.studies import run_scenario
+from passive_compensation_ros.studies.reference import scenario_sampled
 import pytest
 
 
@@ -286,7 +286,7 @@ def test_ros_loop_keeps_the_energy_and_reports_the_account(tmp_path):
 
     Fig. 6 for 2 s at 1 kHz; the energy topic carries e, the tank and lambda.
     """
-    from passive_compensation_ros import runs
+    from passive_compensation_ros.recording import runs
 
     m = run_scenario.run(cfg('fig6_lines'), str(tmp_path), duration=2.0, figures=False, quiet=True)
     assert m['kinetic_drift'] <= 1e-7
@@ -308,7 +308,7 @@ def test_a_burst_of_late_states_cannot_move_the_period(declared):
     interval is left out, and D (the longest age) is the 2 extra intervals a command was held.
     One rogue state 0.1 ms after a real one is left out and does not move the period.
     """
-    from passive_compensation_ros.integration import SimulatedRobot
+    from passive_compensation_ros.sim.robot import SimulatedRobot
 
     arm = RobotModel.two_link()
     law = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)

@@ -1,7 +1,7 @@
 """
 The energy mode in a real-time loop.
 
-The energy mode in a real-time loop (passive_compensation_ros.sampled, 'Real-time loops'): commands
+The energy mode in a real-time loop (control.energy_mode, 'Real-time loops'): commands
 applied late or held, a supervisor that falls back to plain hold, and an account no single message
 can poison. The loops run offline with robot_sim's own CommandChannel (test_robot_sim checks that
 the lockstep node equals them).
@@ -19,8 +19,8 @@ from passive_compensation_ros import (
     RobotModel,
     SampledPassiveController,
 )
-from passive_compensation_ros.channel import CommandChannel
-from passive_compensation_ros.reference import scenario_sampled
+from passive_compensation_ros.sim.channel import CommandChannel
+from passive_compensation_ros.studies.reference import scenario_sampled
 import pytest
 
 CASES = {
@@ -129,7 +129,7 @@ def test_delay_and_held_commands_keep_the_energy(case):
     paper keeps constant stays within 1e-4 of its start value plus the push's work, before and
     after the push, except where NOT_MET says; and it never strays more than under plain hold in
     the same loop (by 20x to 3000x less, measured). The 20 s figures are `python -m
-    passive_compensation_ros.bench --only 5`.
+    passive_compensation_ros.studies.bench --only 5`.
     """
     for name, keys in (
         ('fig6_lines', ('deviation_before_push', 'deviation_after_push')),

@@ -1,8 +1,8 @@
 """Scenario YAML files: what a wrong file gives (a one-line reason, exit 2 from run_scenario)."""
 
 from conftest import ROOT
-from passive_compensation_ros import scenario
-from passive_compensation_ros.nodes import run_scenario
+from passive_compensation_ros.params import scenario
+from passive_compensation_ros.studies import run_scenario
 import pytest
 
 
@@ -165,8 +165,8 @@ def test_ur5_reaches_for_a_point_with_a_task_space_potential(tmp_path):
     import os
 
     import numpy as np
-    from passive_compensation_ros import runs
-    from passive_compensation_ros.model import resolve_urdf
+    from passive_compensation_ros.model.robot import resolve_urdf
+    from passive_compensation_ros.recording import runs
 
     try:
         resolve_urdf('package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf')
@@ -202,7 +202,7 @@ def test_the_two_link_tip_turns_onto_a_circle_drawn_in_task_space(tmp_path):
     """
     import os
 
-    from passive_compensation_ros import runs
+    from passive_compensation_ros.recording import runs
 
     m = run_scenario.run(str(ROOT / 'config' / 'two_link_circle.yaml'), str(tmp_path),
                          duration=4.0, domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True,
@@ -225,7 +225,7 @@ def test_markers_show_the_curve_the_trail_and_j_w(tmp_path):
     import os
 
     import numpy as np
-    from passive_compensation_ros import runs
+    from passive_compensation_ros.recording import runs
 
     Reader = pytest.importorskip('rosbags.rosbag2', reason='rosbags cross-checks').Reader
     from rosbags.typesys import get_typestore, Stores

@@ -1,12 +1,14 @@
-"""Sensing and velocity estimation (passive_compensation_ros.sensors): what the parameters say."""
+"""Sensing and velocity estimation (sim.sensors, control.velocity): what the parameters say."""
 
 import math
 
 from conftest import FIG6_Q0, FIG6_QDOT0
 import numpy as np
-from passive_compensation_ros import build, ConstantField, PassiveController, RobotModel, simulate
-from passive_compensation_ros.sampled import SampledPassiveController
-from passive_compensation_ros.sensors import Sensor, VelocityEstimator
+from passive_compensation_ros import ConstantField, PassiveController, RobotModel, simulate
+from passive_compensation_ros.control.energy_mode import SampledPassiveController
+from passive_compensation_ros.control.velocity import VelocityEstimator
+from passive_compensation_ros.params import build
+from passive_compensation_ros.sim.sensors import Sensor
 import pytest
 
 

@@ -144,7 +144,7 @@ def test_run_scenario_stopped_at_random_moments_leaves_complete_files(tmp_path):
                 [
                     sys.executable,
                     '-m',
-                    'passive_compensation_ros.nodes.run_scenario',
+                    'passive_compensation_ros.studies.run_scenario',
                     FIG6,
                     '--out',
                     str(out),

@@ -1,14 +1,16 @@
-"""The speed regulator (speed.py): a speed that holds under friction, paid from a tank."""
+"""The speed regulator (control/speed.py): a speed that holds under friction, paid from a tank."""
 
 import os
 
 from conftest import ROOT
 import numpy as np
-from passive_compensation_ros import ConstantField, PassiveController, reference, RobotModel, runs
-from passive_compensation_ros.integration import RK4Integrator, simulate
-from passive_compensation_ros.plants import JointFriction
-from passive_compensation_ros.sampled import SampledPassiveController
-from passive_compensation_ros.speed import SpeedRegulator
+from passive_compensation_ros import ConstantField, PassiveController, RobotModel
+from passive_compensation_ros.control.energy_mode import SampledPassiveController
+from passive_compensation_ros.control.speed import SpeedRegulator
+from passive_compensation_ros.recording import runs
+from passive_compensation_ros.sim.plants import JointFriction
+from passive_compensation_ros.sim.robot import RK4Integrator, simulate
+from passive_compensation_ros.studies import reference
 import pytest
 
 FRICTION = str(ROOT / 'config' / 'two_link_circle_friction.yaml')
@@ -125,7 +127,7 @@ def test_the_recorded_tank_is_the_measured_work_of_the_regulator(tmp_path):
     q_k) of every earlier command, recomputed from the recorded states with the controller's
     model (1e-9 J; rounding of 2000 sums is ~1e-14 J).
     """
-    from passive_compensation_ros.nodes import run_scenario
+    from passive_compensation_ros.studies import run_scenario
 
     run_scenario.run(FRICTION, str(tmp_path), duration=2.0,
                      domain_id=int(os.environ['ROS_DOMAIN_ID']), quiet=True, figures=False)

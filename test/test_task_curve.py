@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 from passive_compensation_ros import ControlTerms, PassiveController, RobotModel, TaskCurveField
-from passive_compensation_ros.model import resolve_urdf
+from passive_compensation_ros.model.robot import resolve_urdf
 import pytest
 
 Q_REST = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])

@@ -1,15 +1,15 @@
-"""The browser view (view.py): MeshCat commands checked against the model's own kinematics."""
+"""The browser view (analysis.view): MeshCat commands checked against the model kinematics."""
 
 import base64
 import re
 
 import numpy as np
 from passive_compensation_ros import RobotModel
-from passive_compensation_ros.fields import PotentialField
-from passive_compensation_ros.task_curve import desired_geometry, TaskCurveField
+from passive_compensation_ros.fields.potential import PotentialField
+from passive_compensation_ros.fields.task_curve import desired_geometry, TaskCurveField
 import pytest
 
-view = pytest.importorskip('passive_compensation_ros.view', reason='needs meshcat')
+view = pytest.importorskip('passive_compensation_ros.analysis.view', reason='needs meshcat')
 umsgpack = pytest.importorskip('umsgpack')
 
 PANDA = 'package://example-robot-data/robots/panda_description/urdf/panda.urdf'
@@ -117,4 +117,4 @@ def test_what_a_field_draws():
     task = PotentialField.task_space_quadratic(arm, [0.0, 1.0])
     kind, pts = desired_geometry(task, arm)
     assert kind == 'target'
-    np.testing.assert_allclose(pts[0], [0.0, 1.0, 0.0], atol=1e-9)  # IK to 1e-9 m (fields.py)
+    np.testing.assert_allclose(pts[0], [0.0, 1.0, 0.0], atol=1e-9)  # IK to 1e-9 m (fields/)

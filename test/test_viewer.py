@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-view = pytest.importorskip('passive_compensation_ros.view', reason='needs meshcat')
+view = pytest.importorskip('passive_compensation_ros.analysis.view', reason='needs meshcat')
 umsgpack = pytest.importorskip('umsgpack')
 
 pytestmark = pytest.mark.ros

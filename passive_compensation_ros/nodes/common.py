@@ -29,8 +29,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .. import parameter_schema, realtime, scenario
-from ..model import RobotModel
+from .. import realtime
+from ..model.robot import RobotModel
+from ..params import build, schema as parameter_schema
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
 #: (SystemDefaultsQoS), and what lockstep needs (a lost state would cost a timeout).
@@ -294,14 +295,14 @@ def check_no_unknown_parameters(node) -> None:
         )
 
 
-#: The robot model's parameters (parameters/model.yaml), shared by robot_sim and the controllers.
+#: The robot model's parameters (params/model.yaml), shared by robot_sim and the controllers.
 MODEL_PARAMETERS = tuple(parameter_schema.load('model'))
 
 
 def model_from_parameters(node) -> RobotModel:
     p = {name: value(node, name) for name in MODEL_PARAMETERS}
     try:
-        return scenario.model_from_params(p)
+        return build.model(p)
     except (ValueError, FileNotFoundError) as exc:
         raise ConfigError(f'robot model: {exc}') from None
 

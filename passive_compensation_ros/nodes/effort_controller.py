@@ -34,9 +34,9 @@ from .common import (
     STATE_QOS,
     value,
 )
-from .. import scenario
+from ..control.joint_state import JointStateReader
 from ..floats import all_finite
-from ..joint_state import JointStateReader
+from ..params import build
 
 
 #: A state stamped more than this ahead of the last one, while the states keep coming, is not the
@@ -102,7 +102,7 @@ class EffortControllerNode(Node):
         p = {name: value(self, name) for name in MODEL_PARAMETERS}
         p['model.robot_description'] = msg.data
         try:
-            self.model = scenario.model_from_params(p)
+            self.model = build.model(p)
             self.remove_on_set_parameters_callback(self._refuse_while_waiting)
             self._setup()
         except (ValueError, ConfigError) as exc:

@@ -28,8 +28,9 @@ from std_msgs.msg import String
 import yaml
 
 from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
-from ..recording import BagWriter, Recording, share_directories
-from ..tf import TF_TYPE, TfFrames
+from ..model.resources import msg_share_directories
+from ..recording.mcap import BagWriter, Recording
+from ..recording.tf import TF_TYPE, TfFrames
 
 #: The QoS /tf and /tf_static are recorded as offered with (tf2_ros's publishers').
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -56,7 +57,7 @@ def message_class(type_name: str):
     pkg, name = m.groups()
     if not any(
         os.path.isfile(os.path.join(share, pkg, 'msg', f'{name}.msg'))
-        for share in share_directories()
+        for share in msg_share_directories()
     ):
         raise LookupError(f'{type_name} is not an installed message type')
     try:

@@ -33,7 +33,7 @@ from .common import (
     wants_help,
 )
 from .mcap_recorder import message_class
-from ..recording import Recording
+from ..recording.mcap import Recording
 
 MAX_BURST = 8
 
@@ -202,7 +202,7 @@ def recover_main(argv) -> int:
     ``mcap_replay --recover IN OUT``: write the readable part of IN as a complete file OUT (no
     ROS).
     """
-    from ..recording import recover
+    from ..recording.mcap import recover
 
     if len(argv) != 2:
         print(RECOVER_USAGE, file=sys.stderr)

@@ -17,64 +17,23 @@ import math
 from rcl_interfaces.msg import SetParametersResult
 from visualization_msgs.msg import MarkerArray
 
-from .common import (
-    ConfigError,
-    guard_declared_ranges,
-    run,
-    thread_priority,
-    value,
-)
+from .common import ConfigError, guard_declared_ranges, run, thread_priority, value
 from .effort_controller import EffortControllerNode
 from .markers import Markers
-from .. import build, parameter_schema
-from ..control import PassiveController
-from ..sampled import SampledPassiveController
-from ..sensors import VelocityEstimator
-from ..task_curve import DesiredDistance
+from ..control import energy_record
+from ..control.energy_mode import SampledPassiveController
+from ..control.passive import PassiveController
+from ..control.velocity import VelocityEstimator
+from ..fields.task_curve import DesiredDistance
+from ..params import build, schema as parameter_schema
 
-#: The fields of passive_controller/energy, in order. Energies in J, power in W, time in s.
-ENERGY_FIELDS = (
-    't',  # header.stamp of the joint_states sample [s]
-    'kinetic',  # U_k = 1/2 <qdot, qdot>, eq. (7), in the controller's model
-    'kinetic_w',  # 1/2 alpha^2 <w, w>: along w (NaN where |w| < w_min)
-    'kinetic_p',  # 1/2 <p, p>: across w (NaN where |w| < w_min)
-    'potential',  # U
-    'total',  # U_k + U
-    'power',  # <tau | qdot> of the published command
-    # <tau_a | qdot> at the state the law was evaluated for (the midpoint with the energy
-    'power_a',
-    # mode): zero by eq. (12) (power continuity), up to rounding
-    'beta0',  # beta_0(q), eq. (13) (inf where |w| < w_min)
-    'beta',  # the beta in use
-    'w_norm',  # |w|
-    'switched_off',  # 1 if |w| < w_min (footnote 1) where the law was evaluated: tau_a = 0
-    'limited',  # 1 if the torque limit scaled the law's command
-    'enabled',  # 1 if tau_a is on
-    # discrete-time power continuity (energy_correction.*, passive_compensation_ros.sampled)
-    'energy_error',  # e: energy sampling put in (> 0) or took out of (< 0) the robot so far [J]
-    'tank',  # max(0, -e): energy the loop lost that the correction may give back [J]
-    'correction',  # lambda of tau + lambda g qdot [1/s]
-    'steering',  # scale kept of tau_a by the steering bound (1 = all)
-    'clipped',  # 1 if the correction was bounded (part deferred)
-    'correcting',  # 1 if energy_correction.enabled
-    # the real-time loop as the mode sees it (passive_compensation_ros.sampled)
-    'fallback',  # 1 while the supervisor holds the plain law (the mode is off for now)
-    'delay',  # D: the longest age of an applied command seen [samples]; the plan removes e/(D+1)
-    'hold',  # H: the most intervals a command was held after its first [samples]
-    'skipped',  # 1 if the interval that ended at this sample was left out of e as implausible
-    'uncertainty',  # the most energy e may have missed over gaps of lost states since it began [J]
-    'distance',  # the tip to the desired curve or the potential's target [m] (NaN: neither)
-    # the speed regulator (passive_compensation_ros.speed)
-    'speed_correction',  # lambda_s of tau_s = lambda_s g qdot [1/s] (0: off or not needed)
-    'speed_tank',  # T: the energy its tank holds [J] (= speed.tank + removed - injected)
-    # the scheduling the node got (thread_priority; passive_compensation_ros.realtime)
-    'thread_priority',  # the SCHED_FIFO priority of the node's executor thread (0: normal)
-)
+ENERGY_FIELDS = energy_record.ENERGY_FIELDS
+_ENERGY_VALUES = energy_record.values_function(energy_record.PASSIVE)
 #: How often [ns of the stamps] beta is checked against beta_0 when no energy message is built.
 BETA_CHECK_NS = 100_000_000
 
 
-#: Every field parameter (parameters/field.yaml) can change while the node runs.
+#: Every field parameter (params/field.yaml) can change while the node runs.
 FIELD_LIVE = tuple(parameter_schema.load('field'))
 PARAMETERS_LIVE = (
     'beta',
@@ -263,39 +222,9 @@ class PassiveControllerNode(EffortControllerNode):
         e = ctrl.energies(q, qdot, at)
         beta0 = ctrl.beta0(q, at)
         self._check_beta(ctrl.beta, beta0)
+        distance, prio = self._distance(ctrl, q), self.thread_priority
         self.energy.data = array(
-            'd',
-            [
-                stamp_ns * 1e-9,
-                e.kinetic,
-                e.kinetic_w,
-                e.kinetic_p,
-                e.potential,
-                e.total,
-                float(out.tau @ qdot),
-                float(out.law.tau_a @ out.law.qdot),
-                beta0,
-                ctrl.beta,
-                at.w_norm,
-                float(out.law.switched_off),
-                float(out.law.limited),
-                float(ctrl.enabled),
-                out.energy_error,
-                out.tank,
-                out.correction,
-                out.steering,
-                float(out.clipped),
-                float(s.correct),
-                float(out.fallback),
-                float(out.delay),
-                float(out.hold),
-                float(out.skipped is not None),
-                s.uncertainty,
-                self._distance(ctrl, q),
-                out.speed_correction,
-                out.speed_tank,
-                self.thread_priority,
-            ],
+            'd', _ENERGY_VALUES(stamp_ns, e, beta0, ctrl, out, s, q, qdot, distance, prio)
         )
         self.energy_pub.publish(self.energy)
 

@@ -3,7 +3,7 @@ pvfc_controller: Li and Horowitz's passive velocity field control as a ROS node,
 
 The same topics as passive_controller (joint_states in, effort_controller/commands out, one
 ``~/energy`` message per sample), the same model and field parameters; V(q) is the field's w. The
-fictitious flywheel's state lives in the node (passive_compensation_ros.pvfc.SampledPVFC).
+fictitious flywheel's state lives in the node (passive_compensation_ros.control.pvfc.SampledPVFC).
 """
 
 from __future__ import annotations
@@ -12,37 +12,16 @@ from array import array
 
 from rcl_interfaces.msg import SetParametersResult
 
-from .common import (
-    ConfigError,
-    guard_declared_ranges,
-    run,
-    value,
-)
+from .common import ConfigError, guard_declared_ranges, run, value
 from .effort_controller import EffortControllerNode
-from .. import build, parameter_schema
-from ..pvfc import SampledPVFC
+from ..control import energy_record
+from ..control.pvfc import SampledPVFC
+from ..params import build, schema as parameter_schema
 
-#: The fields of pvfc_controller/energy, in order. Energies in J, power in W, time in s.
-ENERGY_FIELDS = (
-    't',  # header.stamp of the joint_states sample [s]
-    'kinetic',  # the robot's 1/2 qdot' M qdot, in the controller's model
-    'flywheel',  # 1/2 m_r qdot_r^2
-    'augmented',  # K_bar = kinetic + flywheel (constant in the continuous loop)
-    'potential',  # U of a potential field (PVFC does not use it; for comparison)
-    'beta',  # sqrt(K_bar / E_bar): qdot_bar -> beta V_bar
-    'beta_error',  # |qdot_bar - beta V_bar| / |beta V_bar| in M_bar
-    'power',  # tau . qdot of the published command (the robot's exchange with the flywheel)
-    'power_augmented',  # qdot_bar' tau_bar: zero by skew symmetry, up to rounding
-    'flywheel_velocity',  # qdot_r
-    'V_r',  # the flywheel's part of the augmented field
-    'exchange',  # work of the held torque on the robot over the interval that ended here [J]
-    'deficit',  # energy the flywheel owes (K_bar above its balance by it) [J]
-    'correction',  # lambda of the damping that hands an interval's work to the flywheel [1/s]
-    'saturated',  # 1 if 1/2 V' M V >= E_bar here (V_r = 0)
-    'limited',  # 1 if the torque limit scaled the command
-)
+ENERGY_FIELDS = energy_record.PVFC_ENERGY_FIELDS
+_ENERGY_VALUES = energy_record.values_function(energy_record.PVFC)
 
-#: Every field parameter (parameters/field.yaml) can change while the node runs.
+#: Every field parameter (params/field.yaml) can change while the node runs.
 FIELD_LIVE = tuple(parameter_schema.load('field'))
 PARAMETERS_LIVE = (
     'E_bar',
@@ -109,25 +88,7 @@ class PVFCControllerNode(EffortControllerNode):
     def _publish_energy(self, stamp_ns, r):
         s, o = self.sampled, self._out
         self.energy.data = array(
-            'd',
-            [
-                stamp_ns * 1e-9,
-                o.kinetic,
-                o.flywheel,
-                o.augmented,
-                float(s.law.field.U(s.law.model, r.q)),
-                o.beta,
-                o.beta_error,
-                float(o.tau @ r.qdot),
-                o.power,
-                o.qdot_r,
-                o.V_r,
-                s.exchange,
-                s.deficit,
-                s.correction,
-                float(o.saturated),
-                float(o.limited),
-            ],
+            'd', _ENERGY_VALUES(stamp_ns, None, None, s.law, o, s, r.q, r.qdot, None, None)
         )
         self.energy_pub.publish(self.energy)
 

@@ -50,7 +50,7 @@ from .common import (
     STATE_QOS,
     value,
 )
-from .. import build, parameter_schema
+from ..params import build, schema as parameter_schema
 
 #: The states whose answers are remembered: a second answer to one of them is a second commander.
 ANSWERS_KEPT = 256

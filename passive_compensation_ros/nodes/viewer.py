@@ -29,8 +29,8 @@ from .common import (
     run,
     value,
 )
-from .. import scenario
-from ..joint_state import JointStateReader
+from ..control.joint_state import JointStateReader
+from ..params import build
 
 
 class Viewer(Node):
@@ -42,7 +42,7 @@ class Viewer(Node):
         check_no_unknown_parameters(self)
         enforce_declared_ranges(self)
         try:  # MeshCat: imported by the node that uses it, not by the package
-            from .. import view
+            from ..analysis import view
         except ImportError as exc:
             raise ConfigError(f'the viewer needs MeshCat ({exc}): pip install meshcat') from None
         self.view = view
@@ -67,7 +67,7 @@ class Viewer(Node):
                                       throttle_duration_sec=10.0)
             return
         try:
-            model = scenario.model_from_params({'model.robot_description': msg.data})
+            model = build.model({'model.robot_description': msg.data})
             self.scene = self.view.Scene(model, meshes=value(self, 'meshes'), window=self.window)
         except (ValueError, RuntimeError) as exc:
             self.get_logger().error(f'robot_description refused: {exc}; still waiting')

@@ -1,0 +1,1 @@
+"""What a recorded run shows (ROS-free): metrics, the paper's figures, views, layouts."""

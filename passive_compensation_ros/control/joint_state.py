@@ -1,0 +1,115 @@
+"""
+Reading a sensor_msgs/JointState into the model's joints (ROS-free).
+
+The controller node hands the message's fields to JointStateReader.read and gets the state in the
+model's joint order, or the reason it must refuse it: no command is better than one computed from a
+state that is not the robot's. The reader knows nothing of time; the node checks the stamps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..floats import all_finite
+from ..model.robot import RobotModel
+
+#: A JointState with more names than this is refused at once (no robot has that many joints).
+MAX_JOINT_NAMES = 10_000
+#: Joint speeds above this [rad/s or m/s] are no robot's: the fastest drives (spindles) turn at
+#: ~1e4 rad/s. Finite but absurd velocities used to reach the law: q_dot = 1e100 was answered with
+#: a full-torque command, and from 1e155 on its square overflows the kinetic energy.
+MAX_SPEED = 1e4
+
+
+@dataclass(frozen=True)
+class JointReading:
+    """A state in the model's joint order."""
+
+    q: np.ndarray
+    qdot: np.ndarray | None  # None: the robot reports no velocity (need_velocity False)
+    effort: np.ndarray | None  # the torque applied over the interval that ends here, if given
+    effort_problem: str | None = None  # why a given effort was dropped (not finite)
+
+
+class JointStateReader:
+    """
+    Map JointState fields to a model's joints by name, with the checks a controller needs.
+
+    Names may come in any order and with extra joints; the index map of the last name list is kept,
+    since a robot sends the same one every time. ``need_velocity`` False: a state without
+    velocities is read (qdot None), for a controller that estimates the velocity itself.
+    """
+
+    def __init__(self, model: RobotModel, limit_tolerance: float, need_velocity: bool = True):
+        self.model = model
+        self.limit_tolerance = limit_tolerance
+        self.need_velocity = need_velocity
+        self._names, self._idx = None, None  # the last name list and its index array
+
+    def read(self, names, position, velocity, effort=()) -> JointReading | str:
+        """Return the state in model order, or why it is refused (a sentence)."""
+        n = len(names)
+        if n > MAX_JOINT_NAMES:
+            # Refused before anything is looked at or kept (a 1e6-name message was ~290 MB cached).
+            return f'joint_states has {n} names (more than {MAX_JOINT_NAMES})'
+        idx = self._indices(names)
+        if isinstance(idx, str):
+            return idx
+        no_velocity = not self.need_velocity and len(velocity) == 0
+        if len(position) != n or (len(velocity) != n and not no_velocity):
+            return (
+                f'{n} names but {len(position)} positions and {len(velocity)} velocities (the '
+                'controller needs both' + ('' if self.need_velocity else ', or no velocities')
+                + ')'
+            )
+        q = _take(position, idx)
+        qdot = None if no_velocity else _take(velocity, idx)
+        if not (all_finite(q.tolist()) and (qdot is None or all_finite(qdot.tolist()))):
+            return f'non-finite state q = {q.tolist()}, qdot = {_list(qdot)}'
+        if qdot is not None and (fast := np.flatnonzero(np.abs(qdot) > MAX_SPEED)).size:
+            joints = ', '.join(f'{self.model.joint_names[i]} = {float(qdot[i])!r}' for i in fast)
+            return (
+                f'velocity beyond what a robot can reach (|qdot| > {MAX_SPEED:g} rad/s or m/s, '
+                f'the fastest drives): {joints}'
+            )
+        outside = self.model.limit_violation(q, self.limit_tolerance)
+        if outside is not None:
+            return (
+                "state beyond the model's joint limits (+ joint_limit_tolerance = "
+                f'{self.limit_tolerance:g}): {outside}'
+            )
+        applied = _take(effort, idx) if len(effort) == n else None
+        if applied is not None and not all_finite(applied.tolist()):
+            problem = (
+                f'joint_states effort is not finite ({applied.tolist()}): energy account uses '
+                'the last command instead'
+            )
+            return JointReading(q, qdot, None, problem)
+        return JointReading(q, qdot, applied)
+
+    def _indices(self, names):
+        """Return the model-order indices of the model's joints in ``names`` (None: as is)."""
+        key = tuple(names)
+        if key == self._names:
+            return self._idx
+        missing = [j for j in self.model.joint_names if j not in key]
+        if missing:
+            return f'joint_states lacks joint(s) {missing} (has {list(key)})'
+        if len(set(key)) != len(key):
+            return f'joint_states has duplicate names {list(key)}'
+        idx = np.array([key.index(j) for j in self.model.joint_names])
+        if len(key) == len(idx) and np.all(idx == np.arange(len(idx))):
+            idx = None  # the model's order: no reordering
+        self._names, self._idx = key, idx
+        return idx
+
+
+def _list(x):
+    return None if x is None else x.tolist()
+
+
+def _take(values, idx) -> np.ndarray:
+    """Return a JointState array field in model order (idx None: it is already)."""
+    return np.array(values, dtype=float) if idx is None else np.asarray(values, dtype=float)[idx]

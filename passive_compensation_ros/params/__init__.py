@@ -1,0 +1,1 @@
+"""Parameters: the nodes' schemas (one YAML each), scenario files, the one builder."""

@@ -1,0 +1,1 @@
+"""Recordings (ROS-free): the MCAP writer and reader, runs, /tf, CDR coding."""

@@ -1,0 +1,1 @@
+"""The simulated robot (ROS-free): integration, plants, sensors, the lockstep channel."""

@@ -1,0 +1,264 @@
+"""
+The simulated robot: M(q) qddot + C(q, qdot) qdot (+ G) = tau + tau_e, eqs. (8)-(9), ROS-free.
+
+RK4Integrator steps the plant with the torque held constant over a step (zero-order hold, as a
+drive applies a sampled command). SimulatedRobot is the whole plant a step needs: the state, the
+held command, the checks a command must pass, the disturbance pulses with their one time rule
+(build.pulse_steps). robot_sim wraps it in topics and clocks; simulate() drives it in a plain
+loop. Both step the same object, so "lockstep equals the offline loop" holds by construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..floats import all_finite
+from ..model.robot import RobotModel
+
+
+class RK4Integrator:
+    """
+    Classical 4th-order Runge-Kutta on x = (q, qdot), ``substeps`` RK4 steps per step().
+
+    ``friction``: a plants.JointFriction, its torque tau_f(qdot) added at every stage (None or
+    off: the frictionless arm of eqs. 8-9).
+    """
+
+    def __init__(self, model: RobotModel, dt: float, substeps: int = 1, friction=None):
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f'integration step must be a finite number > 0, got {dt!r}')
+        if int(substeps) < 1:
+            raise ValueError(f'substeps must be >= 1, got {substeps!r}')
+        self.model = model
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.friction = friction if friction is not None and friction.on else None
+
+    def step(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
+        """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
+        fd = self.model.forward_dynamics
+        if self.friction is not None:
+            f, forward = self.friction.torque, fd
+
+            def fd(q, v, tau):  # noqa: F811 - the same signature, friction added
+                return forward(q, v, tau + f(v))
+        h = self.dt / self.substeps
+        hh, h6 = 0.5 * h, h / 6.0
+        tau = np.asarray(tau, dtype=float)
+        q = np.asarray(q, dtype=float).tolist()
+        v = np.asarray(qdot, dtype=float).tolist()
+        # The stage combinations in Python floats (n multiply-adds each; a numpy call costs ~1 us
+        # here), the accelerations from Pinocchio's ABA.
+        for _ in range(self.substeps):
+            a1 = fd(np.array(q), np.array(v), tau).tolist()
+            v2 = [x + hh * a for x, a in zip(v, a1)]
+            a2 = fd(np.array([x + hh * y for x, y in zip(q, v)]), np.array(v2), tau).tolist()
+            v3 = [x + hh * a for x, a in zip(v, a2)]
+            a3 = fd(np.array([x + hh * y for x, y in zip(q, v2)]), np.array(v3), tau).tolist()
+            v4 = [x + h * a for x, a in zip(v, a3)]
+            a4 = fd(np.array([x + h * y for x, y in zip(q, v3)]), np.array(v4), tau).tolist()
+            q = [
+                x + h6 * (k1 + k4 + 2.0 * (k2 + k3)) for x, k1, k2, k3, k4 in zip(q, v, v2, v3, v4)
+            ]
+            v = [
+                x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
+                for x, k1, k2, k3, k4 in zip(v, a1, a2, a3, a4)
+            ]
+        return np.array(q), np.array(v)
+
+
+class SimulatedRobot:
+    """
+    A robot arm integrated at a fixed rate: t_k = k / rate_hz.
+
+    ``pulses``: [(k0, k1, torque)] from build.pulse_steps (tau_e on the steps k0 <= k < k1);
+    ``disturbance``: tau_e(t) as a function of the step's start time, added to the pulses.
+    ``sensor``: a sensors.Sensor for what ``reported()`` gives (None: the true state).
+    ``max_command`` / ``max_disturbance``: larger torques are refused (max_disturbance None: as
+    max_command). ``integrator``: the plant that steps (q, qdot) (default: RK4Integrator).
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        rate_hz: float,
+        q0=None,
+        qdot0=None,
+        *,
+        substeps: int = 1,
+        max_command: float = math.inf,
+        max_disturbance: float | None = None,
+        pulses=(),
+        disturbance=None,
+        sensor=None,
+        integrator=None,
+    ):
+        n = self.n = model.n
+        self.model = model
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        # the plant: our RK4 (the reference) unless given (plants.MujocoIntegrator, friction)
+        self.integrator = integrator or RK4Integrator(model, self.dt, substeps)
+        self.q = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
+        self.qdot = np.zeros(n) if qdot0 is None else np.array(qdot0, dtype=float)
+        self.max_command = max_command
+        self.max_disturbance = max_disturbance or max_command
+        for i, (_, _, tau) in enumerate(pulses):
+            if np.abs(tau).max() > self.max_disturbance:
+                raise ValueError(
+                    f'disturbance pulse {i}: torque {tau.tolist()} exceeds max_disturbance = '
+                    f'{self.max_disturbance:g} N m'
+                )
+        self.pulses = list(pulses)
+        self.disturbance = disturbance
+        self.k = 0  # sample index
+        self.applied = np.zeros(n)  # actuator torque over the step that ended at t_k
+        self._push = np.zeros(n)  # a disturbance given while running (push) ...
+        self.push_until = -1  # ... acts until this sample index (exclusive)
+        self.sensor = sensor  # sensors.Sensor: what the robot reports; None = the true state
+        self._reported = (-1, None)
+        # Work done on the arm so far [J], exact under zero-order hold: tau . (q_k+1 - q_k); kept
+        # where a plant has an environment (robot_sim/contact reports it), not on every loop.
+        self.work_actuator = self.work_disturbance = 0.0
+        self._account_work = getattr(self.integrator, 'environment', None) is not None
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def reported(self) -> tuple:
+        """Return (q, qdot or None) as the robot reports them at t_k (measured once per k)."""
+        if self.sensor is None or not self.sensor.on:
+            return self.q, self.qdot
+        k, state = self._reported
+        if k != self.k:
+            state = self.sensor.measure(self.q, self.qdot)
+            self._reported = (self.k, state)
+        return state
+
+    def check_command(self, data) -> tuple[np.ndarray | None, str | None]:
+        """Return (the command as an array, None) or (None, why it is refused)."""
+        if len(data) != self.n:
+            return (
+                None,
+                f'command has {len(data)} entries, expected {self.n} '
+                f'({", ".join(self.model.joint_names)})',
+            )
+        values = list(data)
+        if not all(map(math.isfinite, values)):
+            return None, f'command is not finite: {values}'
+        if max(map(abs, values)) > self.max_command:
+            return None, f'command {values} exceeds max_command = {self.max_command:g} N m'
+        return np.array(values), None
+
+    def push(self, data, steps: int) -> str | None:
+        """Apply a disturbance torque over the next ``steps`` steps; return why not, or None."""
+        if len(data) != self.n or not all(map(math.isfinite, data)):
+            return f'disturbance must be {self.n} finite torques, got {list(data)}'
+        if max(map(abs, data)) > self.max_disturbance:
+            return (
+                f'disturbance {list(data)} exceeds max_disturbance = {self.max_disturbance:g} N m'
+            )
+        self._push = np.array(data, dtype=float)
+        self.push_until = self.k + steps
+        return None
+
+    def external_torque(self, k: int) -> np.ndarray | None:
+        """Return tau_e over the step starting at t_k (pulses, pushes, disturbance(t)), or None."""
+        tau_e = None
+        for k0, k1, tau in self.pulses:
+            if k0 <= k < k1:
+                tau_e = tau if tau_e is None else tau_e + tau
+        if k < self.push_until:
+            tau_e = self._push if tau_e is None else tau_e + self._push
+        if self.disturbance is not None:
+            d = self.disturbance(k * self.dt)
+            tau_e = d if tau_e is None else tau_e + d
+        return tau_e
+
+    def step(self, tau: np.ndarray) -> str | None:
+        """
+        Hold ``tau`` over [t_k, t_k+1) and integrate; return why the state went bad, or None.
+
+        A state that goes non-finite is not taken: the robot stays at t_k (its caller stops).
+        """
+        tau_e = self.external_torque(self.k)
+        q, qdot = self.integrator.step(self.q, self.qdot, tau if tau_e is None else tau + tau_e)
+        if not (all_finite(q.tolist()) and all_finite(qdot.tolist())):
+            return (
+                f'the state went non-finite over the step from t = {self.t:.6f} s (q = '
+                f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
+                f'{None if tau_e is None else tau_e.tolist()})'
+            )
+        if self._account_work:
+            dq = q - self.q
+            self.work_actuator += float(tau @ dq)
+            if tau_e is not None:
+                self.work_disturbance += float(tau_e @ dq)
+        self.q, self.qdot = q, qdot
+        self.applied = tau
+        self.k += 1
+        return None
+
+
+def simulate(
+    model: RobotModel,
+    controller,
+    q0,
+    qdot0,
+    duration: float,
+    rate_hz: float,
+    disturbance=None,
+    substeps: int = 1,
+    channel=None,
+    pulses=(),
+    integrator=None,
+):
+    """
+    Run the ROS-free sampled closed loop.
+
+    The controller is evaluated at t_k = k / rate_hz and its torque held over [t_k, t_k+1).
+    ``disturbance(t)`` returns the external torque tau_e for the step starting at t.
+
+    ``controller``: a PassiveController (``torque(q, qdot)``), a SampledPassiveController
+    (``command(t, q, qdot, applied)``, given the actuator torque of the previous step), or None
+    (free motion). ``pulses``: [(k0, k1, torque)] of build.pulse_steps, tau_e on the steps
+    k0 <= k < k1 (as robot_sim applies a scenario's pulses). ``channel``: a
+    channel.CommandChannel between the controller and the plant (delays, late and held
+    commands), as robot_sim's lockstep applies it; None = each command applied over its own
+    interval. ``integrator``: the plant (default RK4Integrator; plants.MujocoIntegrator).
+
+    Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] the actuator torque applied
+    over [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
+    """
+    steps = int(round(duration * rate_hz))
+    robot = SimulatedRobot(
+        model, rate_hz, q0, qdot0, substeps=substeps, pulses=pulses, disturbance=disturbance,
+        integrator=integrator,
+    )
+    n = model.n
+    t = np.arange(steps + 1) * robot.dt
+    Q = np.empty((steps + 1, n))
+    V = np.empty((steps + 1, n))
+    T = np.zeros((steps + 1, n))
+    Q[0], V[0] = robot.q, robot.qdot
+    sampled = hasattr(controller, 'command')
+    for k in range(steps):
+        q, v = robot.q, robot.qdot
+        if controller is None:
+            tau = np.zeros(n)
+        elif sampled:
+            tau = controller.command(t[k], q, v, T[k - 1] if k else None).tau
+        else:
+            tau = controller.torque(q, v)
+        if channel is not None:
+            channel.offer(k, tau)
+            tau = channel.take(k)[0]
+        T[k] = tau
+        why = robot.step(tau)
+        if why is not None:
+            raise FloatingPointError(why)
+        Q[k + 1], V[k + 1] = robot.q, robot.qdot
+    return t, Q, V, T

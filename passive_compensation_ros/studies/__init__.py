@@ -1,0 +1,1 @@
+"""Runs and studies built on everything else: scenarios, comparisons, benchmarks."""

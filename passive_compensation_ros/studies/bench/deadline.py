@@ -1,0 +1,268 @@
+"""
+Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
+
+  9  the deadline as a user runs it: robot_sim (realtime) and passive_controller each in its own
+     process as their console scripts start them, a recorder and a Python subscriber on the
+     energy topic beside them, two busy loops on the 2 cores; with the nodes' default scheduling
+     (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold.
+     Printed: commands on time, timeouts, the sim's tick lateness and the answers' latency
+     (p50/p99/max), the kept-energy drift before / after the push.
+ 10  the controller node's callback from the JointState's arrival to the command's publication
+     (p50/p99, in lockstep, one process) for Fig. 6, the two-link circle and the Panda circle,
+     with and without the energy mode and its topic, against the period.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from . import common
+
+#: The monitoring subscriber of section 9: a Python process counting passive_controller/energy.
+_MONITOR = """
+import rclpy, sys
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+n = rclpy.create_node('energy_monitor')
+count = [0]
+n.create_subscription(Float64MultiArray, 'passive_controller/energy',
+                      lambda m: count.__setitem__(0, count[0] + 1), 10)
+try:
+    rclpy.spin(n)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""
+
+
+def _script(module: str, *ros_args) -> list:
+    return [sys.executable, '-m', f'passive_compensation_ros.nodes.{module}', '--ros-args',
+            *ros_args]
+
+
+def _p(name: str, v) -> list:
+    text = str(v).lower() if isinstance(v, bool) else str(v)
+    return ['-p', f'{name}:={text}']
+
+
+#: energy_rate [Hz] per scenario in section 9 (0: every sample). The Panda circle's energy message
+#: costs more than its period (beta_0 of the task curve alone ~0.5 ms): built every sample it would
+#: take the controller past 1 kHz whatever the scheduling.
+ENERGY_RATE = {'panda_circle': 100.0}
+
+
+def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
+                 seconds: float = 20.0, load: int = 2, domain_id: int = 170) -> dict:
+    """
+    One realtime run of ``config`` (a file in config/) across processes, measured from outside.
+
+    The push (if the scenario has one) moves to half time. Returns robot_sim's report and the
+    kept-energy drift of the recorded states (common.kept_energy_deviation).
+    """
+    from ...params import build, scenario
+    from ...recording import runs
+
+    cfg = common.config(config)
+    params = scenario.load(cfg)
+    sim_p, pulses = common.realtime_sim_parameters(params, params['robot_sim'].get(
+        'rate_hz', 1000.0), seconds)
+    rate = float(sim_p['rate_hz'])
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    with tempfile.TemporaryDirectory() as tmp:
+        bag, report = os.path.join(tmp, 'run.mcap'), os.path.join(tmp, 'report.json')
+        others, sim_cmd = _commands(cfg, rate, correction, priority, bag, report, seconds,
+                                    bool(pulses), ENERGY_RATE.get(config, 0.0))
+        procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                 for _ in range(load)]
+        try:
+            procs += [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL) for c in others]
+            sim = subprocess.run(sim_cmd, env=env, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True, timeout=seconds + 90)
+            for p in procs[:load]:
+                p.kill()
+            time.sleep(1.0)  # the recorder takes the last states
+        finally:
+            _stop(procs)
+        if sim.returncode != 0 or not os.path.exists(report):
+            raise RuntimeError(f'robot_sim failed ({sim.returncode}): {sim.stderr[-2000:]}')
+        with open(report) as f:
+            out = json.load(f)
+        t, Q, V, _, _ = runs.load(bag).joint_states()
+    model = build.model(sim_p)
+    drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V)
+    out.update(drift, recorded=n)
+    return out
+
+
+def _commands(cfg, rate, correction, priority, bag, report, seconds, push, energy_rate=0.0):
+    """Return the command lines of the controller, recorder and monitor, and robot_sim's."""
+    sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
+    others = [
+        _script('passive_controller', '--params-file', cfg, *_p('energy_rate', energy_rate),
+                *_p('energy_correction.enabled', correction),
+                *_p('energy_correction.period', 1.0 / rate), *sched),
+        _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
+                '-p', 'record_parameters_of:=[]', *_p('record_tf', False)),
+        [sys.executable, '-c', _MONITOR],
+    ]
+    sim = _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
+                  *_p('duration', seconds), *_p('wait_for_subscribers', 2),
+                  *_p('report_path', report), *sched,
+                  *(['-p', f'disturbance.start:=[{seconds / 2}]'] if push else []))
+    return others, sim
+
+
+def _stop(procs) -> None:
+    """SIGINT every process still running (the recorder closes its file), then wait."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(2)
+    for p in procs:
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle'),
+                   priorities=(50, 0), repeat: int = 1):
+    """Yield one row per run: each scenario, priority and mode (energy mode, plain hold)."""
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 170)
+    cases = [(c, p, m) for c in configs for p in priorities for _ in range(repeat)
+             for m in (True, False)]
+    for i, (config, priority, correction) in enumerate(cases):
+        try:  # a domain of its own per run: nothing of one run can reach the next
+            r = deadline_run(config, correction=correction, priority=priority, seconds=seconds,
+                             domain_id=domain + i % 50)
+        except (RuntimeError, subprocess.TimeoutExpired) as exc:
+            r = {'failed': str(exc)[-300:]}
+        yield dict(r, config=config, priority=priority, correction=correction)
+
+
+def _ms(r: dict, key: str) -> str:
+    return '/'.join(f'{r.get(f"{key}_{p}", float("nan")):.2f}' for p in ('p50', 'p99', 'max'))
+
+
+def section_9(a) -> None:
+    print(f"\n9. the deadline: {a.realtime_seconds:g} s realtime at the scenario's rate, "
+          'robot_sim and passive_controller each its own process (their console scripts), a '
+          'recorder and an energy subscriber beside them, two busy loops; thread_priority 50 '
+          '(the default: SCHED_FIFO, memory locked) and 0 (normal scheduling)')
+    print(f'   {"scenario":13s} {"prio":>4s} {"controller":11s} {"on time":>8s} {"timeouts":>8s} '
+          f'{"tick late ms p50/p99/max":>25s} {"answer ms p50/p99/max":>22s} '
+          f'{"drift before / after":>20s}')
+    for r in bench_deadline(a.realtime_seconds, repeat=a.repeat):
+        if 'failed' in r:
+            print(f'   {r["config"]:13s} {r["priority"]:4d} failed: {r["failed"]}', flush=True)
+            continue
+        dev = (f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
+               if 'deviation_before_push' in r else f'{r.get("deviation", float("nan")):.1e}')
+        print(f'   {r["config"]:13s} {r["priority"]:4d} '
+              f'{"energy mode" if r["correction"] else "plain hold":11s} '
+              f'{100 * r["on_time_fraction"]:7.2f}% {r["timeouts"]:8d} '
+              f'{_ms(r, "tick_late_ms"):>25s} {_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
+
+
+# ---------------------------------------------------------------------- 10. the callback
+class _Timed:
+    """Wrap an object; record perf_counter_ns when ``name`` is called (entry or return)."""
+
+    def __init__(self, inner, name: str, marks: list, at_return: bool):
+        self._inner, self._name, self._marks, self._ret = inner, name, marks, at_return
+
+    def __getattr__(self, attr):
+        f = getattr(self._inner, attr)
+        if attr != self._name:
+            return f
+
+        def timed(*args, **kw):
+            if not self._ret:
+                self._marks.append(time.perf_counter_ns())
+            out = f(*args, **kw)
+            if self._ret:
+                self._marks.append(time.perf_counter_ns())
+            return out
+        return timed
+
+    def __setattr__(self, attr, v):
+        if attr.startswith('_'):
+            object.__setattr__(self, attr, v)
+        else:
+            setattr(self._inner, attr, v)
+
+
+CALLBACK_CASES = (
+    ('energy mode + topic', {}, True),
+    ('energy mode', {}, False),
+    ('plain hold', {'energy_correction.enabled': False}, False),
+)
+
+
+def callback_times(config: str, extra: dict, listened: bool, steps: int = 3000,
+                   domain_id: int = 171) -> dict:
+    """
+    Time passive_controller's callback from the state's reading to the command's publication.
+
+    Lockstep Fig.-6-style loop in one process (robot_sim and the controller on config); the clock
+    starts where the callback reads the JointState (JointStateReader.read) and stops when the
+    command publish returns.
+    """
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64MultiArray
+
+    from ...nodes.common import frozen_heap, isolated_graph, parameters_from_dict
+    from ...nodes.passive_controller import PassiveControllerNode
+    from ...nodes.robot_sim import RobotSim
+    from ...params import scenario
+
+    params = scenario.load(common.config(config))
+    rate = float(params['robot_sim'].get('rate_hz', 1000.0))
+    ctl_p = dict(params['passive_controller'], **{'energy_correction.period': 1.0 / rate},
+                 **extra)
+    sim_p = {k: v for k, v in params['robot_sim'].items() if not k.startswith('disturbance.')}
+    sim_p.update(duration=0.0, mode='lockstep')
+    with isolated_graph(domain_id) as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
+        sim = RobotSim(context=ctx, parameter_overrides=parameters_from_dict(sim_p) + [
+            Parameter('wait_for_subscribers', value=1)])
+        nodes += [ctl, sim]
+        if listened:
+            sink = ctl.create_subscription(Float64MultiArray, '~/energy', lambda m: None, 10)
+            assert sink is not None
+        enter, leave = [], []
+        ctl.reader = _Timed(ctl.reader, 'read', enter, at_return=False)
+        ctl.cmd_pub = _Timed(ctl.cmd_pub, 'publish', leave, at_return=True)
+        for nd in nodes:
+            ex.add_node(nd)
+        end = time.monotonic() + 60
+        while sim.k < 50 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+        with frozen_heap():
+            enter.clear(), leave.clear()
+            while len(leave) < steps and time.monotonic() < end + 120:
+                ex.spin_once(timeout_sec=0.1)
+    n = min(len(enter), len(leave))
+    d = (np.array(leave[:n]) - np.array(enter[:n])) * 1e-3  # us
+    period_us = 1e6 / rate
+    return {'p50_us': float(np.median(d)), 'p99_us': float(np.percentile(d, 99)),
+            'max_us': float(d.max()), 'period_us': period_us, 'samples': n}
+
+
+def section_10(a) -> None:
+    print('\n10. passive_controller callback, JointState read -> command published, us (lockstep,'
+          " one process; % of the period at the scenario's rate)")
+    print(f'   {"scenario":16s} {"configuration":20s} {"p50":>7s} {"p99":>7s} {"p99/period":>10s}')
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 171)
+    for config in ('fig6_lines', 'two_link_circle', 'panda_circle'):
+        for name, extra, listened in CALLBACK_CASES:
+            r = callback_times(config, extra, listened, domain_id=domain)
+            print(f'   {config:16s} {name:20s} {r["p50_us"]:7.1f} {r["p99_us"]:7.1f} '
+                  f'{100 * r["p99_us"] / r["period_us"]:9.1f}%', flush=True)

@@ -1,0 +1,132 @@
+"""Sections 1 and 7: the control law per call against an impedance law, and PVFC's beside ours."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import robots, time_pair
+
+
+def _bench_curve(name: str, model):
+    """Return the task-curve field of a benchmark robot: a circle (planar or in space)."""
+    from ...fields.task_curve import TaskCurveField
+
+    if model.n == 2:
+        return TaskCurveField.circle(model, [0.0, 1.2], 0.4, gain=3.0)
+    if name.startswith('planar'):
+        return TaskCurveField.circle(model, [0.0, 1.0], 0.3, gain=3.0, posture_gain=1.0)
+    return TaskCurveField.circle(model, [0.45, 0.0, 0.45], 0.1, gain=5.0, posture_gain=1.0)
+
+
+def bench_control_law(repeat: int = 20):
+    from ...control.passive import PassiveController
+    from ...fields.constant import ConstantField
+    from ...fields.potential import PotentialField
+
+    rng = np.random.default_rng(7)
+    rows = []
+    for name, model in robots():
+        n = model.n
+        if n == 2:
+            pot = PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
+        else:
+            pot = PotentialField.joint_space_quadratic(model, np.full(n, 0.3), 1.0)
+        D = 2.0 * np.eye(n)
+
+        def impedance(q, v, pot=pot, model=model, D=D):
+            return -pot.dU(model, q) - D @ v
+
+        lo = np.where(np.isfinite(model.lower_limits), model.lower_limits, -2.0)
+        hi = np.where(np.isfinite(model.upper_limits), model.upper_limits, 2.0)
+        states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
+        w = np.ones(n)
+        w[1::2] = -2.0
+        for field_name, field in (('constant', ConstantField(w)), ('potential', pot),
+                                  ('task_curve', _bench_curve(name, model))):
+            if field is None:
+                continue
+            ctrl = PassiveController(model, field, 1.5)
+            for q, v in states[:5]:
+                ctrl.torque(q, v), impedance(q, v)
+            tc, ti = time_pair(ctrl.torque, impedance, states, repeat)
+            rows.append(
+                {
+                    'robot': name,
+                    'dof': n,
+                    'field': field_name,
+                    'median_us': float(np.median(tc)),
+                    'p99_us': float(np.percentile(tc, 99)),
+                    'impedance_median_us': float(np.median(ti)),
+                    'ratio': float(np.median(tc) / np.median(ti)),
+                }
+            )
+    return rows
+
+
+def bench_pvfc(repeat: int = 20):
+    """Return PVFC's law beside ours per call on the same states (two-link arm and Panda)."""
+    from ...control.passive import PassiveController
+    from ...control.pvfc import PVFController
+    from ...fields.constant import ConstantField
+    from ...fields.potential import PotentialField
+
+    rng = np.random.default_rng(7)
+    rows = []
+    for name, model in robots():
+        if model.n not in (2, 7):  # the benchmark arm and the largest one
+            continue
+        n = model.n
+        w = np.ones(n)
+        w[1::2] = -2.0
+        pot = (
+            PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
+            if n == 2
+            else PotentialField.joint_space_quadratic(model, np.full(n, 0.3), 1.0)
+        )
+        lo = np.where(np.isfinite(model.lower_limits), model.lower_limits, -2.0)
+        hi = np.where(np.isfinite(model.upper_limits), model.upper_limits, 2.0)
+        states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
+        for field_name, field in (('constant', ConstantField(w)), ('potential', pot)):
+            ours = PassiveController(model, field, 1.5)
+            pvfc = PVFController(model, field, 1e6, check_E_bar=False)  # E_bar: any V fits
+
+            def law(q, v, pvfc=pvfc):
+                return pvfc.evaluate(q, v, 0.3).tau
+
+            tp, to = time_pair(law, ours.torque, states, repeat)
+            rows.append({'robot': name, 'dof': n, 'field': field_name,
+                         'pvfc_median_us': float(np.median(tp)),
+                         'ours_median_us': float(np.median(to)),
+                         'ratio': float(np.median(tp) / np.median(to))})
+    return rows
+
+
+def section_1(a) -> None:
+    """Run and print section 1: the control law."""
+    print(
+        '\n1. control law, us per PassiveController.torque(q, qdot) vs impedance -dU - D qdot '
+        '(same run)'
+    )
+    print(
+        f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"median":>7s} {"p99":>7s} '
+        f'{"impedance":>9s} {"ratio":>6s}'
+    )
+    for r in bench_control_law():
+        print(
+            f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["median_us"]:7.1f} '
+            f'{r["p99_us"]:7.1f} '
+            f'{r["impedance_median_us"]:9.1f} {r["ratio"]:6.2f}',
+            flush=True,
+        )
+
+
+def section_7(a) -> None:
+    """Run and print section 7: the PVFC baseline's law per call beside ours."""
+    print('\n7. PVFC (Li-Horowitz) per call vs ours, us, same states (same run)')
+    print(f'   {"robot":33s} {"DOF":>3s} {"field":9s} {"PVFC":>7s} {"ours":>7s} {"ratio":>6s}')
+    for r in bench_pvfc():
+        print(
+            f'   {r["robot"]:33s} {r["dof"]:3d} {r["field"]:9s} {r["pvfc_median_us"]:7.1f} '
+            f'{r["ours_median_us"]:7.1f} {r["ratio"]:6.2f}',
+            flush=True,
+        )

@@ -1,0 +1,212 @@
+"""
+compare: one scenario under each controller (same plant, start and rates); a table and a figure.
+
+Runs the scenario through the ROS loop (run_scenario, lockstep) under the paper's law with plain
+hold, the paper's law with the energy mode, and Li-Horowitz PVFC (pvfc_controller, the YAML's
+pvfc_controller section), at each rate; every run is recorded
+(<out>/<controller>_<rate>Hz/run.mcap) and measured from its recording. Writes <out>/compare.md
+(the table), compare.json and compare.png.
+
+  compare config/fig6_lines.yaml [--rates 100 1000] [--duration 20] [--out runs/compare/fig6_lines]
+
+Columns: the robot's kinetic-energy drift (max - min) / initial, before any push; the drift of the
+energy the controller keeps (U_k, or U_k + U for a potential; K_bar = robot + flywheel for PVFC;
+all with the true arm's kinetic energy); the worst angle between qdot and the line of w over the
+last 2 s; the tip's direction spread over the last 2 s
+(straight lines through the origin, constant fields); the peak |tau|; and, where the scenario
+pushes, where the push's energy went (the robot's kinetic energy after minus before; PVFC's
+flywheel).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from .run_scenario import batch, run
+from ..analysis import metrics
+from ..recording import runs
+
+#: (label, controller node, overrides of its parameters)
+CONTROLLERS = (
+    ('ours, plain hold', 'passive_controller', {'energy_correction.enabled': False}),
+    ('ours, energy mode', 'passive_controller', {'energy_correction.enabled': True}),
+    ('PVFC (Li-Horowitz)', 'pvfc_controller', {}),
+)
+
+
+def measure(path: str) -> dict:
+    """Return the comparison's numbers of one recorded run."""
+    r = runs.load(path)
+    s = metrics.series(r)
+    m = metrics.metrics(r, s)
+    t, et = s['t'], s['energy_topic']
+    pulses = [p for p in r.pulses() if p[0] + p[1] < t[-1]]
+    before = t < min(p[0] for p in pulses) if pulses else np.ones(t.shape, bool)
+    k = s['kinetic'][before]
+    last = t >= t[-1] - 2.0
+    angle = np.degrees(s['angle'][last])
+    out = {
+        'kinetic_drift': float(np.ptp(k) / k[0]),
+        'kept_drift': (
+            _augmented(t, s['kinetic'], et, before) if 'flywheel' in et else _kept(m)
+        ),
+        # to the line of w: the paper's law tracks along +w or -w (Objective 1), PVFC along +V
+        'angle_deg': float(np.nanmax(np.minimum(angle, 180.0 - angle))),
+        'peak_torque': m['max_abs_torque'],
+    }
+    if not np.any(s['potential'] != 0):
+        d = metrics.tip_direction_deg(s['tip'][last])
+        out['tip_spread_deg'] = float(np.ptp(d))
+    if pulses:
+        out['push_kinetic_change'] = m['kinetic_change_by_push']
+        if 'flywheel' in et:
+            t1 = max(p[0] + p[1] for p in pulses)
+            fly = et['flywheel']
+            out['push_flywheel_change'] = float(
+                fly[et['t'] > t1 + 1e-9][0] - fly[et['t'] < pulses[0][0]][-1]
+            )
+    return out
+
+
+def _augmented(t, kinetic, et, before) -> float:
+    """
+    Return PVFC's K_bar drift with the true arm's kinetic energy (before any push).
+
+    The energy topic's K_bar uses the controller's own model: under a wrong model (Fig. 8) it is
+    not the arm's. The flywheel's energy is the controller's own, whatever the model.
+    """
+    i = np.searchsorted(et['t'], t)
+    ok = (i < len(et['t'])) & before
+    K = kinetic[ok] + et['flywheel'][i[ok]]
+    return float(np.ptp(K) / K[0])
+
+
+def _kept(m: dict) -> float:
+    """Return the drift of the energy the paper's law keeps (U_k, or U_k + U) before a push."""
+    for key in ('kinetic_drift_before_push', 'total_energy_drift', 'kinetic_drift'):
+        if key in m:
+            return m[key]
+    return float('nan')
+
+
+def compare(config, out_dir, rates=(100.0, 1000.0), duration=None, say=print, stop=None):
+    """Run every controller at every rate; return [{label, rate_hz, path, **measure}]."""
+    rows = []
+    for rate in rates:
+        for label, node, over in CONTROLLERS:
+            if stop:
+                return rows
+            folder = os.path.join(out_dir, f'{_tag(label)}_{rate:g}Hz')
+            say(f'{label} at {rate:g} Hz ...')
+            run(config, folder, rate, duration, figures=False, quiet=True,
+                overrides={node: dict(over)}, stop=stop, controller=node)
+            path = os.path.join(folder, 'run.mcap')
+            rows.append(dict(label=label, rate_hz=rate, path=path, **measure(path)))
+    return rows
+
+
+def _tag(label: str) -> str:
+    return {'ours, plain hold': 'ours_hold', 'ours, energy mode': 'ours_mode'}.get(label, 'pvfc')
+
+
+COLUMNS = (
+    ('kinetic_drift', 'robot U_k drift'),
+    ('kept_drift', 'kept-energy drift'),
+    ('angle_deg', 'worst angle to the line of w, last 2 s [deg]'),
+    ('tip_spread_deg', 'tip spread, last 2 s [deg]'),
+    ('peak_torque', 'peak abs tau [N m]'),
+    ('push_kinetic_change', 'push: robot U_k change [J]'),
+    ('push_flywheel_change', 'push: flywheel change [J]'),
+)
+
+
+def table(rows, name: str) -> str:
+    """Return the Markdown table of the rows."""
+    cols = [(k, h) for k, h in COLUMNS if any(k in r for r in rows)]
+    lines = [
+        f'{name}: each controller through the ROS loop (lockstep), same plant and start',
+        '',
+        '| controller | rate | ' + ' | '.join(h for _, h in cols) + ' |',
+        '| --- | --- |' + ' --- |' * len(cols),
+    ]
+    for r in rows:
+        cells = [_fmt(r.get(k)) for k, _ in cols]
+        lines.append(f'| {r["label"]} | {r["rate_hz"]:g} Hz | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return '—'
+    return f'{v:.2e}' if v != 0 and (abs(v) < 1e-2 or abs(v) >= 1e4) else f'{v:.3f}'
+
+
+def figure(rows, path: str, name: str) -> str:
+    """Write the robot's kinetic energy (and PVFC's flywheel and K_bar) over time, per rate."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    rates = sorted({r['rate_hz'] for r in rows})
+    fig, axes = plt.subplots(1, len(rates), figsize=(6.0 * len(rates), 3.8), squeeze=False)
+    for ax, rate in zip(axes[0], rates):
+        for r in (r for r in rows if r['rate_hz'] == rate):
+            run_ = runs.load(r['path'])
+            t, q, qdot, _, _ = run_.joint_states()
+            plant = run_.plant_model()
+            k = [plant.kinetic_energy(a, b) for a, b in zip(q, qdot)]
+            ax.plot(t, k, lw=1.0, label=f'{r["label"]}: robot $U_k$')
+            et = run_.energy()
+            if 'flywheel' in et:
+                ax.plot(et['t'], et['flywheel'], lw=0.8, ls=':', label='PVFC flywheel')
+                ax.plot(et['t'], et['augmented'], lw=0.8, ls='--', label=r'PVFC $\bar K$')
+        ax.set_title(f'{name} at {rate:g} Hz')
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel('energy [J]')
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc='best')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _free(path: str) -> str:
+    """Return ``path`` if it holds no comparison yet, else the first free path-2, path-3, ..."""
+    i, out = 2, path
+    while os.path.exists(os.path.join(out, 'compare.md')):
+        out, i = f'{path}-{i}', i + 1
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        prog='compare', description=__doc__, allow_abbrev=False,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument('config', help='scenario YAML, e.g. config/fig6_lines.yaml')
+    ap.add_argument('--rates', type=float, nargs='+', default=[100.0, 1000.0], metavar='HZ')
+    ap.add_argument('--duration', type=float, help='override robot_sim.duration [s]')
+    ap.add_argument('--out', help='output folder (default runs/compare/<scenario>)')
+    a = ap.parse_args(argv)
+    if any(not (r > 0 and np.isfinite(r)) for r in a.rates):
+        ap.error(f'--rates must be finite numbers > 0, got {a.rates}')
+    if a.duration is not None and not (a.duration > 0 and np.isfinite(a.duration)):
+        ap.error(f'--duration must be a finite number > 0, got {a.duration}')
+    name = os.path.splitext(os.path.basename(a.config))[0]
+    out = a.out or _free(os.path.join('runs', 'compare', name))
+    return batch(
+        lambda stop: compare(a.config, out, a.rates, a.duration, stop=stop),
+        out,
+        'compare',
+        lambda rows: table(rows, name),
+        lambda rows, path: figure(rows, path, name),
+    )
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
