@@ -64,6 +64,39 @@ FIG7_Q0 = np.array([0.034321619544536386, 1.0121957614520958])
 FIG7_QDOT0 = np.array([0.04689595420670214, 0.45674046827796966])
 
 
+@pytest.fixture(autouse=True)
+def _realtime_scheduling(request):
+    """
+    Run a wall-clock test (marked ``realtime``) as the nodes run by default: SCHED_FIFO 50.
+
+    Its sim loop, executor and DDS threads live in this process, at the mercy of whatever else
+    the machine runs: with two busy loops beside, the one-process loops of test_faults missed half
+    their commands at normal priority. ros2_control's practice, and the nodes' default, is
+    SCHED_FIFO 50 (docs/realtime.md); the test asks for it too, before it starts DDS (threads
+    inherit it), and gives it back after. Where the kernel refuses (no rtprio for this user) the
+    test runs at normal priority and says so in a warning.
+    """
+    if request.node.get_closest_marker('realtime') is None:
+        yield
+        return
+    from passive_compensation_ros import realtime
+
+    got = realtime.apply(50)
+    if got.problems:
+        import warnings
+
+        warnings.warn(f'{request.node.name} runs without real-time scheduling: '
+                      f'{"; ".join(got.problems)} ({realtime.FIX})', stacklevel=1)
+    try:
+        yield
+    finally:
+        for t in os.listdir('/proc/self/task') if got.priority else ():
+            try:
+                os.sched_setscheduler(int(t), os.SCHED_OTHER, os.sched_param(0))
+            except OSError:  # a thread that ended meanwhile
+                pass
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20041)

@@ -4,7 +4,8 @@ import os
 import time
 
 from conftest import ROOT
-from passive_compensation_ros.nodes.common import isolated_graph, parameters_from_dict
+from passive_compensation_ros.nodes.parameters import parameters_from_dict
+from passive_compensation_ros.nodes.runtime import isolated_graph
 from passive_compensation_ros.params import scenario
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy

@@ -14,10 +14,10 @@ import sys
 from conftest import ROOT
 import numpy as np
 from passive_compensation_ros import ConstantField, PassiveController, RobotModel
-from passive_compensation_ros.nodes.common import COMMAND_QOS, STATE_QOS
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
+from passive_compensation_ros.nodes.wire import COMMAND_QOS, STATE_QOS
 from passive_compensation_ros.recording import runs
 import pytest
 from rclpy.node import Node

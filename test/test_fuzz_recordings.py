@@ -8,9 +8,9 @@ never crashes and never decides what code runs; what is readable is kept, the re
 import random
 import warnings
 
-from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_recorder import message_class
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
+from passive_compensation_ros.nodes.parameters import ConfigError
 from passive_compensation_ros.recording import runs
 from passive_compensation_ros.recording.mcap import Recording
 import pytest

@@ -8,7 +8,8 @@ import pytest
 
 PKG = ROOT / 'passive_compensation_ros'
 #: Lowest first: a module may import its own layer and those before it. The root's floats.py and
-#: realtime.py are the ground floor (standard library only); studies/ may use everything.
+#: realtime.py and the parameter schema (params/schema.py: every default's one source, read by the
+#: core too) are the ground floor (nothing of ours); studies/ may use everything.
 LAYERS = ('', 'model', 'fields', 'sim', 'control', 'params', 'recording', 'analysis', 'nodes',
           'studies')
 #: The package's front door and the old module paths (thin re-exports): above the core, below ROS.
@@ -47,7 +48,13 @@ def _imports(name, path, modules):
                 yield target, node.lineno
 
 
+GROUND = ('passive_compensation_ros.floats', 'passive_compensation_ros.realtime',
+          'passive_compensation_ros.params.schema')
+
+
 def _layer(name):
+    if name in GROUND:
+        return ''
     parts = name.split('.')
     return parts[1] if len(parts) > 2 or (len(parts) == 2 and parts[1] in LAYERS) else ''
 
@@ -75,7 +82,7 @@ def test_every_module_imports_only_its_layer_and_those_below():
 
 def test_the_ground_floor_imports_nothing_of_ours():
     graph, _ = _graph()
-    for m in ('passive_compensation_ros.floats', 'passive_compensation_ros.realtime'):
+    for m in GROUND:
         assert not graph[m], (m, graph[m])
 
 

@@ -8,8 +8,8 @@ again (regression check); timing, clock, and damaged files.
 import time
 
 import numpy as np
-from passive_compensation_ros.nodes.common import ConfigError
 from passive_compensation_ros.nodes.mcap_replay import McapReplay
+from passive_compensation_ros.nodes.parameters import ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.recording import runs
 import pytest

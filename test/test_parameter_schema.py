@@ -22,13 +22,17 @@ def test_every_schema_loads_with_defaults_its_validators_accept():
 
 def test_the_core_defaults_are_the_schema_defaults():
     """The Python API (SampledPassiveController, PassiveController) and the node agree."""
+    from passive_compensation_ros import ConstantField, RobotModel
+
     d = parameter_schema.defaults('passive_controller')
-    assert d['w_min'] == passive.DEFAULT_W_MIN
-    assert d['energy_correction.max_speed_change'] == energy_mode.DEFAULT_MAX_SPEED_CHANGE
-    for key in ('hold_memory', 'steering_tolerance', 'assumed_delay', 'fallback_error',
-                'resume_after', 'midpoint'):
-        assert d[f'energy_correction.{key}'] == energy_mode.DEFAULTS[key], key
-    assert d['energy_correction.enabled'] == energy_mode.DEFAULTS['correct']
+    law = passive.PassiveController(RobotModel.two_link(), ConstantField([1.0, -2.0]), 1.0)
+    assert law.w_min == d['w_min']
+    mode = energy_mode.SampledPassiveController(law)
+    for key in ('max_speed_change', 'hold_memory', 'steering_tolerance', 'assumed_delay',
+                'fallback_error', 'resume_after', 'midpoint', 'position_tolerance'):
+        assert getattr(mode, key) == d[f'energy_correction.{key}'], key
+    assert mode.correct == d['energy_correction.enabled']
+    assert mode.period is None and d['energy_correction.period'] == 0.0  # 0: learned
 
 
 @pytest.mark.parametrize(

@@ -14,9 +14,10 @@ import sys
 from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
 import numpy as np
 from passive_compensation_ros import ConstantField, PassiveController, RobotModel
-from passive_compensation_ros.nodes.common import ConfigError, STATE_QOS
+from passive_compensation_ros.nodes.parameters import ConfigError
 from passive_compensation_ros.nodes.passive_controller import ENERGY_FIELDS, PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
+from passive_compensation_ros.nodes.wire import STATE_QOS
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -396,7 +397,8 @@ def test_realtime_closed_loop():
     assert np.sum(np.any(eff != 0.0, axis=1)) >= 190
     # The report's statistics (figures for the benchmark, not asserted): present and consistent.
     r = sim.report()
-    assert r['answered'] <= r['steps'] and 0.0 <= r['on_time_fraction'] <= 1.0
+    # steps + 1 states were published (the initial one too): the last one's answer may be in.
+    assert r['answered'] <= r['steps'] + 1 and 0.0 <= r['on_time_fraction'] <= 1.0
     assert 0.0 < r['budget_ms_p1'] <= 1e3 / 200 and 0.0 <= r['full_period_fraction'] <= 1.0
     assert r['latency_ms_p50'] <= r['latency_ms_p99'] <= r['latency_ms_max']
 

@@ -22,8 +22,9 @@ from passive_compensation_ros import (
     SampledPassiveController,
     simulate,
 )
-from passive_compensation_ros.nodes.common import ConfigError, STATE_QOS
 from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
+from passive_compensation_ros.nodes.parameters import ConfigError
+from passive_compensation_ros.nodes.wire import STATE_QOS
 from passive_compensation_ros.recording.mcap import (
     message_definition,
     qos_yaml,

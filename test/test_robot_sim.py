@@ -8,14 +8,10 @@ from passive_compensation_ros import (
     SampledPassiveController,
     simulate,
 )
-from passive_compensation_ros.nodes.common import (
-    command_label,
-    COMMAND_QOS,
-    ConfigError,
-    STATE_QOS,
-)
+from passive_compensation_ros.nodes.parameters import ConfigError
 from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
 from passive_compensation_ros.nodes.robot_sim import RobotSim
+from passive_compensation_ros.nodes.wire import command_label, COMMAND_QOS, STATE_QOS
 from passive_compensation_ros.sim.channel import CommandChannel
 import pytest
 from rclpy.node import Node
@@ -541,7 +537,7 @@ _COPIER = """
 import rclpy, sys
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from passive_compensation_ros.nodes.common import command_label, COMMAND_QOS, STATE_QOS
+from passive_compensation_ros.nodes.wire import command_label, COMMAND_QOS, STATE_QOS
 rclpy.init()
 n = rclpy.create_node('label_copier')
 pub = n.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)

@@ -3,7 +3,7 @@
 from geometry_msgs.msg import Point
 import numpy as np
 from passive_compensation_ros import RobotModel
-from passive_compensation_ros.nodes.common import DESCRIPTION_QOS
+from passive_compensation_ros.nodes.wire import DESCRIPTION_QOS
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from ..control.energy_mode import storage
 from ..fields.constant import ConstantField
 from ..fields.task_curve import TaskCurveField
 from ..recording.runs import Run
@@ -221,7 +220,7 @@ def contact_metrics(run: Run, s: dict) -> dict:
     if et and 'speed_tank' in et and tank0:
         paid = tank0 - np.interp(c['t'], et['t'], et['speed_tank'])
     own = run.controller()  # its own model: the gravity it compensates is its model's
-    stored = np.array([storage(own, q) for q in s['q']])  # Phi = U - V_ctrl, as the energy mode's
+    stored = np.array([own.storage(q) for q in s['q']])  # Phi = U - V_ctrl, as the energy mode's
     release = np.interp(c['t'], s['t'], stored[0] - stored)
     # the closed loop's energy: the arm's (U_k + V) and the controller's storage
     E = c['energy'] - release + stored[0]

@@ -24,11 +24,12 @@ import numpy as np
 from ..fields.base import _positive, CurveField
 from ..floats import all_finite, combine, dot, minus, over, scaled
 from ..model.robot import RobotModel
+from ..params import schema as parameter_schema
 
 #: Default |w| (metric norm) below which tau_a is switched off (paper footnote 1): the robot then
 #: flows through the point along a geodesic (plus -dU). At |w| = 1e-6 the rounding error of the
 #: cancelling 1/|w| terms of eq. (11) near a potential minimum is ~1e-16/|w| = 1e-10 N m.
-DEFAULT_W_MIN = 1e-6
+DEFAULT_W_MIN = parameter_schema.defaults('passive_controller')['w_min']  # 1e-6
 #: The smallest torque limit [N m] (a tiny one, 1e-300, scaled the law to nothing without a word).
 MIN_TORQUE_LIMIT = 1e-3
 
@@ -291,6 +292,39 @@ class PassiveController:
     def tau_n(self, q, qdot) -> np.ndarray:
         """Nominal term alone, eq. (11) (zero where |w| < w_min)."""
         return self.evaluate(q, qdot).tau_n
+
+    # ------------------------------------------------------------------ for the energy mode
+    @property
+    def has_storage(self) -> bool:
+        """Whether the law stores energy: a potential U, or gravity its model compensates."""
+        return self.field.has_potential or self.model.gravity_enabled
+
+    def storage(self, q) -> float:
+        """
+        Return Phi = U - V at q: minus the potential of the energy the continuous law exchanges.
+
+        U of the field, V the gravity the model compensates; zero for a pure curve field without
+        gravity.
+        """
+        if not self.has_storage:
+            return 0.0
+        return float(self.field.U(self.model, q)) - self.model.gravity_potential(q)
+
+    def acceleration(self, q, qdot, tau) -> np.ndarray:
+        """Return qddot of the controller's model under tau (eq. 8)."""
+        return self.model.forward_dynamics(q, qdot, tau)
+
+    def held_work(self, q, tau, h: float) -> float:
+        """Return 1/2 h^2 <tau, tau> in g^-1: the work of tau held for h beyond its start."""
+        return 0.5 * h * h * float(tau.dot(self.model.inverse_mass_times(q, tau)))
+
+    def gravity_torque(self, q) -> np.ndarray:
+        """Return the gravity compensation G(q) in the command (zero without gravity)."""
+        return self.model.gravity_torque(q)
+
+    def tip_speed(self, q, qdot) -> float:
+        """Return |J(q) qdot|: the tip's speed."""
+        return float(np.linalg.norm(self.model.tip_jacobian(q) @ qdot))
 
     # ------------------------------------------------------------------ analysis
     def beta0(self, q, terms: Sample | None = None) -> float:

@@ -17,22 +17,23 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
-from .common import (
-    as_float64_array,
+from .parameters import (
     check_declared_ranges,
     check_no_unknown_parameters,
-    command_label,
-    COMMAND_QOS,
     ConfigError,
     declare_from_schema,
-    DESCRIPTION_QOS,
-    LogSummary,
     model_from_parameters,
     MODEL_PARAMETERS,
-    short as _short,
+    value,
+)
+from .runtime import LogSummary, short as _short
+from .wire import (
+    as_float64_array,
+    command_label,
+    COMMAND_QOS,
+    DESCRIPTION_QOS,
     stamp_to_ns,
     STATE_QOS,
-    value,
 )
 from ..control.joint_state import JointStateReader
 from ..floats import all_finite

@@ -27,7 +27,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
-from .common import check_no_unknown_parameters, ConfigError, declare_from_schema, run, value
+from .parameters import check_no_unknown_parameters, ConfigError, declare_from_schema, value
+from .runtime import run
 from ..model.resources import msg_share_directories
 from ..recording.mcap import BagWriter, Recording
 from ..recording.tf import TF_TYPE, TfFrames

@@ -21,18 +21,16 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 import yaml
 
-from .common import (
+from .mcap_recorder import message_class
+from .parameters import (
     check_no_unknown_parameters,
     ConfigError,
     declare_from_schema,
     enforce_declared_ranges,
-    ns_to_stamp,
-    print_help,
-    run,
     value,
-    wants_help,
 )
-from .mcap_recorder import message_class
+from .runtime import print_help, run, wants_help
+from .wire import ns_to_stamp
 from ..recording.mcap import Recording
 
 MAX_BURST = 8

@@ -17,11 +17,11 @@ import math
 from rcl_interfaces.msg import SetParametersResult
 from visualization_msgs.msg import MarkerArray
 
-from .common import ConfigError, guard_declared_ranges, run, thread_priority, value
 from .effort_controller import EffortControllerNode
 from .markers import Markers
+from .parameters import ConfigError, guard_declared_ranges, value
+from .runtime import run, thread_priority
 from ..control import energy_record
-from ..control.energy_mode import SampledPassiveController
 from ..control.passive import PassiveController
 from ..control.velocity import VelocityEstimator
 from ..fields.task_curve import DesiredDistance
@@ -33,29 +33,14 @@ _ENERGY_VALUES = energy_record.values_function(energy_record.PASSIVE)
 BETA_CHECK_NS = 100_000_000
 
 
-#: Every field parameter (params/field.yaml) can change while the node runs.
-FIELD_LIVE = tuple(parameter_schema.load('field'))
-PARAMETERS_LIVE = (
-    'beta',
-    *FIELD_LIVE,
-    'w_min',
-    'torque_limit',
-    'enabled',
+#: What may change while the node runs: the schema's parameters that are not read_only, by part.
+CORRECTION_LIVE = parameter_schema.live('passive_controller', 'energy_correction.')
+VELOCITY_LIVE = parameter_schema.live('passive_controller', 'velocity.')
+SPEED_LIVE = parameter_schema.live('passive_controller', 'speed.')
+PARAMETERS_LIVE = tuple(  # the law's: beta, the field, w_min, torque_limit, enabled
+    n for n in parameter_schema.live('passive_controller')
+    if n not in CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE
 )
-CORRECTION_LIVE = (
-    'energy_correction.enabled',
-    'energy_correction.max_speed_change',
-    'energy_correction.period',
-    'energy_correction.midpoint',
-    'energy_correction.hold_memory',
-    'energy_correction.steering_tolerance',
-    'energy_correction.assumed_delay',
-    'energy_correction.fallback_error',
-    'energy_correction.resume_after',
-    'energy_correction.position_tolerance',
-)
-VELOCITY_LIVE = ('velocity.source', 'velocity.cutoff_hz', 'velocity.bandwidth')
-SPEED_LIVE = ('speed.target', 'speed.quantity', 'speed.gain', 'speed.max_change')
 
 
 class PassiveControllerNode(EffortControllerNode):
@@ -67,12 +52,8 @@ class PassiveControllerNode(EffortControllerNode):
 
     def _setup(self) -> None:
         try:
-            self.sampled = SampledPassiveController(
-                self._build({}),
-                max_gap=value(self, 'state_timeout'),
-                speed=build.speed({n: value(self, n) for n in SPEED_LIVE + ('speed.tank',)}),
-                **self._correction_settings({}),
-            )
+            names = CORRECTION_LIVE + SPEED_LIVE + ('speed.tank', 'state_timeout')
+            self.sampled = build.sampled({n: value(self, n) for n in names}, self._build({}))
         except ValueError as exc:
             raise ConfigError(f'parameter {exc}') from None
         self.add_on_set_parameters_callback(self._on_set_parameters)

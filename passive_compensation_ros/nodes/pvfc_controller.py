@@ -12,8 +12,9 @@ from array import array
 
 from rcl_interfaces.msg import SetParametersResult
 
-from .common import ConfigError, guard_declared_ranges, run, value
 from .effort_controller import EffortControllerNode
+from .parameters import ConfigError, guard_declared_ranges, value
+from .runtime import run
 from ..control import energy_record
 from ..control.pvfc import SampledPVFC
 from ..params import build, schema as parameter_schema
@@ -21,15 +22,8 @@ from ..params import build, schema as parameter_schema
 ENERGY_FIELDS = energy_record.PVFC_ENERGY_FIELDS
 _ENERGY_VALUES = energy_record.values_function(energy_record.PVFC)
 
-#: Every field parameter (params/field.yaml) can change while the node runs.
-FIELD_LIVE = tuple(parameter_schema.load('field'))
-PARAMETERS_LIVE = (
-    'E_bar',
-    'gamma',
-    'max_speed_change',
-    *FIELD_LIVE,
-    'torque_limit',
-)
+#: What may change while the node runs: the schema's parameters that are not read_only.
+PARAMETERS_LIVE = parameter_schema.live('pvfc_controller')
 
 
 class PVFCControllerNode(EffortControllerNode):

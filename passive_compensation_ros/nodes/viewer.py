@@ -20,15 +20,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .common import (
+from .parameters import (
     check_no_unknown_parameters,
     ConfigError,
     declare_from_schema,
-    DESCRIPTION_QOS,
     enforce_declared_ranges,
-    run,
     value,
 )
+from .runtime import run
+from .wire import DESCRIPTION_QOS
 from ..control.joint_state import JointStateReader
 from ..params import build
 

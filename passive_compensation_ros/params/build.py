@@ -164,6 +164,25 @@ def correction_settings(p: dict) -> dict:
     return out
 
 
+def sampled(p: dict, law=None, *, speed_regulator=None, **settings):
+    """
+    Return the energy mode (SampledPassiveController) of passive_controller parameters.
+
+    The law (``controller(p)`` if None), ``energy_correction.*``, ``speed.*`` and
+    ``state_timeout``, as the node builds it; ``settings`` override (e.g. ``period=1 / rate`` of
+    an offline loop, ``correct=False`` for plain hold).
+    """
+    from ..control.energy_mode import SampledPassiveController
+
+    p = _with_defaults('passive_controller', p)
+    return SampledPassiveController(
+        law if law is not None else controller(p),
+        max_gap=p['state_timeout'],
+        speed=speed_regulator if speed_regulator is not None else speed(p),
+        **dict(correction_settings(p), **settings),
+    )
+
+
 def speed(p: dict):
     """Return the SpeedRegulator of the ``speed.*`` parameters (target 0: off, but ready)."""
     from ..control.speed import SpeedRegulator

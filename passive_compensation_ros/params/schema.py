@@ -3,7 +3,7 @@ The nodes' parameters, one schema file each (ROS-free).
 
 ``params/<node>.yaml`` describes every parameter of a node in generate_parameter_library's
 form (ros2_controllers' ``pid_controller.yaml`` is the model): type, default, description,
-read-only, validators. The nodes declare from it (``nodes.common.declare_from_schema``), their
+read-only, validators. The nodes declare from it (``nodes.parameters.declare_from_schema``), their
 ``--help`` and the README's parameter reference are made from it, and the validators are what
 the nodes enforce, at start-up and on every live set: the text ``ros2 param describe`` shows as
 additional constraints is made from them too.
@@ -190,6 +190,13 @@ def defaults(node: str) -> dict:
 def defaults_of(group: str) -> dict:
     """Return {name: default} of one schema file ('model': the robot model's parameters)."""
     return {name: spec.default for name, spec in load(group).items()}
+
+
+def live(node: str, prefix: str = '') -> tuple:
+    """Return the names a node lets change while it runs (not ``read_only``), in schema order."""
+    return tuple(
+        n for n, spec in node_schema(node).items() if not spec.read_only and n.startswith(prefix)
+    )
 
 
 def help_text(node: str, summary: str = '') -> str:

@@ -208,7 +208,6 @@ def scenario_sampled(
     parameters over the scenario's ({'plant.type': 'mujoco'}). Energies are the true arm's, as in
     the recordings' metrics.
     """
-    from ..control.energy_mode import SampledPassiveController
     from ..params import build
     from ..sim.robot import simulate
 
@@ -223,7 +222,7 @@ def scenario_sampled(
     # robot_sim's one rule for which steps a pulse acts on
     steps = build.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     speed = build.speed(ctl_p)  # the regulator as the node builds it (speed.target 0: off)
-    law = (SampledPassiveController(ctrl, period=1.0 / rate, correct=correction, speed=speed)
+    law = (build.sampled(ctl_p, ctrl, speed_regulator=speed, period=1.0 / rate, correct=correction)
            if correction or speed.on else ctrl)
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,

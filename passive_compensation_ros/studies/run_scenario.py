@@ -26,13 +26,8 @@ import yaml
 
 from ..analysis import metrics
 from ..analysis.figures import plot as plot_figures
-from ..nodes.common import (
-    ConfigError,
-    frozen_heap,
-    isolated_graph,
-    parameters_from_dict,
-    stop_signals,
-)
+from ..nodes.parameters import ConfigError, parameters_from_dict
+from ..nodes.runtime import frozen_heap, isolated_graph, stop_signals
 from ..params import build, scenario
 from ..recording import runs
 

@@ -33,7 +33,6 @@ import sys
 
 import numpy as np
 
-from ..control.energy_mode import SampledPassiveController
 from ..params import build, scenario
 from ..sim.robot import simulate
 
@@ -120,8 +119,7 @@ def _laws(params: dict, arm, rate: float):
     sim = params['robot_sim']
     for corr, name in ((False, 'ours, plain hold'), (True, 'ours, energy mode')):
         speed = build.speed(ctl)
-        law = SampledPassiveController(build.controller(ctl), period=1.0 / rate,
-                                       correct=corr, speed=speed)
+        law = build.sampled(ctl, speed_regulator=speed, period=1.0 / rate, correct=corr)
         yield name, law, speed
     field = build.controller(ctl).field
     q0 = np.array(sim['initial.q'], dtype=float)

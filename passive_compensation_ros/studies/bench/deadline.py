@@ -218,9 +218,10 @@ def callback_times(config: str, extra: dict, listened: bool, steps: int = 3000,
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
 
-    from ...nodes.common import frozen_heap, isolated_graph, parameters_from_dict
+    from ...nodes.parameters import parameters_from_dict
     from ...nodes.passive_controller import PassiveControllerNode
     from ...nodes.robot_sim import RobotSim
+    from ...nodes.runtime import frozen_heap, isolated_graph
     from ...params import scenario
 
     params = scenario.load(common.config(config))

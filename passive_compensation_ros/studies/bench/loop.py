@@ -21,7 +21,7 @@ def _echo_sim(ctx, n):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from ...nodes.common import COMMAND_QOS, STATE_QOS
+    from ...nodes.wire import COMMAND_QOS, STATE_QOS
 
     class EchoSim(Node):
         """Offer robot_sim's topics with an empty step: a command gets the next state + /clock."""
@@ -56,8 +56,8 @@ def _echo_controller(ctx, n, energy_fields):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-    from ...nodes.common import COMMAND_QOS, STATE_QOS
     from ...control.energy_record import ENERGY_FIELDS
+    from ...nodes.wire import COMMAND_QOS, STATE_QOS
 
     class EchoController(Node):
         """Offer passive_controller's topics with an empty law: a state gets a command + energy."""
@@ -102,8 +102,8 @@ def _loop_rate(
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
 
-    from ...nodes.common import frozen_heap, isolated_graph
     from ...control.energy_record import ENERGY_FIELDS
+    from ...nodes.runtime import frozen_heap, isolated_graph
 
     with tempfile.TemporaryDirectory() as tmp, isolated_graph(domain_id) as (ctx, ex, nodes):
         if kind == 'ceiling':
@@ -142,7 +142,7 @@ def _closed_loop_nodes(ctx, recorder: bool, controller: dict | None):
     """Return robot_sim and passive_controller on Fig. 6 without its push (the steady cost)."""
     from rclpy.parameter import Parameter
 
-    from ...nodes.common import parameters_from_dict
+    from ...nodes.parameters import parameters_from_dict
     from ...nodes.passive_controller import PassiveControllerNode
     from ...nodes.robot_sim import RobotSim
     params = scenario.load(config('fig6_lines'))

@@ -28,7 +28,8 @@ def echo_main():
 
     from std_msgs.msg import MultiArrayDimension
 
-    from ...nodes.common import command_label, COMMAND_QOS, make_executor, STATE_QOS
+    from ...nodes.runtime import make_executor
+    from ...nodes.wire import command_label, COMMAND_QOS, STATE_QOS
 
     rclpy.init()
     node = Node('passive_controller')
@@ -127,9 +128,10 @@ def _realtime_run_recorded(
     """
     from rclpy.parameter import Parameter
 
-    from ...nodes.common import isolated_graph, parameters_from_dict
     from ...nodes.mcap_recorder import McapRecorder
+    from ...nodes.parameters import parameters_from_dict
     from ...nodes.robot_sim import RobotSim
+    from ...nodes.runtime import isolated_graph
     from ...recording import runs
 
     cfg = config(name)

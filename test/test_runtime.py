@@ -1,8 +1,8 @@
-"""nodes/common: what the node shells share (the parts that need no graph)."""
+"""nodes/runtime: what running a node needs that is not the graph (the log summary)."""
 
 import time
 
-from passive_compensation_ros.nodes.common import LogSummary
+from passive_compensation_ros.nodes.runtime import LogSummary
 
 
 class _Logger:

@@ -1,0 +1,191 @@
+"""SampledPassiveController: the energy mode's facade, one command per sample (see the package)."""
+
+
+from __future__ import annotations
+
+from collections import deque
+import math
+
+from .account import Account
+from .delay import DelayIdentification, WindowMax
+from .plan import Plan
+from .settings import (
+    check_max_speed_change,
+    COMMAND_MEMORY,
+    DEFAULTS,
+    GROWTH_WINDOW,
+    LEARNING_WINDOW,
+    MAX_SKIPPED_PER_SECOND,
+    MIN_PERIOD,
+)
+from .supervisor import Supervisor
+from .terms import KeptSample, SampledTerms
+from ..passive import PassiveController
+
+
+class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
+    """
+    PassiveController for a sampled loop with zero-order hold.
+
+    Parameters
+    ----------
+    controller : the continuous law; may be replaced between samples (live parameters).
+    correct : False accounts e (it is still reported) but commands the plain law (plain hold).
+    max_speed_change : bound on |lambda| h (D + 1), in (0, 1].
+    midpoint : evaluate the law at the predicted middle of the hold interval (with ``correct``
+        only: plain hold stays the plain law at the sample).
+    max_gap : intervals longer than this [s] are not accounted (the loop was not running: e.g.
+        the controller was silent and the robot applied something else).
+    period : the sample period h [s] if known, so that the very first command is corrected too;
+        None = learned from the stamps (the median of recent steps), from the second sample on.
+    hold_memory : how long [s] the longest command age seen is remembered (D).
+    steering_tolerance : with delay or held commands (D > 0), the steering is scaled so that
+        (D + 1) times its one-interval sampling work stays within this fraction of the kinetic
+        energy.
+    assumed_delay : D where the reported efforts identify none of the commands [samples].
+    fallback_error : the supervisor falls back to plain hold when |e| exceeds this fraction of
+        the largest energy seen.
+    resume_after : seconds without a trip before the mode resumes, with a new account.
+    position_tolerance : how far [rad or m] positions may move beyond what the velocities explain
+        before an interval is left out as implausible (default POSITION_TOLERANCE; raise it to two
+        counts of a coarse encoder).
+    speed : a speed.SpeedRegulator: its tau_s is added to the command, and the work it does is
+        charged to its tank, not to e (it is meant).
+
+    """
+
+    def __init__(self, controller: PassiveController, *, max_gap: float = math.inf,
+                 speed=None, **settings):
+        self.controller = controller
+        self.speed = speed  # a speed.SpeedRegulator, or None
+        if not max_gap > 0:
+            raise ValueError(f'state_timeout must be > 0, got {max_gap!r}')
+        self.max_gap = float(max_gap)
+        self.configure(**dict(DEFAULTS, **settings))
+        self.energy_error = 0.0
+        self.max_energy_error = 0.0  # the most the robot ever held beyond the continuous law [J]
+        self.uncertainty = 0.0  # the most energy the account may have missed since it began [J]
+        self._prev: KeptSample | None = None
+        self._steps = deque(maxlen=LEARNING_WINDOW)  # recent plausible stamp steps [s]
+        self._min_step = WindowMax()  # the shortest of them within PERIOD_MEMORY (negated)
+        self._learned_step = None
+        self._shortest = None
+        self._first_ages = deque(maxlen=LEARNING_WINDOW)  # age at which each command first applied
+        self._first_age_median = 0
+        self._n_late_first = 0  # of the ages in _first_ages, how many are > 0
+        self._max_age, self._max_held = WindowMax(), WindowMax()  # of late commands (age > 0)
+        self._identified = deque(maxlen=100)  # recent intervals: effort matched a command?
+        self._n_identified = 0  # how many of those did
+        self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
+        self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s) of commands with a tau_s
+        self._last_speed = None  # tau_s of the last command (None: it had none)
+        self._peaks = WindowMax()  # max |tau_i| of the last COMMAND_MEMORY commands
+        self._n_sent = 0
+        self._last_applied, self._first_age = None, 0
+        self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
+        self._scale = 0.0  # the largest energy seen [J]
+        self._e_hist = deque([0.0], maxlen=GROWTH_WINDOW)  # |e| of the recent samples
+        self._fallback_until = None  # in fallback until this stamp [s]
+        self._trips = 0
+        self.stats = {
+            'accounted': 0, 'skipped': 0, 'fallbacks': 0, 'identified': 0, 'unidentified': 0,
+        }
+
+    def configure(self, **settings) -> None:
+        """
+        Set the mode's settings (live parameters).
+
+        Set the mode's settings (live parameters: from the next sample on; the energy account goes
+        on). Validates all of them before changing any; a setting not given keeps its value.
+        """
+        cur = {k: getattr(self, k, DEFAULTS[k]) for k in DEFAULTS}
+        unknown = set(settings) - set(DEFAULTS)
+        if unknown:
+            raise TypeError(f'unknown setting(s) {sorted(unknown)}')
+        new = dict(cur, **settings)
+        new['max_speed_change'] = check_max_speed_change(new['max_speed_change'])
+        period = new['period']
+        if period is not None and not (MIN_PERIOD <= period < math.inf):
+            raise ValueError(
+                f'energy_correction.period must be a finite number >= {MIN_PERIOD:g} s, got '
+                f'{period!r}'
+            )
+        tol = new['position_tolerance']
+        if not (isinstance(tol, (int, float)) and 0.0 <= tol < math.inf):
+            raise ValueError(
+                f'energy_correction.position_tolerance must be a finite number >= 0, got {tol!r}'
+            )
+        for name, lo in (
+            ('hold_memory', 0.0),
+            ('steering_tolerance', 0.0),
+            ('fallback_error', 0.0),
+            ('resume_after', 0.0),
+        ):
+            v = new[name]
+            if not (isinstance(v, (int, float)) and lo < v < math.inf):
+                raise ValueError(
+                    f'energy_correction.{name} must be a finite number > {lo:g}, got {v!r}'
+                )
+        d = new['assumed_delay']
+        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 1000:
+            raise ValueError(
+                f'energy_correction.assumed_delay must be a whole number of samples in [0, 1000], '
+                f'got {d!r}'
+            )
+        new['correct'], new['midpoint'] = bool(new['correct']), bool(new['midpoint'])
+        for k, v in new.items():
+            setattr(self, k, v)
+
+    # ------------------------------------------------------------------ the loop
+    def command(self, t: float, q, qdot, applied=None) -> SampledTerms:
+        """
+        Return the command for the sample at time t [s].
+
+        ``applied``: the actuator torque the robot applied over the interval that ends at t (a
+        JointState's effort); None = the command returned at the previous sample.
+        """
+        ctrl = self.controller
+        t = float(t)
+        metric = ctrl.metric_terms(q, qdot)  # validates q, qdot
+        q, qdot, _, g_qdot, qq = metric
+        v = qdot.tolist()
+        events = []
+        accounted, skipped = self._account(t, q, v, applied, events)
+        phi = ctrl.storage(q)
+        D, H = self.hold(t)
+        self._supervise(t, 0.5 * qq + abs(phi), D, events)
+        self._e_hist.append(abs(self.energy_error))
+        h = self.h
+        K = 1.0 / (D + 1)
+        law = None
+        if self.correct and not self.fallback and h is not None:
+            try:
+                law, tau, lam, clipped, steer = self._plan(
+                    ctrl, q, qdot, metric, phi, h, D, K, accounted
+                )
+            except (FloatingPointError, ValueError) as exc:  # internal: the state was checked
+                msg = f'internal: the plan failed ({exc}); the account is reset'
+                self._trip(t, msg, events, reset=True)
+                law = None
+        terms = None
+        if law is None:  # plain hold: the law at the sample
+            terms = law = ctrl.evaluate_at(metric)
+            tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
+        lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
+        if tau_s is not None:
+            tau = tau + tau_s
+        tl = tau.tolist()
+        self._sent.append((t, tl))
+        if tau_s is not None:
+            self._speed_sent.append((t, tau_s))
+        self._last_speed = tau_s
+        self._n_sent += 1
+        self._peaks.add(self._n_sent, max(map(abs, tl)))
+        self._prev = KeptSample(t, q.copy(), v, phi, ctrl, tau)
+        return SampledTerms(
+            tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
+            skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
+            speed_correction=lam_s, speed_tank=self.speed.level if self.speed else 0.0,
+        )
+
+    # ------------------------------------------------------------------ the plan

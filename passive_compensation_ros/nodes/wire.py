@@ -1,0 +1,75 @@
+"""What goes on the wire: QoS, the command's label of the state it answers, stamps, arrays."""
+
+from __future__ import annotations
+
+from array import array
+
+import numpy as np
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+#: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
+#: (SystemDefaultsQoS), and what lockstep needs (a lost state would cost a timeout).
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+COMMAND_QOS = STATE_QOS
+
+
+#: robot_description, as robot_state_publisher and ros2_control offer it: the last one, latched.
+DESCRIPTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def as_float64_array(x: np.ndarray) -> array:
+    """
+    Return a float64 ndarray as the array.array('d') a float64[] field stores.
+
+    A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
+    not checked element by element, as a list is).
+    """
+    out = array('d')
+    out.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
+    return out
+
+
+#: A command names the state it answers in its layout label: "joints:joint1,joint2;answers:<stamp
+#: ns>".
+ANSWERS = ';answers:'
+
+
+def command_label(joints) -> str:
+    """Return the label of a command up to the answered stamp (append str(stamp_ns))."""
+    return 'joints:' + ','.join(joints) + ANSWERS
+
+
+def answered_stamp(msg) -> int | None:
+    """Return the stamp [ns] of the state a command answers (from its label), or None."""
+    dims = msg.layout.dim
+    if not dims:
+        return None
+    label = dims[0].label
+    i = label.rfind(ANSWERS)
+    if i < 0:
+        return None
+    try:
+        return int(label[i:].removeprefix(ANSWERS))
+    except ValueError:
+        return None
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns: int, stamp) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
