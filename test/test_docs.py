@@ -54,6 +54,26 @@ def test_no_function_in_the_package_is_longer_than_60_lines():
     assert not long, long
 
 
+#: Modules allowed past 400 lines, and why.
+LONG_MODULES = {
+    # The node: its topics, commander checks, plant and report in one place (its two loops are
+    # in sim_loops.py); splitting the commander checks off would scatter one protocol.
+    'nodes/robot_sim.py',
+}
+
+
+def test_no_module_in_the_package_is_longer_than_400_lines():
+    """A module a reader can take in at one sitting; the exemptions say why."""
+    pkg = ROOT / 'passive_compensation_ros'
+    long = [
+        f'{path.relative_to(pkg)} ({n} lines)'
+        for path in pkg.rglob('*.py')
+        if (n := len(path.read_text().splitlines())) > 400
+        and str(path.relative_to(pkg)) not in LONG_MODULES
+    ]
+    assert not long, long
+
+
 def test_the_energy_field_reference_is_made_from_the_record():
     """docs/energy_fields.md is what `make docs` writes from control.energy_record."""
     from passive_compensation_ros.control import energy_record

@@ -27,10 +27,16 @@ def _modules():
 
 
 def _imports(name, path, modules):
-    """Yield (module imported, line) for every import of ours in a module, lazy ones included."""
+    """Yield (module imported, line) for each import of ours in a module, lazy ones included."""
     is_pkg = path.name == '__init__.py'
-    for node in ast.walk(ast.parse(path.read_text())):
-        if not isinstance(node, ast.ImportFrom):
+    tree = ast.parse(path.read_text())
+    typing_only = {  # under `if TYPE_CHECKING:` (annotations only: never run)
+        id(x) for n in ast.walk(tree)
+        if isinstance(n, ast.If) and getattr(n.test, 'id', None) == 'TYPE_CHECKING'
+        for x in ast.walk(n)
+    }
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom) or id(node) in typing_only:
             continue
         if node.level:
             base = name.split('.') if is_pkg else name.split('.')[:-1]

@@ -15,12 +15,11 @@ continuous.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
-from typing import NamedTuple
 
 import numpy as np
 
+from .terms import ControlTerms, Energies, Metric, Sample
 from ..fields.base import _positive, CurveField
 from ..floats import all_finite, combine, dot, minus, over, scaled
 from ..model.robot import RobotModel
@@ -32,102 +31,6 @@ from ..params import schema as parameter_schema
 DEFAULT_W_MIN = parameter_schema.defaults('passive_controller')['w_min']  # 1e-6
 #: The smallest torque limit [N m] (a tiny one, 1e-300, scaled the law to nothing without a word).
 MIN_TORQUE_LIMIT = 1e-3
-
-
-class Metric(NamedTuple):
-    """What depends on the state alone, computed once per sample: g = M(q), g qdot, <qdot,qdot>."""
-
-    q: np.ndarray
-    qdot: np.ndarray
-    M: np.ndarray
-    g_qdot: np.ndarray
-    qq: float
-
-
-class Sample:
-    """
-    The per-sample state, computed once and passed to the law, energies(), beta0() and angle().
-
-    q, qdot       the state
-    M, g_qdot     g = M(q) and g qdot
-    qq            <qdot, qdot>
-    w, gw         the field w(q) and g w
-    ww, w_norm    <w, w> and |w|
-    qw            <qdot, w>
-    """
-
-    __slots__ = ('q', 'qdot', 'M', 'g_qdot', 'qq', 'w', 'gw', 'ww', 'w_norm', 'qw')
-
-    def __init__(self, *, q, qdot, M, g_qdot, qq, w, gw, ww, w_norm, qw):
-        self.q, self.qdot, self.M, self.g_qdot, self.qq = q, qdot, M, g_qdot, qq
-        self.w, self.gw, self.ww, self.w_norm, self.qw = w, gw, ww, w_norm, qw
-
-
-class ControlTerms(Sample):
-    """
-    One evaluation of the control law at a Sample: every term of eqs. (11)-(15).
-
-    tau           what is commanded: scale * (tau_a - dU) + gravity compensation
-    tau_a         eq. (12), after the torque limit (still power continuous)
-    tau_n         eq. (11) (computed on access; reported also while enabled is False)
-    dU            potential force (zeros for a pure curve field)
-    alpha, p      qdot = alpha w + p (p computed on access)
-    switched_off  |w| < w_min: tau_a = 0 (footnote 1)
-    limited       the torque limit acted
-    """
-
-    __slots__ = ('tau', 'tau_a', 'dU', 'alpha', 'switched_off', 'limited', '_g_nww', '_a', '_b')
-
-    def __init__(
-        self,
-        *,
-        q,
-        qdot,
-        M,
-        g_qdot,
-        qq,
-        w,
-        gw,
-        ww,
-        w_norm,
-        qw,
-        tau,
-        tau_a,
-        dU,
-        alpha,
-        switched_off,
-        limited,
-        g_nww,
-        a,
-        b,
-    ):
-        # The Sample's fields are set here, not by Sample.__init__: one call less per sample.
-        self.q, self.qdot, self.M, self.g_qdot, self.qq = q, qdot, M, g_qdot, qq
-        self.w, self.gw, self.ww, self.w_norm, self.qw = w, gw, ww, w_norm, qw
-        self.tau, self.tau_a, self.dU, self.alpha = tau, tau_a, dU, alpha
-        self.switched_off, self.limited = switched_off, limited
-        self._g_nww, self._a, self._b = g_nww, a, b
-
-    @property
-    def tau_n(self) -> np.ndarray:
-        if self.switched_off:
-            return np.zeros_like(self.w)
-        return self._a * self._g_nww - self._b * self.gw  # (11)
-
-    @property
-    def p(self) -> np.ndarray:
-        return self.qdot - self.alpha * self.w
-
-
-@dataclass
-class Energies:
-    """The quantities of the paper's energy plots (Fig. 6-8, lower panels)."""
-
-    kinetic: float  # U_k = 1/2 <qdot, qdot>, eq. (7)
-    kinetic_w: float  # 1/2 alpha^2 <w, w>: kinetic energy along w (NaN where |w| < w_min)
-    kinetic_p: float  # 1/2 <p, p>: kinetic energy across w (NaN where |w| < w_min)
-    potential: float  # U
-    total: float  # U_k + U
 
 
 class PassiveController:

@@ -58,8 +58,8 @@ class SpeedRegulator:
         new = {k: settings.get(k, getattr(self, k, None))
                for k in ('target', 'gain', 'quantity', 'max_change')}
         if new['quantity'] not in QUANTITIES:
-            raise ValueError(f"speed.quantity must be 'kinetic' or 'tip_speed', not "
-                             f"{new['quantity']!r}")
+            q = new['quantity']
+            raise ValueError(f"speed.quantity must be 'kinetic' or 'tip_speed', not {q!r}")
         for name, lo, strict in (('target', 0.0, False), ('gain', 0.0, True),
                                  ('max_change', 0.0, True)):
             v = new[name]

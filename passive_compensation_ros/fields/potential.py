@@ -47,8 +47,8 @@ class TaskSpaceQuadratic:
         """
         Return d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2.
 
-        d^2U/dq^2 = J' K J + sum_a (K e)_a d^2 x_a/dq^2; column k of the second term is (dJ/dq^k)'
-        K e, and dJ/dq^k is the Jacobian time variation along e_k.
+        Column k of the second term is (dJ/dq^k)' K e, and dJ/dq^k is the Jacobian time variation
+        along e_k.
         """
         e = self.error(model, q)
         J = model.tip_jacobian(q)[: self.m]

@@ -42,10 +42,6 @@ _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 AXIS_FRACTION = 1e-3
 
 
-def _skew(n: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
-
-
 def _cross(a, b) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
@@ -116,8 +112,9 @@ class TaskCurveField(CurveField):
             raise ValueError(f'curve.center must be 2 (planar) or 3 finite numbers, got {center}')
         self.m = center.size
         if self.m > model.n:
-            raise ValueError(f'a {self.m}-D curve needs at least {self.m} joints; the model has '
-                             f'{model.n}')
+            raise ValueError(
+                f'a {self.m}-D curve needs at least {self.m} joints; the model has {model.n}'
+            )
         self.center = np.append(center, 0.0) if self.m == 2 else center
         unit_normal = _unit('curve.normal', normal)  # checked for planar curves too
         self.normal = np.array([0.0, 0.0, 1.0]) if self.m == 2 else unit_normal
@@ -184,8 +181,9 @@ class TaskCurveField(CurveField):
 
     def check(self, model: RobotModel) -> None:
         if model.n != self.n:
-            raise ValueError(f'the curve field was built for {self.n} joints, the model has '
-                             f'{model.n}')
+            raise ValueError(
+                f'the curve field was built for {self.n} joints, the model has {model.n}'
+            )
 
     # -- task space
     def _x3(self, x) -> np.ndarray:

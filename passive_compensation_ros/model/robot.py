@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from .resources import resolve_urdf
+from .urdf import lock_joints, planar_urdf, reduced_model, refuse_mimic
 
 GRAVITY = np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0])
 _NO_GRAVITY = np.zeros(6)
@@ -72,8 +73,7 @@ class RobotModel:
         if model.nq != model.nv:
             raise ValueError(
                 f'model has nq={model.nq} != nv={model.nv}: only single-DOF joints (revolute, '
-                'prismatic) '
-                'are supported; continuous and floating joints are not'
+                'prismatic) are supported; continuous and floating joints are not'
             )
         if model.nv == 0:
             raise ValueError('model has no actuated joints')
@@ -160,9 +160,8 @@ class RobotModel:
         """
         Build a planar serial arm of uniform slender rods.
 
-        A planar serial arm of uniform slender rods (n = len(lengths)), joints about z, each joint
-        angle relative to the previous link; ``inertias`` (about each centre of mass) default m
-        l^2/12.
+        n = len(lengths) links, joints about z, each joint angle relative to the previous link;
+        ``inertias`` (about each centre of mass) default m l^2/12.
         """
         lengths = [float(x) for x in lengths]
         masses = [float(x) for x in masses]
@@ -203,8 +202,6 @@ class RobotModel:
             placement = pin.SE3(np.eye(3), np.array([l, 0.0, 0.0]))
         model.addFrame(pin.Frame('tip', parent, 0, placement, pin.FrameType.OP_FRAME))
         out = cls(model, 'tip', gravity=gravity, source=f'planar(l={lengths}, m={masses})')
-        from .urdf import planar_urdf
-
         out._set_urdf(planar_urdf(lengths, masses, inertias, model.name))
         return out
 
@@ -246,8 +243,8 @@ class RobotModel:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f'cannot parse {what}: {exc}') from None
-        locked = _lock(model, locked_joints, locked_positions)  # names the unknown ones first
-        _refuse_mimic(xml, what, locked_joints)
+        locked = reduced_model(model, locked_joints, locked_positions)  # names unknown ones first
+        refuse_mimic(xml, what, locked_joints)
         out = cls(locked, tip_frame, gravity=gravity, source=source)
         out._set_urdf(xml, locked_joints, locked_positions)
         return out
@@ -260,8 +257,6 @@ class RobotModel:
 
     def urdf(self) -> str:
         """Return the URDF text of the model, locked joints fixed (robot_sim publishes it)."""
-        from .urdf import lock_joints
-
         if self._urdf is None:
             raise ValueError(f'no URDF is known for the model {self.source}')
         text, locked, positions = self._urdf
@@ -399,57 +394,3 @@ class RobotModel:
 
     def describe(self) -> str:
         return f"{self.source}: {self.n} DOF, joints {self.joint_names}, tip '{self.tip_frame}'"
-
-
-def _refuse_mimic(xml: str, what: str, locked_joints) -> None:
-    """
-    Refuse a <mimic> joint that is not locked, naming it.
-
-    A mimic joint moves with another (an equality constraint); Pinocchio 4.1's URDF parser builds
-    it as one more free joint, so the sim, the controller and the viewer would each drive a joint
-    the robot does not have (a 2-DOF arm with a mimicking finger reported 3 DOF).
-    """
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.fromstring(xml)
-    except ET.ParseError:
-        return  # Pinocchio read it; what it cannot parse here has no mimic to find
-    for joint in root.iter('joint'):
-        mimic = joint.find('mimic')
-        name = joint.get('name')
-        if mimic is not None and name not in set(locked_joints):
-            raise ValueError(
-                f"{what}: joint '{name}' mimics '{mimic.get('joint')}' (<mimic>): its motion is "
-                'bound to another joint, which this package does not model; lock it '
-                '(model.locked_joints) or remove the tag'
-            )
-
-
-def _lock(model: pin.Model, names, positions) -> pin.Model:
-    """Return the model with the joints ``names`` fixed at ``positions`` (default 0 each)."""
-    names = list(names)
-    if not names:
-        if positions is not None and len(positions):
-            raise ValueError('model.locked_positions given without model.locked_joints')
-        return model
-    positions = [0.0] * len(names) if positions is None or not len(positions) else list(positions)
-    if len(positions) != len(names):
-        raise ValueError(
-            f'model.locked_positions has {len(positions)} entries for {len(names)} locked joints'
-        )
-    unknown = [j for j in names if not model.existJointName(j)]
-    if unknown:
-        raise ValueError(
-            f'model.locked_joints {unknown} are not in the model; its joints: '
-            f'{[model.names[i] for i in range(1, model.njoints)]}'
-        )
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, x in zip(names, positions):
-        jid = model.getJointId(name)
-        if model.joints[jid].nq != 1 or not math.isfinite(float(x)):
-            raise ValueError(f"locked joint '{name}' must be single-DOF at a finite position")
-        q_ref[model.joints[jid].idx_q] = float(x)
-        ids.append(jid)
-    return pin.buildReducedModel(model, ids, q_ref)

@@ -10,6 +10,7 @@ the joint's origin).
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -89,3 +90,57 @@ def lock_joints(xml: str, names, positions) -> str:
             for el in joint.findall(tag):
                 joint.remove(el)
     return ET.tostring(root, encoding='unicode')
+
+
+def refuse_mimic(xml: str, what: str, locked_joints) -> None:
+    """
+    Refuse a <mimic> joint that is not locked, naming it.
+
+    A mimic joint moves with another (an equality constraint); Pinocchio 4.1's URDF parser builds
+    it as one more free joint, so the sim, the controller and the viewer would each drive a joint
+    the robot does not have (a 2-DOF arm with a mimicking finger reported 3 DOF).
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return  # Pinocchio read it; what it cannot parse here has no mimic to find
+    for joint in root.iter('joint'):
+        mimic = joint.find('mimic')
+        name = joint.get('name')
+        if mimic is not None and name not in set(locked_joints):
+            raise ValueError(
+                f"{what}: joint '{name}' mimics '{mimic.get('joint')}' (<mimic>): its motion is "
+                'bound to another joint, which this package does not model; lock it '
+                '(model.locked_joints) or remove the tag'
+            )
+
+
+def reduced_model(model: pin.Model, names, positions) -> pin.Model:
+    """Return the model with the joints ``names`` fixed at ``positions`` (default 0 each)."""
+    names = list(names)
+    if not names:
+        if positions is not None and len(positions):
+            raise ValueError('model.locked_positions given without model.locked_joints')
+        return model
+    positions = [0.0] * len(names) if positions is None or not len(positions) else list(positions)
+    if len(positions) != len(names):
+        raise ValueError(
+            f'model.locked_positions has {len(positions)} entries for {len(names)} locked joints'
+        )
+    unknown = [j for j in names if not model.existJointName(j)]
+    if unknown:
+        raise ValueError(
+            f'model.locked_joints {unknown} are not in the model; its joints: '
+            f'{[model.names[i] for i in range(1, model.njoints)]}'
+        )
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, x in zip(names, positions):
+        jid = model.getJointId(name)
+        if model.joints[jid].nq != 1 or not math.isfinite(float(x)):
+            raise ValueError(f"locked joint '{name}' must be single-DOF at a finite position")
+        q_ref[model.joints[jid].idx_q] = float(x)
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q_ref)

@@ -45,6 +45,11 @@ def declare(
     An integer in YAML where a double is expected (``beta: 2``, ``w: [1, -2]``) is accepted as
     the double it means; any other type mismatch is a ConfigError that names the parameter.
     ``value_range`` (low, high), inclusive, becomes rclpy's FloatingPointRange or IntegerRange.
+
+    rclpy (Jazzy) has no public way to see an override before declaring it, nor to declare a
+    statically typed empty array ([] is inferred as a byte array): this function and
+    check_no_unknown_parameters are the only places that use its private ``_parameter_overrides``
+    and ``_parameters``.
     """
     if array_of is not None:
         ptype = {
@@ -153,7 +158,7 @@ def _range_problems(node, params) -> str | None:
 
 def check_declared_ranges(node) -> None:
     """Check every declared parameter against its constraints at start-up (a ConfigError)."""
-    why = _range_problems(node, [node.get_parameter(n) for n in node._parameters])
+    why = _range_problems(node, node.get_parameters(_declared(node)))
     if why:
         raise ConfigError(why)
 
@@ -185,6 +190,11 @@ def value(node, name: str):
     return list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v
 
 
+def _declared(node) -> list:
+    """Return the names the node declared (rclpy's public listing, every depth)."""
+    return list(node.list_parameters([], 0).names)
+
+
 def check_no_unknown_parameters(node) -> None:
     """Refuse overrides of undeclared names (rclpy ignores them; a YAML typo should not be)."""
     overrides = getattr(node, '_parameter_overrides', {})
@@ -192,7 +202,7 @@ def check_no_unknown_parameters(node) -> None:
     if unknown:
         raise ConfigError(
             f"unknown parameter(s) for node '{node.get_name()}': {', '.join(unknown)} "
-            f'(declared: {", ".join(sorted(node._parameters))})'
+            f'(declared: {", ".join(sorted(_declared(node)))})'
         )
 
 
@@ -212,8 +222,8 @@ def parameters_from_dict(params: dict) -> list:
     """
     Return rclpy Parameters from {name: value}.
 
-    Rclpy Parameters from {name: value} (as scenario.load gives). Integers in double arrays and
-    doubles written as integers are fixed by declare() at declaration.
+    The values as scenario.load gives them. Integers in double arrays and doubles written as
+    integers are fixed by declare() at declaration.
     """
     out = []
     for name, v in params.items():

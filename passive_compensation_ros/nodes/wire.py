@@ -34,8 +34,7 @@ def as_float64_array(x: np.ndarray) -> array:
     """
     Return a float64 ndarray as the array.array('d') a float64[] field stores.
 
-    A float64 ndarray as the array.array('d') a message's float64[] field stores (assigning one is
-    not checked element by element, as a list is).
+    Assigning one is not checked element by element, as a list is.
     """
     out = array('d')
     out.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())

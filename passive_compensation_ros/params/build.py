@@ -241,8 +241,9 @@ def plant(p: dict, arm):
     try:
         import mujoco  # noqa: F401 - only to say how to get it
     except ImportError:
-        raise ValueError('plant.type: mujoco needs MuJoCo: pip install mujoco==4.0.1 (Python 3.11 '
-                         'or newer)') from None
+        raise ValueError(
+            'plant.type: mujoco needs MuJoCo: pip install mujoco==4.0.1 (Python 3.11 or newer)'
+        ) from None
     return MujocoIntegrator(arm, dt, p['substeps'], friction=friction,
                             urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'],
                             environment=env)
@@ -291,9 +292,8 @@ def pulses_from_params(p: dict, n: int):
     if len(dur) != len(start) or len(torque) != n * len(start):
         raise ValueError(
             f"disturbance pulses: 'disturbance.start' ({len(start)}), 'disturbance.duration' "
-            f'({len(dur)}) '
-            f"and 'disturbance.torque' ({len(torque)} = {n} per pulse expected) do not fit "
-            'together'
+            f"({len(dur)}) and 'disturbance.torque' ({len(torque)} = {n} per pulse expected) do "
+            'not fit together'
         )
     pulses = []
     for i, (s, d) in enumerate(zip(start, dur)):

@@ -125,9 +125,8 @@ class _Sink:
     """
     A file that hands every write to the OS at once.
 
-    A file that hands every write to the OS at once (no user-space buffer): after a SIGKILL the
-    file holds every record written so far. (mcap's Writer would wrap a raw file in a
-    BufferedWriter.)
+    No user-space buffer: after a SIGKILL the file holds every record written so far. (mcap's
+    Writer would wrap a raw file in a BufferedWriter.)
     """
 
     def __init__(self, path: str):
@@ -238,10 +237,10 @@ def recover(src: str, dst: str) -> tuple[int, str]:
     """
     Rewrite what is readable of ``src`` into ``dst``, a complete MCAP file.
 
-    Rewrite what is readable of ``src`` (a recording cut short by SIGKILL or a full disk, or a
-    damaged one) into ``dst``, a complete MCAP file (summary, statistics, end magic) that the
-    official reader and rosbags open: schemas, channels, metadata and every readable message, in
-    log-time order. Returns (messages written, what was wrong with ``src``, '' if nothing).
+    ``src``: a recording cut short by SIGKILL or a full disk, or a damaged one. ``dst`` has a
+    summary, statistics and end magic, so that the official reader and rosbags open it: schemas,
+    channels, metadata and every readable message, in log-time order. Returns (messages written,
+    what was wrong with ``src``, '' if nothing).
     """
     rec = Recording(src)
     if os.path.abspath(src) == os.path.abspath(dst):

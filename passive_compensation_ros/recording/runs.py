@@ -235,8 +235,7 @@ def _schema_mismatch(schema) -> str | None:
 
     def show(fields):
         return 'unreadable' if fields is None else ', '.join(f'{t} {n}' for t, n in fields)
-    return (f'its schema defines {schema.name} as ({show(got)}), not as ROS does '
-            f'({show(expected)})')
+    return f'its schema defines {schema.name} as ({show(got)}), not as ROS does ({show(expected)})'
 
 
 def _decoder(factory, channel, schema):

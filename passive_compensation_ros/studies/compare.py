@@ -25,7 +25,8 @@ import os
 
 import numpy as np
 
-from .run_scenario import batch, run
+from .batch import batch
+from .run_scenario import run
 from ..analysis import metrics
 from ..recording import runs
 

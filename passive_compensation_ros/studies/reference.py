@@ -199,9 +199,8 @@ def scenario_sampled(
     """
     Run the sampled (zero-order-hold) loop of a scenario YAML offline.
 
-    The sampled (zero-order-hold) loop of a scenario YAML offline, as the lockstep ROS loop runs it
-    (the same RK4 and law, equal to rounding): returns (metrics, (t, q, qdot, tau), plant,
-    controller). ``correction``: the discrete-time power-continuous mode
+    As the lockstep ROS loop runs it (the same RK4 and law, equal to rounding): returns (metrics,
+    (t, q, qdot, tau), plant, controller). ``correction``: the discrete-time power-continuous mode
     (control.energy_mode) or plain hold. ``channel``: robot_sim's lockstep timing
     parameters ({'command_delay': 1, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 0});
     ``push_at``: move the scenario's pushes to start there. ``plant``: robot_sim ``plant.*``

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
-import math
 import os
 import random
 import sys
@@ -24,6 +23,7 @@ import time
 from rclpy.parameter import Parameter
 import yaml
 
+from .batch import exit_code, free_folder, positive_number, RunFailed
 from ..analysis import metrics
 from ..analysis.figures import plot as plot_figures
 from ..nodes.parameters import ConfigError, parameters_from_dict
@@ -265,10 +265,6 @@ def _check_sections(config: str, params: dict) -> None:
             params[node] = dict(wildcard, **params.get(node, {}))
 
 
-class RunFailed(RuntimeError):
-    """The run could not go on (the sim's state went bad, the loop did not close): exit 1."""
-
-
 def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
     """Spin until the sim's duration is reached (or a stop signal); a progress line every 2 s."""
     last_report = t_wall
@@ -287,26 +283,6 @@ def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
             raise RunFailed('the loop is not closing (more than 10 lockstep timeouts)')
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'must be a number, got {text!r}') from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
-    return v
-
-
-def free_folder(path: str) -> str:
-    """Return ``path`` if it holds no run yet, else the first free one of path-2, path-3, ..."""
-    if not os.path.exists(os.path.join(path, 'run.mcap')):
-        return path
-    i = 2
-    while os.path.exists(f'{path}-{i}'):
-        i += 1
-    return f'{path}-{i}'
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog='run_scenario',
@@ -321,8 +297,8 @@ def main(argv=None) -> int:
         action='store_true',
         help="overwrite the output folder's run (default: a new numbered folder next to it)",
     )
-    ap.add_argument('--rate-hz', type=_positive, help='override robot_sim.rate_hz')
-    ap.add_argument('--duration', type=_positive, help='override robot_sim.duration [s]')
+    ap.add_argument('--rate-hz', type=positive_number, help='override robot_sim.rate_hz')
+    ap.add_argument('--duration', type=positive_number, help='override robot_sim.duration [s]')
     ap.add_argument(
         '--domain-id', type=int, help='ROS domain id of the run (default: ROS_DOMAIN_ID or random)'
     )
@@ -379,44 +355,6 @@ def _run_all(a, overrides, stop) -> int:
         )
         if rc:
             return rc
-    return 0
-
-
-def exit_code(job) -> int:
-    """Run ``job()``; return 0, or 2 for a bad file or parameter, 1 for a run that failed."""
-    try:
-        job()
-    except (ConfigError, scenario.ScenarioError, OSError) as exc:
-        print(f'[ERROR] {exc}', file=sys.stderr)
-        return 2
-    except RunFailed as exc:
-        print(f'[ERROR] {exc}', file=sys.stderr)
-        return 1
-    return 0
-
-
-def batch(job, out: str, stem: str, text_of, figure_of) -> int:
-    """
-    Run ``job(stop)`` (it returns rows) and write <out>/<stem>.md, .json and .png.
-
-    For the commands that run many scenarios (compare, sensor_study): a stop signal ends them
-    after the run under way, with its recording complete.
-    """
-    rows = []
-    with stop_signals() as stop:
-        rc = exit_code(lambda: rows.extend(job(stop)))
-    if rc or stop:
-        if stop:
-            print(f'stopped ({stop[0]}): the runs so far are in {out}')
-        return rc
-    text = text_of(rows)
-    os.makedirs(out, exist_ok=True)
-    with open(os.path.join(out, f'{stem}.md'), 'w') as f:
-        f.write(text)
-    with open(os.path.join(out, f'{stem}.json'), 'w') as f:
-        json.dump(rows, f, indent=2)
-    print(text)
-    print(f'figure {figure_of(rows, os.path.join(out, stem + ".png"))}')
     return 0
 
 

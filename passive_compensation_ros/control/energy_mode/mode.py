@@ -95,8 +95,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         """
         Set the mode's settings (live parameters).
 
-        Set the mode's settings (live parameters: from the next sample on; the energy account goes
-        on). Validates all of them before changing any; a setting not given keeps its value.
+        They apply from the next sample on; the energy account goes on. All of them are validated
+        before any changes; a setting not given keeps its value.
         """
         cur = {k: getattr(self, k, DEFAULTS[k]) for k in DEFAULTS}
         unknown = set(settings) - set(DEFAULTS)
@@ -183,7 +183,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self._peaks.add(self._n_sent, max(map(abs, tl)))
         self._prev = KeptSample(t, q.copy(), v, phi, ctrl, tau)
         return SampledTerms(
-            tau, terms, law, self.energy_error, lam, clipped, steer, accounted, (ctrl, metric),
+            tau=tau, law=law, energy_error=self.energy_error, correction=lam, clipped=clipped,
+            steering=steer, accounted=accounted, evaluated=terms, at=(ctrl, metric),
             skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
             speed_correction=lam_s, speed_tank=self.speed.level if self.speed else 0.0,
         )

@@ -31,8 +31,7 @@ class Supervisor:
                 t,
                 f'|e| = {abs(e):.3g} J, more than fallback_error = {self.fallback_error:g} of the '
                 f'energy ({self._scale:.3g} J), grew over the last {2 * D + 3} samples (the plan '
-                'removes '
-                f'1/{D + 1} of it per sample): the loop is not what the plan assumes',
+                f'removes 1/{D + 1} of it per sample): the loop is not what the plan assumes',
                 events,
             )
         elif (

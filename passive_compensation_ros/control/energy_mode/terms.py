@@ -9,83 +9,46 @@ import numpy as np
 from ..passive import ControlTerms, PassiveController
 
 
+@dataclass(slots=True, kw_only=True)
 class SampledTerms:
     """One sample of the discrete-time mode."""
 
-    __slots__ = (
-        'tau',
-        'law',
-        'energy_error',
-        'tank',
-        'correction',
-        'clipped',
-        'steering',
-        'accounted',
-        'skipped',
-        'fallback',
-        'delay',
-        'hold',
-        'gain',
-        'events',
-        'speed_correction',
-        'speed_tank',
-        '_terms',
-        '_at',
-    )
+    tau: np.ndarray  # the command: law.tau (steering-bounded) + correction * g qdot
+    law: ControlTerms  # the law (eqs. 11-15) at the state the command was made for
+    energy_error: float  # e [J] after accounting for the interval that ended at this sample
+    correction: float  # lambda [1/s]
+    clipped: bool  # lambda was bounded: part of the correction is deferred
+    steering: float  # the scale of tau_a kept by the steering bound (1 = all of it)
+    accounted: bool  # the interval that ended at this sample was accounted for
+    evaluated: ControlTerms | None  # the law at the sample's own state, if it was evaluated there
+    at: tuple  # (controller, its metric_terms at the sample)
+    skipped: str | None = None  # why that interval was left out of e as implausible
+    fallback: bool = False  # the supervisor holds the plain law (the mode is off for now)
+    delay: int = 0  # D: the longest age of an applied command seen [samples]
+    hold: int = 0  # H: the most intervals a command was held after its first
+    gain: float = 1.0  # K = 1 / (D + 1): the part of e the plan removes per sample
+    # (kind, text) for the log: 'skipped' (one per bad interval), 'warning' (a fallback) or 'info'
+    # (resumed)
+    events: tuple = ()
+    speed_correction: float = 0.0  # lambda_s of the speed regulator [1/s]
+    speed_tank: float = 0.0  # the energy the regulator's tank holds [J]
 
-    def __init__(
-        self,
-        tau,
-        terms,
-        law,
-        energy_error,
-        correction,
-        clipped,
-        steering,
-        accounted,
-        at,
-        *,
-        skipped=None,
-        fallback=False,
-        delay=0,
-        hold=0,
-        gain=1.0,
-        events=(),
-        speed_correction=0.0,
-        speed_tank=0.0,
-    ):
-        self.tau = tau  # the command: law.tau (steering-bounded) + correction * g qdot
-        self.law = law  # the law (eqs. 11-15) at the state the command was made for
-        self.energy_error = (
-            energy_error  # e [J] after accounting for the interval that ended at this sample
-        )
-        self.tank = max(0.0, -energy_error)  # energy the loop lost and may get back [J]
-        self.correction = correction  # lambda [1/s]
-        self.clipped = clipped  # lambda was bounded: part of the correction is deferred
-        self.steering = steering  # the scale of tau_a kept by the steering bound (1 = all of it)
-        self.accounted = accounted  # the interval that ended at this sample was accounted for
-        self.skipped = skipped  # why that interval was left out of e as implausible, else None
-        self.fallback = fallback  # the supervisor holds the plain law (the mode is off for now)
-        self.delay = delay  # D: the longest age of an applied command seen [samples]
-        self.hold = hold  # H: the most intervals a command was held after its first
-        self.gain = gain  # K = 1 / (D + 1): the part of e the plan removes per sample
-        self.events = events  # (kind, text) for the log: 'skipped' (one per bad interval),
-        # 'warning' (a fallback) or 'info' (resumed)
-        self.speed_correction = speed_correction  # lambda_s of the speed regulator [1/s]
-        self.speed_tank = speed_tank  # the energy the regulator's tank holds [J]
-        self._terms, self._at = terms, at  # at = (controller, its metric_terms at the sample)
+    @property
+    def tank(self) -> float:
+        """Return max(0, -e): energy the loop lost and may get back [J]."""
+        return max(0.0, -self.energy_error)
 
     @property
     def state(self):
         """
         Return the per-sample state for energies(), beta0() and angle().
 
-        They come from ``terms`` if the law was evaluated there, else they are computed on first
-        use, without the law.
+        The law's terms if it was evaluated at the sample, else the state alone, computed on first
+        use without the law.
         """
-        if self._terms is not None:
-            return self._terms
-        ctrl, metric = self._at
+        if self.evaluated is not None:
+            return self.evaluated
+        ctrl, metric = self.at
         return ctrl.sample(metric.q, metric.qdot, metric)
 
     @property
@@ -96,10 +59,10 @@ class SampledTerms:
         It is the same as ``law`` unless the law was evaluated elsewhere (the midpoint of the
         hold interval); then computed on first use (diagnostics, after the command is out).
         """
-        if self._terms is None:
-            ctrl, metric = self._at
-            self._terms = ctrl.evaluate(metric.q, metric.qdot)
-        return self._terms
+        if self.evaluated is None:
+            ctrl, metric = self.at
+            self.evaluated = ctrl.evaluate(metric.q, metric.qdot)
+        return self.evaluated
 
 
 @dataclass

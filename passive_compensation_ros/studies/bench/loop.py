@@ -234,8 +234,7 @@ def section_2(a) -> None:
         )
     ceiling, rows = bench_closed_loop_features(a.steps)
     print(
-        f'   without the recorder, by controller configuration (ceiling {ceiling:.0f} '
-        'steps/s, '
+        f'   without the recorder, by controller configuration (ceiling {ceiling:.0f} steps/s, '
         f'{1e6 / ceiling:.0f} us/step):'
     )
     print(f'   {"configuration":38s} {"steps/s":>8s} {"us/step":>8s} {"fraction":>9s}')

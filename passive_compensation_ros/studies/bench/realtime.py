@@ -17,6 +17,7 @@ from .common import (
     realtime_sim_parameters,
 )
 from ...params import scenario
+from ...recording import runs
 
 
 def echo_main():
@@ -132,7 +133,6 @@ def _realtime_run_recorded(
     from ...nodes.parameters import parameters_from_dict
     from ...nodes.robot_sim import RobotSim
     from ...nodes.runtime import isolated_graph
-    from ...recording import runs
 
     cfg = config(name)
     ctl = controller_process(cfg, rate, correction, domain_id)
@@ -184,8 +184,7 @@ def bench_realtime_load(seconds: float = 20.0, rates=(100.0, 500.0, 1000.0), loa
     """
     Run Fig. 6 and Fig. 7 in realtime beside busy loops.
 
-    Fig. 6 and Fig. 7 in realtime at each rate, energy mode and plain hold, ``load`` busy loops
-    beside.
+    At each rate, energy mode and plain hold, ``load`` busy loops beside.
     """
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 152)
     busy = busy_loops(load)
@@ -214,8 +213,7 @@ def section_3(a) -> None:
     )
     print(
         f'   {"answerer":20s} {"on time":>9s} {"p50 ms":>7s} {"p99 ms":>7s} {"max ms":>7s} '
-        f'{"timeouts":>8s} '
-        f'{"sim on time":>11s} {"on time then":>12s}'
+        f'{"timeouts":>8s} {"sim on time":>11s} {"on time then":>12s}'
     )
     for kind, r in bench_realtime(a.realtime_seconds).items():
         print(
@@ -227,18 +225,16 @@ def section_3(a) -> None:
         )
     print(
         '   (sim on time: states the sim published with >= 0.75 of the period left before its '
-        'next tick;'
-        ' on time then: the answers among those)'
+        'next tick; on time then: the answers among those)'
     )
 
 
 def section_6(a) -> None:
     """Run and print section 6: real time under load."""
     print(
-        f'\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy '
-        'loops beside; '
-        'max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half time; Fig. '
-        '7: U_k + U)'
+        f'\n6. real time under load: {a.realtime_seconds:g} s across processes, two busy loops '
+        'beside; max |E - E_0 - W_push| / E_0 (Fig. 6: U_k before / after the push at half '
+        'time; Fig. 7: U_k + U)'
     )
     print(
         f'   {"scenario":15s} {"rate":>6s} {"controller":12s} {"energy":>19s} {"on time":>8s} '

@@ -1,0 +1,75 @@
+"""What the batch commands (run_scenario, compare, sensor_study) share: folders, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from ..nodes.parameters import ConfigError
+from ..nodes.runtime import stop_signals
+from ..params import scenario
+
+
+class RunFailed(RuntimeError):
+    """The run could not go on (the sim's state went bad, the loop did not close): exit 1."""
+
+
+def positive_number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'must be a number, got {text!r}') from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+    return v
+
+
+def free_folder(path: str) -> str:
+    """Return ``path`` if it holds no run yet, else the first free one of path-2, path-3, ..."""
+    if not os.path.exists(os.path.join(path, 'run.mcap')):
+        return path
+    i = 2
+    while os.path.exists(f'{path}-{i}'):
+        i += 1
+    return f'{path}-{i}'
+
+
+def exit_code(job) -> int:
+    """Run ``job()``; return 0, or 2 for a bad file or parameter, 1 for a run that failed."""
+    try:
+        job()
+    except (ConfigError, scenario.ScenarioError, OSError) as exc:
+        print(f'[ERROR] {exc}', file=sys.stderr)
+        return 2
+    except RunFailed as exc:
+        print(f'[ERROR] {exc}', file=sys.stderr)
+        return 1
+    return 0
+
+
+def batch(job, out: str, stem: str, text_of, figure_of) -> int:
+    """
+    Run ``job(stop)`` (it returns rows) and write <out>/<stem>.md, .json and .png.
+
+    For the commands that run many scenarios (compare, sensor_study): a stop signal ends them
+    after the run under way, with its recording complete.
+    """
+    rows = []
+    with stop_signals() as stop:
+        rc = exit_code(lambda: rows.extend(job(stop)))
+    if rc or stop:
+        if stop:
+            print(f'stopped ({stop[0]}): the runs so far are in {out}')
+        return rc
+    text = text_of(rows)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, f'{stem}.md'), 'w') as f:
+        f.write(text)
+    with open(os.path.join(out, f'{stem}.json'), 'w') as f:
+        json.dump(rows, f, indent=2)
+    print(text)
+    print(f'figure {figure_of(rows, os.path.join(out, stem + ".png"))}')
+    return 0
