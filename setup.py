@@ -15,6 +15,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
         (f'share/{package_name}', ['package.xml']),
         (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
+        (os.path.join('share', package_name, 'config', 'studies'), glob('config/studies/*.yaml')),
         (os.path.join('share', package_name, 'urdf'), glob('urdf/*.urdf')),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
         (os.path.join('share', package_name, 'rviz'), glob('rviz/*.rviz')),
@@ -40,6 +41,7 @@ setup(
             'run_scenario = passive_compensation_ros.studies.run_scenario:main',
             'plot_run = passive_compensation_ros.analysis.plot_run:main',
             'viewer = passive_compensation_ros.nodes.viewer:main',
+            'study = passive_compensation_ros.studies.study:main',
         ],
     },
 )

@@ -28,6 +28,10 @@ _TYPE_OF_DEFAULT = {
 }
 
 
+# rclpy (Jazzy) has no public way to see an override before declaring it, nor to declare a
+# statically typed empty array ([] is inferred as a byte array): declare() and
+# check_no_unknown_parameters are the only places that use its private ``_parameter_overrides``
+# and ``_parameters``.
 def declare(
     node,
     name: str,
@@ -45,11 +49,6 @@ def declare(
     An integer in YAML where a double is expected (``beta: 2``, ``w: [1, -2]``) is accepted as
     the double it means; any other type mismatch is a ConfigError that names the parameter.
     ``value_range`` (low, high), inclusive, becomes rclpy's FloatingPointRange or IntegerRange.
-
-    rclpy (Jazzy) has no public way to see an override before declaring it, nor to declare a
-    statically typed empty array ([] is inferred as a byte array): this function and
-    check_no_unknown_parameters are the only places that use its private ``_parameter_overrides``
-    and ``_parameters``.
     """
     if array_of is not None:
         ptype = {

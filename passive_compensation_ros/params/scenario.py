@@ -41,6 +41,10 @@ _Yaml12Numbers.add_implicit_resolver(
 )
 
 
+#: The loader scenario and study files are read with.
+Yaml12Loader = _Yaml12Numbers
+
+
 def load(path: str | os.PathLike) -> dict:
     """{node_name: {dotted.parameter.name: value}} from a params file."""
     path = os.fspath(path)

@@ -14,7 +14,11 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..fields.task_curve import TaskCurveField
 from ..model.robot import RobotModel
+
+#: The tip is on the curve once within this distance [m] (curve_reach_s).
+REACHED = 1e-3
 
 
 @dataclass
@@ -150,7 +154,7 @@ def _load_scenario(config: str, duration: float | None):
     """
     from ..params import build, scenario
 
-    params = scenario.load(config)
+    params = config if isinstance(config, dict) else scenario.load(config)  # parameters by node
     sim = params.get('robot_sim', {})
     ctl_p = params.get('passive_controller', {})
     plant = build.model(sim)
@@ -207,7 +211,7 @@ def scenario_sampled(
     parameters over the scenario's ({'plant.type': 'mujoco'}). Energies are the true arm's, as in
     the recordings' metrics.
     """
-    from ..params import build
+    from ..params import build, scenario
     from ..sim.robot import simulate
 
     sim, ctl_p, arm, ctrl, q0, qdot0, T, pulses = _load_scenario(config, duration)
@@ -226,8 +230,9 @@ def scenario_sampled(
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
                             integrator=integrator)
+    analysis = (config if isinstance(config, dict) else scenario.load(config)).get('analysis', {})
     m = _sampled_metrics(build.controller(ctl_p, metric=arm), ctrl, arm, pulses,
-                         steps, (t, Q, V, tau))
+                         steps, (t, Q, V, tau), analysis)
     if ch is not None:
         m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
     m['max_energy_error'] = law.max_energy_error if correction else 0.0
@@ -237,7 +242,7 @@ def scenario_sampled(
     return m, (t, Q, V, tau), arm, law
 
 
-def _sampled_metrics(true, ctrl, plant, pulses, steps, run) -> dict:
+def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> dict:
     """Return a sampled run's metrics: energies of the true arm, tracking, the push's work."""
     from ..analysis import metrics
 
@@ -260,6 +265,11 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run) -> dict:
             metrics.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q]))
         )
     m['max_abs_torque'] = float(np.abs(tau).max())
+    if isinstance(ctrl.field, TaskCurveField):  # how the tip tracks the curve (the run's own)
+        d = metrics.curve_distances(ctrl.field, [plant.tip_position(x) for x in Q])
+        m.update(metrics.curve_tracking(t, d, analysis or {}))
+        near = np.flatnonzero(d <= REACHED)
+        m['curve_reach_s'] = float(t[near[0]]) if near.size else math.inf
     # The energy the paper keeps constant, as the largest deviation from its value at the start (or
     # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
     E = total if ctrl.field.has_potential else kinetic

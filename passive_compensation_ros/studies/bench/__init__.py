@@ -19,6 +19,7 @@ The baseline runs in the same process, so a figure means something on a noisy sh
   9  the deadline: the nodes' console scripts in realtime with their default scheduling and
      without, beside a recorder, an energy subscriber and two busy loops (deadline.py)
  10  the controller callback from the JointState to the command, against the period
+ 11  studies: one offline run against the plant step; a 200-run study on 1 and 2 Dask workers
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from .law import section_1, section_7
 from .loop import section_2
 from .plants import section_8
 from .realtime import echo_main, section_3, section_6
+from .scale import section_11
 
 
 def main(argv=None) -> int:
@@ -77,4 +79,5 @@ SECTIONS = {
     8: section_8,
     9: deadline.section_9,
     10: deadline.section_10,
+    11: section_11,
 }

@@ -1,0 +1,110 @@
+"""
+One run of a study: a point's parameters through the offline loop or the ROS loop; a row.
+
+A row never raises: a run that fails is a row with ``status: error`` and the reason, so a study
+with a bad corner still ends with every point accounted for.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+
+import yaml
+
+from ... import __version__
+
+#: robot_sim's lockstep timing parameters: the offline loop's channel when any is set.
+CHANNEL = ('command_delay', 'late_probability', 'late_burst', 'late_seed')
+
+
+def offline(params: dict) -> dict:
+    """
+    Run the sampled loop in this process, without DDS; return the metrics.
+
+    The same RK4, law and lockstep timing as robot_sim and passive_controller in lockstep
+    (studies.reference.scenario_sampled, equal to the ROS loop to rounding).
+    """
+    from ..reference import scenario_sampled
+
+    sim = params.get('robot_sim', {})
+    ctl = params.get('passive_controller', {})
+    channel = {k: sim[k] for k in CHANNEL if k in sim}
+    if not (channel.get('command_delay') or channel.get('late_probability')):
+        channel = None  # no timing to simulate: the plain lockstep loop
+    plant = {k: v for k, v in sim.items() if k.startswith('plant.') or k == 'substeps'}
+    m, *_ = scenario_sampled(
+        params, sim.get('rate_hz'), correction=bool(ctl.get('energy_correction.enabled', True)),
+        channel=channel, plant=plant,
+    )
+    return m
+
+
+def ros(params: dict) -> dict:
+    """
+    Run the nodes (run_scenario, a process of its own) and return the metrics.
+
+    Its own DDS domain (from the run's process id) and localhost discovery, so runs on one machine
+    never hear each other; the metrics are those run_scenario writes to metrics.json.
+    """
+    import json
+
+    with tempfile.TemporaryDirectory(prefix='pcr-study-') as tmp:
+        cfg = os.path.join(tmp, 'scenario.yaml')
+        with open(cfg, 'w', encoding='utf-8') as f:
+            yaml.safe_dump({node: {'ros__parameters': values} for node, values in params.items()},
+                           f)
+        domain = 101 + os.getpid() % 100  # away from the test sessions' 1..100
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        out_dir = os.path.join(tmp, 'run')
+        out = subprocess.run(
+            [sys.executable, '-m', 'passive_compensation_ros.studies.run_scenario', cfg,
+             '--out', out_dir, '--force', '--no-figures', '--domain-id', str(domain)],
+            capture_output=True, text=True, env=env, timeout=3600,
+        )
+        if out.returncode != 0:
+            text = (out.stderr or out.stdout).strip()
+            raise RuntimeError(text.splitlines()[-1] if text else
+                               f'run_scenario exited with {out.returncode}')
+        with open(os.path.join(out_dir, 'metrics.json'), encoding='utf-8') as f:
+            return json.load(f)
+
+
+def row(study, point: dict) -> dict:
+    """Run one point of a study; return its row, which it always does."""
+    t0 = time.perf_counter()
+    out = {**{k: v for k, v in point.items() if k != 'seed'}, 'seed': int(point.get('seed', 0)),
+           'run_key': study.run_key(point), 'status': 'ok', 'error': '',
+           'version': __version__, 'git': GIT}
+    try:
+        m = (offline if study.loop == 'offline' else ros)(study.parameters(point))
+        for k, v in m.items():
+            if isinstance(v, (bool, int, float)) and not isinstance(v, bool):
+                out[k] = float(v)
+        missing = [k for k in study.metrics if k not in out]
+        if missing:
+            raise KeyError(f'the run gave no metric {", ".join(missing)} (it gave '
+                           f'{", ".join(sorted(k for k in m if isinstance(m[k], float)))})')
+    except Exception as exc:  # noqa: BLE001 - any failure is this row's, not the study's
+        out.update(status='error', error=f'{type(exc).__name__}: {exc}'[:500])
+        out['traceback'] = traceback.format_exc(limit=6)[-2000:]
+    out['wall_s'] = time.perf_counter() - t0
+    return out
+
+
+def _git_hash() -> str:
+    """Return the source tree's commit ('' when not a git checkout, e.g. a ROS install)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        r = subprocess.run(['git', 'rev-parse', '--short=12', 'HEAD'], cwd=here,
+                           capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return ''
+    return r.stdout.strip() if r.returncode == 0 else ''
+
+
+GIT = _git_hash()
