@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat requirements.txt setup.py | cksum | cut 
 # Localhost-only discovery: a run never talks to, or is driven by, other ROS graphs on the network.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test test-fast lint docs figures compare interaction sensors bench clean
+.PHONY: setup demo test test-fast lint docs figures compare interaction sensors studies bench clean
 
 setup: $(STAMP)
 
@@ -54,6 +54,14 @@ interaction: setup
 	done
 
 # Fig. 6 under each sensor and velocity source at 100 Hz and 1 kHz (docs/sensors.md).
+# The three maps of docs/studies.md (timing, gain, model error) on a local Dask cluster, ~15 min.
+studies: setup
+	for s in gain_circle model_error_fig8 timing_fig6; do \
+	  $(VENV)/bin/study config/studies/$$s.yaml --out runs/study/$$s || exit 1; \
+	  mkdir -p docs/studies/$$s && cp runs/study/$$s/study.md runs/study/$$s/*.png \
+	    runs/study/$$s/results.parquet docs/studies/$$s/ || exit 1; \
+	done
+
 sensors: setup
 	rm -rf runs/sensor_study && $(PY) -m passive_compensation_ros.studies.sensor_study --out runs/sensor_study
 	mkdir -p docs/sensors && cp runs/sensor_study/sensor_study.png runs/sensor_study/sensor_study.md docs/sensors/

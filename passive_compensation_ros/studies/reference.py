@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 from ..fields.task_curve import TaskCurveField
 from ..model.robot import RobotModel
 
-#: The tip is on the curve once within this distance [m] (curve_reach_s).
+#: The tip has reached the curve once it stays within this distance [m] (curve_reach_s).
 REACHED = 1e-3
 
 
@@ -268,8 +268,9 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> di
     if isinstance(ctrl.field, TaskCurveField):  # how the tip tracks the curve (the run's own)
         d = metrics.curve_distances(ctrl.field, [plant.tip_position(x) for x in Q])
         m.update(metrics.curve_tracking(t, d, analysis or {}))
-        near = np.flatnonzero(d <= REACHED)
-        m['curve_reach_s'] = float(t[near[0]]) if near.size else math.inf
+        far = np.flatnonzero(d > REACHED)  # reached: within REACHED from then to the end
+        m['curve_reach_s'] = (0.0 if not far.size else
+                              float(t[far[-1] + 1]) if far[-1] + 1 < t.size else math.inf)
     # The energy the paper keeps constant, as the largest deviation from its value at the start (or
     # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
     E = total if ctrl.field.has_potential else kinetic

@@ -18,6 +18,7 @@ def bench_offline_run(duration: float = 2.0) -> dict:
 
     s = spec.parse({'study': {'scenario': config('fig6_lines'), 'duration': duration}})
     point = s.points()[0]
+    run.row(s, point)  # imports, the URDF, the first scenario read: once per worker, not per run
     t0 = time.perf_counter()
     row = run.row(s, point)
     wall = time.perf_counter() - t0

@@ -118,8 +118,10 @@ def _heatmap(ax, ok, metric, x, y, xs, fig, figure) -> None:
     im = ax.pcolormesh(X, Y, Z, shading='nearest', cmap='viridis',
                        norm=LogNorm() if log else None)
     figure.colorbar(im, ax=ax, label=metric)
-    ax.set_xticks(range(len(xs)), [f'{v:g}' for v in xs])
-    ax.set_yticks(range(len(ys)), [f'{v:g}' for v in ys])
+    ax.set_xticks(range(len(xs)), [f'{v:.3g}' for v in xs])
+    ax.set_yticks(range(len(ys)), [f'{v:.3g}' for v in ys])
+    for j, i in zip(*np.nonzero(np.isinf(Z))):  # never (e.g. the curve not reached)
+        ax.text(i, j, 'never' if Z[j, i] > 0 else '-inf', ha='center', va='center', fontsize=8)
     ax.set_ylabel(y)
     if 'threshold' in fig and len(xs) > 1 and len(ys) > 1 and finite.size:
         t = float(fig['threshold'])
