@@ -223,3 +223,38 @@ def test_report_redraws_from_the_parquet_alone(tmp_path):
     by = {(r['robot_sim.command_delay'], r['passive_controller.energy_correction.enabled']):
           r['kinetic_drift'] for r in rows}
     assert by[(0, True)] < by[(0, False)] and by[(2, True)] < by[(2, False)]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_ros_loop_gives_the_offline_numbers(tmp_path):
+    """loop: ros runs the nodes (run_scenario, a process per run): lockstep equals offline."""
+    s = _spec(tmp_path, duration=0.3, sweep={'robot_sim.command_delay': [0, 1]})
+    offline = engine.execute(s, str(tmp_path / 'a'), workers=0, progress=False,
+                             say=lambda m: None)
+    ros = engine.execute(spec.parse({'study': {**_body(s), 'loop': 'ros'}}),
+                         str(tmp_path / 'b'), workers=0, progress=False, say=lambda m: None)
+    assert all(r['status'] == 'ok' for r in ros), [r['error'] for r in ros]
+    for a, b in zip(offline, ros):
+        # The same RK4 and law, the states recorded as float64: equal to the last bit here;
+        # 1e-12 relative leaves room for another platform's libm.
+        assert b['kinetic_drift'] == pytest.approx(a['kinetic_drift'], rel=1e-12, abs=0.0)
+    assert ros[1]['kinetic_drift'] > 1e3 * ros[0]['kinetic_drift']  # the delay shows
+
+
+def _body(s):
+    return {'scenario': s.scenario, 'duration': s.duration,
+            'sweep': {k: list(v) for k, v in s.axes.items()}}
+
+
+@pytest.mark.parametrize('workers', [0, 1], ids=['serial', 'dask'])
+def test_a_run_past_its_time_limit_is_a_timeout_row(tmp_path, workers):
+    """Fig. 6 for 60 s takes ~15 s here; a 0.5-s limit stops it (checked every 1 000 steps)."""
+    if workers:
+        pytest.importorskip('distributed', reason='the engine is Dask')
+    s = _spec(tmp_path, duration=60.0, timeout=0.5, sweep={'robot_sim.command_delay': [0]})
+    t0 = time.monotonic()
+    rows = engine.execute(s, str(tmp_path / 'out'), workers=workers, progress=False,
+                          say=lambda m: None)
+    assert [r['status'] for r in rows] == ['timeout'] and '0.5 s' in rows[0]['error']
+    assert rows[0]['wall_s'] < 5.0 and time.monotonic() - t0 < 60.0

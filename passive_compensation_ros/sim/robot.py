@@ -11,6 +11,7 @@ loop. Both step the same object, so "lockstep equals the offline loop" holds by 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -215,6 +216,7 @@ def simulate(
     channel=None,
     pulses=(),
     integrator=None,
+    deadline: float | None = None,
 ):
     """
     Run the ROS-free sampled closed loop.
@@ -229,6 +231,8 @@ def simulate(
     channel.CommandChannel between the controller and the plant (delays, late and held
     commands), as robot_sim's lockstep applies it; None = each command applied over its own
     interval. ``integrator``: the plant (default RK4Integrator; plants.MujocoIntegrator).
+    ``deadline``: a time.perf_counter() by which the run must end (TimeoutError after it, checked
+    every 1 000 steps; a study's time limit per run).
 
     Returns (t, q, qdot, tau) arrays with one row per sample, tau[k] the actuator torque applied
     over [t_k, t_k+1) (what robot_sim reports as the effort of the state at t_k+1).
@@ -246,6 +250,8 @@ def simulate(
     Q[0], V[0] = robot.q, robot.qdot
     sampled = hasattr(controller, 'command')
     for k in range(steps):
+        if deadline is not None and k % 1000 == 999 and time.perf_counter() > deadline:
+            raise TimeoutError(f'the run passed its time limit at t = {t[k]:.3f} s')
         q, v = robot.q, robot.qdot
         if controller is None:
             tau = np.zeros(n)

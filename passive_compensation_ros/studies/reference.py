@@ -199,6 +199,7 @@ def scenario_sampled(
     channel: dict | None = None,
     push_at: float | None = None,
     plant: dict | None = None,
+    deadline: float | None = None,
 ):
     """
     Run the sampled (zero-order-hold) loop of a scenario YAML offline.
@@ -208,8 +209,8 @@ def scenario_sampled(
     (control.energy_mode) or plain hold. ``channel``: robot_sim's lockstep timing
     parameters ({'command_delay': 1, 'late_probability': 0.2, 'late_burst': 5, 'late_seed': 0});
     ``push_at``: move the scenario's pushes to start there. ``plant``: robot_sim ``plant.*``
-    parameters over the scenario's ({'plant.type': 'mujoco'}). Energies are the true arm's, as in
-    the recordings' metrics.
+    parameters over the scenario's ({'plant.type': 'mujoco'}). ``deadline``: simulate's. Energies
+    are the true arm's, as in the recordings' metrics.
     """
     from ..params import build, scenario
     from ..sim.robot import simulate
@@ -229,7 +230,7 @@ def scenario_sampled(
            if correction or speed.on else ctrl)
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
-                            integrator=integrator)
+                            integrator=integrator, deadline=deadline)
     analysis = (config if isinstance(config, dict) else scenario.load(config)).get('analysis', {})
     m = _sampled_metrics(build.controller(ctl_p, metric=arm), ctrl, arm, pulses,
                          steps, (t, Q, V, tau), analysis)

@@ -22,7 +22,7 @@ from ... import __version__
 CHANNEL = ('command_delay', 'late_probability', 'late_burst', 'late_seed')
 
 
-def offline(params: dict) -> dict:
+def offline(params: dict, timeout: float | None = None) -> dict:
     """
     Run the sampled loop in this process, without DDS; return the metrics.
 
@@ -37,14 +37,15 @@ def offline(params: dict) -> dict:
     if not (channel.get('command_delay') or channel.get('late_probability')):
         channel = None  # no timing to simulate: the plain lockstep loop
     plant = {k: v for k, v in sim.items() if k.startswith('plant.') or k == 'substeps'}
+    deadline = time.perf_counter() + timeout if timeout else None
     m, *_ = scenario_sampled(
         params, sim.get('rate_hz'), correction=bool(ctl.get('energy_correction.enabled', True)),
-        channel=channel, plant=plant,
+        channel=channel, plant=plant, deadline=deadline,
     )
     return m
 
 
-def ros(params: dict) -> dict:
+def ros(params: dict, timeout: float | None = None) -> dict:
     """
     Run the nodes (run_scenario, a process of its own) and return the metrics.
 
@@ -64,7 +65,7 @@ def ros(params: dict) -> dict:
         out = subprocess.run(
             [sys.executable, '-m', 'passive_compensation_ros.studies.run_scenario', cfg,
              '--out', out_dir, '--force', '--no-figures', '--domain-id', str(domain)],
-            capture_output=True, text=True, env=env, timeout=3600,
+            capture_output=True, text=True, env=env, timeout=timeout,
         )
         if out.returncode != 0:
             text = (out.stderr or out.stdout).strip()
@@ -81,7 +82,7 @@ def row(study, point: dict) -> dict:
            'run_key': study.run_key(point), 'status': 'ok', 'error': '',
            'version': __version__, 'git': GIT}
     try:
-        m = (offline if study.loop == 'offline' else ros)(study.parameters(point))
+        m = (offline if study.loop == 'offline' else ros)(study.parameters(point), study.timeout)
         for k, v in m.items():
             if isinstance(v, (bool, int, float)) and not isinstance(v, bool):
                 out[k] = float(v)
@@ -89,6 +90,8 @@ def row(study, point: dict) -> dict:
         if missing:
             raise KeyError(f'the run gave no metric {", ".join(missing)} (it gave '
                            f'{", ".join(sorted(k for k in m if isinstance(m[k], float)))})')
+    except (TimeoutError, subprocess.TimeoutExpired):
+        out.update(status='timeout', error=f'longer than the time limit ({study.timeout:g} s)')
     except Exception as exc:  # noqa: BLE001 - any failure is this row's, not the study's
         out.update(status='error', error=f'{type(exc).__name__}: {exc}'[:500])
         out['traceback'] = traceback.format_exc(limit=6)[-2000:]

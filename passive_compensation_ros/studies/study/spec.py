@@ -12,6 +12,7 @@ A study's spec (ROS-free): which scenario, which parameters swept how, what to k
       mode: grid                       # grid (default) | random (samples, seed)
       repeats: 1                       # runs per point, seeds 0 .. repeats-1 (robot_sim.late_seed)
       metrics: [kinetic_deviation_before_push, max_abs_torque]
+      timeout: 600                     # s per run: longer is a row with status timeout
       figures:
         - {x: robot_sim.command_delay, y: robot_sim.rate_hz, metric: ..., threshold: 1e-4}
 
@@ -41,7 +42,7 @@ NODES = ('robot_sim', 'passive_controller')
 LOOPS = ('offline', 'ros')
 MODES = ('grid', 'random')
 KEYS = ('scenario', 'loop', 'duration', 'sweep', 'mode', 'samples', 'seed', 'repeats', 'metrics',
-        'figures')
+        'figures', 'timeout')
 
 
 class SpecError(ValueError):
@@ -57,6 +58,7 @@ class Study:
     base: dict  # its parameters, by node
     loop: str = 'offline'
     duration: float | None = None
+    timeout: float | None = None  # the time limit of one run [s]
     axes: dict = field(default_factory=dict)  # full name -> list of values
     mode: str = 'grid'
     samples: int = 0
@@ -145,7 +147,8 @@ def parse(doc, folder: str = '.', path: str = '') -> Study:
     samples = _count('samples', s.get('samples', 0 if mode == 'grid' else None), mode == 'random')
     return Study(
         path=path, scenario=scen, base=base, loop=loop, mode=mode, axes=axes, samples=samples,
-        duration=_duration(s.get('duration')), seed=_count('seed', s.get('seed', 0), False),
+        duration=_duration(s.get('duration')), timeout=_duration(s.get('timeout'), 'timeout'),
+        seed=_count('seed', s.get('seed', 0), False),
         repeats=_count('repeats', s.get('repeats', 1), True),
         metrics=tuple(_strings('metrics', s.get('metrics') or [])),
         figures=tuple(_figures(s.get('figures') or [], axes)),
@@ -173,11 +176,11 @@ def _count(key, v, positive: bool) -> int:
     return v
 
 
-def _duration(v):
+def _duration(v, key: str = 'duration'):
     if v is None:
         return None
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-        raise SpecError(f'study.duration must be a number of seconds > 0, got {v!r}')
+        raise SpecError(f'study.{key} must be a number of seconds > 0, got {v!r}')
     return float(v)
 
 
