@@ -228,12 +228,18 @@ def test_report_redraws_from_the_parquet_alone(tmp_path):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_ros_loop_gives_the_offline_numbers(tmp_path):
-    """loop: ros runs the nodes (run_scenario, a process per run): lockstep equals offline."""
+    """
+    loop: ros runs the nodes (run_scenario, a process per run): lockstep equals offline.
+
+    Two runs at once on two Dask workers, each in a DDS domain of its own (held with a lock
+    file): had they heard each other, the sims would have refused the other's commands.
+    """
+    pytest.importorskip('distributed', reason='the engine is Dask')
     s = _spec(tmp_path, duration=0.3, sweep={'robot_sim.command_delay': [0, 1]})
     offline = engine.execute(s, str(tmp_path / 'a'), workers=0, progress=False,
                              say=lambda m: None)
     ros = engine.execute(spec.parse({'study': {**_body(s), 'loop': 'ros'}}),
-                         str(tmp_path / 'b'), workers=0, progress=False, say=lambda m: None)
+                         str(tmp_path / 'b'), workers=2, progress=False, say=lambda m: None)
     assert all(r['status'] == 'ok' for r in ros), [r['error'] for r in ros]
     for a, b in zip(offline, ros):
         # The same RK4 and law, the states recorded as float64: equal to the last bit here;

@@ -7,7 +7,10 @@ with a bad corner still ends with every point accounted for.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
+import random
 import subprocess
 import sys
 import tempfile
@@ -45,21 +48,48 @@ def offline(params: dict, timeout: float | None = None) -> dict:
     return m
 
 
+#: The DDS domains of the ROS loop's runs: Fast DDS's valid ones on Linux above the 0..101 a user
+#: or a test session uses. Each run holds one with a lock file: runs on one machine, from any
+#: number of workers, never hear each other.
+DOMAINS = range(215, 233)
+
+
+@contextlib.contextmanager
+def _domain():
+    """Hold a free domain of DOMAINS for one run (waiting if every one is in use)."""
+    order = list(DOMAINS)
+    random.Random(os.getpid()).shuffle(order)
+    while True:
+        for d in order:
+            path = os.path.join(tempfile.gettempdir(), f'passive_compensation_ros-study-{d}.lock')
+            f = open(path, 'w')
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            try:
+                yield d
+            finally:
+                f.close()
+            return
+        time.sleep(0.2)
+
+
 def ros(params: dict, timeout: float | None = None) -> dict:
     """
     Run the nodes (run_scenario, a process of its own) and return the metrics.
 
-    Its own DDS domain (from the run's process id) and localhost discovery, so runs on one machine
-    never hear each other; the metrics are those run_scenario writes to metrics.json.
+    Its own DDS domain (_domain) and localhost discovery; the metrics are those run_scenario
+    writes to metrics.json.
     """
     import json
 
-    with tempfile.TemporaryDirectory(prefix='pcr-study-') as tmp:
+    with tempfile.TemporaryDirectory(prefix='pcr-study-') as tmp, _domain() as domain:
         cfg = os.path.join(tmp, 'scenario.yaml')
         with open(cfg, 'w', encoding='utf-8') as f:
             yaml.safe_dump({node: {'ros__parameters': values} for node, values in params.items()},
                            f)
-        domain = 101 + os.getpid() % 100  # away from the test sessions' 1..100
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         out_dir = os.path.join(tmp, 'run')
         out = subprocess.run(
