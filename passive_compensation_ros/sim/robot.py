@@ -205,17 +205,8 @@ class SimulatedRobot:
 
 
 def simulate(
-    model: RobotModel,
-    controller,
-    q0,
-    qdot0,
-    duration: float,
-    rate_hz: float,
-    disturbance=None,
-    substeps: int = 1,
-    channel=None,
-    pulses=(),
-    integrator=None,
+    model: RobotModel, controller, q0, qdot0, duration: float, rate_hz: float,
+    disturbance=None, substeps: int = 1, channel=None, pulses=(), integrator=None,
     deadline: float | None = None,
 ):
     """
