@@ -245,6 +245,10 @@ def test_the_ros_loop_gives_the_offline_numbers(tmp_path):
         # The same RK4 and law, the states recorded as float64: equal to the last bit here;
         # 1e-12 relative leaves room for another platform's libm.
         assert b['kinetic_drift'] == pytest.approx(a['kinetic_drift'], rel=1e-12, abs=0.0)
+        # beta_0 (eq. 13) at every state: the offline loop's (at most 1 000 states: all 301 here)
+        # and the energy topic's.
+        assert b['beta0_max'] == pytest.approx(a['beta0_max'], rel=1e-9)
+        assert b['fraction_beta_above_beta0'] == a['fraction_beta_above_beta0'] == 1.0
     assert ros[1]['kinetic_drift'] > 1e3 * ros[0]['kinetic_drift']  # the delay shows
 
 

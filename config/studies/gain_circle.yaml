@@ -7,10 +7,13 @@ study:
   sweep:
     passive_controller.beta: {log: [0.5, 20.0], n: 6}
     passive_controller.curve.gain: [1.0, 2.0, 5.0, 10.0, 20.0]
-  metrics: [curve_reach_s, curve_distance_final_m, max_abs_torque, kinetic_drift]
+  metrics: [curve_reach_s, curve_distance_final_m, max_abs_torque, kinetic_drift, beta0_max,
+            fraction_beta_above_beta0]
   figures:
     - {x: passive_controller.curve.gain, y: passive_controller.beta, metric: curve_reach_s,
-       title: 'time to come within 1 mm of the circle [s] (inf: never in 10 s)'}
+       title: 'the time from which the tip stays within 1 mm of the circle [s]'}
     - {x: passive_controller.curve.gain, y: passive_controller.beta, metric: curve_distance_final_m,
        threshold: 1.0e-3}
     - {x: passive_controller.curve.gain, y: passive_controller.beta, metric: max_abs_torque}
+    - {x: passive_controller.curve.gain, y: passive_controller.beta,
+       metric: fraction_beta_above_beta0, title: 'the fraction of the run with beta > beta_0'}

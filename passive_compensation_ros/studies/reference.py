@@ -266,6 +266,7 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> di
             metrics.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q]))
         )
     m['max_abs_torque'] = float(np.abs(tau).max())
+    m.update(_beta0_metrics(ctrl, Q))
     if isinstance(ctrl.field, TaskCurveField):  # how the tip tracks the curve (the run's own)
         d = metrics.curve_distances(ctrl.field, [plant.tip_position(x) for x in Q])
         m.update(metrics.curve_tracking(t, d, analysis or {}))
@@ -286,6 +287,22 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> di
         )
     )
     return m
+
+
+def _beta0_metrics(ctrl, Q) -> dict:
+    """
+    Return beta_0 (eq. 13) over the run, as the recordings' metrics have it.
+
+    On at most ~1 000 of the states (every k-th): beta_0 costs a generalized eigenvalue per state,
+    and a study wants many runs. beta_0 is inf where |w| < w_min (the law is off there).
+    """
+    b0 = np.array([ctrl.beta0(q) for q in Q[::max(1, len(Q) // 1000)]])
+    finite = b0[np.isfinite(b0)]
+    return {
+        'beta0_min': float(finite.min()) if finite.size else math.nan,
+        'beta0_max': float(finite.max()) if finite.size else math.nan,
+        'fraction_beta_above_beta0': float(np.mean(ctrl.beta > b0)),
+    }
 
 
 def _channel(n: int, params: dict):
