@@ -77,3 +77,8 @@ def test_compare_writes_one_table_for_every_controller(tmp_path, capfd):
     table = (out / 'compare.md').read_text()
     assert table.count('| 100 Hz |') == 3 and table in capfd.readouterr().out
     assert (out / 'compare.png').stat().st_size > 10_000
+    assert all(os.path.isfile(r['path']) for r in rows)  # the recordings are kept
+    # a study: the same command again finds every run done and writes the same table
+    assert compare.main([FIG6, '--rates', '100', '--duration', '1.5', '--out', str(out)]) == 0
+    assert '3 runs: 3 already in' in capfd.readouterr().out
+    assert (out / 'compare.md').read_text() == table

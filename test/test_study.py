@@ -99,7 +99,7 @@ def test_resume_runs_only_what_the_folder_lacks(tmp_path, monkeypatch):
     out = str(tmp_path / 'out')
     calls = []
     real = run.row
-    monkeypatch.setattr(run, 'row', lambda s, p: calls.append(p) or real(s, p))
+    monkeypatch.setattr(run, 'row', lambda s, p, *keep: calls.append(p) or real(s, p, *keep))
     first = _spec(tmp_path, sweep={'robot_sim.command_delay': [0, 1]})
     engine.execute(first, out, workers=0, progress=False, say=lambda m: None)
     grown = _spec(tmp_path, sweep={'robot_sim.command_delay': [0, 1, 2]})
@@ -268,3 +268,47 @@ def test_a_run_past_its_time_limit_is_a_timeout_row(tmp_path, workers):
                           say=lambda m: None)
     assert [r['status'] for r in rows] == ['timeout'] and '0.5 s' in rows[0]['error']
     assert rows[0]['wall_s'] < 5.0 and time.monotonic() - t0 < 60.0
+
+
+def test_cases_cross_the_grid_and_what_they_cannot_hold_is_refused(tmp_path):
+    s = _spec(tmp_path, loop='ros', sweep={'robot_sim.rate_hz': [100.0, 1000.0]},
+              cases=[{'label': 'hold', 'passive_controller.energy_correction.enabled': False},
+                     {'label': 'pvfc', 'controller': 'pvfc_controller',
+                      'pvfc_controller.gamma': 2.0}])
+    pts = s.points()
+    assert [(p['robot_sim.rate_hz'], p['case']) for p in pts] == [
+        (100.0, 'hold'), (100.0, 'pvfc'), (1000.0, 'hold'), (1000.0, 'pvfc')]
+    assert [s.controller(p) for p in pts[:2]] == ['passive_controller', 'pvfc_controller']
+    assert s.parameters(pts[1])['pvfc_controller']['gamma'] == 2.0
+    assert len({s.run_key(p) for p in pts}) == 4
+    for study, why in [
+        ({'cases': [{'controller': 'pvfc_controller'}]}, 'pvfc_controller need loop: ros'),
+        ({'recordings': True}, 'recordings need loop: ros'),
+        ({'loop': 'ros', 'cases': [{'label': 'a'}, {'label': 'a'}]}, 'two cases have one label'),
+        ({'loop': 'ros', 'cases': [{'controller': 'pid'}]},
+         'study.cases[0].controller must be one of'),
+        ({'loop': 'ros', 'cases': [{'passive_controller.beta': -1.0}]},
+         "study.cases[0].passive_controller.beta: parameter 'beta' must be"),
+        ({'loop': 'ros', 'sweep': {'passive_controller.beta': [1.0]},
+          'cases': [{'passive_controller.beta': 2.0}]}, "'passive_controller.beta' is also swept"),
+        ({'loop': 'ros', 'measure': 'passive_compensation_ros.studies.compare:nothing'},
+         "study.measure must name a function as 'module:function'"),
+    ]:
+        with pytest.raises(spec.SpecError) as e:
+            _spec(tmp_path, **study)
+        assert why in str(e.value)
+
+
+@pytest.mark.parametrize('command, name', [('compare', 'compare_fig6'),
+                                           ('sensor_study', 'sensors_fig6')])
+def test_the_batch_commands_are_their_shipped_specs(command, name):
+    """The batch commands run config/studies/<name>.yaml: the same runs, key for key."""
+    import importlib
+
+    mod = importlib.import_module(f'passive_compensation_ros.studies.{command}')
+    built = spec.parse(mod.spec(FIG6))
+    shipped = spec.load(str(ROOT / 'config' / 'studies' / f'{name}.yaml'))
+    assert [built.run_key(p) for p in built.points()] == [
+        shipped.run_key(p) for p in shipped.points()]
+    assert [p.get('case') for p in built.points()] == [p.get('case') for p in shipped.points()]
+    assert (built.measure, built.recordings, built.loop) == (shipped.measure, True, 'ros')

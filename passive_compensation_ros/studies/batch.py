@@ -73,3 +73,49 @@ def batch(job, out: str, stem: str, text_of, figure_of) -> int:
     print(text)
     print(f'figure {figure_of(rows, os.path.join(out, stem + ".png"))}')
     return 0
+
+
+def study_batch(doc: dict, out: str, stem: str, rows_of, text_of, figure_of, *,
+                workers=None, scheduler=None, progress=True) -> int:
+    """
+    Run the study ``doc`` into <out> on Dask; write study.md and <out>/<stem>.md, .json and .png.
+
+    For the commands that are studies (compare, sensor_study): ``rows_of`` turns the study's rows
+    into the command's. The spec is kept as <out>/spec.yaml: ``study <out> --report`` redraws,
+    and the same command again runs only what <out> lacks. Ctrl-C: the runs that finished are
+    kept (exit 130); a run that failed: its error, exit 1.
+    """
+    import yaml
+
+    from .study import engine, report, spec
+
+    try:
+        study = spec.parse(doc, os.getcwd())
+    except spec.SpecError as exc:
+        print(f'[ERROR] {exc}', file=sys.stderr)
+        return 2
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, 'spec.yaml'), 'w', encoding='utf-8') as f:
+        yaml.safe_dump(doc, f, sort_keys=False)
+    try:
+        rows = engine.execute(study, out, workers=workers, scheduler=scheduler,
+                              progress=progress)
+    except KeyboardInterrupt:
+        print(f'stopped: the runs that finished are in {out}; the same command goes on',
+              file=sys.stderr)
+        return 130
+    report.write(study, rows, out)
+    failed = [r for r in rows if r.get('status') != 'ok']
+    for r in failed:
+        print(f'[ERROR] {r.get("case", "")} {r["run_key"]}: {r["error"]}', file=sys.stderr)
+    if failed:
+        return 1
+    mine = rows_of(rows)
+    text = text_of(mine)
+    with open(os.path.join(out, f'{stem}.md'), 'w') as f:
+        f.write(text)
+    with open(os.path.join(out, f'{stem}.json'), 'w') as f:
+        json.dump(mine, f, indent=2)
+    print(text)
+    print(f'figure {figure_of(mine, os.path.join(out, stem + ".png"))}')
+    return 0

@@ -3,11 +3,14 @@ compare: one scenario under each controller (same plant, start and rates); a tab
 
 Runs the scenario through the ROS loop (run_scenario, lockstep) under the paper's law with plain
 hold, the paper's law with the energy mode, and Li-Horowitz PVFC (pvfc_controller, the YAML's
-pvfc_controller section), at each rate; every run is recorded
-(<out>/<controller>_<rate>Hz/run.mcap) and measured from its recording. Writes <out>/compare.md
-(the table), compare.json and compare.png.
+pvfc_controller section), at each rate. It is a study (config/studies/compare_fig6.yaml is
+Fig. 6's): the runs go to Dask's workers in parallel, each is recorded
+(<out>/runs/<run_key>/run.mcap) and measured from its recording by ``measure``. Writes
+<out>/compare.md (the table), compare.json, compare.png, and the study's results.parquet and
+study.md; run again, it runs only what <out> lacks.
 
   compare config/fig6_lines.yaml [--rates 100 1000] [--duration 20] [--out runs/compare/fig6_lines]
+                                 [--workers N] [--scheduler ADDRESS]
 
 Columns: the robot's kinetic-energy drift (max - min) / initial, before any push; the drift of the
 energy the controller keeps (U_k, or U_k + U for a potential; K_bar = robot + flywheel for PVFC;
@@ -25,8 +28,7 @@ import os
 
 import numpy as np
 
-from .batch import batch
-from .run_scenario import run
+from .batch import study_batch
 from ..analysis import metrics
 from ..recording import runs
 
@@ -93,24 +95,30 @@ def _kept(m: dict) -> float:
     return float('nan')
 
 
-def compare(config, out_dir, rates=(100.0, 1000.0), duration=None, say=print, stop=None):
-    """Run every controller at every rate; return [{label, rate_hz, path, **measure}]."""
-    rows = []
-    for rate in rates:
-        for label, node, over in CONTROLLERS:
-            if stop:
-                return rows
-            folder = os.path.join(out_dir, f'{_tag(label)}_{rate:g}Hz')
-            say(f'{label} at {rate:g} Hz ...')
-            run(config, folder, rate, duration, figures=False, quiet=True,
-                overrides={node: dict(over)}, stop=stop, controller=node)
-            path = os.path.join(folder, 'run.mcap')
-            rows.append(dict(label=label, rate_hz=rate, path=path, **measure(path)))
-    return rows
+def spec(config: str, rates=(100.0, 1000.0), duration=None) -> dict:
+    """Return the comparison as a study spec: a case per controller, crossed with the rates."""
+    body = {
+        'scenario': config,
+        'loop': 'ros',
+        'sweep': {'robot_sim.rate_hz': [float(r) for r in rates]},
+        'cases': [
+            {'label': label, **({'controller': node} if node != 'passive_controller' else {}),
+             **{f'{node}.{k}': v for k, v in over.items()}}
+            for label, node, over in CONTROLLERS
+        ],
+        'recordings': True,
+        'measure': f'{__name__}:measure',
+    }
+    if duration is not None:
+        body['duration'] = float(duration)
+    return {'study': body}
 
 
-def _tag(label: str) -> str:
-    return {'ours, plain hold': 'ours_hold', 'ours, energy mode': 'ours_mode'}.get(label, 'pvfc')
+def rows_of(rows) -> list:
+    """Return the table's rows from the study's: [{label, rate_hz, path, **measure}]."""
+    keys = [k for k, _ in COLUMNS]
+    return [dict(label=r['case'], rate_hz=r['robot_sim.rate_hz'], path=r['recording'],
+                 **{k: r[k] for k in keys if r.get(k) is not None}) for r in rows]
 
 
 COLUMNS = (
@@ -176,14 +184,6 @@ def figure(rows, path: str, name: str) -> str:
     return path
 
 
-def _free(path: str) -> str:
-    """Return ``path`` if it holds no comparison yet, else the first free path-2, path-3, ..."""
-    i, out = 2, path
-    while os.path.exists(os.path.join(out, 'compare.md')):
-        out, i = f'{path}-{i}', i + 1
-    return out
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog='compare', description=__doc__, allow_abbrev=False,
@@ -192,20 +192,22 @@ def main(argv=None) -> int:
     ap.add_argument('config', help='scenario YAML, e.g. config/fig6_lines.yaml')
     ap.add_argument('--rates', type=float, nargs='+', default=[100.0, 1000.0], metavar='HZ')
     ap.add_argument('--duration', type=float, help='override robot_sim.duration [s]')
-    ap.add_argument('--out', help='output folder (default runs/compare/<scenario>)')
+    ap.add_argument('--out', help='output folder (default runs/compare/<scenario>; what it '
+                    'holds of the same runs is kept)')
+    ap.add_argument('--workers', type=int, help='Dask worker processes (default one per core; '
+                    '0: one run after the other, in this process)')
+    ap.add_argument('--scheduler', help='a running Dask scheduler (default: a local cluster)')
     a = ap.parse_args(argv)
     if any(not (r > 0 and np.isfinite(r)) for r in a.rates):
         ap.error(f'--rates must be finite numbers > 0, got {a.rates}')
     if a.duration is not None and not (a.duration > 0 and np.isfinite(a.duration)):
         ap.error(f'--duration must be a finite number > 0, got {a.duration}')
     name = os.path.splitext(os.path.basename(a.config))[0]
-    out = a.out or _free(os.path.join('runs', 'compare', name))
-    return batch(
-        lambda stop: compare(a.config, out, a.rates, a.duration, stop=stop),
-        out,
-        'compare',
-        lambda rows: table(rows, name),
-        lambda rows, path: figure(rows, path, name),
+    out = a.out or os.path.join('runs', 'compare', name)
+    return study_batch(
+        spec(os.path.abspath(a.config), a.rates, a.duration), out, 'compare', rows_of,
+        lambda rows: table(rows, name), lambda rows, path: figure(rows, path, name),
+        workers=a.workers, scheduler=a.scheduler,
     )
 
 

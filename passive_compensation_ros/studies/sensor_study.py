@@ -13,7 +13,11 @@ measures every run from its recording, against the plant's true state (robot_sim
                    motors)
 
   python -m passive_compensation_ros.studies.sensor_study [config/fig6_lines.yaml] [--duration 10]
-                                                         [--rates 100 1000] [--out DIR]
+                                 [--rates 100 1000] [--out DIR] [--workers N] [--scheduler ADDRESS]
+
+It is a study (config/studies/sensors_fig6.yaml is Fig. 6's): a case per sensor and velocity
+source, crossed with the rates, on Dask's workers in parallel; each run is recorded in
+<out>/runs/<run_key>/ and measured by ``measure``. Run again, it runs only what <out> lacks.
 """
 
 from __future__ import annotations
@@ -23,8 +27,7 @@ import os
 
 import numpy as np
 
-from .batch import batch
-from .run_scenario import run
+from .batch import study_batch
 from ..analysis import metrics
 from ..recording import runs
 
@@ -89,21 +92,32 @@ def measure(path: str) -> dict:
     }
 
 
-def study(config, out_dir, rates, duration, say=print, stop=None):
-    """Run every case at every rate; return [{sensor, source, rate_hz, path, **measure}]."""
-    rows = []
-    for rate in rates:
-        for label, source, sim, ctl in cases():
-            if stop:
-                return rows
-            folder = os.path.join(out_dir, f'{rate:g}Hz', f'{len(rows):02d}')
-            say(f'{rate:g} Hz, {label}, velocity.source {source} ...')
-            run(config, folder, rate, duration, figures=False, quiet=True,
-                overrides={'robot_sim': sim, 'passive_controller': ctl}, stop=stop)
-            path = os.path.join(folder, 'run.mcap')
-            rows.append(dict(sensor=label, source=source, rate_hz=rate, path=path,
-                             **measure(path)))
-    return rows
+def label(sensor: str, source: str) -> str:
+    """Return the name of a case (the study's ``case`` column)."""
+    return f'{sensor}; velocity.source {source}'
+
+
+def spec(config: str, rates=(100.0, 1000.0), duration=10.0) -> dict:
+    """Return the sensor study as a study spec: a case per sensor and source, x the rates."""
+    items = [
+        {'label': label(sensor, source), **{f'robot_sim.{k}': v for k, v in sim.items()},
+         **{f'passive_controller.{k}': v for k, v in ctl.items()}}
+        for sensor, source, sim, ctl in cases()
+    ]
+    return {'study': {
+        'scenario': config, 'loop': 'ros', 'duration': float(duration),
+        'sweep': {'robot_sim.rate_hz': [float(r) for r in rates]},
+        'cases': items, 'recordings': True, 'measure': f'{__name__}:measure',
+    }}
+
+
+def rows_of(rows) -> list:
+    """Return the table's rows from the study's: [{sensor, source, rate_hz, path, **measure}]."""
+    names = {label(a, b): (a, b) for a, b, _, _ in cases()}
+    keys = ('true_kinetic_drift', 'injected_J', 'angle_deg', 'dtau_rms')
+    return [dict(sensor=names[r['case']][0], source=names[r['case']][1],
+                 rate_hz=r['robot_sim.rate_hz'], path=r['recording'], **{k: r[k] for k in keys})
+            for r in rows]
 
 
 def table(rows) -> str:
@@ -159,17 +173,17 @@ def main(argv=None) -> int:
     ap.add_argument('--rates', type=float, nargs='+', default=[100.0, 1000.0], metavar='HZ')
     ap.add_argument('--duration', type=float, default=10.0, help='[s] (Fig. 6 pushes at 10 s)')
     ap.add_argument('--out', default=os.path.join('runs', 'sensor_study'))
+    ap.add_argument('--workers', type=int, help='Dask worker processes (default one per core; '
+                    '0: one run after the other, in this process)')
+    ap.add_argument('--scheduler', help='a running Dask scheduler (default: a local cluster)')
     a = ap.parse_args(argv)
     if any(not (r > 0 and np.isfinite(r)) for r in a.rates) or not (
         0 < a.duration <= 10.0
     ):
         ap.error('--rates must be > 0 and --duration in (0, 10] s (before the push)')
-    return batch(
-        lambda stop: study(a.config, a.out, a.rates, a.duration, stop=stop),
-        a.out,
-        'sensor_study',
-        table,
-        figure,
+    return study_batch(
+        spec(os.path.abspath(a.config), a.rates, a.duration), a.out, 'sensor_study', rows_of,
+        table, figure, workers=a.workers, scheduler=a.scheduler,
     )
 
 

@@ -5,6 +5,8 @@ Each finished run is a file ``OUT/rows/<run_key>.json`` (written whole, then ren
 being the hash of its full parameter set. Starting again skips every key that finished ``ok``, so
 a study that was stopped, or whose spec grew, runs only what is missing. ``results.parquet`` is
 made from the rows of the spec's points at the end, and also when the study is interrupted.
+With ``recordings: true`` each ros run's folder is kept as ``OUT/runs/<run_key>/``; on a cluster,
+OUT must then be a folder every worker can write (a shared file system).
 
 The engine is Dask distributed: a ``LocalCluster`` of one single-threaded worker process per core
 by default, or an existing cluster (``--scheduler tcp://host:8786``). A worker that dies mid-run
@@ -21,6 +23,7 @@ import sys
 from . import run
 
 ROWS = 'rows'
+RUNS = 'runs'  # the recordings, with spec recordings: true (a folder every worker can reach)
 RESULTS = 'results.parquet'
 
 
@@ -98,9 +101,14 @@ def execute(study, out: str, *, workers: int | None = None, scheduler: str | Non
     return rows
 
 
+def keep(study, out: str, key: str):
+    """Return the folder a run's recording is kept in (OUT/runs/<run_key>), or None."""
+    return os.path.join(os.path.abspath(out), RUNS, key) if study.recordings else None
+
+
 def _serial(study, todo, out, done, bar) -> None:
     for key, point in todo:
-        r = run.row(study, point)
+        r = run.row(study, point, keep(study, out, key))
         save_row(out, r)
         done[key] = r
         bar.update(r)
@@ -125,8 +133,8 @@ def _on_dask(study, todo, out, done, bar, workers, scheduler, grace, say) -> Non
         link = getattr(client, 'dashboard_link', None) if _has_dashboard() or scheduler else None
         say(f'dask: {len(client.scheduler_info()["workers"])} workers at '
             f'{client.scheduler.address}' + (f'; dashboard {link}' if link else ''))
-        futures = {client.submit(run.row, study, p, key=f'run-{k}', pure=False): k
-                   for k, p in todo}
+        futures = {client.submit(run.row, study, p, keep(study, out, k), key=f'run-{k}',
+                                 pure=False): k for k, p in todo}
         try:
             for fut in as_completed(futures):
                 _take(fut, futures, out, done, bar)

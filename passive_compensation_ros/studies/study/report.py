@@ -15,7 +15,8 @@ import os
 import numpy as np
 
 #: Columns every row has that are not swept values or metrics.
-BOOKKEEPING = ('seed', 'run_key', 'status', 'error', 'version', 'git', 'wall_s', 'traceback')
+BOOKKEEPING = ('seed', 'run_key', 'status', 'error', 'version', 'git', 'wall_s', 'traceback',
+               'case', 'controller', 'recording')
 
 
 def write(study, rows: list, out: str) -> list:
@@ -29,16 +30,18 @@ def write(study, rows: list, out: str) -> list:
 
 def markdown(study, rows: list, figures=()) -> str:
     """Return study.md: what was swept, how many runs failed, one line per run."""
-    axes = list(study.axes)
+    axes = (['case'] if study.cases else []) + list(study.axes)
+    given = {k for c in study.cases for k in c}
     metrics = list(study.metrics) or sorted(
         {k for r in rows for k, v in r.items()
-         if k not in axes and k not in BOOKKEEPING and isinstance(v, float)})
+         if k not in axes and k not in BOOKKEEPING and k not in given and isinstance(v, float)})
     failed = [r for r in rows if r.get('status') != 'ok']
     lines = [
         f'# Study of {os.path.basename(study.scenario)}',
         '',
         f'{len(rows)} runs ({study.loop} loop), {len(failed)} failed. Swept: '
         + (', '.join(f'`{a}` ({len(v)} values)' for a, v in study.axes.items()) or 'nothing')
+        + (f'; {len(study.cases)} cases each' if study.cases else '')
         + (f'; {study.repeats} seeds each' if study.repeats > 1 else '') + '.',
         '',
     ]

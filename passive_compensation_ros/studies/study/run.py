@@ -76,12 +76,14 @@ def _domain():
         time.sleep(0.2)
 
 
-def ros(params: dict, timeout: float | None = None) -> dict:
+def ros(params: dict, timeout: float | None = None, controller: str = 'passive_controller',
+        keep: str | None = None, measure: str = '') -> dict:
     """
     Run the nodes (run_scenario, a process of its own) and return the metrics.
 
     Its own DDS domain (_domain) and localhost discovery; the metrics are those run_scenario
-    writes to metrics.json.
+    writes to metrics.json, and ``measure``'s ('module:function', called with the recording's
+    path) over them. ``keep``: the run's folder, kept (else a temporary one).
     """
     import json
 
@@ -91,10 +93,11 @@ def ros(params: dict, timeout: float | None = None) -> dict:
             yaml.safe_dump({node: {'ros__parameters': values} for node, values in params.items()},
                            f)
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        out_dir = os.path.join(tmp, 'run')
+        out_dir = keep or os.path.join(tmp, 'run')
         out = subprocess.run(
             [sys.executable, '-m', 'passive_compensation_ros.studies.run_scenario', cfg,
-             '--out', out_dir, '--force', '--no-figures', '--domain-id', str(domain)],
+             '--out', out_dir, '--force', '--no-figures', '--domain-id', str(domain),
+             '--controller', controller],
             capture_output=True, text=True, env=env, timeout=timeout,
         )
         if out.returncode != 0:
@@ -102,19 +105,35 @@ def ros(params: dict, timeout: float | None = None) -> dict:
             raise RuntimeError(text.splitlines()[-1] if text else
                                f'run_scenario exited with {out.returncode}')
         with open(os.path.join(out_dir, 'metrics.json'), encoding='utf-8') as f:
-            return json.load(f)
+            m = json.load(f)
+        if measure:
+            m.update(_function(measure)(os.path.join(out_dir, 'run.mcap')))
+        return m
 
 
-def row(study, point: dict) -> dict:
-    """Run one point of a study; return its row, which it always does."""
+def _function(name: str):
+    import importlib
+
+    module, _, function = name.partition(':')
+    return getattr(importlib.import_module(module), function)
+
+
+def row(study, point: dict, keep: str | None = None) -> dict:
+    """Run one point of a study (``keep``: its ros run's folder); return its row, always."""
     t0 = time.perf_counter()
     out = {**{k: v for k, v in point.items() if k != 'seed'}, 'seed': int(point.get('seed', 0)),
            'run_key': study.run_key(point), 'status': 'ok', 'error': '',
            'version': __version__, 'git': GIT}
     try:
-        m = (offline if study.loop == 'offline' else ros)(study.parameters(point), study.timeout)
+        params = study.parameters(point)
+        if study.loop == 'offline':
+            m = offline(params, study.timeout)
+        else:
+            m = ros(params, study.timeout, study.controller(point), keep, study.measure)
+            if keep:
+                out['recording'] = os.path.join(keep, 'run.mcap')
         for k, v in m.items():
-            if isinstance(v, (bool, int, float)) and not isinstance(v, bool):
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
                 out[k] = float(v)
         missing = [k for k in study.metrics if k not in out]
         if missing:

@@ -9,12 +9,21 @@ A study's spec (ROS-free): which scenario, which parameters swept how, what to k
         robot_sim.command_delay: [0, 1, 2]
         passive_controller.beta: {log: [0.5, 50], n: 9}
         robot_sim.rate_hz: {lin: [100, 1000], n: 4}
+      cases:                           # optional: named sets of values, each crossed with sweep
+        - {label: plain hold, passive_controller.energy_correction.enabled: false}
+        - {label: PVFC, controller: pvfc_controller}
       mode: grid                       # grid (default) | random (samples, seed)
       repeats: 1                       # runs per point, seeds 0 .. repeats-1 (robot_sim.late_seed)
       metrics: [kinetic_deviation_before_push, max_abs_torque]
       timeout: 600                     # s per run: longer is a row with status timeout
       figures:
         - {x: robot_sim.command_delay, y: robot_sim.rate_hz, metric: ..., threshold: 1e-4}
+      recordings: false                # ros loop: keep each run's folder in OUT/runs/<run_key>
+      measure: package.module:function # ros loop: more metrics from each recording (its path)
+
+A case is what a grid cannot say: values that go together (a sensor and the velocity source
+that suits it; a controller and its own parameters). ``controller`` picks the run's controller
+node (passive_controller, the default, or pvfc_controller, which runs in the ros loop only).
 
 Every swept name is checked against its node's schema (an unknown one is refused by name), every
 value against the parameter's validators, before a single run starts.
@@ -38,11 +47,14 @@ from ...params import scenario
 from ...params import schema as parameter_schema
 
 #: The nodes a study may sweep, by the scenario YAML's section names.
-NODES = ('robot_sim', 'passive_controller')
+NODES = ('robot_sim', 'passive_controller', 'pvfc_controller')
+CONTROLLERS = ('passive_controller', 'pvfc_controller')
 LOOPS = ('offline', 'ros')
 MODES = ('grid', 'random')
-KEYS = ('scenario', 'loop', 'duration', 'sweep', 'mode', 'samples', 'seed', 'repeats', 'metrics',
-        'figures', 'timeout')
+KEYS = ('scenario', 'loop', 'duration', 'sweep', 'cases', 'mode', 'samples', 'seed', 'repeats',
+        'metrics', 'figures', 'timeout', 'recordings', 'measure')
+#: What a point holds besides parameter values.
+POINT_KEYS = ('seed', 'case', 'controller')
 
 
 class SpecError(ValueError):
@@ -66,9 +78,12 @@ class Study:
     repeats: int = 1
     metrics: tuple = ()
     figures: tuple = ()
+    cases: tuple = ()  # ({'case': label, 'controller'?: node, full name: value, ...}, ...)
+    recordings: bool = False
+    measure: str = ''  # 'module:function', called with each run's recording
 
     def points(self) -> list:
-        """Return every run: [{full name: value, ..., 'seed': s}], in a fixed order."""
+        """Return every run: [{'case'?, full name: value, ..., 'seed': s}], in a fixed order."""
         names = list(self.axes)
         if self.mode == 'grid':
             combos = list(itertools.product(*(self.axes[n] for n in names)))
@@ -76,13 +91,19 @@ class Study:
             rng = np.random.default_rng(self.seed)
             combos = [tuple(self.axes[n][int(rng.integers(len(self.axes[n])))] for n in names)
                       for _ in range(self.samples)]
-        return [dict(zip(names, c), seed=s) for c in combos for s in range(self.repeats)]
+        return [dict(case, **dict(zip(names, c)), seed=s)
+                for c in combos for case in (self.cases or ({},)) for s in range(self.repeats)]
+
+    @staticmethod
+    def controller(point: dict) -> str:
+        """Return the controller node a point runs."""
+        return point.get('controller', 'passive_controller')
 
     def parameters(self, point: dict) -> dict:
         """Return the scenario's parameters with a point's values over them, by node."""
         out = {node: dict(values) for node, values in self.base.items()}
         for name, v in point.items():
-            if name == 'seed':
+            if name in POINT_KEYS:
                 continue
             node, _, param = name.partition('.')
             param, index = _index(param)
@@ -102,6 +123,8 @@ class Study:
     def run_key(self, point: dict) -> str:
         """Return the hash of a run's full parameter set (its name in the results)."""
         full = {'loop': self.loop, 'parameters': self.parameters(point)}
+        if self.controller(point) != 'passive_controller':  # the keys of earlier studies stay
+            full['controller'] = self.controller(point)
         text = json.dumps(full, sort_keys=True, default=_plain)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -144,7 +167,13 @@ def parse(doc, folder: str = '.', path: str = '') -> Study:
     loop = _one_of('loop', s.get('loop', 'offline'), LOOPS)
     mode = _one_of('mode', s.get('mode', 'grid'), MODES)
     axes = _axes(s.get('sweep') or {}, base)
+    cases = _cases(s.get('cases') or [], base, axes)
     samples = _count('samples', s.get('samples', 0 if mode == 'grid' else None), mode == 'random')
+    recordings = s.get('recordings', False)
+    if not isinstance(recordings, bool):
+        raise SpecError(f'study.recordings must be true or false, got {recordings!r}')
+    measure = _measure(s.get('measure'))
+    _check_loop(loop, recordings, measure, cases, axes)
     return Study(
         path=path, scenario=scen, base=base, loop=loop, mode=mode, axes=axes, samples=samples,
         duration=_duration(s.get('duration')), timeout=_duration(s.get('timeout'), 'timeout'),
@@ -152,6 +181,7 @@ def parse(doc, folder: str = '.', path: str = '') -> Study:
         repeats=_count('repeats', s.get('repeats', 1), True),
         metrics=tuple(_strings('metrics', s.get('metrics') or [])),
         figures=tuple(_figures(s.get('figures') or [], axes)),
+        cases=tuple(cases), recordings=recordings, measure=measure or '',
     )
 
 
@@ -203,6 +233,60 @@ def _axes(sweep, base: dict) -> dict:
                 raise SpecError(f'study.sweep.{name}: {why}')
         axes[str(name)] = vals
     return axes
+
+
+def _check_loop(loop, recordings, measure, cases, axes) -> None:
+    """Refuse, in the offline loop, what only the ros loop has."""
+    pvfc = any(Study.controller(c) == 'pvfc_controller' for c in cases) or any(
+        a.startswith('pvfc_controller.') for a in axes)
+    ros_only = [what for what, used in (
+        ('recordings', recordings), ('measure', measure), ('pvfc_controller', pvfc)) if used]
+    if loop == 'offline' and ros_only:
+        raise SpecError(f'study: {", ".join(ros_only)} need loop: ros (the offline loop runs '
+                        'passive_controller and records nothing)')
+
+
+def _cases(cases, base: dict, axes: dict) -> list:
+    """Check the cases: a label each (unique), a controller, parameter values by full name."""
+    if not isinstance(cases, list) or not all(isinstance(c, dict) for c in cases):
+        raise SpecError(f'study.cases must be a list of maps, got {cases!r}')
+    out = []
+    for i, c in enumerate(cases):
+        case = {'case': str(c.get('label', f'case {i + 1}'))}
+        if 'controller' in c:
+            case['controller'] = _one_of(f'cases[{i}].controller', c['controller'], CONTROLLERS)
+        for name, v in c.items():
+            if name in ('label', 'controller'):
+                continue
+            if name in axes:
+                raise SpecError(f'study.cases[{i}]: {name!r} is also swept')
+            p = _parameter(str(name), base)
+            v = _typed(name, v, p)
+            why = p.problem(v)
+            if why:
+                raise SpecError(f'study.cases[{i}].{name}: {why}')
+            case[str(name)] = v
+        out.append(case)
+    labels = [c['case'] for c in out]
+    if len(set(labels)) != len(labels):
+        raise SpecError(f'study.cases: two cases have one label ({labels})')
+    return out
+
+
+def _measure(v):
+    """Check 'module:function' (importable, callable) and return it."""
+    if v is None:
+        return None
+    import importlib
+
+    mod, _, fn = str(v).partition(':')
+    try:
+        ok = callable(getattr(importlib.import_module(mod), fn, None)) if fn else False
+    except ImportError as exc:
+        raise SpecError(f'study.measure: cannot import {mod!r}: {exc}') from None
+    if not ok:
+        raise SpecError(f"study.measure must name a function as 'module:function', got {v!r}")
+    return str(v)
 
 
 def _index(param: str):
