@@ -78,6 +78,24 @@ def test_nabla_w_w_is_exact():
             assert np.abs(field.jacobian(model, q) - D).max() < 1e-8 * max(np.abs(D).max(), 1.0)
 
 
+def test_the_task_jacobian_is_the_derivative_of_the_task_direction(rng):
+    """
+    dv/dx, as the control path applies it to J delta, equals central differences of v.
+
+    v is a polynomial of degree <= 3 in x and 1/rho: step 1e-5 m gives truncation ~1e-10 and
+    rounding ~1e-11 relative, so 1e-7 is far from both and far below a wrong term (>= 1e-2).
+    """
+    for name, model, field, _ in cases():
+        centre = field.center[: field.m]
+        for _ in range(20):
+            x = centre + rng.uniform(-0.3, 0.3, field.m)
+            h = 1e-5
+            D = np.column_stack([(field.task_direction(x + h * e) - field.task_direction(x - h * e))
+                                 / (2 * h) for e in np.eye(field.m)])
+            np.testing.assert_allclose(field.task_jacobian(x), D, rtol=1e-7,
+                                       atol=1e-7 * np.abs(D).max(), err_msg=name)
+
+
 def test_the_steering_does_no_work_on_a_task_curve(rng):
     """Remark 2: <tau_a | qdot> = 0 at random states of every case, to rounding."""
     for name, model, field, qs in cases():

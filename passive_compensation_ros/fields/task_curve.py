@@ -46,12 +46,6 @@ def _cross(a, b) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _skew_times(n, X) -> list:
-    """Return [n]x X for a 3 x 3 list X (column by column: n x X[:, j])."""
-    cols = [_cross(n, [X[0][j], X[1][j], X[2][j]]) for j in range(3)]
-    return [[cols[j][i] for j in range(3)] for i in range(3)]
-
-
 def _inverse(A: np.ndarray) -> np.ndarray:
     """Return the inverse of a 2 x 2 or 3 x 3 matrix by its adjugate (A symmetric definite)."""
     if A.shape == (2, 2):
@@ -143,8 +137,6 @@ class TaskCurveField(CurveField):
                        else _finite_vector('curve.q_rest', q_rest, model.n))
         self.n = model.n
         self._c, self._n = self.center.tolist(), self.normal.tolist()
-        self._nn = np.outer(self.normal, self.normal).tolist()
-        self._Pn = (np.eye(3) - np.outer(self.normal, self.normal)).tolist()
         if shape == 'ellipse':
             self._a, self._b = self.major.tolist(), self.minor.tolist()
         self.frame = frame or model.tip_frame
@@ -192,40 +184,69 @@ class TaskCurveField(CurveField):
 
     def task_direction(self, x) -> np.ndarray:
         """Return v(x), the guiding field at the task position x (m entries)."""
-        return self._direction(self._x3(x))[0][: self.m]
+        return np.array(self._direction(self._x3(x))[0][: self.m])
+
+    def task_jacobian(self, x) -> np.ndarray:
+        """Return dv/dx at the task position x (m x m): column j is dv/dx times e_j."""
+        v, jet = self._direction(self._x3(x))
+        eye = np.eye(3)[: self.m]
+        return np.column_stack([self._dv_times(jet, e)[: self.m] for e in eye])
 
     def _direction(self, x3):
-        """Return (v, dv/dx) in 3-D at x3 (Python floats: a numpy call costs ~1 us here)."""
+        """
+        Return (v, jet) in 3-D at x3: v as a list, jet what dv/dx times a vector needs.
+
+        Python floats: a numpy call costs ~1 us here, and dv/dx is only ever needed times one
+        vector (J delta), so the 3 x 3 matrix is never formed.
+        """
         n, k, sigma = self._n, self.gain, self.sense
         d = [a - b for a, b in zip(x3.tolist(), self._c)]
         s = n[0] * d[0] + n[1] * d[1] + n[2] * d[2]
         if self.shape == 'circle':
-            dp = [d[i] - s * n[i] for i in range(3)]
+            dp = [d[0] - s * n[0], d[1] - s * n[1], d[2] - s * n[2]]
             rho = math.sqrt(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2])
             if rho < AXIS_FRACTION * self.radius:
-                return np.zeros(3), np.zeros((3, 3))
-            u = [x / rho for x in dp]
+                return [0.0, 0.0, 0.0], None
+            u = [dp[0] / rho, dp[1] / rho, dp[2] / rho]
             e = rho - self.radius
-            # du/dx = (P_n - u u') / rho; dt/dx = [n]x du/dx
-            du = [[(self._Pn[i][j] - u[i] * u[j]) / rho for j in range(3)] for i in range(3)]
             t = _cross(n, u)
-            v = [sigma * t[i] - k * (e * u[i] + s * n[i]) for i in range(3)]
-            Sdu = _skew_times(n, du)
-            dv = [[sigma * Sdu[i][j] - k * (u[i] * u[j] + e * du[i][j] + self._nn[i][j])
-                   for j in range(3)] for i in range(3)]
-            return np.array(v), np.array(dv)
+            return [sigma * t[i] - k * (e * u[i] + s * n[i]) for i in range(3)], (u, rho, e)
         (A, B), a, b = self.axes, self._a, self._b
         xi = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
         eta = b[0] * d[0] + b[1] * d[1] + b[2] * d[2]
         phi = (xi / A) ** 2 + (eta / B) ** 2 - 1.0
         grad = [2.0 * (xi / A**2 * a[i] + eta / B**2 * b[i]) for i in range(3)]
-        H = [[2.0 * (a[i] * a[j] / A**2 + b[i] * b[j] / B**2) for j in range(3)] for i in range(3)]
         t = _cross(n, grad)
-        v = [sigma * t[i] - k * phi * grad[i] - k * s * n[i] for i in range(3)]
-        SH = _skew_times(n, H)
-        dv = [[sigma * SH[i][j] - k * (grad[i] * grad[j] + phi * H[i][j] + self._nn[i][j])
-               for j in range(3)] for i in range(3)]
-        return np.array(v), np.array(dv)
+        return [sigma * t[i] - k * phi * grad[i] - k * s * n[i] for i in range(3)], (grad, phi)
+
+    def _dv_times(self, jet, x) -> list:
+        """
+        Return (dv/dx) x for a task vector x (m or 3 entries): 3 entries.
+
+        Circle, with du/dx = (P_n - u u') / rho and dt/dx = [n]x du/dx:
+          dv/dx x = sigma n x (du x) - k [u (u.x) + (rho - r) du x + n (n.x)].
+        Ellipse, with H = d^2 phi/dx^2 = 2 (a a' / A^2 + b b' / B^2):
+          dv/dx x = sigma n x (H x) - k [grad (grad.x) + phi H x + n (n.x)].
+        """
+        if jet is None:  # on the circle's axis, where v = 0 around it
+            return [0.0, 0.0, 0.0]
+        x = list(x) + [0.0] * (3 - len(x))
+        n, k, sigma = self._n, self.gain, self.sense
+        nx = n[0] * x[0] + n[1] * x[1] + n[2] * x[2]
+        if self.shape == 'circle':
+            u, rho, e = jet
+            ux = u[0] * x[0] + u[1] * x[1] + u[2] * x[2]
+            dx = [(x[i] - n[i] * nx - u[i] * ux) / rho for i in range(3)]  # (du/dx) x
+            t = _cross(n, dx)
+            return [sigma * t[i] - k * (u[i] * ux + e * dx[i] + n[i] * nx) for i in range(3)]
+        grad, phi = jet
+        (A, B), a, b = self.axes, self._a, self._b
+        ax = (a[0] * x[0] + a[1] * x[1] + a[2] * x[2]) / A**2
+        bx = (b[0] * x[0] + b[1] * x[1] + b[2] * x[2]) / B**2
+        Hx = [2.0 * (a[i] * ax + b[i] * bx) for i in range(3)]
+        gx = grad[0] * x[0] + grad[1] * x[1] + grad[2] * x[2]
+        t = _cross(n, Hx)
+        return [sigma * t[i] - k * (grad[i] * gx + phi * Hx[i] + n[i] * nx) for i in range(3)]
 
     def distance(self, x) -> float:
         """Return the distance from the task position x to the curve [m] (ellipse: approximate)."""
@@ -256,21 +277,21 @@ class TaskCurveField(CurveField):
     # -- the field on the joints
     def _parts(self, model, q, M):
         pin.computeJointJacobians(model.model, model.data, q)
-        x = pin.updateFramePlacement(model.model, model.data, self._fid).translation.copy()
+        x = pin.updateFramePlacement(model.model, model.data, self._fid).translation
         J = pin.getFrameJacobian(model.model, model.data, self._fid, _WORLD)[: self.m].copy()
         Minv = model.inverse_mass_matrix(q)  # g^-1, used in Y and in its derivative
         Y = Minv @ J.T  # g^-1 J'
         Ainv = _inverse(J @ Y)  # Lambda = (J g^-1 J')^-1
-        v3, dv3 = self._direction(self._x3(x))
-        v, dv = v3[: self.m], dv3[: self.m, : self.m]
-        lam = Ainv @ v
-        w = Y @ lam
-        z = mu = None
+        v3, jet = self._direction(self._x3(x))
+        lam = Ainv @ v3[: self.m]
+        w = w_t = Y @ lam
+        z = mu = y = None
         if self.posture_gain:
             z = -self.posture_gain * (q - self.q_rest)
             mu = Ainv @ (J @ z)
-            w = w + z - Y @ mu
-        return w, (J, Minv, Y, Ainv, dv, lam, z, mu)
+            y = Y @ mu
+            w = w_t + z - y
+        return w, (J, Y, Ainv, jet, lam, w_t, z, mu, y)
 
     def w(self, model, q):
         return self._parts(model, q, model.mass_matrix(q))[0]
@@ -281,26 +302,27 @@ class TaskCurveField(CurveField):
 
         With w_t = Y lambda: D(Y) lambda = g^-1 r, r = Jdot' lambda - (D g) w_t, and
         D(A) lambda = Jdot w_t + Y' r, so g D w_t = r + J' A^-1 (D v - D(A) lambda). The posture
-        part N z the same way with mu = A^-1 J z in place of lambda.
+        part N z = z - Y mu the same way, with mu = A^-1 J z and y = Y mu in place of lambda
+        and w_t: g D(Y mu) = r_mu + J' D mu, D mu = A^-1 (Jdot z + J D z - Jdot y - Y' r_mu),
+        D z = -k_n delta.
         """
-        J, Minv, Y, Ainv, dv, lam, z, mu = parts
-        C = model.coriolis_matrix(q, delta)  # D g = C + C'
+        J, Y, Ainv, jet, lam, w_t, z, mu, y = parts
+        C = model.coriolis_matrix(q, delta)
+        Dg = C + C.T  # D g = C + C' (dM/dt = C + C')
         pin.computeJointJacobiansTimeVariation(model.model, model.data, q, delta)
         pin.updateFramePlacement(model.model, model.data, self._fid)
         Jdot = pin.getFrameJacobianTimeVariation(model.model, model.data, self._fid, _WORLD)
         Jdot = Jdot[: self.m]
-        w_t = Y @ lam
-        r = Jdot.T @ lam - (C @ w_t + C.T @ w_t)
-        Dv = dv @ (J @ delta)
-        Dlam = Ainv @ (Dv - Jdot @ w_t - Y.T @ r)
-        out = r + J.T @ Dlam
-        if z is not None:
-            Dz = -self.posture_gain * delta
-            y = Y @ mu
-            r_mu = Jdot.T @ mu - (C @ y + C.T @ y)
-            Dmu = Ainv @ (Jdot @ z + J @ Dz - Jdot @ y - Y.T @ r_mu)
-            out = out + M @ Dz - r_mu - J.T @ Dmu
-        return out
+        Jd = J @ delta
+        r = Jdot.T @ lam - Dg @ w_t
+        Dv = np.array(self._dv_times(jet, Jd.tolist())[: self.m])  # D v = (dv/dx) J delta
+        Dlam = Dv - Jdot @ w_t - Y.T @ r  # A D lambda, A^-1 applied below
+        if z is None:
+            return r + J.T @ (Ainv @ Dlam)
+        pg = self.posture_gain
+        r_mu = Jdot.T @ mu - Dg @ y
+        Dmu = Jdot @ (z - y) - pg * Jd - Y.T @ r_mu
+        return (r - r_mu) + J.T @ (Ainv @ (Dlam - Dmu)) - pg * (M @ delta)
 
     def evaluate(self, model, q, M):
         w, parts = self._parts(model, q, M)
@@ -313,7 +335,7 @@ class TaskCurveField(CurveField):
         """Return dw/dq exactly, column j the derivative along e_j."""
         M = model.mass_matrix(q)
         _, parts = self._parts(model, q, M)
-        Minv = parts[1]
+        Minv = model.inverse_mass_matrix(q)
         return np.column_stack(
             [Minv @ self._g_derivative(model, q, M, parts, e) for e in np.eye(model.n)]
         )
