@@ -403,6 +403,31 @@ def test_realtime_closed_loop():
     assert r['latency_ms_p50'] <= r['latency_ms_p99'] <= r['latency_ms_max']
 
 
+def test_damping_is_set_live_and_takes_energy_at_once():
+    """ros2 param set damping.*: checked with a reason, and the next sample damps."""
+    with ros_context() as (ctx, ex, nodes):
+        sim, ctl = fig6_nodes(ctx, duration=0.0)
+        setter = ParamSetter(ctx)
+        col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
+        add(ex, nodes, sim, ctl, setter, col)
+        assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
+        energy = col.msgs['passive_controller/energy']
+        assert energy[-1].data[F['damping_power']] == 0.0  # the paper's law: nothing damps
+        for param, reason in [(Parameter('damping.gain', value=-1.0), 'damping.gain out of range'),
+                              (Parameter('damping.space', value='cartesian'),
+                               "'damping.space' must be 'joint' or 'task'")]:
+            (r,) = set_params(ex, setter, [param])
+            assert not r.successful and reason in r.reason, r.reason
+        (r,) = set_params(ex, setter, [Parameter('damping.gain', value=0.5)])
+        assert r.successful and ctl.sampled.damping.gain == 0.5
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 20, 10)
+        last = energy[-1].data
+        # -2 d U_k: the damping's power at the sample, exactly the joint-space form
+        assert last[F['damping_power']] == pytest.approx(-2 * 0.5 * last[F['kinetic']], rel=1e-9)
+        assert last[F['damped']] > 0.0
+
+
 def test_bad_start_parameters_name_the_parameter(tmp_path):
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [

@@ -90,8 +90,8 @@ def test_the_task_jacobian_is_the_derivative_of_the_task_direction(rng):
         for _ in range(20):
             x = centre + rng.uniform(-0.3, 0.3, field.m)
             h = 1e-5
-            D = np.column_stack([(field.task_direction(x + h * e) - field.task_direction(x - h * e))
-                                 / (2 * h) for e in np.eye(field.m)])
+            v = field.task_direction
+            D = np.column_stack([(v(x + h * e) - v(x - h * e)) / (2 * h) for e in np.eye(field.m)])
             np.testing.assert_allclose(field.task_jacobian(x), D, rtol=1e-7,
                                        atol=1e-7 * np.abs(D).max(), err_msg=name)
 

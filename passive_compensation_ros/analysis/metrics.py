@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..fields.constant import ConstantField
-from ..fields.task_curve import TaskCurveField
+from ..fields.task_curve import DesiredDistance, TaskCurveField
 from ..recording.runs import Run
 
 
@@ -93,6 +93,29 @@ def energy_drift(t, kinetic, total, potential: bool, pulses) -> dict:
     if potential:
         return {'total_energy_drift': _rel_ptp(total)}
     return {'kinetic_drift': _rel_ptp(kinetic)}
+
+
+def settling(t, distance, kinetic, total, analysis: dict, push=None) -> dict:
+    """
+    Return how the arm comes to rest (damping.*): when it settles and whether it ever gained.
+
+    settled_s: the time from which the tip stays within ``analysis['settle_distance']`` (1 mm) of
+    its target or curve and U_k below ``settle_kinetic`` (1e-6 J) to the end (inf: never);
+    max_total_rise_j: the largest rise of U_k + U from one sample to the next outside pushes
+    (damping never adds energy: rounding only).
+    """
+    near = (np.asarray(distance) <= float(analysis.get('settle_distance', 1e-3))) & (
+        np.asarray(kinetic) <= float(analysis.get('settle_kinetic', 1e-6)))
+    away = np.flatnonzero(~near)
+    rise = np.diff(total)
+    if push is not None:
+        rise = rise[~push[1:]]
+    return {
+        'settled_s': (float(t[0]) if not away.size else
+                      float(t[away[-1] + 1]) if away[-1] + 1 < len(t) else math.inf),
+        'target_distance_final_m': float(distance[-1]),
+        'max_total_rise_j': float(rise.max()) if rise.size else 0.0,
+    }
 
 
 def energy_deviation(t, energy, external_work, pulses) -> dict:
@@ -189,6 +212,11 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
         out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
         out.update(_speed_metrics(run, s, et))
+        if 'damping_power' in et and np.any(et['damping_power'] != 0):
+            distance = DesiredDistance(field, run.plant_model())
+            out.update(settling(t, [distance(q) for q in s['q']], s['kinetic'], s['total'],
+                                run.analysis, push))
+            out['damped_j'] = float(et['damped'][-1])
     out.update(contact_metrics(run, s))
     return out
 

@@ -81,6 +81,10 @@ PASSIVE = _table(
     ('speed_tank', 'J', 'out.speed_tank', "T: the energy the speed regulator's tank holds"),
     ('thread_priority', '1', 'float(priority)',
      "the SCHED_FIFO priority of the node's executor thread (0: normal)"),
+    ('damping_power', 'W', 'out.damping_power',
+     '<tau_d | qdot> of the damping in the command (<= 0; 0: damping.gain 0)'),
+    ('damped', 'J', 'mode.damped',
+     'the energy the damping took out of the robot so far, as the account measured it'),
 )
 
 #: pvfc_controller/energy.

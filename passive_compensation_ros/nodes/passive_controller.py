@@ -37,9 +37,10 @@ BETA_CHECK_NS = 100_000_000
 CORRECTION_LIVE = parameter_schema.live('passive_controller', 'energy_correction.')
 VELOCITY_LIVE = parameter_schema.live('passive_controller', 'velocity.')
 SPEED_LIVE = parameter_schema.live('passive_controller', 'speed.')
+DAMPING_LIVE = parameter_schema.live('passive_controller', 'damping.')
 PARAMETERS_LIVE = tuple(  # the law's: beta, the field, w_min, torque_limit, enabled
     n for n in parameter_schema.live('passive_controller')
-    if n not in CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE
+    if n not in CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE + DAMPING_LIVE
 )
 
 
@@ -52,7 +53,8 @@ class PassiveControllerNode(EffortControllerNode):
 
     def _setup(self) -> None:
         try:
-            names = CORRECTION_LIVE + SPEED_LIVE + ('speed.tank', 'state_timeout')
+            names = (CORRECTION_LIVE + SPEED_LIVE + DAMPING_LIVE
+                     + ('speed.tank', 'state_timeout'))
             self.sampled = build.sampled({n: value(self, n) for n in names}, self._build({}))
         except ValueError as exc:
             raise ConfigError(f'parameter {exc}') from None
@@ -97,7 +99,7 @@ class PassiveControllerNode(EffortControllerNode):
         return self.sampled.controller
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE
+        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE + DAMPING_LIVE
         changes = {p.name: p.value for p in params if p.name in live}
         if not changes:
             return SetParametersResult(successful=True)
@@ -112,6 +114,9 @@ class PassiveControllerNode(EffortControllerNode):
             speed = {k[len('speed.'):]: v for k, v in changes.items() if k in SPEED_LIVE}
             if speed:  # checked on a copy first: nothing changes unless everything is valid
                 build.speed({n: value(self, n) for n in SPEED_LIVE}).configure(**speed)
+            damping = {k[len('damping.'):]: v for k, v in changes.items() if k in DAMPING_LIVE}
+            if damping:
+                build.damping({n: value(self, n) for n in DAMPING_LIVE}).configure(**damping)
             self.sampled.configure(
                 **self._correction_settings(changes)
             )  # validates before it changes
@@ -121,6 +126,8 @@ class PassiveControllerNode(EffortControllerNode):
         self.sampled.controller = ctrl
         if speed:
             self.sampled.speed.configure(**speed)
+        if damping:
+            self.sampled.damping.configure(**damping)
         self.velocity = velocity
         self.reader.need_velocity = velocity.needs_velocity
         self.get_logger().info(

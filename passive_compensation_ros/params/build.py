@@ -168,7 +168,7 @@ def sampled(p: dict, law=None, *, speed_regulator=None, **settings):
     """
     Return the energy mode (SampledPassiveController) of passive_controller parameters.
 
-    The law (``controller(p)`` if None), ``energy_correction.*``, ``speed.*`` and
+    The law (``controller(p)`` if None), ``energy_correction.*``, ``speed.*``, ``damping.*`` and
     ``state_timeout``, as the node builds it; ``settings`` override (e.g. ``period=1 / rate`` of
     an offline loop, ``correct=False`` for plain hold).
     """
@@ -179,8 +179,17 @@ def sampled(p: dict, law=None, *, speed_regulator=None, **settings):
         law if law is not None else controller(p),
         max_gap=p['state_timeout'],
         speed=speed_regulator if speed_regulator is not None else speed(p),
+        damping=damping(p),
         **dict(correction_settings(p), **settings),
     )
+
+
+def damping(p: dict):
+    """Return the Damping of the ``damping.*`` parameters (gain 0: off, but ready)."""
+    from ..control.damping import Damping
+
+    p = _with_defaults('passive_controller', p)
+    return Damping(**_group(p, 'damping.'))
 
 
 def speed(p: dict):

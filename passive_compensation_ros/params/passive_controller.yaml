@@ -156,6 +156,21 @@ passive_controller:
     validation:
       gt<>: [0.0]
       lt_eq<>: [1.0]
+  damping.gain:
+    type: double
+    default_value: 0.0
+    description: 'd of the damping added after the law, tau_d = -d g qdot (joint) or -d J'' J qdot (task) [1/s]: the arm settles at a minimum of U; 0 = the paper''s law (U_k + U kept)'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [10000.0]
+  damping.space:
+    type: string
+    default_value: 'joint'
+    description: 'what the damping slows: ''joint'' (every motion, U_k) or ''task'' (the tip''s velocity J qdot; a redundant arm''s self-motion stays free)'
+    read_only: false
+    validation:
+      one_of<>: [['joint', 'task']]
   markers_rate:
     type: double
     default_value: 10.0

@@ -96,6 +96,8 @@ ANALYSIS_KEYS = {
     'settle': 'the time [s] from which the tracking is judged: a number >= 0',
     'spread_windows': 'the windows of the tip-direction spread [s]: [a1, b1, a2, b2, ...], '
                       'a_i < b_i, numbers >= 0',
+    'settle_distance': 'settled: the tip within this of the target or curve [m], a number > 0',
+    'settle_kinetic': 'settled: U_k below this [J], a number > 0',
 }
 
 
@@ -110,6 +112,9 @@ def check_analysis(section: dict) -> str | None:
         ok = not isinstance(x, bool) and isinstance(x, (int, float))
         return ok and math.isfinite(x) and x >= 0
 
+    for key in ('settle_distance', 'settle_kinetic'):
+        if key in section and not (number(section[key]) and section[key] > 0):
+            return f'analysis.{key} must be {ANALYSIS_KEYS[key]}, got {section[key]!r}'
     if 'settle' in section and not number(section['settle']):
         return f"analysis.settle must be {ANALYSIS_KEYS['settle']}, got {section['settle']!r}"
     if 'spread_windows' in section:

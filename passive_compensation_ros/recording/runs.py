@@ -133,6 +133,8 @@ class Run:
             if ctrl.get('speed.target'):
                 unit = 'J' if ctrl.get('speed.quantity', 'kinetic') == 'kinetic' else 'm/s'
                 law += f', speed {ctrl["speed.target"]:.4g} {unit}'
+            if ctrl.get('damping.gain'):
+                law += f', damped d = {ctrl["damping.gain"]:g}/s ({ctrl.get("damping.space")})'
         try:
             m = self.plant_model()
             robot = f'{m.model.name}, {m.n} joints' + (', gravity' if m.gravity_enabled else '')

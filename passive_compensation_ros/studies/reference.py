@@ -14,7 +14,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..fields.task_curve import TaskCurveField
+from ..fields.task_curve import DesiredDistance, TaskCurveField
 from ..model.robot import RobotModel
 
 #: The tip has reached the curve once it stays within this distance [m] (curve_reach_s).
@@ -226,14 +226,15 @@ def scenario_sampled(
     # robot_sim's one rule for which steps a pulse acts on
     steps = build.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     speed = build.speed(ctl_p)  # the regulator as the node builds it (speed.target 0: off)
+    damped = build.damping(ctl_p).on
     law = (build.sampled(ctl_p, ctrl, speed_regulator=speed, period=1.0 / rate, correct=correction)
-           if correction or speed.on else ctrl)
+           if correction or speed.on or damped else ctrl)
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
                             integrator=integrator, deadline=deadline)
     analysis = (config if isinstance(config, dict) else scenario.load(config)).get('analysis', {})
     m = _sampled_metrics(build.controller(ctl_p, metric=arm), ctrl, arm, pulses,
-                         steps, (t, Q, V, tau), analysis)
+                         steps, (t, Q, V, tau), analysis, law.damped if damped else None)
     if ch is not None:
         m.update(held=ch.stats['held'], overwritten=ch.stats['overwritten'])
     m['max_energy_error'] = law.max_energy_error if correction else 0.0
@@ -243,8 +244,12 @@ def scenario_sampled(
     return m, (t, Q, V, tau), arm, law
 
 
-def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> dict:
-    """Return a sampled run's metrics: energies of the true arm, tracking, the push's work."""
+def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None, damped=None) -> dict:
+    """
+    Return a sampled run's metrics: energies of the true arm, tracking, the push's work.
+
+    ``damped``: the energy the damping took out (the mode's account), where it was on.
+    """
     from ..analysis import metrics
 
     t, Q, V, tau = run
@@ -267,6 +272,10 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None) -> di
         )
     m['max_abs_torque'] = float(np.abs(tau).max())
     m.update(_beta0_metrics(ctrl, Q))
+    if damped is not None:  # the damping's: when the arm came to rest, and that it never gained
+        distance = DesiredDistance(ctrl.field, plant)
+        m.update(metrics.settling(t, [distance(x) for x in Q], kinetic, total, analysis or {}))
+        m['damped_j'] = damped
     if isinstance(ctrl.field, TaskCurveField):  # how the tip tracks the curve (the run's own)
         d = metrics.curve_distances(ctrl.field, [plant.tip_position(x) for x in Q])
         m.update(metrics.curve_tracking(t, d, analysis or {}))

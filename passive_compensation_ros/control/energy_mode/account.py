@@ -61,11 +61,7 @@ class Account:
             return False, None
         j_before = self._last_applied
         j = self._identify(t, tl if applied is not None else None)
-        tau_s = self._speed_torque(j) if self.speed is not None else None
-        if tau_s is not None:  # the regulator's work is meant: its tank's, not the error's
-            work = float(tau_s.dot(dq))
-            dE -= work
-            self.speed.account(work)
+        dE -= self._meant_work(j, dq)
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
@@ -73,14 +69,29 @@ class Account:
             self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot, v, j_before, j)
         return True, None
 
+    def _meant_work(self, j, dq) -> float:
+        """
+        Return the work of the interval that is meant, not an error (command j applied).
+
+        The speed regulator's (charged to its tank) and the damping's where it took energy out
+        (a positive damping work stays in e, to be taken out again).
+        """
+        meant = 0.0
+        tau_s = self._speed_torque(j) if self.speed is not None else None
+        if tau_s is not None:
+            work = float(tau_s.dot(dq))
+            meant += work
+            self.speed.account(work)
+        tau_d = (_sent_torque(self._damping_sent, self._last_damping, j)
+                 if self.damping is not None else None)
+        if tau_d is not None and (work := float(tau_d.dot(dq))) < 0.0:
+            meant += work
+            self.damped -= work
+        return meant
+
     def _speed_torque(self, j):
         """Return tau_s of the command applied (stamp j; None: the last one sent), or None."""
-        if j is None:
-            return self._last_speed
-        sent = self._speed_sent
-        if not sent or not sent[0][0] <= j <= sent[-1][0]:  # no regulator in that command
-            return None
-        return next((ts for tj, ts in reversed(sent) if tj == j), None)
+        return _sent_torque(self._speed_sent, self._last_speed, j)
 
     def _charge_unmeasured(self, dt: float, prev) -> None:
         """Charge the tank the most tau_s could have done over an interval not measured."""
@@ -135,3 +146,12 @@ class Account:
                 f'{EFFORT_FACTOR:g} times every recent command (largest {biggest:.6g} N m)'
             )
         return None
+
+
+def _sent_torque(sent, last, j):
+    """Return the part (tau_s, tau_d) of the command applied (stamp j; None: the last), or None."""
+    if j is None:
+        return last
+    if not sent or not sent[0][0] <= j <= sent[-1][0]:  # that command had none
+        return None
+    return next((x for tj, x in reversed(sent) if tj == j), None)

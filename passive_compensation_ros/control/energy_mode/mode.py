@@ -51,13 +51,17 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         counts of a coarse encoder).
     speed : a speed.SpeedRegulator: its tau_s is added to the command, and the work it does is
         charged to its tank, not to e (it is meant).
+    damping : a damping.Damping: its tau_d is added last, within the torque limits; the work it
+        does is kept out of e where it is negative (meant), in e where positive (see damping).
 
     """
 
     def __init__(self, controller: PassiveController, *, max_gap: float = math.inf,
-                 speed=None, **settings):
+                 speed=None, damping=None, **settings):
         self.controller = controller
         self.speed = speed  # a speed.SpeedRegulator, or None
+        self.damping = damping  # a damping.Damping, or None
+        self.damped = 0.0  # the energy the damping took out of the robot, as accounted [J]
         if not max_gap > 0:
             raise ValueError(f'state_timeout must be > 0, got {max_gap!r}')
         self.max_gap = float(max_gap)
@@ -79,6 +83,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
         self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s) of commands with a tau_s
         self._last_speed = None  # tau_s of the last command (None: it had none)
+        self._damping_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_d) of commands with one
+        self._last_damping = None  # tau_d of the last command (None: it had none)
         self._peaks = WindowMax()  # max |tau_i| of the last COMMAND_MEMORY commands
         self._n_sent = 0
         self._last_applied, self._first_age = None, 0
@@ -174,6 +180,11 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
         if tau_s is not None:
             tau = tau + tau_s
+        tau_d = self._damp(ctrl, q, qdot, g_qdot, tau)
+        if tau_d is not None:
+            tau = tau + tau_d
+            self._damping_sent.append((t, tau_d))
+        self._last_damping = tau_d
         tl = tau.tolist()
         self._sent.append((t, tl))
         if tau_s is not None:
@@ -187,6 +198,7 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
             steering=steer, accounted=accounted, evaluated=terms, at=(ctrl, metric),
             skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
             speed_correction=lam_s, speed_tank=self.speed.level if self.speed else 0.0,
+            damping_power=0.0 if tau_d is None else float(tau_d.dot(qdot)),
         )
 
     # ------------------------------------------------------------------ the plan

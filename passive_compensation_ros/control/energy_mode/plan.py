@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..damping import within_limits
 from ...floats import all_finite, dot, over
 
 
@@ -22,6 +23,13 @@ class Plan:
             tip = ctrl.tip_speed(q, qdot)
         lam = _within_limits(s.plan(qq, h, D, tip), tau, g_qdot, ctrl.torque_limits)
         return (lam, lam * g_qdot) if lam != 0.0 else (0.0, None)
+
+    def _damp(self, ctrl, q, qdot, g_qdot, tau):
+        """Return tau_d of the damping within the torque limits left by tau (None: none)."""
+        d = self.damping
+        if d is None or not d.on:
+            return None
+        return within_limits(tau, d.torque(ctrl.model, q, qdot, g_qdot), ctrl.torque_limits)
 
     def _plan(self, ctrl, q, qdot, metric, phi, h, D, K, accounted):
         """

@@ -32,6 +32,7 @@ class SampledTerms:
     events: tuple = ()
     speed_correction: float = 0.0  # lambda_s of the speed regulator [1/s]
     speed_tank: float = 0.0  # the energy the regulator's tank holds [J]
+    damping_power: float = 0.0  # <tau_d | qdot> of the damping in the command [W] (<= 0)
 
     @property
     def tank(self) -> float:
