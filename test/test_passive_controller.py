@@ -428,6 +428,32 @@ def test_damping_is_set_live_and_takes_energy_at_once():
         assert last[F['damped']] > 0.0
 
 
+def test_beta_auto_is_set_live_and_gives_beta_back_when_off():
+    """ros2 param set beta_auto.*: beta follows beta_0; switched off, beta is the parameter's."""
+    with ros_context() as (ctx, ex, nodes):
+        sim, ctl = fig6_nodes(ctx, duration=0.0)
+        setter = ParamSetter(ctx)
+        col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
+        add(ex, nodes, sim, ctl, setter, col)
+        assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
+        energy = col.msgs['passive_controller/energy']
+        (r,) = set_params(ex, setter, [Parameter('beta_auto.margin', value=0.0)])
+        assert not r.successful and 'beta_auto.margin' in r.reason, r.reason
+        (r,) = set_params(ex, setter, [Parameter('beta_auto.enabled', value=True)])
+        assert r.successful
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 200, 20)
+        b, b0 = energy[-1].data[F['beta']], energy[-1].data[F['beta0']]
+        # beta_0 of Fig. 6 changes slowly (0.8 .. 1.21): 200 samples (4 time constants) after the
+        # switch beta is within a few per cent of max(1, 3 beta_0)
+        assert b != 1.5 and b == pytest.approx(max(1.0, 3.0 * b0), rel=0.05)
+        (r,) = set_params(ex, setter, [Parameter('beta_auto.enabled', value=False)])
+        assert r.successful and ctl.controller.beta == 1.5
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 5, 10)
+        assert energy[-1].data[F['beta']] == 1.5
+
+
 def test_bad_start_parameters_name_the_parameter(tmp_path):
     with ros_context() as (ctx, ex, nodes):
         for overrides, msg in [

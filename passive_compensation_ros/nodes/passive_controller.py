@@ -38,9 +38,12 @@ CORRECTION_LIVE = parameter_schema.live('passive_controller', 'energy_correction
 VELOCITY_LIVE = parameter_schema.live('passive_controller', 'velocity.')
 SPEED_LIVE = parameter_schema.live('passive_controller', 'speed.')
 DAMPING_LIVE = parameter_schema.live('passive_controller', 'damping.')
+BETA_AUTO_LIVE = parameter_schema.live('passive_controller', 'beta_auto.')
+#: The energy mode's parts that are not the law: each set live through its own configure().
+PARTS_LIVE = {'speed.': SPEED_LIVE, 'damping.': DAMPING_LIVE, 'beta_auto.': BETA_AUTO_LIVE}
 PARAMETERS_LIVE = tuple(  # the law's: beta, the field, w_min, torque_limit, enabled
     n for n in parameter_schema.live('passive_controller')
-    if n not in CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE + DAMPING_LIVE
+    if n not in CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE + DAMPING_LIVE + BETA_AUTO_LIVE
 )
 
 
@@ -53,7 +56,7 @@ class PassiveControllerNode(EffortControllerNode):
 
     def _setup(self) -> None:
         try:
-            names = (CORRECTION_LIVE + SPEED_LIVE + DAMPING_LIVE
+            names = (CORRECTION_LIVE + SPEED_LIVE + DAMPING_LIVE + BETA_AUTO_LIVE
                      + ('speed.tank', 'state_timeout'))
             self.sampled = build.sampled({n: value(self, n) for n in names}, self._build({}))
         except ValueError as exc:
@@ -99,7 +102,7 @@ class PassiveControllerNode(EffortControllerNode):
         return self.sampled.controller
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE + SPEED_LIVE + DAMPING_LIVE
+        live = PARAMETERS_LIVE + CORRECTION_LIVE + VELOCITY_LIVE + sum(PARTS_LIVE.values(), ())
         changes = {p.name: p.value for p in params if p.name in live}
         if not changes:
             return SetParametersResult(successful=True)
@@ -111,12 +114,7 @@ class PassiveControllerNode(EffortControllerNode):
             ctrl = self._build(law) if law else self.controller
             if any(k in VELOCITY_LIVE for k in changes):
                 velocity = self._estimator(changes)
-            speed = {k[len('speed.'):]: v for k, v in changes.items() if k in SPEED_LIVE}
-            if speed:  # checked on a copy first: nothing changes unless everything is valid
-                build.speed({n: value(self, n) for n in SPEED_LIVE}).configure(**speed)
-            damping = {k[len('damping.'):]: v for k, v in changes.items() if k in DAMPING_LIVE}
-            if damping:
-                build.damping({n: value(self, n) for n in DAMPING_LIVE}).configure(**damping)
+            parts = self._parts(changes)  # checked on copies: nothing changes unless all is valid
             self.sampled.configure(
                 **self._correction_settings(changes)
             )  # validates before it changes
@@ -124,10 +122,11 @@ class PassiveControllerNode(EffortControllerNode):
             self.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self.sampled.controller = ctrl
-        if speed:
-            self.sampled.speed.configure(**speed)
-        if damping:
-            self.sampled.damping.configure(**damping)
+        for prefix, settings in parts.items():
+            getattr(self.sampled, prefix[:-1]).configure(**settings)
+        if 'beta_auto.enabled' in changes or ('beta' in law and self.sampled.beta_auto.enabled):
+            self.sampled.beta_auto.beta = None  # auto: beta_0 sets beta anew; off: beta as set
+            ctrl.beta = value(self, 'beta') if 'beta' not in law else law['beta']
         self.velocity = velocity
         self.reader.need_velocity = velocity.needs_velocity
         self.get_logger().info(
@@ -137,6 +136,18 @@ class PassiveControllerNode(EffortControllerNode):
             self.beta_warned = False  # a new beta is judged again
             self._check_beta(ctrl.beta, math.nan)
         return SetParametersResult(successful=True)
+
+    def _parts(self, changes: dict) -> dict:
+        """Return {prefix: settings} of speed.*, damping.*, beta_auto.* being set, each checked."""
+        builders = {'speed.': build.speed, 'damping.': build.damping,
+                    'beta_auto.': build.beta_auto}
+        parts = {}
+        for prefix, names in PARTS_LIVE.items():
+            settings = {k[len(prefix):]: v for k, v in changes.items() if k in names}
+            if settings:  # on a copy built from the current values
+                builders[prefix]({n: value(self, n) for n in names}).configure(**settings)
+                parts[prefix] = settings
+        return parts
 
     # ------------------------------------------------------------------ the loop
     def _log_event(self, kind: str, text: str):
@@ -170,6 +181,7 @@ class PassiveControllerNode(EffortControllerNode):
         return out.tau
 
     def _after_command(self, stamp_ns: int, r) -> None:
+        self.sampled.after_command()  # beta_auto's beta_0, now that the command is out
         out = self._out
         if self.markers.period_ns:
             markers = self.markers.update(stamp_ns, r.q, self.controller.field,
@@ -208,7 +220,8 @@ class PassiveControllerNode(EffortControllerNode):
         s, out, q, qdot = self.sampled, self._out, r.q, self._qdot
         ctrl, at = s.controller, out.state  # the sample's own state (the law: maybe the midpoint)
         e = ctrl.energies(q, qdot, at)
-        beta0 = ctrl.beta0(q, at)
+        auto = s.beta_auto is not None and s.beta_auto.enabled
+        beta0 = s.beta0_last if auto else ctrl.beta0(q, at)  # auto: after_command took it
         self._check_beta(ctrl.beta, beta0)
         distance, prio = self._distance(ctrl, q), self.thread_priority
         self.energy.data = array(

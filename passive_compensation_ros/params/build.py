@@ -168,9 +168,9 @@ def sampled(p: dict, law=None, *, speed_regulator=None, **settings):
     """
     Return the energy mode (SampledPassiveController) of passive_controller parameters.
 
-    The law (``controller(p)`` if None), ``energy_correction.*``, ``speed.*``, ``damping.*`` and
-    ``state_timeout``, as the node builds it; ``settings`` override (e.g. ``period=1 / rate`` of
-    an offline loop, ``correct=False`` for plain hold).
+    The law (``controller(p)`` if None), ``energy_correction.*``, ``speed.*``, ``damping.*``,
+    ``beta_auto.*`` and ``state_timeout``, as the node builds it; ``settings`` override (e.g.
+    ``period=1 / rate`` of an offline loop, ``correct=False`` for plain hold).
     """
     from ..control.energy_mode import SampledPassiveController
 
@@ -180,8 +180,17 @@ def sampled(p: dict, law=None, *, speed_regulator=None, **settings):
         max_gap=p['state_timeout'],
         speed=speed_regulator if speed_regulator is not None else speed(p),
         damping=damping(p),
+        beta_auto=beta_auto(p),
         **dict(correction_settings(p), **settings),
     )
+
+
+def beta_auto(p: dict):
+    """Return the BetaAuto of the ``beta_auto.*`` parameters (enabled false: off, but ready)."""
+    from ..control.beta_auto import BetaAuto
+
+    p = _with_defaults('passive_controller', p)
+    return BetaAuto(**_group(p, 'beta_auto.'))
 
 
 def damping(p: dict):

@@ -171,6 +171,27 @@ passive_controller:
     read_only: false
     validation:
       one_of<>: [['joint', 'task']]
+  beta_auto.enabled:
+    type: bool
+    default_value: false
+    description: 'beta set from beta_0 (eq. 13) as the arm moves: max(beta_auto.min, (1 + beta_auto.margin) beta_0), smoothed over 0.05 s; beta is then only the first sample''s'
+    read_only: false
+  beta_auto.margin:
+    type: double
+    default_value: 2.0
+    description: 'beta_auto keeps beta this fraction above beta_0 (2: beta = 3 beta_0, which tracked Fig. 6, the two-link and the Panda circles better than their hand-picked beta)'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [100.0]
+  beta_auto.min:
+    type: double
+    default_value: 1.0
+    description: 'the smallest beta beta_auto sets [1/s]'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [10000.0]
   markers_rate:
     type: double
     default_value: 10.0

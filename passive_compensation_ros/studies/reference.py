@@ -227,8 +227,9 @@ def scenario_sampled(
     steps = build.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
     speed = build.speed(ctl_p)  # the regulator as the node builds it (speed.target 0: off)
     damped = build.damping(ctl_p).on
+    wrapped = correction or speed.on or damped or build.beta_auto(ctl_p).enabled
     law = (build.sampled(ctl_p, ctrl, speed_regulator=speed, period=1.0 / rate, correct=correction)
-           if correction or speed.on or damped else ctrl)
+           if wrapped else ctrl)
     ch = _channel(n, channel) if channel else None  # robot_sim's lockstep timing
     t, Q, V, tau = simulate(arm, law, q0, qdot0, T, rate, pulses=steps, channel=ch,
                             integrator=integrator, deadline=deadline)

@@ -53,12 +53,17 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         charged to its tank, not to e (it is meant).
     damping : a damping.Damping: its tau_d is added last, within the torque limits; the work it
         does is kept out of e where it is negative (meant), in e where positive (see damping).
+    beta_auto : a beta_auto.BetaAuto: if enabled, beta_0 of each sample sets the law's beta from
+        the next sample on (computed by after_command(), or at the next command at the latest).
 
     """
 
     def __init__(self, controller: PassiveController, *, max_gap: float = math.inf,
-                 speed=None, damping=None, **settings):
+                 speed=None, damping=None, beta_auto=None, **settings):
         self.controller = controller
+        self.beta_auto = beta_auto  # a beta_auto.BetaAuto, or None
+        self.beta0_last = math.nan  # beta_0 of the last sample, where beta_auto computed it
+        self._beta_pending = None  # (t, terms) of a sample whose beta_0 is still to be taken
         self.speed = speed  # a speed.SpeedRegulator, or None
         self.damping = damping  # a damping.Damping, or None
         self.damped = 0.0  # the energy the damping took out of the robot, as accounted [J]
@@ -150,6 +155,7 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         ``applied``: the actuator torque the robot applied over the interval that ends at t (a
         JointState's effort); None = the command returned at the previous sample.
         """
+        self.after_command()  # the last sample's beta_0, if nobody took it after its command
         ctrl = self.controller
         t = float(t)
         metric = ctrl.metric_terms(q, qdot)  # validates q, qdot
@@ -177,28 +183,52 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         if law is None:  # plain hold: the law at the sample
             terms = law = ctrl.evaluate_at(metric)
             tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
-        lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
-        if tau_s is not None:
-            tau = tau + tau_s
-        tau_d = self._damp(ctrl, q, qdot, g_qdot, tau)
-        if tau_d is not None:
-            tau = tau + tau_d
-            self._damping_sent.append((t, tau_d))
-        self._last_damping = tau_d
+        tau, lam_s, tau_d = self._meant(ctrl, t, metric, h, D, tau)
         tl = tau.tolist()
         self._sent.append((t, tl))
-        if tau_s is not None:
-            self._speed_sent.append((t, tau_s))
-        self._last_speed = tau_s
         self._n_sent += 1
         self._peaks.add(self._n_sent, max(map(abs, tl)))
         self._prev = KeptSample(t, q.copy(), v, phi, ctrl, tau)
-        return SampledTerms(
+        out = SampledTerms(
             tau=tau, law=law, energy_error=self.energy_error, correction=lam, clipped=clipped,
             steering=steer, accounted=accounted, evaluated=terms, at=(ctrl, metric),
             skipped=skipped, fallback=self.fallback, delay=D, hold=H, gain=K, events=events,
             speed_correction=lam_s, speed_tank=self.speed.level if self.speed else 0.0,
             damping_power=0.0 if tau_d is None else float(tau_d.dot(qdot)),
         )
+        if self.beta_auto is not None and self.beta_auto.enabled:
+            self._beta_pending = (t, out)
+        return out
+
+    def _meant(self, ctrl, t, metric, h, D, tau):
+        """Add the speed regulator's tau_s and the damping's tau_d: (tau, lambda_s, tau_d)."""
+        q, qdot, _, g_qdot, qq = metric
+        lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
+        if tau_s is not None:
+            tau = tau + tau_s
+            self._speed_sent.append((t, tau_s))
+        self._last_speed = tau_s
+        tau_d = self._damp(ctrl, q, qdot, g_qdot, tau)
+        if tau_d is not None:
+            tau = tau + tau_d
+            self._damping_sent.append((t, tau_d))
+        self._last_damping = tau_d
+        return tau, lam_s, tau_d
+
+    def after_command(self) -> None:
+        """
+        Do what may wait until the command is out: beta_auto's beta_0 of the last sample.
+
+        A node calls it after publishing; an offline loop need not (the next command does).
+        """
+        if self._beta_pending is None:
+            return
+        t, out = self._beta_pending
+        self._beta_pending = None
+        ctrl, metric = out.at
+        self.beta0_last = ctrl.beta0(metric.q, out.state)
+        beta = self.beta_auto.update(t, self.beta0_last)
+        if beta is not None:
+            self.controller.beta = beta
 
     # ------------------------------------------------------------------ the plan
