@@ -4,6 +4,7 @@ Task-space curve fields under their old module name (kept so that old imports wo
 They live in ``passive_compensation_ros.fields.task_curve``; import them from there.
 """
 
-from .fields.task_curve import desired_geometry, DesiredDistance, TaskCurveField
+from .fields.geometry import desired_geometry, DesiredDistance
+from .fields.task_curve import TaskCurveField
 
 __all__ = ['TaskCurveField', 'DesiredDistance', 'desired_geometry']

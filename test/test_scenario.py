@@ -10,8 +10,19 @@ def test_the_shipped_scenarios_load():
     for path in sorted((ROOT / 'config').glob('*.yaml')):
         s = scenario.load(path)
         assert {'robot_sim', 'passive_controller'} <= set(s), path.name
-        assert set(s) <= {'robot_sim', 'passive_controller', 'pvfc_controller', 'analysis'}
+        assert set(s) <= {'robot_sim', 'passive_controller', 'pvfc_controller', 'analysis',
+                          'live_path'}
+        assert run_scenario.live_path.check(s.get('live_path')) is None, path.name
         assert s['robot_sim']['rate_hz'] == 1000.0
+
+
+@pytest.mark.parametrize('section, why', [
+    ({'at': -1.0, 'points': [0.0] * 6}, 'live_path.at must be the time [s]'),
+    ({'at': 1.0, 'points': [0.0, 1.0]}, 'live_path.points must be x, y, z of 2 or more'),
+    ({'at': 1.0, 'points': [0.0] * 6, 'when': 2}, "unknown key(s) ['when']"),
+])
+def test_a_bad_live_path_is_refused_before_the_run(section, why):
+    assert why in run_scenario.live_path.check(section)
 
 
 @pytest.mark.parametrize(

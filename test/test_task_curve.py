@@ -38,7 +38,30 @@ def cases():
                                                        major=[1.0, 1.0, 0.0],
                                                        normal=[0.0, 0.3, 1.0], gain=5.0,
                                                        posture_gain=1.0, q_rest=Q_REST), q7),
+        ('two-link closed path', two, _path(two, PEANUT_2D, True, 2, gain=3.0), q2),
+        ('two-link open path', two, _path(two, OPEN_2D, False, 2, gain=3.0), q2),
+        ('Panda 3-D path', arm7, _path(arm7, PEANUT_3D, True, 3, gain=5.0, posture_gain=1.0,
+                                       q_rest=Q_REST), q7),
     ]
+
+
+def _peanut(n, centre, r, z=None):
+    th = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    rho = r * (1.0 + 0.25 * np.cos(2 * th))  # concave at its waist: not a circle, not convex
+    pts = [centre[0] + rho * np.cos(th), centre[1] + rho * np.sin(th)]
+    if z is not None:
+        pts.append(z + 0.03 * np.sin(3 * th))  # and out of plane
+    return np.column_stack(pts).ravel().tolist()
+
+
+PEANUT_2D = _peanut(10, (0.0, 1.2), 0.4)
+PEANUT_3D = _peanut(12, (0.45, 0.0), 0.1, z=0.45)
+OPEN_2D = [-0.5, 1.0, -0.2, 1.3, 0.2, 1.1, 0.5, 1.4]
+
+
+def _path(model, points, closed, dimension, **kw):
+    return TaskCurveField(model, 'path', [0.0, 0.0], points=points, closed=closed,
+                          dimension=dimension, **kw)
 
 
 def test_the_lift_reproduces_the_task_direction_exactly():
@@ -83,13 +106,18 @@ def test_the_task_jacobian_is_the_derivative_of_the_task_direction(rng):
     dv/dx, as the control path applies it to J delta, equals central differences of v.
 
     v is a polynomial of degree <= 3 in x and 1/rho: step 1e-5 m gives truncation ~1e-10 and
-    rounding ~1e-11 relative, so 1e-7 is far from both and far below a wrong term (>= 1e-2).
+    rounding ~1e-11 relative, so 1e-7 is far from both and far below a wrong term (>= 1e-2). A
+    path's v is smooth where the closest point is unique and away from the evolute (the centres
+    of curvature, where ds*/dx grows without bound): within 1 cm of the path (the 3-D path's
+    radius of curvature is 2.6 cm at its tightest).
     """
     for name, model, field, _ in cases():
         centre = field.center[: field.m]
+        near = field.points(400)[:, : field.m]
         for _ in range(20):
-            x = centre + rng.uniform(-0.3, 0.3, field.m)
-            h = 1e-5
+            x = (centre + rng.uniform(-0.3, 0.3, field.m) if field.shape != 'path' else
+                 near[rng.integers(400)] + rng.uniform(-0.01, 0.01, field.m))
+            h = 1e-6 if field.shape == 'path' else 1e-5
             v = field.task_direction
             D = np.column_stack([(v(x + h * e) - v(x - h * e)) / (2 * h) for e in np.eye(field.m)])
             np.testing.assert_allclose(field.task_jacobian(x), D, rtol=1e-7,

@@ -5,8 +5,9 @@ import re
 
 import numpy as np
 from passive_compensation_ros import RobotModel
+from passive_compensation_ros.fields.geometry import desired_geometry
 from passive_compensation_ros.fields.potential import PotentialField
-from passive_compensation_ros.fields.task_curve import desired_geometry, TaskCurveField
+from passive_compensation_ros.fields.task_curve import TaskCurveField
 import pytest
 
 view = pytest.importorskip('passive_compensation_ros.analysis.view', reason='needs meshcat')

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .metrics import push_mask, series
-from ..fields.task_curve import desired_geometry
+from ..fields.geometry import desired_geometry
 from ..recording.runs import Run
 
 #: |w| below this fraction of its median marks a pass near the potential's minimum (Fig. 7: the

@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from ..fields.constant import ConstantField
-from ..fields.task_curve import DesiredDistance, TaskCurveField
+from ..fields.geometry import DesiredDistance
+from ..fields.task_curve import TaskCurveField
 from ..recording.runs import Run
 
 
@@ -211,6 +212,7 @@ def metrics(run: Run, s: dict | None = None) -> dict:
         out['fraction_beta_above_beta0'] = float(np.mean(et['beta'] > et['beta0']))
         out['switch_off_samples'] = int(np.sum(et['switched_off'] > 0))
         out['max_abs_power_a'] = float(np.abs(et['power_a']).max())
+        out.update(_live_distance(et, run.analysis))
         out.update(_speed_metrics(run, s, et))
         if 'damping_power' in et and np.any(et['damping_power'] != 0):
             distance = DesiredDistance(field, run.plant_model())
@@ -278,6 +280,22 @@ def _speed_metrics(run: Run, s: dict, et: dict) -> dict:
         out['speed_kinetic_deviation'] = float(np.max(np.abs(s['kinetic'] / p['speed.target']
                                                              - 1.0)))
     return out
+
+
+def _live_distance(et: dict, analysis: dict) -> dict:
+    """
+    Return the tip's distance to the controller's own curve or target, as it published it.
+
+    The field the controller followed at each sample (a path taken live from ~/path too), unlike
+    curve_distance_*, which is to the field the run started with.
+    """
+    d = et.get('distance')
+    if d is None or not np.any(np.isfinite(d)):
+        return {}
+    t = et['t']
+    after = (t >= float(analysis.get('settle', 0.5 * (t[0] + t[-1])))) & np.isfinite(d)
+    return {'live_distance_final_m': float(d[-1]),
+            'live_distance_max_after_settle_m': float(d[after].max()) if after.any() else math.nan}
 
 
 def _pvfc_metrics(t, et, pulses) -> dict:

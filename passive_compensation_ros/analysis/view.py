@@ -33,7 +33,7 @@ import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 import umsgpack
 
-from ..fields.task_curve import desired_geometry
+from ..fields.geometry import desired_geometry
 from ..model.resources import share_directories
 from ..model.robot import RobotModel
 

@@ -35,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from .base import _finite_vector, _positive, CurveField
+from .path import PathSpline
 from ..model.robot import RobotModel
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -44,6 +45,17 @@ AXIS_FRACTION = 1e-3
 
 def _cross(a, b) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _waypoints(points, dimension) -> np.ndarray:
+    """Return curve.points (flat x, y[, z] of each waypoint) as a (N x dimension) array."""
+    if dimension not in (2, 3):
+        raise ValueError(f'curve.dimension must be 2 (x, y) or 3 (x, y, z), got {dimension!r}')
+    p = np.asarray(list(points), dtype=float)
+    if p.size == 0 or p.size % dimension:
+        raise ValueError(f'curve.points must hold {dimension} numbers per waypoint '
+                         f'(curve.dimension), got {p.size}')
+    return p.reshape(-1, dimension)
 
 
 def _inverse(A: np.ndarray) -> np.ndarray:
@@ -100,7 +112,10 @@ class TaskCurveField(CurveField):
 
     def __init__(self, model: RobotModel, shape: str, center, normal=(0.0, 0.0, 1.0), *,
                  radius=None, axes=None, major=(1.0, 0.0, 0.0), gain=1.0, sense=1,
-                 posture_gain=0.0, q_rest=None, frame=None):
+                 posture_gain=0.0, q_rest=None, frame=None, points=(), closed=True, dimension=2):
+        if shape == 'path':  # waypoints (fields/path.py); the centre is theirs
+            waypoints = _waypoints(points, dimension)
+            center = waypoints.mean(axis=0)
         center = np.asarray(center, dtype=float)
         if center.shape not in ((2,), (3,)) or not np.all(np.isfinite(center)):
             raise ValueError(f'curve.center must be 2 (planar) or 3 finite numbers, got {center}')
@@ -124,8 +139,12 @@ class TaskCurveField(CurveField):
                 raise ValueError('curve.major must not be along curve.normal')
             self.major = a / np.linalg.norm(a)
             self.minor = np.cross(self.normal, self.major)
+        elif shape == 'path':
+            self._path = PathSpline(np.column_stack([waypoints, np.zeros(len(waypoints))])
+                                    if self.m == 2 else waypoints, bool(closed))
+            self.closed = bool(closed)
         else:
-            raise ValueError(f"curve.shape must be 'circle' or 'ellipse', got {shape!r}")
+            raise ValueError(f"curve.shape must be 'circle', 'ellipse' or 'path', got {shape!r}")
         self.gain = _positive('curve.gain', gain)
         if sense not in (1, -1):
             raise ValueError(f'curve.sense must be 1 or -1, got {sense!r}')
@@ -200,6 +219,8 @@ class TaskCurveField(CurveField):
         vector (J delta), so the 3 x 3 matrix is never formed.
         """
         n, k, sigma = self._n, self.gain, self.sense
+        if self.shape == 'path':
+            return self._path.direction(x3, sigma, k)
         d = [a - b for a, b in zip(x3.tolist(), self._c)]
         s = n[0] * d[0] + n[1] * d[1] + n[2] * d[2]
         if self.shape == 'circle':
@@ -232,6 +253,8 @@ class TaskCurveField(CurveField):
             return [0.0, 0.0, 0.0]
         x = list(x) + [0.0] * (3 - len(x))
         n, k, sigma = self._n, self.gain, self.sense
+        if self.shape == 'path':
+            return self._path.dv_times(jet, x, sigma, k)
         nx = n[0] * x[0] + n[1] * x[1] + n[2] * x[2]
         if self.shape == 'circle':
             u, rho, e = jet
@@ -250,6 +273,8 @@ class TaskCurveField(CurveField):
 
     def distance(self, x) -> float:
         """Return the distance from the task position x to the curve [m] (ellipse: approximate)."""
+        if self.shape == 'path':
+            return self._path.distance(self._x3(x))
         d = self._x3(x) - self.center
         s = float(self.normal @ d)
         if self.shape == 'circle':
@@ -262,6 +287,8 @@ class TaskCurveField(CurveField):
 
     def points(self, count: int = 361) -> np.ndarray:
         """Return ``count`` points of the curve in the base frame (count x 3), for drawing."""
+        if self.shape == 'path':
+            return self._path.points(count)
         theta = np.linspace(0.0, 2.0 * math.pi, count)
         if self.shape == 'circle':
             a = np.cross(self.normal, [1.0, 0.0, 0.0])
@@ -342,47 +369,9 @@ class TaskCurveField(CurveField):
 
     def __repr__(self):
         what = (f'radius={self.radius}' if self.shape == 'circle'
+                else f'{len(self._path.spline.x) - self.closed} points, closed={self.closed}, '
+                f'length={self._path.length:.4g}' if self.shape == 'path'
                 else f'axes={list(self.axes)}, major={self.major.tolist()}')
         return (f'TaskCurveField.{self.shape}(center={self.center[: self.m].tolist()}, {what}, '
                 f'normal={self.normal.tolist()}, gain={self.gain}, sense={int(self.sense)}'
                 + (f', posture_gain={self.posture_gain}' if self.posture_gain else '') + ')')
-
-
-def desired_geometry(field, model: RobotModel, count: int = 361):
-    """
-    Return what a view draws for a field, in the base frame.
-
-    ('curve', points count x 3) for a TaskCurveField, ('target', [x(q*)]) for a potential (the tip
-    at the minimum q*, whether the potential is in task or joint space), else ('none', empty).
-    """
-    if isinstance(field, TaskCurveField):
-        return 'curve', field.points(count)
-    q_star = getattr(field, 'q_star', None) if getattr(field, 'has_potential', False) else None
-    if q_star is not None and len(q_star) == model.n:
-        x = np.zeros(3)
-        p = model.tip_position(q_star)
-        x[: p.size] = p
-        return 'target', x[None, :]
-    return 'none', np.zeros((0, 3))
-
-
-class DesiredDistance:
-    """
-    The tip's distance to what the field draws [m].
-
-    To the curve (TaskCurveField), to the tip at the potential's minimum q* (a PotentialField),
-    else NaN (a constant field has no place to be).
-    """
-
-    def __init__(self, field, model: RobotModel):
-        self.field, self.model = field, model
-        kind, points = desired_geometry(field, model, count=2)
-        self.kind, self.target = kind, (points[0] if kind == 'target' else None)
-
-    def __call__(self, q) -> float:
-        if self.kind == 'none':
-            return math.nan
-        x = self.model.tip_position(q)
-        if self.kind == 'curve':
-            return self.field.distance(x)
-        return float(np.linalg.norm(x - self.target))

@@ -18,7 +18,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..fields.task_curve import desired_geometry
+from ..fields.geometry import desired_geometry
 
 #: Tip positions kept for the trail, and how many per second of the stamps (not one per state:
 #: the forward kinematics would run on the control path at every sample).

@@ -14,17 +14,19 @@ from __future__ import annotations
 from array import array
 import math
 
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
 
 from .effort_controller import EffortControllerNode
-from .markers import Markers
+from .markers import base_frame, Markers
 from .parameters import ConfigError, guard_declared_ranges, value
 from .runtime import run, thread_priority
 from ..control import energy_record
 from ..control.passive import PassiveController
 from ..control.velocity import VelocityEstimator
-from ..fields.task_curve import DesiredDistance
+from ..fields.geometry import DesiredDistance
 from ..params import build, schema as parameter_schema
 
 ENERGY_FIELDS = energy_record.ENERGY_FIELDS
@@ -72,6 +74,7 @@ class PassiveControllerNode(EffortControllerNode):
         self._beta_check_ns = 0
         self.thread_priority = float(thread_priority())
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
+        self.path_sub = self.create_subscription(Path, '~/path', self._on_path, 1)
         ctrl = self.controller
         self.get_logger().info(
             f'{self.model.describe()}; field {ctrl.field!r}, beta = {ctrl.beta:g}, torque limits '
@@ -148,6 +151,46 @@ class PassiveControllerNode(EffortControllerNode):
                 builders[prefix]({n: value(self, n) for n in names}).configure(**settings)
                 parts[prefix] = settings
         return parts
+
+    def _on_path(self, msg: Path) -> None:
+        """
+        ~/path (nav_msgs/Path, the model's base frame): follow it from the next sample on.
+
+        It becomes the parameters field.type task_curve, curve.shape path, curve.points (and
+        curve.dimension, curve.closed), set at once and checked as any parameter change is: ros2
+        param get shows the path followed. A path whose first and last poses coincide is closed.
+        """
+        params = self._path_parameters(msg)
+        if isinstance(params, str):
+            self.log('warning', 'path', f'~/path refused: {params}')
+            return
+        r = self.set_parameters_atomically(params)
+        if not r.successful:
+            self.log('warning', 'path', f'~/path refused: {r.reason}')
+            return
+        self.get_logger().info(f'following ~/path: {self.controller.field!r}')
+
+    def _path_parameters(self, msg: Path):
+        """Return the parameters of a path message, or why it cannot be followed."""
+        frame, base = msg.header.frame_id, base_frame(self.model)
+        if frame != base:
+            return (f"its frame '{frame}' is not the model's base frame '{base}' (transform it "
+                    'first: this node does not listen to /tf)')
+        pts = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+        field = self.controller.field  # a curve's dimension stays; else 3-D for a URDF arm
+        dim = field.m if hasattr(field, 'm') else (2 if self.model.n == 2 and not
+                                                   value(self, 'model.urdf') else 3)
+        closed = value(self, 'curve.closed')
+        if len(pts) > 2 and math.dist(pts[0], pts[-1]) < 1e-6:
+            pts, closed = pts[:-1], True
+        if len(pts) < (3 if closed else 2):
+            return f'{len(pts)} poses: a path needs at least {3 if closed else 2}'
+        flat = [float(x) for p in pts for x in p[:dim]]
+        return [Parameter('field.type', value='task_curve'),
+                Parameter('curve.shape', value='path'),
+                Parameter('curve.dimension', value=int(dim)),
+                Parameter('curve.closed', value=bool(closed)),
+                Parameter('curve.points', value=flat)]
 
     # ------------------------------------------------------------------ the loop
     def _log_event(self, kind: str, text: str):

@@ -50,10 +50,30 @@ field:
   curve.shape:
     type: string
     default_value: 'circle'
-    description: 'field.type task_curve: ''circle'' (curve.radius) or ''ellipse'' (curve.axes, curve.major)'
+    description: 'field.type task_curve: ''circle'' (curve.radius), ''ellipse'' (curve.axes, curve.major) or ''path'' (curve.points, curve.closed, curve.dimension)'
     read_only: false
     validation:
-      one_of<>: [['circle', 'ellipse']]
+      one_of<>: [['circle', 'ellipse', 'path']]
+  curve.points:
+    type: double_array
+    default_value: []
+    description: 'curve.shape path: the waypoints, flat: x, y (curve.dimension 2, in the base x-y plane) or x, y, z of each [m], joined by a C2 cubic spline'
+    read_only: false
+    validation:
+      lower_element_bounds<>: [-1000.0]
+      upper_element_bounds<>: [1000.0]
+  curve.closed:
+    type: bool
+    default_value: true
+    description: 'curve.shape path: true = a loop (periodic spline), false = open: the tip flows to the last waypoint and stops there'
+    read_only: false
+  curve.dimension:
+    type: int
+    default_value: 2
+    description: 'curve.shape path: numbers per waypoint in curve.points: 2 (planar) or 3'
+    read_only: false
+    validation:
+      one_of<>: [[2, 3]]
   curve.center:
     type: double_array
     default_value: [0.0, 1.2]

@@ -130,6 +130,9 @@ class Run:
         else:
             mode = 'energy mode' if ctrl.get('energy_correction.enabled') else 'plain hold'
             law = f'ours, β = {ctrl.get("beta", "?"):g}, {mode}'
+            if ctrl.get('beta_auto.enabled'):
+                law = (f'ours, β auto ({1 + ctrl.get("beta_auto.margin", 2.0):g} β₀, '
+                       f'≥ {ctrl.get("beta_auto.min", 1.0):g}), {mode}')
             if ctrl.get('speed.target'):
                 unit = 'J' if ctrl.get('speed.quantity', 'kinetic') == 'kinetic' else 'm/s'
                 law += f', speed {ctrl["speed.target"]:.4g} {unit}'

@@ -14,7 +14,8 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..fields.task_curve import DesiredDistance, TaskCurveField
+from ..fields.geometry import DesiredDistance
+from ..fields.task_curve import TaskCurveField
 from ..model.robot import RobotModel
 
 #: The tip has reached the curve once it stays within this distance [m] (curve_reach_s).

@@ -13,6 +13,7 @@ prints a metrics summary.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import json
 import os
@@ -23,6 +24,7 @@ import time
 from rclpy.parameter import Parameter
 import yaml
 
+from . import live_path
 from .batch import exit_code, free_folder, positive_number, RunFailed
 from ..analysis import metrics
 from ..analysis.figures import plot as plot_figures
@@ -67,13 +69,9 @@ def run(
     out_dir = out_dir or os.path.join('runs', name)
     os.makedirs(out_dir, exist_ok=True)
     bag_path = os.path.join(out_dir, 'run.mcap')
-    if os.path.exists(bag_path):
+    with contextlib.suppress(FileNotFoundError):
         os.remove(bag_path)
-    # Our own graph: localhost-only discovery and a domain id of this run (ROS_DOMAIN_ID or
-    # --domain-id override it), so concurrent runs and other ROS graphs never cross-talk.
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if domain_id is None:
-        domain_id = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(120, 230))
+    domain_id = _own_graph(domain_id)
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     with isolated_graph(domain_id) as (ctx, executor, nodes):
         rec = _start_controller_and_recorder(
@@ -89,8 +87,9 @@ def run(
         nodes.append(sim)
         executor.add_node(sim)
         t_wall = time.monotonic()
+        tick = live_path.publisher(rec, config, controller, ctl_p)
         with frozen_heap():
-            _spin_loop(executor, sim, say, name, sim_p, t_wall, stop)
+            _spin_loop(executor, sim, say, name, sim_p, t_wall, stop, tick)
         wall = time.monotonic() - t_wall
         _close_recording(executor, sim, rec, stop, say, controller)
     if stop:
@@ -107,7 +106,8 @@ def _node_parameters(config, overrides, rate_hz, duration, controller='passive_c
     """Return (scenario name, robot_sim parameters, the controller's parameters) of a run."""
     params = scenario.load(config)
     _check_sections(config, params)
-    why = scenario.check_analysis(params.get(ANALYSIS, {}))
+    why = scenario.check_analysis(params.get(ANALYSIS, {})) or live_path.check(
+        params.get(live_path.SECTION))
     if why:  # before the run: a bad section used to fail after it, with no metrics
         raise ConfigError(f'{config}: {why}')
     for node, values in (overrides or {}).items():
@@ -254,7 +254,7 @@ def _check_sections(config: str, params: dict) -> None:
     """
     wildcard = params.pop('**', None)
     for node in params:
-        if node not in RUN_NODES + (ANALYSIS,):
+        if node not in RUN_NODES + (ANALYSIS, live_path.SECTION):
             near = difflib.get_close_matches(node, RUN_NODES, n=1)
             raise ConfigError(
                 f"{config}: node section '{node}' is not a node of the run "
@@ -265,12 +265,27 @@ def _check_sections(config: str, params: dict) -> None:
             params[node] = dict(wildcard, **params.get(node, {}))
 
 
-def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop):
+def _own_graph(domain_id):
+    """
+    Return the run's domain id: our own graph, with localhost-only discovery.
+
+    ROS_DOMAIN_ID or --domain-id give it, else a random one: concurrent runs and other ROS
+    graphs never cross-talk.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if domain_id is None:
+        domain_id = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(120, 230))
+    return domain_id
+
+
+def _spin_loop(executor, sim, say, name, sim_p, t_wall, stop, tick=None):
     """Spin until the sim's duration is reached (or a stop signal); a progress line every 2 s."""
     last_report = t_wall
     total = sim.steps_total
     while not sim.finished.done() and not stop:
         executor.spin_once(timeout_sec=0.05)
+        if tick is not None:
+            tick(sim.k / sim.rate_hz)
         now = time.monotonic()
         if now - last_report > 2.0:
             last_report = now
