@@ -5,13 +5,11 @@ DDS isolation: every test session gets its own domain id and localhost-only
 discovery, so runs on the same machine (or network) never see each other.
 """
 
-import fcntl
 import os
 import pathlib
-import random
-import tempfile
 
 import numpy as np
+from passive_compensation_ros.locks import try_claim
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -30,19 +28,12 @@ def claim_domain() -> int:
     Two sessions at once (two checkouts, a CI run beside a developer's) must not hear each other:
     each domain is claimed with a lock file, held until this process exits.
     """
-    order = list(DOMAINS)
-    random.Random(os.getpid() ^ int.from_bytes(os.urandom(4), 'little')).shuffle(order)
-    for domain in order:
-        path = os.path.join(tempfile.gettempdir(), f'passive_compensation_ros-dds-{domain}.lock')
-        f = open(path, 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _claimed.append((domain, f))
-        return domain
-    raise RuntimeError(f'every DDS domain in {DOMAINS} is held by another test session')
+    held = try_claim('passive_compensation_ros-dds', DOMAINS,
+                     os.getpid() ^ int.from_bytes(os.urandom(4), 'little'))
+    if held is None:
+        raise RuntimeError(f'every DDS domain in {DOMAINS} is held by another test session')
+    _claimed.append(held)
+    return held[0]
 
 
 def release_domain(domain: int) -> None:

@@ -55,7 +55,7 @@ def _imports(name, path, modules):
 
 
 GROUND = ('passive_compensation_ros.floats', 'passive_compensation_ros.realtime',
-          'passive_compensation_ros.params.schema')
+          'passive_compensation_ros.locks', 'passive_compensation_ros.params.schema')
 
 
 def _layer(name):

@@ -18,6 +18,28 @@ def _bench_curve(name: str, model):
     return TaskCurveField.circle(model, [0.45, 0.0, 0.45], 0.1, gain=5.0, posture_gain=1.0)
 
 
+def _bench_path(name: str, model):
+    """Return the path field of a benchmark robot: a closed peanut through 12 waypoints."""
+    import math
+
+    from ...fields.task_curve import TaskCurveField
+
+    th = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
+    if model.n == 2:
+        centre, r, dim, extra = (0.0, 1.2), 0.4, 2, {'gain': 3.0}
+    elif name.startswith('planar'):
+        centre, r, dim, extra = (0.0, 1.0), 0.3, 2, {'gain': 3.0, 'posture_gain': 1.0}
+    else:
+        centre, r, dim, extra = (0.45, 0.0), 0.1, 3, {'gain': 5.0, 'posture_gain': 1.0}
+    rho = r * (1.0 + 0.2 * np.cos(2.0 * th))
+    cols = [centre[0] + rho * np.cos(th), centre[1] + rho * np.sin(th)]
+    if dim == 3:
+        cols.append(0.45 + 0.01 * np.sin(3.0 * th))
+    pts = np.column_stack(cols).ravel().tolist()
+    return TaskCurveField(model, 'path', list(centre), points=pts, closed=True, dimension=dim,
+                          **extra)
+
+
 def bench_control_law(repeat: int = 20):
     from ...control.passive import PassiveController
     from ...fields.constant import ConstantField
@@ -42,7 +64,8 @@ def bench_control_law(repeat: int = 20):
         w = np.ones(n)
         w[1::2] = -2.0
         for field_name, field in (('constant', ConstantField(w)), ('potential', pot),
-                                  ('task_curve', _bench_curve(name, model))):
+                                  ('task_curve', _bench_curve(name, model)),
+                                  ('path', _bench_path(name, model))):
             if field is None:
                 continue
             ctrl = PassiveController(model, field, 1.5)

@@ -8,9 +8,7 @@ with a bad corner still ends with every point accounted for.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
-import random
 import subprocess
 import sys
 import tempfile
@@ -20,6 +18,7 @@ import traceback
 import yaml
 
 from ... import __version__
+from ...locks import try_claim
 
 #: robot_sim's lockstep timing parameters: the offline loop's channel when any is set.
 CHANNEL = ('command_delay', 'late_probability', 'late_burst', 'late_seed')
@@ -57,23 +56,13 @@ DOMAINS = range(215, 233)
 @contextlib.contextmanager
 def _domain():
     """Hold a free domain of DOMAINS for one run (waiting if every one is in use)."""
-    order = list(DOMAINS)
-    random.Random(os.getpid()).shuffle(order)
-    while True:
-        for d in order:
-            path = os.path.join(tempfile.gettempdir(), f'passive_compensation_ros-study-{d}.lock')
-            f = open(path, 'w')
-            try:
-                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                f.close()
-                continue
-            try:
-                yield d
-            finally:
-                f.close()
-            return
+    while (held := try_claim('passive_compensation_ros-study', DOMAINS, os.getpid())) is None:
         time.sleep(0.2)
+    domain, lock = held
+    try:
+        yield domain
+    finally:
+        lock.close()
 
 
 def ros(params: dict, timeout: float | None = None, controller: str = 'passive_controller',
