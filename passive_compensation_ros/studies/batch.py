@@ -9,7 +9,6 @@ import os
 import sys
 
 from ..nodes.parameters import ConfigError
-from ..nodes.runtime import stop_signals
 from ..params import scenario
 
 
@@ -47,31 +46,6 @@ def exit_code(job) -> int:
     except RunFailed as exc:
         print(f'[ERROR] {exc}', file=sys.stderr)
         return 1
-    return 0
-
-
-def batch(job, out: str, stem: str, text_of, figure_of) -> int:
-    """
-    Run ``job(stop)`` (it returns rows) and write <out>/<stem>.md, .json and .png.
-
-    For the commands that run many scenarios (compare, sensor_study): a stop signal ends them
-    after the run under way, with its recording complete.
-    """
-    rows = []
-    with stop_signals() as stop:
-        rc = exit_code(lambda: rows.extend(job(stop)))
-    if rc or stop:
-        if stop:
-            print(f'stopped ({stop[0]}): the runs so far are in {out}')
-        return rc
-    text = text_of(rows)
-    os.makedirs(out, exist_ok=True)
-    with open(os.path.join(out, f'{stem}.md'), 'w') as f:
-        f.write(text)
-    with open(os.path.join(out, f'{stem}.json'), 'w') as f:
-        json.dump(rows, f, indent=2)
-    print(text)
-    print(f'figure {figure_of(rows, os.path.join(out, stem + ".png"))}')
     return 0
 
 
