@@ -243,15 +243,19 @@ class PassiveControllerNode(EffortControllerNode):
         Warn once when beta is below the largest beta_0 seen (eq. 13).
 
         Theorem 2 needs beta > beta_0(q) along the motion: say so once when beta is below the
-        largest beta_0 seen (the law stays passive; p may then grow).
+        largest beta_0 seen (the law stays passive; p may then grow). With beta_auto, beta follows
+        beta_0 where the arm is: it is judged against the beta_0 of this sample.
         """
         if math.isfinite(beta0):
             self.beta0_seen = max(self.beta0_seen, beta0)
-        if beta < self.beta0_seen and not self.beta_warned:
+        auto = self.sampled.beta_auto is not None and self.sampled.beta_auto.enabled
+        below = beta < beta0 if auto else beta < self.beta0_seen
+        if below and not self.beta_warned:
             self.beta_warned = True
             self.get_logger().warning(
-                f'beta = {beta:g} is below beta_0 = {self.beta0_seen:.3g} seen along the motion '
-                "(eq. 13): Theorem 2's convergence to the curves is no longer guaranteed"
+                f'beta = {beta:g} is below beta_0 = {beta0 if auto else self.beta0_seen:.3g} '
+                f'{"here" if auto else "seen along the motion"} (eq. 13): Theorem 2\'s '
+                'convergence to the curves is no longer guaranteed'
             )
 
     def _distance(self, ctrl, q) -> float:
