@@ -53,16 +53,19 @@ def test_a_non_finite_effort_is_dropped_with_the_reason_and_the_state_kept(reade
     np.testing.assert_array_equal(r.q, [0.1, 0.2])
 
 
-def test_a_position_beyond_the_urdf_limits_is_refused(tmp_path):
+def test_a_position_beyond_the_urdf_limits_is_read_and_said(tmp_path):
+    """Beyond a stop the state is still the robot's: read, with which joint and by how much."""
     text = (ROOT / 'urdf' / 'two_link.urdf').read_text()
     urdf = tmp_path / 'limited.urdf'  # the shipped arm has no stops: give it +-1 rad
     urdf.write_text(text.replace('lower="-10000" upper="10000"', 'lower="-1" upper="1"'))
     model = RobotModel.from_urdf(urdf)
     reader = JointStateReader(model, limit_tolerance=0.1)
     names = model.joint_names
-    assert isinstance(reader.read(names, [1.05, 0.0], [0.0, 0.0]), JointReading)  # in tolerance
+    inside = reader.read(names, [1.05, 0.0], [0.0, 0.0])
+    assert isinstance(inside, JointReading) and inside.outside is None  # within the tolerance
     r = reader.read(names, [1.2, 0.0], [0.0, 0.0])
-    assert isinstance(r, str) and "beyond the model's joint limits" in r and 'joint1 = 1.2' in r
+    assert isinstance(r, JointReading) and r.q.tolist() == [1.2, 0.0]
+    assert "beyond the model's joint limits" in r.outside and 'joint1 = 1.2' in r.outside
 
 
 @pytest.mark.parametrize('speed', [1.0e4 * (1 + 1e-12), 1e100, 1e155, 1e308])

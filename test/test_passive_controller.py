@@ -333,7 +333,14 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 
 
-def test_state_far_outside_joint_limits_is_refused(tmp_path):
+def test_beyond_its_joint_limits_the_arm_is_held_passively_and_the_law_resumes(tmp_path):
+    """
+    At a stop the controller does not go silent: gravity compensation only, then the law.
+
+    The limited two-link arm: 0.4 rad past the stop, the command is G(q) exactly (passive: nothing
+    but the model's gravity, cancelled; zero for this arm, which moves in the plane normal to
+    gravity), said once; back inside, the law again.
+    """
     from test_model import limited_two_link
 
     urdf = str(limited_two_link(tmp_path))
@@ -350,13 +357,20 @@ def test_state_far_outside_joint_limits_is_refused(tmp_path):
             ),
             10,
         )
-        src.send(['joint1', 'joint2'], [2.9, 0.5], [0.1, 0.1])  # 0.4 rad past the stop: refused
-        assert spin_until(ex, lambda: ctl.stats['refused'] == 1, 5)
+        src.send(['joint1', 'joint2'], [2.9, 0.5], [0.1, 0.1])  # 0.4 rad past the stop
+        assert spin_until(ex, lambda: len(src.commands) == 1, 5)
+        held = ctl.model.gravity_torque(np.array([2.9, 0.5]))
+        np.testing.assert_array_equal(src.commands[0], held)
+        beyond = ctl.controller.torque(np.array([2.9, 0.5]), np.array([0.1, 0.1]))
+        assert np.abs(beyond - held).max() > 1e-3  # the law would have pushed (8.5e-3 N m)
         src.send(
             ['joint1', 'joint2'], [2.55, 0.5], [0.1, 0.1]
-        )  # within joint_limit_tolerance (0.1)
-        assert spin_until(ex, lambda: len(src.commands) == 1, 5)
-    assert ctl.stats == {'commands': 1, 'refused': 1, 'internal': 0}
+        )  # within joint_limit_tolerance (0.1): the law
+        assert spin_until(ex, lambda: len(src.commands) == 2, 5)
+        law = ctl.controller.torque(np.array([2.55, 0.5]), np.array([0.1, 0.1]))
+        # the law, as the energy mode commands it for its first sample (no interval to correct)
+        np.testing.assert_allclose(src.commands[1], law, rtol=1e-9, atol=1e-9)
+    assert ctl.stats == {'commands': 2, 'refused': 0, 'internal': 0, 'outside': 1}
 
 
 def test_no_state_means_no_command_and_one_report():

@@ -4,6 +4,11 @@ Reading a sensor_msgs/JointState into the model's joints (ROS-free).
 The controller node hands the message's fields to JointStateReader.read and gets the state in the
 model's joint order, or the reason it must refuse it: no command is better than one computed from a
 state that is not the robot's. The reader knows nothing of time; the node checks the stamps.
+
+A state beyond the model's joint limits (+ the tolerance) is the robot's all the same: an arm
+pushed against its stop, or a calibration a little off. It is read, with ``outside`` saying which joints
+and by how much; the node then holds the arm passively (gravity compensation only) instead of going
+silent at the stop, and the law takes over again once the arm is back inside.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ class JointReading:
     qdot: np.ndarray | None  # None: the robot reports no velocity (need_velocity False)
     effort: np.ndarray | None  # the torque applied over the interval that ends here, if given
     effort_problem: str | None = None  # why a given effort was dropped (not finite)
+    outside: str | None = None  # which joints are beyond the limits (+ tolerance), by how much
 
 
 class JointStateReader:
@@ -76,18 +82,16 @@ class JointStateReader:
             )
         outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
-            return (
-                "state beyond the model's joint limits (+ joint_limit_tolerance = "
-                f'{self.limit_tolerance:g}): {outside}'
-            )
+            outside = (f"beyond the model's joint limits (+ joint_limit_tolerance = "
+                       f'{self.limit_tolerance:g}): {outside}')
         applied = _take(effort, idx) if len(effort) == n else None
         if applied is not None and not all_finite(applied.tolist()):
             problem = (
                 f'joint_states effort is not finite ({applied.tolist()}): energy account uses '
                 'the last command instead'
             )
-            return JointReading(q, qdot, None, problem)
-        return JointReading(q, qdot, applied)
+            return JointReading(q, qdot, None, problem, outside)
+        return JointReading(q, qdot, applied, None, outside)
 
     def _indices(self, names):
         """Return the model-order indices of the model's joints in ``names`` (None: as is)."""

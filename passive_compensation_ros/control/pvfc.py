@@ -243,6 +243,10 @@ class SampledPVFC:
         self._prev = None  # (t, q, tau without gravity compensation, tau_r)
         self._h = None if not period else _positive('period', period)  # the last interval [s]
 
+    def restart(self) -> None:
+        """Forget the last sample: the next interval is not this loop's exchange."""
+        self._prev = None
+
     @property
     def deficit(self) -> float:
         """Energy the flywheel owes the account now [J] (K_bar exceeds its balance by it)."""

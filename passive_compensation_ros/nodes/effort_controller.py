@@ -126,7 +126,8 @@ class EffortControllerNode(Node):
         self.last_state_wall = None
         self._ahead_ns = None  # a stamp far ahead of the last: a new time base if the next follows
         self.silent = False
-        self.stats = {'commands': 0, 'refused': 0, 'internal': 0}
+        self._outside = False  # the last state was beyond the joint limits (held: _hold_outside)
+        self.stats = {'commands': 0, 'refused': 0, 'internal': 0, 'outside': 0}
         self.log = LogSummary(self.get_logger())  # refusals cost microseconds (a flood of them)
         self.create_timer(self.state_timeout / 2, self._watch_state)
 
@@ -165,6 +166,26 @@ class EffortControllerNode(Node):
         self.log('error', 'internal',
                  f"internal error, not the input's: {problem}; no command published")
 
+    def _hold_outside(self, r):
+        """
+        Return the command for a state beyond the joint limits: gravity compensation only.
+
+        Passive (the model's gravity, cancelled; nothing else), so the arm at a stop is neither
+        pushed further in nor dropped, and a person can move it back. The law takes over at the
+        first state inside again, its energy account starting anew from there (_left_limits).
+        """
+        self.stats['outside'] += 1
+        if not self._outside:
+            self._outside = True
+            self._left_limits()
+        self.log('warning', 'outside', f'joint_states {r.outside}: commanding gravity '
+                 'compensation only (no field, no steering) until the arm is back inside')
+        return self.model.gravity_torque(r.q)
+
+    def _left_limits(self) -> None:
+        """Forget the last sample of the law's loop (its account does not span the hold)."""
+        self.sampled.restart()
+
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
         if isinstance(r, str):
@@ -181,7 +202,10 @@ class EffortControllerNode(Node):
             self.get_logger().info('joint_states resumed: commanding again')
         if r.effort_problem:
             self.log('warning', 'effort', r.effort_problem)
-        tau = self._command(stamp, r)
+        if r.outside is None and self._outside:
+            self._outside = False
+            self.get_logger().info('joint_states back inside the joint limits: the law again')
+        tau = self._command(stamp, r) if r.outside is None else self._hold_outside(r)
         if tau is None:
             return None
         tau = tau if self.cmd_identity else tau[self.cmd_index]
@@ -191,6 +215,8 @@ class EffortControllerNode(Node):
         self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
         self.cmd_pub.publish(self.cmd)
         self.stats['commands'] += 1
+        if r.outside is not None:  # the hold: the law did not run, it has nothing to report
+            return None
         # Everything else after the command is out: it never delays one. (The energy message
         # last: a recording whose energy is complete has everything else too.)
         self._after_command(stamp, r)

@@ -71,6 +71,7 @@ class PassiveControllerNode(EffortControllerNode):
         self.reader.need_velocity = self.velocity.needs_velocity
         self.markers = Markers(self.model, value(self, 'markers_rate'))
         self._desired = None  # the tip's distance to the field's curve or target (energy message)
+        self._out = None  # the energy mode's terms of the last sample the law commanded
         self._beta_check_ns = 0
         self.thread_priority = float(thread_priority())
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)  # <node>/markers
@@ -206,7 +207,7 @@ class PassiveControllerNode(EffortControllerNode):
         # a robot without effort: our own last command).
         t = stamp_ns * 1e-9
         applied = r.effort
-        if applied is None and self.stats['commands']:  # a robot without effort: our last one
+        if applied is None and self._out is not None:  # a robot without effort: our last one
             applied = self._out.tau
         self._qdot = self.velocity.estimate(t, r.q, r.qdot, applied)
         if self._qdot is None:  # cannot happen: the reader refuses it while the source is measured

@@ -25,7 +25,7 @@ effort_controller:
   joint_limit_tolerance:
     type: double
     default_value: 0.1
-    description: 'states further than this outside the model''s position limits [rad or m] are refused (wrong calibration, joint map or model)'
+    description: 'states further than this outside the model''s position limits [rad or m] get gravity compensation only (no field, no steering) until the arm is back inside, with a warning (an arm at its stop, or a calibration off)'
     read_only: true
     validation:
       gt_eq<>: [0.0]

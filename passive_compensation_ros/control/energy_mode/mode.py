@@ -215,6 +215,15 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self._last_damping = tau_d
         return tau, lam_s, tau_d
 
+    def restart(self) -> None:
+        """
+        Forget the last sample: the next interval is not accounted (something else commanded it).
+
+        e and everything learned (period, delays) stay; the account goes on from the next sample.
+        """
+        self._prev = None
+        self._beta_pending = None
+
     def after_command(self) -> None:
         """
         Do what may wait until the command is out: beta_auto's beta_0 of the last sample.
