@@ -6,9 +6,9 @@ model's joint order, or the reason it must refuse it: no command is better than 
 state that is not the robot's. The reader knows nothing of time; the node checks the stamps.
 
 A state beyond the model's joint limits (+ the tolerance) is the robot's all the same: an arm
-pushed against its stop, or a calibration a little off. It is read, with ``outside`` saying which joints
-and by how much; the node then holds the arm passively (gravity compensation only) instead of going
-silent at the stop, and the law takes over again once the arm is back inside.
+pushed against its stop, or a calibration a little off. It is read, with ``outside`` saying which
+joints and by how much; the node then holds the arm passively (gravity compensation only) instead
+of going silent at the stop, and the law takes over again once the arm is back inside.
 """
 
 from __future__ import annotations
