@@ -3,7 +3,12 @@
 from conftest import FIG6_Q0, FIG6_QDOT0, ROOT
 import numpy as np
 from passive_compensation_ros import RobotModel
-from passive_compensation_ros.sim.plants import JointFriction, mujoco_urdf, MujocoIntegrator
+from passive_compensation_ros.sim.plants import (
+    JointFriction,
+    JointStops,
+    mujoco_urdf,
+    MujocoIntegrator,
+)
 from passive_compensation_ros.sim.robot import RK4Integrator, simulate
 from passive_compensation_ros.studies import reference
 import pytest
@@ -178,3 +183,49 @@ def test_an_environment_is_refused_where_it_cannot_act():
     with pytest.raises(ValueError, match='3 numbers per box'):
         build.plant({'plant.type': 'mujoco', 'environment.box_center': [0, 1],
                      'environment.box_size': [1, 1]}, RobotModel.two_link())
+
+
+def _panda_into_joint4(integrator, arm, q0, seconds=3.0):
+    """Hold gravity and push joint 4 down into its lower limit (-3.0718 rad) with 20 N m."""
+    q, v, work, deepest = q0.copy(), np.zeros(arm.n), 0.0, 0.0
+    for _ in range(int(seconds * 1000)):
+        tau = arm.gravity_torque(q)
+        tau[3] -= 20.0
+        qn, v = integrator.step(q, v, tau)
+        work += float(tau @ (qn - q))  # exact: tau is held over the step
+        q = qn
+        deepest = max(deepest, float(arm.lower_limits[3] - q[3]))
+    return q, v, work, deepest
+
+
+def test_the_rk4_plants_joint_stops_hold_the_panda_and_say_what_they_did():
+    """
+    plant.joint_limits: a stiff one-sided spring-damper at the URDF's limits (sim/plants.py).
+
+    Joint 4 driven into its stop at speed (20 N m beyond gravity for 3 s; the inertial coupling
+    takes another joint into its own): no joint goes more than 1.1e-2 rad past a limit (measured,
+    at an impact; joint 4 3.7e-3), and the arm's energy balance closes with the stops' reported
+    work (U_k + V - E0 = actuator work + stop work, 1e-6 J: the RK4's own error is ~5e-9 J here).
+    """
+    arm = RobotModel.from_urdf(PANDA, locked_joints=FINGERS, gravity=True)
+    q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+    stops = JointStops(arm, 1e-3, q0)
+    q, v, work, deepest = _panda_into_joint4(RK4Integrator(arm, 1e-3, 1, None, stops), arm, q0)
+    assert deepest <= stops.deepest < 0.02
+    energy = arm.kinetic_energy(q, v) + arm.gravity_potential(q)
+    e0 = arm.gravity_potential(q0)
+    assert energy - e0 == pytest.approx(work + stops.work, abs=1e-6)
+    assert stops.work < -1.0  # it took the impact's energy (measured -17.4 J), gave none
+    assert not JointStops(RobotModel.two_link(), 1e-3, [0.0, 0.0]).on  # the built-in arm: none
+
+
+def test_mujocos_limited_joints_hold_the_panda_within_their_soft_depth():
+    """plant.joint_limits on MuJoCo: its limited joints (soft constraint; 5.2 cm at the impact)."""
+    arm = RobotModel.from_urdf(PANDA, locked_joints=FINGERS, gravity=True)
+    q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+    mj = MujocoIntegrator(arm, 1e-3, 1, joint_limits=True)
+    _, _, _, deepest = _panda_into_joint4(mj, arm, q0)
+    assert 0.0 < deepest < 0.1
+    free = MujocoIntegrator(arm, 1e-3, 1, joint_limits=False)
+    _, _, _, through = _panda_into_joint4(free, arm, q0, seconds=1.5)
+    assert through > 0.5  # without the limits the joint goes on through the stop

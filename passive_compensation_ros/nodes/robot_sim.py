@@ -372,6 +372,9 @@ class RobotSim(Node):
             )
         if self.stats['steps']:
             out.update(self.loop.report())
+        stops = getattr(self.robot.integrator, 'stops', None)
+        if stops is not None:  # our RK4 plant's joint stops (plant.joint_limits)
+            out.update(stop_work_j=stops.work, stop_depth_max=stops.deepest)
         return out
 
     def _write_report(self):

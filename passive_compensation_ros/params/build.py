@@ -239,7 +239,7 @@ def simulated_robot(p: dict, arm=None):
 
 def plant(p: dict, arm):
     """Return the integrator of robot_sim's ``plant.*`` parameters: ours (RK4) or MuJoCo's."""
-    from ..sim.plants import Environment, JointFriction, MujocoIntegrator
+    from ..sim.plants import Environment, JointFriction, JointStops, MujocoIntegrator
     from ..sim.robot import RK4Integrator
 
     p = _with_defaults('robot_sim', p)
@@ -253,7 +253,9 @@ def plant(p: dict, arm):
         if p['plant.urdf_dynamics'] or p['plant.mjcf'] or env.on:
             raise ValueError('plant.urdf_dynamics, plant.mjcf and environment.* need plant.type: '
                              'mujoco (our RK4 plant has no contact)')
-        return RK4Integrator(arm, dt, p['substeps'], friction)
+        stops = (JointStops(arm, dt / p['substeps'], list(p['initial.q']) or [0.0] * arm.n)
+                 if p['plant.joint_limits'] else None)
+        return RK4Integrator(arm, dt, p['substeps'], friction, stops)
     if p['plant.type'] != 'mujoco':
         raise ValueError(f"plant.type must be 'rk4' or 'mujoco', not {p['plant.type']!r}")
     try:
@@ -264,7 +266,7 @@ def plant(p: dict, arm):
         ) from None
     return MujocoIntegrator(arm, dt, p['substeps'], friction=friction,
                             urdf_dynamics=p['plant.urdf_dynamics'], mjcf=p['plant.mjcf'],
-                            environment=env)
+                            environment=env, joint_limits=p['plant.joint_limits'])
 
 
 def sensor(p: dict, n: int):

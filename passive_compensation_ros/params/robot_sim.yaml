@@ -40,6 +40,11 @@ robot_sim:
     default_value: false
     description: 'mujoco: keep the URDF''s <dynamics> damping and friction, armature and joint limits as MuJoCo reads them (false: the arm of eqs. 8-9, plus plant.joint_*)'
     read_only: true
+  plant.joint_limits:
+    type: bool
+    default_value: true
+    description: 'the model''s position limits as hard stops of the plant (a URDF arm''s; the built-in arm has none): RK4 a stiff one-sided spring-damper whose work is reported, MuJoCo its limited joints (soft constraints)'
+    read_only: true
   plant.mjcf:
     type: string
     default_value: ''

@@ -61,6 +61,54 @@ class JointFriction:
         return -self.d * qdot - self.f * np.tanh(qdot / self.v_s)
 
 
+class JointStops:
+    """
+    The URDF's position limits as hard stops of our RK4 plant: a stiff one-sided spring-damper.
+
+    Beyond a limit by delta > 0 the stop pushes back with k delta + d (speed into the stop), never
+    pulls (it lets go as the joint leaves). k and d make each joint a critically damped oscillator
+    of STOP_STEPS integration steps per radian of its period's phase, from its inertia M_ii at the
+    start: stiff, yet stable under RK4 at the plant's step. The spring stores what it takes in
+    and gives it back; the damper only takes. ``work``: the stops' work on the arm, over each step
+    a stop acted in: the arm's energy change (U_k + V) less the held torque's work (the joint
+    friction's of those steps, if any, counted in; the stop is a force quadrature cannot integrate
+    across its onset). ``deepest``: the furthest any joint went beyond its limit.
+    """
+
+    def __init__(self, model: RobotModel, h: float, q0):
+        lo, hi = np.asarray(model.lower_limits, float), np.asarray(model.upper_limits, float)
+        self.lo, self.hi = lo, hi
+        inertia = np.diag(model.mass_matrix(np.clip(np.asarray(q0, float),
+                                                    np.where(np.isfinite(lo), lo, -1e3),
+                                                    np.where(np.isfinite(hi), hi, 1e3))))
+        omega = 1.0 / (STOP_STEPS * h)  # [rad/s]
+        self.k, self.d = inertia * omega**2, 2.0 * inertia * omega
+        self.on = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
+        self.work = 0.0  # the stops' work on the arm so far [J]
+        self.deepest = 0.0  # the largest depth beyond a limit so far [rad or m]
+
+    def near(self, q: np.ndarray, v: np.ndarray, dt: float) -> bool:
+        """Tell whether a stop may act within a step of dt: its limit within 2 |v| dt + 0.01."""
+        reach = 2.0 * np.abs(v) * dt + STOP_MARGIN
+        return bool(np.any(q + reach > self.hi) or np.any(q - reach < self.lo))
+
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        above, below = q - self.hi, self.lo - q
+        tau = np.zeros_like(q)
+        if (above > 0.0).any():
+            tau = np.where(above > 0.0, -np.maximum(self.k * above + self.d * v, 0.0), tau)
+        if (below > 0.0).any():
+            tau = np.where(below > 0.0, np.maximum(self.k * below - self.d * v, 0.0), tau)
+        return tau
+
+
+#: The stops' stiffness: one radian of a joint's oscillation phase per this many integration steps.
+STOP_STEPS = 2.0
+#: [rad or m] a step starting nearer a limit than this (plus twice its travel) is integrated with
+#: the stops; further away it cannot reach one (1 ms at 1 000 rad/s^2 moves 0.5 mrad).
+STOP_MARGIN = 0.01
+
+
 def _each(name: str, values, n: int, item: str, positive: bool = False) -> np.ndarray:
     """Return one value per item from one value (for every item) or n; finite, >= 0 (or > 0)."""
     v = np.asarray(list(values), dtype=float)
@@ -131,7 +179,8 @@ class MujocoIntegrator:
 
     def __init__(self, model: RobotModel, dt: float, substeps: int = 1, *,
                  friction: JointFriction | None = None, urdf_dynamics: bool = False,
-                 mjcf: str = '', environment: Environment | None = None):
+                 mjcf: str = '', environment: Environment | None = None,
+                 joint_limits: bool = False):
         import mujoco
 
         if not (dt > 0 and math.isfinite(dt)) or int(substeps) < 1:
@@ -157,7 +206,8 @@ class MujocoIntegrator:
             m.dof_damping[:] = 0.0
             m.dof_frictionloss[:] = 0.0
             m.dof_armature[:] = 0.0
-            m.jnt_limited[:] = 0
+            if not joint_limits:  # else the URDF's limits, MuJoCo's soft constraint (solref)
+                m.jnt_limited[:] = 0
         if friction is not None and friction.on:
             m.dof_damping[self.vadr] += friction.d
             m.dof_frictionloss[self.vadr] += friction.f

@@ -27,7 +27,8 @@ class RK4Integrator:
     off: the frictionless arm of eqs. 8-9).
     """
 
-    def __init__(self, model: RobotModel, dt: float, substeps: int = 1, friction=None):
+    def __init__(self, model: RobotModel, dt: float, substeps: int = 1, friction=None,
+                 stops=None):
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f'integration step must be a finite number > 0, got {dt!r}')
         if int(substeps) < 1:
@@ -36,6 +37,7 @@ class RK4Integrator:
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.friction = friction if friction is not None and friction.on else None
+        self.stops = stops if stops is not None and stops.on else None  # plants.JointStops
 
     def step(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
         """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
@@ -45,6 +47,8 @@ class RK4Integrator:
 
             def fd(q, v, tau):  # noqa: F811 - the same signature, friction added
                 return forward(q, v, tau + f(v))
+        if self.stops is not None and self.stops.near(q, qdot, self.dt):
+            return self._step_stopped(q, qdot, tau, fd)
         h = self.dt / self.substeps
         hh, h6 = 0.5 * h, h / 6.0
         tau = np.asarray(tau, dtype=float)
@@ -68,6 +72,37 @@ class RK4Integrator:
                 for x, k1, k2, k3, k4 in zip(v, a1, a2, a3, a4)
             ]
         return np.array(q), np.array(v)
+
+    def _step_stopped(self, q, qdot, tau, fd):
+        """step() with the joint stops' torque at every stage, and their work (RK4's weights)."""
+        stops, h = self.stops, self.dt / self.substeps
+        tau = np.asarray(tau, dtype=float)
+        q, v = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+        start, touched = (q, v), False
+        for _ in range(self.substeps):
+            s1 = stops.torque(q, v)
+            a1 = fd(q, v, tau + s1)
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            s2 = stops.torque(q2, v2)
+            a2 = fd(q2, v2, tau + s2)
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            s3 = stops.torque(q3, v3)
+            a3 = fd(q3, v3, tau + s3)
+            q4, v4 = q + h * v3, v + h * a3
+            s4 = stops.torque(q4, v4)
+            a4 = fd(q4, v4, tau + s4)
+            touched = touched or bool(s1.any() or s2.any() or s3.any() or s4.any())
+            q = q + h / 6.0 * (v + 2.0 * (v2 + v3) + v4)
+            v = v + h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4)
+            stops.deepest = max(stops.deepest, float(np.max(np.maximum(q - stops.hi,
+                                                                       stops.lo - q))))
+        if touched:  # the stops' work: what the arm's energy did beyond the held torque's work
+            stops.work += (self._energy(q, v) - self._energy(*start)
+                           - float(tau @ (q - start[0])))
+        return q, v
+
+    def _energy(self, q, v) -> float:
+        return self.model.kinetic_energy(q, v) + self.model.gravity_potential(q)
 
 
 class SimulatedRobot:
