@@ -78,6 +78,7 @@ class JointStops:
     def __init__(self, model: RobotModel, h: float, q0):
         lo, hi = np.asarray(model.lower_limits, float), np.asarray(model.upper_limits, float)
         self.lo, self.hi = lo, hi
+        self._lo, self._hi = lo.tolist(), hi.tolist()
         inertia = np.diag(model.mass_matrix(np.clip(np.asarray(q0, float),
                                                     np.where(np.isfinite(lo), lo, -1e3),
                                                     np.where(np.isfinite(hi), hi, 1e3))))
@@ -89,8 +90,11 @@ class JointStops:
 
     def near(self, q: np.ndarray, v: np.ndarray, dt: float) -> bool:
         """Tell whether a stop may act within a step of dt: its limit within 2 |v| dt + 0.01."""
-        reach = 2.0 * np.abs(v) * dt + STOP_MARGIN
-        return bool(np.any(q + reach > self.hi) or np.any(q - reach < self.lo))
+        for x, y, lo, hi in zip(q.tolist(), v.tolist(), self._lo, self._hi):  # ~1 us a numpy call
+            reach = 2.0 * abs(y) * dt + STOP_MARGIN
+            if x + reach > hi or x - reach < lo:
+                return True
+        return False
 
     def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         above, below = q - self.hi, self.lo - q
