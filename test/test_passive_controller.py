@@ -5,6 +5,7 @@ passive_controller node: the Fig. 6 closed loop, live parameter changes through 
 service (what `ros2 param set` calls), bad input, and the two nodes as separate processes.
 """
 
+import contextlib
 import math
 import os
 import shutil
@@ -151,20 +152,27 @@ def set_params(ex, setter, params):
     return fut.result().results
 
 
-def test_live_parameter_changes_through_the_service():
+@contextlib.contextmanager
+def fig6_live():
+    """Fig. 6 running (robot_sim, passive_controller), a parameter client, the energy messages."""
     with ros_context() as (ctx, ex, nodes):
         sim, ctl = fig6_nodes(ctx, duration=0.0)
         setter = ParamSetter(ctx)
         col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
         add(ex, nodes, sim, ctl, setter, col)
         assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
+        yield ex, sim, ctl, setter, col.msgs['passive_controller/energy']
+
+
+def test_live_parameter_changes_through_the_service():
+    with fig6_live() as (ex, sim, ctl, setter, energy):
 
         # Accepted: acts at the next sample.
         (r,) = set_params(ex, setter, [Parameter('beta', value=0.8)])
         assert r.successful
-        k = len(col.msgs['passive_controller/energy'])
-        assert spin_until(ex, lambda: len(col.msgs['passive_controller/energy']) > k + 5, 10)
-        assert col.msgs['passive_controller/energy'][-1].data[F['beta']] == 0.8
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 5, 10)
+        assert energy[-1].data[F['beta']] == 0.8
         # 0.8 < sup beta_0 = 1.21 for this field: once the motion shows a beta_0 above it, Theorem
         # 2 no longer applies, said once.
         assert spin_until(ex, lambda: ctl.beta_warned, 10) and ctl.beta0_seen > 0.8
@@ -222,9 +230,9 @@ def test_live_parameter_changes_through_the_service():
 
         (r,) = set_params(ex, setter, [Parameter('enabled', value=False)])
         assert r.successful
-        k = len(col.msgs['passive_controller/energy'])
-        assert spin_until(ex, lambda: len(col.msgs['passive_controller/energy']) > k + 5, 10)
-        assert col.msgs['passive_controller/energy'][-1].data[F['enabled']] == 0.0
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 5, 10)
+        assert energy[-1].data[F['enabled']] == 0.0
         # Constant field, tau_a off: nothing but the energy correction of the sampling error left
         # from before, which is tiny (e ~ 1e-9 J at 1 kHz) and along qdot.
         assert np.abs(sim.applied).max() < 1e-6
@@ -254,9 +262,9 @@ def test_live_parameter_changes_through_the_service():
         assert not r.successful and ctl.sampled.midpoint is False
         (r,) = set_params(ex, setter, [Parameter('energy_correction.enabled', value=False)])
         assert r.successful and not ctl.sampled.correct
-        k = len(col.msgs['passive_controller/energy'])
-        assert spin_until(ex, lambda: len(col.msgs['passive_controller/energy']) > k + 5, 10)
-        assert col.msgs['passive_controller/energy'][-1].data[F['correcting']] == 0.0
+        k = len(energy)
+        assert spin_until(ex, lambda: len(energy) > k + 5, 10)
+        assert energy[-1].data[F['correcting']] == 0.0
         assert sim.applied.tolist() == [0.0, 0.0]  # plain hold, tau_a off: nothing
 
 
@@ -419,13 +427,7 @@ def test_realtime_closed_loop():
 
 def test_damping_is_set_live_and_takes_energy_at_once():
     """ros2 param set damping.*: checked with a reason, and the next sample damps."""
-    with ros_context() as (ctx, ex, nodes):
-        sim, ctl = fig6_nodes(ctx, duration=0.0)
-        setter = ParamSetter(ctx)
-        col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
-        add(ex, nodes, sim, ctl, setter, col)
-        assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
-        energy = col.msgs['passive_controller/energy']
+    with fig6_live() as (ex, sim, ctl, setter, energy):
         assert energy[-1].data[F['damping_power']] == 0.0  # the paper's law: nothing damps
         for param, reason in [(Parameter('damping.gain', value=-1.0), 'damping.gain out of range'),
                               (Parameter('damping.space', value='cartesian'),
@@ -444,13 +446,7 @@ def test_damping_is_set_live_and_takes_energy_at_once():
 
 def test_beta_auto_is_set_live_and_gives_beta_back_when_off():
     """ros2 param set beta_auto.*: beta follows beta_0; switched off, beta is the parameter's."""
-    with ros_context() as (ctx, ex, nodes):
-        sim, ctl = fig6_nodes(ctx, duration=0.0)
-        setter = ParamSetter(ctx)
-        col = Collector(ctx, {'passive_controller/energy': Float64MultiArray})
-        add(ex, nodes, sim, ctl, setter, col)
-        assert spin_until(ex, lambda: setter.client.wait_for_services(0.0) and sim.k > 100, 20)
-        energy = col.msgs['passive_controller/energy']
+    with fig6_live() as (ex, sim, ctl, setter, energy):
         (r,) = set_params(ex, setter, [Parameter('beta_auto.margin', value=0.0)])
         assert not r.successful and 'beta_auto.margin' in r.reason, r.reason
         (r,) = set_params(ex, setter, [Parameter('beta_auto.enabled', value=True)])

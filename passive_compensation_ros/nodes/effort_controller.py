@@ -172,19 +172,16 @@ class EffortControllerNode(Node):
 
         Passive (the model's gravity, cancelled; nothing else), so the arm at a stop is neither
         pushed further in nor dropped, and a person can move it back. The law takes over at the
-        first state inside again, its energy account starting anew from there (_left_limits).
+        first state inside again, its energy account starting anew from there: the interval back
+        from the hold is not the law's (restart).
         """
         self.stats['outside'] += 1
         if not self._outside:
             self._outside = True
-            self._left_limits()
+            self.sampled.restart()
         self.log('warning', 'outside', f'joint_states {r.outside}: commanding gravity '
                  'compensation only (no field, no steering) until the arm is back inside')
         return self.model.gravity_torque(r.q)
-
-    def _left_limits(self) -> None:
-        """Forget the last sample of the law's loop (its account does not span the hold)."""
-        self.sampled.restart()
 
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
