@@ -215,6 +215,8 @@ def test_live_parameter_changes_through_the_service():
             'target': (Parameter('potential.target', value=[5.0, 0.0]), "out of the arm's reach"),
             'mu': (Parameter('potential.mu', value=-1.0), "'potential.mu' must be > 0"),
             'model': (Parameter('model.link_masses', value=[2.0, 2.0]), 'read-only'),
+            'barrier': (Parameter('limits.margin', value=0.2),
+                        'the model has no joint position limits'),
             'wrongtype': (Parameter('beta', value='fast'), 'type'),
         }
         for key, (param, reason) in refused.items():
@@ -341,20 +343,23 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 
 
-def test_beyond_its_joint_limits_the_arm_is_held_passively_and_the_law_resumes(tmp_path):
+@pytest.mark.parametrize('margin', [0.0, 0.3])
+def test_beyond_its_joint_limits_the_arm_is_held_passively_and_the_law_resumes(tmp_path, margin):
     """
-    At a stop the controller does not go silent: gravity compensation only, then the law.
+    At a stop the controller does not go silent: gravity compensation (and barrier), then the law.
 
     The limited two-link arm: 0.4 rad past the stop, the command is G(q) exactly (passive: nothing
     but the model's gravity, cancelled; zero for this arm, which moves in the plane normal to
-    gravity), said once; back inside, the law again.
+    gravity), said once; with limits.margin, G(q) - dU_b(q): the barrier's push back inside. Back
+    inside, the law again.
     """
     from test_model import limited_two_link
 
     urdf = str(limited_two_link(tmp_path))
     with ros_context() as (ctx, ex, nodes):
         ctl = PassiveControllerNode(
-            context=ctx, parameter_overrides=[Parameter('model.urdf', value=urdf)]
+            context=ctx, parameter_overrides=[Parameter('model.urdf', value=urdf),
+                                              Parameter('limits.margin', value=margin)]
         )
         src = StatePublisher(ctx)
         add(ex, nodes, ctl, src)
@@ -367,8 +372,12 @@ def test_beyond_its_joint_limits_the_arm_is_held_passively_and_the_law_resumes(t
         )
         src.send(['joint1', 'joint2'], [2.9, 0.5], [0.1, 0.1])  # 0.4 rad past the stop
         assert spin_until(ex, lambda: len(src.commands) == 1, 5)
-        held = ctl.model.gravity_torque(np.array([2.9, 0.5]))
+        held = ctl.controller.limit_hold(np.array([2.9, 0.5]))
         np.testing.assert_array_equal(src.commands[0], held)
+        if margin:  # inwards on joint 1 (past its upper stop), nothing on joint 2 (well inside)
+            assert held[0] < -1.0 and held[1] == 0.0
+        else:
+            np.testing.assert_array_equal(held, ctl.model.gravity_torque(np.array([2.9, 0.5])))
         beyond = ctl.controller.torque(np.array([2.9, 0.5]), np.array([0.1, 0.1]))
         assert np.abs(beyond - held).max() > 1e-3  # the law would have pushed (8.5e-3 N m)
         src.send(

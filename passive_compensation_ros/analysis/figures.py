@@ -23,8 +23,10 @@ def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
     Write the run's figures into out_dir; return (paths, figures) to inspect.
 
     tip_path.png (the tip with arm snapshots), energies.png, control.png (beta against beta_0 and
-    the applied torques; runs of ours), and tracking.png (the tip's distance to a TaskCurveField's
-    curve). Each title's second line is the run's configuration (Run.configuration).
+    the applied torques; runs of ours), tracking.png (the tip's distance to a TaskCurveField's
+    curve), and limits.png (each joint's clearance to its nearer limit, where a barrier was on or
+    the arm came within LIMITS_FIGURE rad of a limit). Each title's second line is the run's
+    configuration (Run.configuration).
     """
     import os
 
@@ -66,7 +68,40 @@ def plot(run: Run, out_dir: str, title: str = '', s: dict | None = None):
         figs.append(fig4)
         paths.append(_finish(fig4, ax5, 't [s]', 'distance [m]', titled('tracking'),
                              os.path.join(out_dir, 'tracking.png')))
+    fig5 = _limits_figure(plt, run, s)
+    if fig5 is not None:
+        figs.append(fig5)
+        paths.append(_finish(fig5, fig5.axes[0], 't [s]', 'to the nearer limit [rad]',
+                             titled('joint-limit clearance'), os.path.join(out_dir, 'limits.png')))
     return paths, tuple(figs)
+
+
+#: limits.png is drawn for a run without a barrier that came this close to a limit [rad].
+LIMITS_FIGURE = 0.1
+
+
+def _limits_figure(plt, run: Run, s: dict):
+    """Return limits.png's figure, or None: no barrier and never within LIMITS_FIGURE."""
+    margin = run.parameters.get(run.controller_node, {}).get('limits.margin', 0.0)
+    plant = run.plant_model()
+    if not (plant.has_position_limits and s['q'].size):
+        return None
+    clear = np.minimum(s['q'] - plant.lower_limits, plant.upper_limits - s['q'])
+    if not (margin or clear.min() < LIMITS_FIGURE):
+        return None
+    fig, ax = plt.subplots(figsize=(8.0, 3.6))
+    _draw_clearance(ax, s['t'], clear, plant.joint_names, margin)
+    return fig
+
+
+def _draw_clearance(ax, t, clear, names, margin) -> None:
+    near = [i for i in range(clear.shape[1]) if clear[:, i].min() < max(margin, LIMITS_FIGURE)]
+    for i in near or range(clear.shape[1]):
+        ax.plot(t, clear[:, i], lw=1.0, label=names[i])
+    ax.axhline(0.0, color='k', lw=1.2, label='the limit')
+    if margin:
+        ax.axhline(margin, color='tab:red', ls='--', lw=0.8, label=f'barrier begins ({margin:g})')
+    ax.set_ylim(bottom=min(-0.02, float(clear.min()) * 1.2))
 
 
 def _draw_tip_path(ax, run: Run, s: dict) -> None:

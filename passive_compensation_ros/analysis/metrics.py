@@ -220,6 +220,25 @@ def metrics(run: Run, s: dict | None = None) -> dict:
                                 run.analysis, push))
             out['damped_j'] = float(et['damped'][-1])
     out.update(contact_metrics(run, s))
+    out.update(limit_clearance(run.plant_model(), s['q'], et))
+    return out
+
+
+def limit_clearance(plant, q: np.ndarray, et: dict | None = None) -> dict:
+    """
+    Return how close the arm came to its joint limits: the least clearance [rad], and where.
+
+    Clearance = the distance from q_i to its nearer limit, < 0 past it (in a stop); {} for an arm
+    without position limits. With the barrier on, the most it held (U_b, from the energy topic).
+    """
+    if not plant.has_position_limits or not len(q):
+        return {}
+    clear = np.minimum(q - plant.lower_limits, plant.upper_limits - q)  # inf: no limit
+    k, i = np.unravel_index(np.argmin(clear), clear.shape)
+    out = {'limit_clearance_min': float(clear[k, i]),
+           'limit_clearance_joint': plant.joint_names[i]}
+    if et and 'barrier' in et and np.any(et['barrier'] != 0):
+        out['barrier_max_j'] = float(np.max(et['barrier']))
     return out
 
 

@@ -85,6 +85,8 @@ PASSIVE = _table(
      '<tau_d | qdot> of the damping in the command (<= 0; 0: damping.gain 0)'),
     ('damped', 'J', 'mode.damped',
      'the energy the damping took out of the robot so far, as the account measured it'),
+    ('barrier', 'J', 'ctrl.barrier_energy(q)',
+     "U_b: the joint-limit barrier's part of U (0: limits.margin 0)"),
 )
 
 #: pvfc_controller/energy.

@@ -48,6 +48,8 @@ class PassiveController:
         limit the whole command is scaled. ``torque_limits`` holds them per joint,
         ``torque_limit`` the smallest.
     enabled : False switches tau_a off; -dU and gravity compensation stay.
+    barrier : a barrier.JointBarrier, or None: its U_b is one more conservative term of U
+        (tau = tau_a - dU - dU_b; storage and energies count it).
     If the model has gravity on, its G(q) is added (eq. 8 assumes gravity compensated).
 
     """
@@ -61,6 +63,7 @@ class PassiveController:
         w_min: float = DEFAULT_W_MIN,
         torque_limit=None,
         enabled: bool = True,
+        barrier=None,
     ):
         field.check(model)
         self.model = model
@@ -70,6 +73,7 @@ class PassiveController:
         self.torque_limits = per_joint_limits(torque_limit, model.n)
         self.torque_limit = None if self.torque_limits is None else min(self.torque_limits)
         self.enabled = bool(enabled)
+        self.barrier = barrier
         self.n = model.n
         self._zero_dU = np.zeros(self.n)
         self._zero_dU.flags.writeable = False  # shared by every ControlTerms of a pure curve field
@@ -88,6 +92,8 @@ class PassiveController:
         """Return the law at a state whose metric_terms() (or trusted_metric()) are known."""
         q, qdot, M, gq, qq = metric
         w, gw, dU, g_nww = self.field.evaluate(self.model, q, M)  # g w, and g nabla_w w
+        if self.barrier is not None and (dU_b := self.barrier.gradient(q)) is not None:
+            dU = dU_b if dU is None else dU + dU_b  # U + U_b: the barrier is a part of U
         v, gwl = qdot.tolist(), gw.tolist()
         ww = dot(w.tolist(), gwl)  # <w, w>
         qw = dot(v, gwl)  # <qdot, w>
@@ -200,18 +206,28 @@ class PassiveController:
     @property
     def has_storage(self) -> bool:
         """Whether the law stores energy: a potential U, or gravity its model compensates."""
-        return self.field.has_potential or self.model.gravity_enabled
+        return (self.field.has_potential or self.model.gravity_enabled
+                or self.barrier is not None)
 
     def storage(self, q) -> float:
         """
         Return Phi = U - V at q: minus the potential of the energy the continuous law exchanges.
 
-        U of the field, V the gravity the model compensates; zero for a pure curve field without
-        gravity.
+        U of the field and the barrier's U_b, V the gravity the model compensates; zero for a
+        pure curve field without either.
         """
         if not self.has_storage:
             return 0.0
-        return float(self.field.U(self.model, q)) - self.model.gravity_potential(q)
+        return self.potential(q) - self.model.gravity_potential(q)
+
+    def potential(self, q) -> float:
+        """Return U(q): the field's, plus the joint-limit barrier's U_b if there is one."""
+        U = float(self.field.U(self.model, q))
+        return U if self.barrier is None else U + self.barrier.value(q)
+
+    def barrier_energy(self, q) -> float:
+        """Return U_b(q), the barrier's part of U (0 without one)."""
+        return 0.0 if self.barrier is None else self.barrier.value(q)
 
     def acceleration(self, q, qdot, tau) -> np.ndarray:
         """Return qddot of the controller's model under tau (eq. 8)."""
@@ -220,6 +236,22 @@ class PassiveController:
     def held_work(self, q, tau, h: float) -> float:
         """Return 1/2 h^2 <tau, tau> in g^-1: the work of tau held for h beyond its start."""
         return 0.5 * h * h * float(tau.dot(self.model.inverse_mass_times(q, tau)))
+
+    def limit_hold(self, q) -> np.ndarray:
+        """
+        Return G(q) - dU_b(q) within the torque limits: the command beyond a joint limit.
+
+        Conservative (the barrier) and the gravity the model compensates: the arm is pushed back
+        inside, never further into the stop. Without a barrier, G(q) alone.
+        """
+        tau = self.model.gravity_torque(q)
+        dU_b = None if self.barrier is None else self.barrier.gradient(q)
+        if dU_b is None:
+            return tau
+        push = scaled(dU_b.tolist(), -1.0)
+        if self.torque_limits is not None and (r := over(push, self.torque_limits)) > 1.0:
+            push = scaled(push, 1.0 / r)
+        return tau + np.array(push)
 
     def gravity_torque(self, q) -> np.ndarray:
         """Return the gravity compensation G(q) in the command (zero without gravity)."""
@@ -262,7 +294,7 @@ class PassiveController:
                     t.qdot.tolist(), t.w.tolist(), t.g_qdot.tolist(), t.gw.tolist()
                 )
             )
-        potential = float(self.field.U(self.model, t.q))
+        potential = self.potential(t.q)
         return Energies(kinetic, k_w, k_p, potential, kinetic + potential)
 
     def angle(self, q, qdot, terms: Sample | None = None) -> float:

@@ -247,6 +247,11 @@ class SampledPVFC:
         """Forget the last sample: the next interval is not this loop's exchange."""
         self._prev = None
 
+    def limit_hold(self, q: np.ndarray) -> np.ndarray:
+        """Return the command beyond the joint limits: gravity compensation only (restart())."""
+        self.restart()
+        return self.law.model.gravity_torque(q)
+
     @property
     def deficit(self) -> float:
         """Energy the flywheel owes the account now [J] (K_bar exceeds its balance by it)."""

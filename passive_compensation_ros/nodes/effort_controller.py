@@ -168,20 +168,19 @@ class EffortControllerNode(Node):
 
     def _hold_outside(self, r):
         """
-        Return the command for a state beyond the joint limits: gravity compensation only.
+        Return the command for a state beyond the joint limits: the law's hold.
 
-        Passive (the model's gravity, cancelled; nothing else), so the arm at a stop is neither
-        pushed further in nor dropped, and a person can move it back. The law takes over at the
-        first state inside again, its energy account starting anew from there: the interval back
-        from the hold is not the law's (restart).
+        Gravity compensation, and the barrier's push back inside where limits.margin raises one
+        (sampled.limit_hold): passive, so the arm at a stop is neither pushed further in nor
+        dropped, and a person can move it back. The law takes over at the first state inside
+        again, its energy account starting anew from there: the interval back is not the law's.
         """
         self.stats['outside'] += 1
-        if not self._outside:
-            self._outside = True
-            self.sampled.restart()
+        self._outside = True
         self.log('warning', 'outside', f'joint_states {r.outside}: commanding gravity '
-                 'compensation only (no field, no steering) until the arm is back inside')
-        return self.model.gravity_torque(r.q)
+                 'compensation (and the barrier, if any) only, no field, no steering, until the '
+                 'arm is back inside')
+        return self.sampled.limit_hold(r.q)
 
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)

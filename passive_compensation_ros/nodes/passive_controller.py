@@ -82,6 +82,7 @@ class PassiveControllerNode(EffortControllerNode):
             f'{[round(x, 6) for x in ctrl.torque_limits]} N m'
             + ('' if value(self, 'torque_limit') else " (the model's; raise it with torque_limit)")
             + f'; commands in order {self.joints}'
+            + ('' if ctrl.barrier is None else f'; {ctrl.barrier.describe()}')
         )
 
     # ------------------------------------------------------------------ parameters
@@ -135,6 +136,8 @@ class PassiveControllerNode(EffortControllerNode):
         self.reader.need_velocity = velocity.needs_velocity
         self.get_logger().info(
             'parameters set: ' + ', '.join(f'{k} = {v}' for k, v in changes.items())
+            + ('' if ctrl.barrier is None or not any(k.startswith('limits.') for k in changes)
+               else f'; {ctrl.barrier.describe()}')
         )
         if 'beta' in changes:
             self.beta_warned = False  # a new beta is judged again

@@ -71,14 +71,27 @@ def controller(p: dict, own=None, metric=None, changed=()) -> PassiveController:
     """
     p = _with_defaults('passive_controller', p)
     own = own if own is not None else model(p)
+    limits = p['torque_limit'] or own.default_torque_limits
     return PassiveController(
         metric if metric is not None else own,
         field(p, own, changed),
         p['beta'],
         w_min=p['w_min'],
-        torque_limit=p['torque_limit'] or own.default_torque_limits,
+        torque_limit=limits,
         enabled=p['enabled'],
+        barrier=barrier(p, own, limits),
     )
+
+
+def barrier(p: dict, own, torque_limit):
+    """Return the JointBarrier of ``limits.*`` on the model ``own``, or None (margin 0)."""
+    from ..control.barrier import JointBarrier
+    from ..control.passive import per_joint_limits
+
+    if not p['limits.margin']:
+        return None
+    return JointBarrier(own, p['limits.margin'], p['limits.stiffness'],
+                        per_joint_limits(torque_limit, own.n))
 
 
 def field(p: dict, own, changed=()):

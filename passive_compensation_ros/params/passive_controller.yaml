@@ -171,6 +171,22 @@ passive_controller:
     read_only: false
     validation:
       one_of<>: [['joint', 'task']]
+  limits.margin:
+    type: double
+    default_value: 0.0
+    description: 'width of the joint-limit barrier inside each URDF position limit [rad or m]: U_b = k delta^3 / (6 margin) of the depth delta into it, a conservative term of U (tau = tau_a - dU - dU_b); 0 = no barrier'
+    read_only: false
+    validation:
+      gt_eq<>: [0.0]
+      lt_eq<>: [1.0]
+  limits.stiffness:
+    type: double
+    default_value: 100.0
+    description: 'k of the barrier: its stiffness at the limit [N m/rad], lowered on a joint where its force there (k margin / 2) would exceed half the torque limit; it holds k margin^2 / 6 J at the limit, and no joint reaches its limit while the arm has less energy to spend than that'
+    read_only: false
+    validation:
+      gt<>: [0.0]
+      lt_eq<>: [1000000.0]
   beta_auto.enabled:
     type: bool
     default_value: false

@@ -138,6 +138,9 @@ class Run:
                 law += f', speed {ctrl["speed.target"]:.4g} {unit}'
             if ctrl.get('damping.gain'):
                 law += f', damped d = {ctrl["damping.gain"]:g}/s ({ctrl.get("damping.space")})'
+            if ctrl.get('limits.margin'):
+                law += (f', barrier {ctrl["limits.margin"]:g} rad, '
+                        f'{ctrl.get("limits.stiffness", 100.0):g} N m/rad')
         try:
             m = self.plant_model()
             robot = f'{m.model.name}, {m.n} joints' + (', gravity' if m.gravity_enabled else '')

@@ -259,11 +259,12 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None, dampe
     e = [true.energies(a, b) for a, b in zip(Q, V)]
     kinetic = np.array([x.kinetic for x in e])
     total = np.array([x.total for x in e])
+    kept_total = ctrl.field.has_potential or ctrl.barrier is not None  # U_k + U, U_b in U
     m = metrics.energy_drift(
         t,
         kinetic,
         total,
-        ctrl.field.has_potential,
+        kept_total,
         [(p.start, p.duration) for p in pulses if p.start + p.duration < t[-1]],
     )
     a = ctrl.angle(Q[-1], V[-1])
@@ -273,6 +274,7 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None, dampe
             metrics.tip_direction_spreads(t, np.array([plant.tip_position(x)[:2] for x in Q]))
         )
     m['max_abs_torque'] = float(np.abs(tau).max())
+    m.update(metrics.limit_clearance(plant, Q))
     m.update(_beta0_metrics(ctrl, Q))
     if damped is not None:  # the damping's: when the arm came to rest, and that it never gained
         distance = DesiredDistance(ctrl.field, plant)
@@ -286,7 +288,7 @@ def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None, dampe
                               float(t[far[-1] + 1]) if far[-1] + 1 < t.size else math.inf)
     # The energy the paper keeps constant, as the largest deviation from its value at the start (or
     # just after the push), relative: kinetic_deviation_before/after_push, or energy_deviation.
-    E = total if ctrl.field.has_potential else kinetic
+    E = total if kept_total else kinetic
     # The push's work, exact under zero-order hold like the actuator's: tau_e . (q_k+1 - q_k).
     tau_e = np.zeros((len(t) - 1, n))
     for k0, k1, torque in steps:

@@ -224,6 +224,16 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self._prev = None
         self._beta_pending = None
 
+    def limit_hold(self, q):
+        """
+        Return the command for a state beyond the joint limits, the law's limit hold (restart()).
+
+        G(q) - dU_b(q): the gravity the model compensates and the barrier's push back inside,
+        if there is a barrier; nothing else, so never a push further into the stop.
+        """
+        self.restart()
+        return self.controller.limit_hold(q)
+
     def after_command(self) -> None:
         """
         Do what may wait until the command is out: beta_auto's beta_0 of the last sample.

@@ -41,6 +41,14 @@ def _bench_path(name: str, model):
 
 
 def bench_control_law(repeat: int = 20):
+    """
+    Return the law's cost per call on 200 random states, beside the impedance law on the same.
+
+    Fields: constant, potential, task_curve, path, and 'barrier' (the potential with the
+    joint-limit barrier, margin 0.3 rad: on these states a limited arm has at least one joint
+    inside a margin about half the time) on arms with position limits.
+    """
+    from ...control.barrier import JointBarrier
     from ...control.passive import PassiveController
     from ...fields.constant import ConstantField
     from ...fields.potential import PotentialField
@@ -63,12 +71,15 @@ def bench_control_law(repeat: int = 20):
         states = [(rng.uniform(lo, hi), rng.uniform(-1, 1, n)) for _ in range(200)]
         w = np.ones(n)
         w[1::2] = -2.0
+        barrier = JointBarrier(model, 0.3, 100.0) if model.has_position_limits else None
         for field_name, field in (('constant', ConstantField(w)), ('potential', pot),
                                   ('task_curve', _bench_curve(name, model)),
-                                  ('path', _bench_path(name, model))):
+                                  ('path', _bench_path(name, model)),
+                                  ('barrier', pot if barrier is not None else None)):
             if field is None:
                 continue
-            ctrl = PassiveController(model, field, 1.5)
+            ctrl = PassiveController(model, field, 1.5,
+                                     barrier=barrier if field_name == 'barrier' else None)
             for q, v in states[:5]:
                 ctrl.torque(q, v), impedance(q, v)
             tc, ti = time_pair(ctrl.torque, impedance, states, repeat)
