@@ -35,6 +35,7 @@ setup(
             'robot_sim = passive_compensation_ros.nodes.robot_sim:main',
             'passive_controller = passive_compensation_ros.nodes.passive_controller:main',
             'pvfc_controller = passive_compensation_ros.nodes.pvfc_controller:main',
+            'passive_ds_controller = passive_compensation_ros.nodes.passive_ds_controller:main',
             'compare = passive_compensation_ros.studies.compare:main',
             'mcap_recorder = passive_compensation_ros.nodes.mcap_recorder:main',
             'mcap_replay = passive_compensation_ros.nodes.mcap_replay:main',

@@ -23,3 +23,8 @@ pvfc_controller:  # the baseline of `compare` (Li-Horowitz PVFC): E_bar > max 1/
     E_bar: 15.0
     gamma: 1.0
     flywheel_inertia: 0.1
+passive_ds_controller:  # the third controller of `compare`: f = -(x - target), damped to it
+  ros__parameters:
+    ds.target_gain: 1.0 # [1/s]
+    ds.lambda1: 20.0    # [N s/m]
+    ds.lambda2: 20.0

@@ -32,6 +32,14 @@ passive_controller:
       gain: 5.0
       posture_gain: 1.0
       q_rest: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]
+passive_ds_controller:  # `run_scenario --controller passive_ds_controller`: the same circle
+  ros__parameters:
+    ds.lambda1: 200.0          # [N s/m]
+    ds.lambda2: 200.0
+    ds.speed: 0.5              # [m/s]: ours' tip speed at the start
+    ds.null_damping: 1.0       # [N m s/rad]
+    ds.posture_stiffness: 20.0 # [N m/rad] towards curve.q_rest: without it the self-motion hits joints 2 and 4
+
 analysis:
   ros__parameters:
     settle: 10.0

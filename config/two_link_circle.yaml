@@ -25,6 +25,12 @@ passive_controller:
 pvfc_controller:  # the baseline of `compare`: E_bar above max 1/2 w'M(q)w on the joint grid
   ros__parameters:
     E_bar: 200.0
+passive_ds_controller:  # the third controller of `compare` (Kronander-Billard passive DS)
+  ros__parameters:
+    ds.lambda1: 100.0   # [N s/m] along f
+    ds.lambda2: 100.0   # [N s/m] across f
+    ds.speed: 0.57      # [m/s]: f = 0.57 v(x), ours' tip speed at the start
+
 analysis:  # what the metrics and figures measure (not a node: run_scenario and plot_run read it)
   ros__parameters:
     settle: 10.0      # tracking metrics over t >= settle [s]

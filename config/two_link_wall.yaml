@@ -39,6 +39,12 @@ passive_controller:
       target: 0.2135737   # [J]: the start's U_k
       gain: 50.0
       tank: 5.0           # [J]
+passive_ds_controller:  # the wall study's passive DS: f = 0.57 v(x), ours' speed at the start
+  ros__parameters:
+    ds.lambda1: 100.0
+    ds.lambda2: 100.0
+    ds.speed: 0.57
+
 analysis:
   ros__parameters:
     settle: 10.0

@@ -31,17 +31,22 @@ def _scenario_path(name: str) -> str:
 
 
 def _nodes(context):
-    from passive_compensation_ros.params import build, scenario
+    from passive_compensation_ros.params import build, scenario, schema
 
     path = _scenario_path(LaunchConfiguration('scenario').perform(context))
-    sim = scenario.load(path).get('robot_sim', {})
-    urdf = build.model(sim).urdf()
+    params = scenario.load(path)
+    urdf = build.model(params.get('robot_sim', {})).urdf()
     controller = LaunchConfiguration('controller').perform(context)
+    # The baselines take the model and the field from the passive_controller section (as
+    # run_scenario does), their own section over it.
+    own = schema.node_schema(controller)
+    shared = [] if controller == 'passive_controller' else [
+        {k: v for k, v in params.get('passive_controller', {}).items() if k in own}]
     return [
         Node(package=PACKAGE, executable='robot_sim', name='robot_sim', output='screen',
              parameters=[path, {'mode': 'realtime', 'duration': 0.0}]),
         Node(package=PACKAGE, executable=controller, name=controller, output='screen',
-             parameters=[path]),
+             parameters=shared + [path]),
         Node(package='robot_state_publisher', executable='robot_state_publisher',
              parameters=[{'robot_description': urdf}], output='screen'),
         Node(package=PACKAGE, executable='mcap_recorder', name='mcap_recorder', output='screen',
@@ -58,7 +63,8 @@ def generate_launch_description():
         DeclareLaunchArgument('scenario', default_value='fig6_lines.yaml',
                               description="a scenario YAML of the package's config/ or a path"),
         DeclareLaunchArgument('controller', default_value='passive_controller',
-                              choices=['passive_controller', 'pvfc_controller']),
+                              choices=['passive_controller', 'pvfc_controller',
+                                       'passive_ds_controller']),
         DeclareLaunchArgument('record', default_value='false',
                               description='run mcap_recorder (runs/recording-<time>.mcap)'),
         DeclareLaunchArgument('rviz', default_value='false', description='start rviz2'),

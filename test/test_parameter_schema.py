@@ -81,6 +81,7 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
     from passive_compensation_ros.nodes.mcap_recorder import McapRecorder
     from passive_compensation_ros.nodes.mcap_replay import McapReplay
     from passive_compensation_ros.nodes.passive_controller import PassiveControllerNode
+    from passive_compensation_ros.nodes.passive_ds_controller import PassiveDSControllerNode
     from passive_compensation_ros.nodes.pvfc_controller import PVFCControllerNode
     from passive_compensation_ros.nodes.robot_sim import RobotSim
     from rclpy.parameter import Parameter
@@ -91,6 +92,8 @@ def test_each_node_declares_exactly_its_schema(tmp_path, fig6_recording):
         'robot_sim': lambda ctx: RobotSim(context=ctx),
         'passive_controller': lambda ctx: PassiveControllerNode(context=ctx),
         'pvfc_controller': lambda ctx: PVFCControllerNode(context=ctx),
+        'passive_ds_controller': lambda ctx: PassiveDSControllerNode(  # needs a task-space field
+            context=ctx, parameter_overrides=[Parameter('field.type', value='task_curve')]),
         'mcap_recorder': lambda ctx: McapRecorder(
             context=ctx, parameter_overrides=[Parameter('path', value=str(tmp_path / 'r.mcap'))]
         ),

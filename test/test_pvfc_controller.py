@@ -69,7 +69,10 @@ def test_compare_writes_one_table_for_every_controller(tmp_path, capfd):
     out = tmp_path / 'cmp'
     assert compare.main([FIG6, '--rates', '100', '--duration', '1.5', '--out', str(out)]) == 0
     rows = json.loads((out / 'compare.json').read_text())
-    assert [r['label'] for r in rows] == [c[0] for c in compare.CONTROLLERS]
+    assert [r['label'] for r in rows] == [c[0] for c in compare.CONTROLLERS[:3]]
+    # passive DS needs a task-space field: not Fig. 6's constant one, Fig. 7's target
+    assert compare.controllers(FIG6) == compare.CONTROLLERS[:3]
+    assert compare.controllers(str(ROOT / 'config' / 'fig7_potential.yaml')) == compare.CONTROLLERS
     hold, mode, pvfc = (r['kept_drift'] for r in rows)
     # Measured at 100 Hz over 20 s: plain hold 1.1e-2, energy mode 2.9e-6, PVFC's K_bar 1.3e-8.
     assert pvfc < 1e-6 and mode < 1e-4 < hold

@@ -1,7 +1,7 @@
 """Scenario YAML files: what a wrong file gives (a one-line reason, exit 2 from run_scenario)."""
 
 from conftest import ROOT
-from passive_compensation_ros.params import scenario
+from passive_compensation_ros.params import build, scenario, schema as parameter_schema
 from passive_compensation_ros.studies import run_scenario
 import pytest
 
@@ -10,9 +10,13 @@ def test_the_shipped_scenarios_load():
     for path in sorted((ROOT / 'config').glob('*.yaml')):
         s = scenario.load(path)
         assert {'robot_sim', 'passive_controller'} <= set(s), path.name
-        assert set(s) <= {'robot_sim', 'passive_controller', 'pvfc_controller', 'analysis',
-                          'live_path'}
+        assert set(s) <= {'robot_sim', 'passive_controller', 'pvfc_controller',
+                          'passive_ds_controller', 'analysis', 'live_path'}
         assert run_scenario.live_path.check(s.get('live_path')) is None, path.name
+        if 'passive_ds_controller' in s:  # its values, on the scenario's field, build
+            ds = parameter_schema.node_schema('passive_ds_controller')
+            shared = {k: v for k, v in s['passive_controller'].items() if k in ds}
+            build.passive_ds({**shared, **s['passive_ds_controller']})
         assert s['robot_sim']['rate_hz'] == 1000.0
 
 
@@ -73,7 +77,8 @@ def test_wrong_parameters_in_a_scenario_name_them(tmp_path, capfd):
                 'beta: 1.5', 'beta: 3.0'
             ),
             "node section 'passive_controler' is not a node of the run (robot_sim, "
-            "passive_controller, pvfc_controller); did you mean 'passive_controller'?",
+            'passive_controller, pvfc_controller, passive_ds_controller); did you mean '
+            "'passive_controller'?",
         ),
     ]:
         path = tmp_path / 's.yaml'

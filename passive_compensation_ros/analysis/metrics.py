@@ -205,6 +205,8 @@ def metrics(run: Run, s: dict | None = None) -> dict:
     et = s['energy_topic']
     if et and 'augmented' in et:  # pvfc_controller
         out.update(_pvfc_metrics(t, et, pulses))
+    elif et and 'storage' in et:  # passive_ds_controller
+        out.update(_ds_metrics(et, pulses))
     elif et:
         b0 = et['beta0'][np.isfinite(et['beta0'])]
         out['beta0_min'] = float(b0.min()) if b0.size else float('nan')
@@ -262,14 +264,7 @@ def contact_metrics(run: Run, s: dict) -> dict:
     c = run.contact()
     if not c:
         return {}
-    et = s['energy_topic']
-    p = run.parameters.get(run.controller_node, {})
-    tank0 = float(p.get('speed.tank', 0.0) or 0.0) if p.get('speed.target') else 0.0
-    paid = np.zeros_like(c['t'])
-    if et and 'speed_tank' in et and tank0:
-        paid = tank0 - np.interp(c['t'], et['t'], et['speed_tank'])
-    own = run.controller()  # its own model: the gravity it compensates is its model's
-    stored = np.array([own.storage(q) for q in s['q']])  # Phi = U - V_ctrl, as the energy mode's
+    paid, stored = _tank_and_storage(run, s, c['t'])
     release = np.interp(c['t'], s['t'], stored[0] - stored)
     # the closed loop's energy: the arm's (U_k + V) and the controller's storage
     E = c['energy'] - release + stored[0]
@@ -286,6 +281,36 @@ def contact_metrics(run: Run, s: dict) -> dict:
         'passivity_margin_min_j': float(passivity.min()),
         'contact_work_residual_max_j': float(np.abs(balance).max()),
     }
+
+
+def _tank_and_storage(run: Run, s: dict, tc) -> tuple:
+    """
+    Return what the controller's tank paid by each contact sample, and its storage Phi(q).
+
+    Ours: the speed regulator's tank, Phi = U - V_ctrl (as the energy mode's). Passive DS: its
+    tank, Phi = lambda_1 V_c - V_ctrl (the tank accounts the gravity compensation exactly).
+    """
+    et = s['energy_topic']
+    node = run.controller_node
+    p = run.parameters.get(node, {})
+    if node == 'passive_ds_controller':
+        from ..params import build
+
+        law, settings = build.passive_ds(run.controller_parameters())
+        paid = settings['tank_initial'] - np.interp(tc, et['t'], et['tank'])
+        m = law.model
+
+        def phi(q):
+            V = m.gravity_potential(q) if m.gravity_enabled else 0.0
+            return law.lambda1 * law.field.V_c(m.tip_position(q)[: law.m]) - V
+
+        return paid, np.array([phi(q) for q in s['q']])
+    tank0 = float(p.get('speed.tank', 0.0) or 0.0) if p.get('speed.target') else 0.0
+    paid = np.zeros_like(tc)
+    if et and 'speed_tank' in et and tank0:
+        paid = tank0 - np.interp(tc, et['t'], et['speed_tank'])
+    own = run.controller()  # its own model: the gravity it compensates is its model's
+    return paid, np.array([own.storage(q) for q in s['q']])
 
 
 def _speed_metrics(run: Run, s: dict, et: dict) -> dict:
@@ -315,6 +340,25 @@ def _live_distance(et: dict, analysis: dict) -> dict:
     after = (t >= float(analysis.get('settle', 0.5 * (t[0] + t[-1])))) & np.isfinite(d)
     return {'live_distance_final_m': float(d[-1]),
             'live_distance_max_after_settle_m': float(d[after].max()) if after.any() else math.nan}
+
+
+def _ds_metrics(et, pulses) -> dict:
+    """
+    Return passive DS's: its tank (lowest, last, let go, owed) and its storage's largest rise.
+
+    W = U_k + lambda_1 V_c + s rises only by external work (pushes, contact):
+    ``storage_rise_max_j``
+    is its largest rise from one sample to the next outside the pushes.
+    """
+    t, W = et['t'], et['storage']
+    quiet = ~push_mask(t, pulses)[1:]
+    dW = np.diff(W)[quiet]
+    return {'ds_tank_min_j': float(np.min(et['tank'])), 'ds_tank_final_j': float(et['tank'][-1]),
+            'ds_discarded_j': float(et['discarded'][-1]),
+            'ds_deficit_max_j': float(np.max(et['deficit'])),
+            'ds_beta_min': float(np.min(et['beta'])),
+            'storage_rise_max_j': float(dW.max()) if dW.size else math.nan,
+            'ds_distance_final_m': float(et['distance'][-1])}
 
 
 def _pvfc_metrics(t, et, pulses) -> dict:

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class EnergyField:
@@ -115,6 +117,30 @@ PVFC = _table(
     ('limited', '1', 'float(out.limited)', '1 if the torque limit scaled the command'),
 )
 
+#: passive_ds_controller/energy.
+PASSIVE_DS = _table(
+    ('t', 's', 't_ns * 1e-9', 'header.stamp of the joint_states sample'),
+    ('kinetic', 'J', 'out.kinetic', "U_k = 1/2 qdot' M qdot, in the controller's model"),
+    ('tank', 'J', 'mode.tank', 's: the tank, after it paid the interval that ended here'),
+    ('stored', 'J', 'out.stored',
+     'lambda_1 V_c(x): what the conservative part of f stores (a target)'),
+    ('storage', 'J', 'out.kinetic + out.stored + mode.tank',
+     'W = U_k + lambda_1 V_c + s: never rises but by external work (passivity)'),
+    ('beta', '1', 'out.beta', "the share of f's non-conservative part commanded (1: all)"),
+    ('power', 'W', 'float(out.tau @ qdot)', '<tau | qdot> of the published command'),
+    ('damping_power', 'W', 'out.damping_power',
+     "<tau_d | qdot> of D's and the null space's damping"),
+    ('nonconservative_power', 'W', 'out.nonconservative_power',
+     "beta (lambda_1 xdot . f_r + the posture's power): what the tank pays (< 0: it fills)"),
+    ('discarded', 'J', 'mode.discarded', 'what a full tank let go so far'),
+    ('deficit', 'J', 'mode.deficit',
+     'what the tank owes (below 0 by it) after a missed prediction'),
+    ('distance', 'm', 'ctrl.field.distance(out.x)', 'the tip to the curve or the target'),
+    ('speed', 'm/s', 'float(np.linalg.norm(out.xdot))', "|xdot|: the tip's speed"),
+    ('desired_speed', 'm/s', 'float(np.linalg.norm(out.f))', '|f(x)|'),
+    ('limited', '1', 'float(out.limited)', '1 if the torque limit scaled the command'),
+)
+
 ARGUMENTS = 't_ns, e, beta0, ctrl, out, mode, q, qdot, distance, priority'
 
 
@@ -127,7 +153,7 @@ def values_function(table):
     """Return f(t_ns, e, beta0, ctrl, out, mode, q, qdot, distance, priority) -> [values]."""
     body = ', '.join(f'({f.value})' for f in table)
     code = compile(f'lambda {ARGUMENTS}: [{body}]', f'<energy record of {len(table)}>', 'eval')
-    return eval(code)  # noqa: S307 - our own table's expressions, not input
+    return eval(code, {'np': np})  # noqa: S307 - our own table's expressions, not input
 
 
 def markdown(table) -> str:
@@ -142,6 +168,7 @@ def markdown(table) -> str:
 
 ENERGY_FIELDS = labels(PASSIVE)
 PVFC_ENERGY_FIELDS = labels(PVFC)
+PASSIVE_DS_ENERGY_FIELDS = labels(PASSIVE_DS)
 
 
 def document() -> str:
@@ -160,6 +187,10 @@ def document() -> str:
         '## pvfc_controller/energy',
         '',
         markdown(PVFC),
+        '',
+        '## passive_ds_controller/energy',
+        '',
+        markdown(PASSIVE_DS),
         '',
     ])
 

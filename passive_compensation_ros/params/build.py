@@ -167,6 +167,35 @@ def pvfc(p: dict, own=None, check_E_bar=True):
     return law, settings
 
 
+def passive_ds(p: dict, own=None):
+    """
+    Return (PassiveDS, SampledPassiveDS settings) of passive_ds_controller parameters.
+
+    The field must be a task-space one: field.type task_curve (f = ds.speed v(x)) or potential
+    with potential.space task (f = -ds.target_gain (x - potential.target)).
+    """
+    from ..control.passive_ds import DSField, PassiveDS
+
+    p = _with_defaults('passive_ds_controller', p)
+    own = own if own is not None else model(p)
+    kind = p['field.type']
+    if kind == 'task_curve':
+        f = DSField(curve=_task_curve(p, own), speed=p['ds.speed'])
+    elif kind == 'potential' and p['potential.space'] == 'task':
+        _potential(p, own)  # the target checked as passive_controller checks it (reach)
+        f = DSField(target=p['potential.target'], gamma=p['ds.target_gain'])
+    else:
+        raise ValueError(
+            'field.type: passive DS needs a task-space field (task_curve, or potential with '
+            f'potential.space task), got {kind!r}'
+            + (f" with potential.space {p['potential.space']!r}" if kind == 'potential' else ''))
+    law = PassiveDS(own, f, p['ds.lambda1'], p['ds.lambda2'], p['ds.null_damping'],
+                    torque_limit=p['torque_limit'] or own.default_torque_limits,
+                    posture_stiffness=p['ds.posture_stiffness'], q_rest=p['curve.q_rest'])
+    return law, {'tank_max': p['ds.tank_max'], 'tank_min': p['ds.tank_min'],
+                 'tank_initial': p['ds.tank_initial']}
+
+
 def correction_settings(p: dict) -> dict:
     """Return SampledPassiveController's settings from the ``energy_correction.*`` parameters."""
     p = _with_defaults('passive_controller', p)

@@ -31,6 +31,7 @@ NODE_FILES = {
     'robot_sim': ('model', 'robot_sim'),
     'passive_controller': ('model', 'field', 'passive_controller', 'effort_controller'),
     'pvfc_controller': ('model', 'field', 'pvfc_controller', 'effort_controller'),
+    'passive_ds_controller': ('model', 'field', 'passive_ds_controller', 'effort_controller'),
     'mcap_recorder': ('mcap_recorder',),
     'mcap_replay': ('mcap_replay',),
     'viewer': ('viewer',),
@@ -239,6 +240,8 @@ NODE_SUMMARIES = {
     'robot_sim': 'The simulated arm (eqs. 8-9): integrates, publishes joint_states',
     'passive_controller': 'The law of eq. (12) or (14) and the discrete-time energy mode',
     'pvfc_controller': 'Li-Horowitz passive velocity field control, the baseline (same topics)',
+    'passive_ds_controller': 'Kronander-Billard passive DS on the task-space fields, with its '
+                             'tank (same topics)',
     'mcap_recorder': 'Records topics to a rosbag2-compatible MCAP file',
     'mcap_replay': 'Publishes a recording back on its topics',
     'viewer': 'The robot live in a browser (MeshCat), from robot_description and joint_states',

@@ -57,11 +57,12 @@ class Run:
 
     @property
     def controller_node(self) -> str:
-        """Return the run's controller node: 'passive_controller' or 'pvfc_controller'."""
-        if '/pvfc_controller/energy' in self.messages or (
-            'pvfc_controller' in self.parameters and 'passive_controller' not in self.parameters
-        ):
-            return 'pvfc_controller'
+        """Return the run's controller node: passive_controller, pvfc_controller, ..."""
+        for node in ('pvfc_controller', 'passive_ds_controller'):
+            if f'/{node}/energy' in self.messages or (
+                node in self.parameters and 'passive_controller' not in self.parameters
+            ):
+                return node
         return 'passive_controller'
 
     def energy(self):
@@ -103,6 +104,10 @@ class Run:
             return {}
         return section
 
+    def controller_parameters(self) -> dict:
+        """Return the controller node's parameters as recorded (its model's resolved)."""
+        return self._model_parameters(self.controller_node)
+
     def plant_model(self) -> RobotModel:
         return build.model(self._model_parameters('robot_sim'))
 
@@ -110,11 +115,11 @@ class Run:
         """
         Build the controller as configured at the start (its own model unless ``model``).
 
-        For a pvfc_controller run: the paper's law on the same field and model, for the analysis
-        (energies, the angle to w).
+        For a pvfc_controller or passive_ds_controller run: the paper's law on the same field and
+        model, for the analysis (energies, the angle to w).
         """
         p = self._model_parameters(self.controller_node)
-        if self.controller_node == 'pvfc_controller':
+        if self.controller_node != 'passive_controller':
             from ..params import schema as parameter_schema
 
             ours = parameter_schema.node_schema('passive_controller')
@@ -127,6 +132,10 @@ class Run:
         ctrl = self.parameters.get(node, {})
         if node == 'pvfc_controller':
             law = f'PVFC, {ctrl.get("flywheel_update", "?")} update'
+        elif node == 'passive_ds_controller':
+            law = (f'passive DS, λ₁ = {ctrl.get("ds.lambda1", 20.0):g}, '
+                   f'λ₂ = {ctrl.get("ds.lambda2", 20.0):g} N s/m, tank '
+                   f'{ctrl.get("ds.tank_initial", 1.0):g} J (≤ {ctrl.get("ds.tank_max", 2.0):g})')
         else:
             mode = 'energy mode' if ctrl.get('energy_correction.enabled') else 'plain hold'
             law = f'ours, β = {ctrl.get("beta", "?"):g}, {mode}'

@@ -2,10 +2,11 @@
 compare: one scenario under each controller (same plant, start and rates); a table and a figure.
 
 Runs the scenario through the ROS loop (run_scenario, lockstep) under the paper's law with plain
-hold, the paper's law with the energy mode, and Li-Horowitz PVFC (pvfc_controller, the YAML's
-pvfc_controller section), at each rate. It is a study (config/studies/compare_fig6.yaml is
-Fig. 6's): the runs go to Dask's workers in parallel, each is recorded
-(<out>/runs/<run_key>/run.mcap) and measured from its recording by ``measure``. Writes
+hold, the paper's law with the energy mode, Li-Horowitz PVFC (pvfc_controller, the YAML's
+pvfc_controller section) and, where the field is a task-space one, Kronander-Billard passive DS
+(passive_ds_controller, its section), at each rate. It is a study
+(config/studies/compare_fig6.yaml is Fig. 6's): the runs go to Dask's workers in parallel, each
+is recorded (<out>/runs/<run_key>/run.mcap) and measured from its recording by ``measure``. Writes
 <out>/compare.md (the table), compare.json, compare.png, and the study's results.parquet and
 study.md; run again, it runs only what <out> lacks.
 
@@ -13,12 +14,12 @@ study.md; run again, it runs only what <out> lacks.
                                  [--workers N] [--scheduler ADDRESS]
 
 Columns: the robot's kinetic-energy drift (max - min) / initial, before any push; the drift of the
-energy the controller keeps (U_k, or U_k + U for a potential; K_bar = robot + flywheel for PVFC;
-all with the true arm's kinetic energy); the worst angle between qdot and the line of w over the
-last 2 s; the tip's direction spread over the last 2 s
-(straight lines through the origin, constant fields); the peak |tau|; and, where the scenario
-pushes, where the push's energy went (the robot's kinetic energy after minus before; PVFC's
-flywheel).
+energy the controller keeps (U_k, or U_k + U for a potential; K_bar = robot + flywheel for PVFC,
+with the true arm's kinetic energy; W = U_k + lambda_1 V_c + tank for passive DS, its own); the
+worst angle between qdot and the line of w over the last 2 s; the tip's direction spread over
+the last 2 s (straight lines through the origin, constant fields); the peak |tau|; and, where
+the scenario pushes, where the push's energy went (the robot's kinetic energy after minus before;
+PVFC's flywheel).
 """
 
 from __future__ import annotations
@@ -37,7 +38,19 @@ CONTROLLERS = (
     ('ours, plain hold', 'passive_controller', {'energy_correction.enabled': False}),
     ('ours, energy mode', 'passive_controller', {'energy_correction.enabled': True}),
     ('PVFC (Li-Horowitz)', 'pvfc_controller', {}),
+    ('passive DS (Kronander-Billard)', 'passive_ds_controller', {}),
 )
+
+
+def controllers(config: str) -> tuple:
+    """Return CONTROLLERS for the scenario: passive DS only where its field is a task-space one."""
+    from ..params import scenario
+
+    p = scenario.load(config).get('passive_controller', {})
+    kind = p.get('field.type', 'constant')
+    task = kind == 'task_curve' or (kind == 'potential' and p.get('potential.space', 'task')
+                                    == 'task')
+    return tuple(c for c in CONTROLLERS if task or c[1] != 'passive_ds_controller')
 
 
 def measure(path: str) -> dict:
@@ -54,7 +67,8 @@ def measure(path: str) -> dict:
     out = {
         'kinetic_drift': float(np.ptp(k) / k[0]),
         'kept_drift': (
-            _augmented(t, s['kinetic'], et, before) if 'flywheel' in et else _kept(m)
+            _augmented(t, s['kinetic'], et, before) if 'flywheel' in et
+            else _storage(et, t, before) if 'storage' in et else _kept(m)
         ),
         # to the line of w: the paper's law tracks along +w or -w (Objective 1), PVFC along +V
         'angle_deg': float(np.nanmax(np.minimum(angle, 180.0 - angle))),
@@ -87,6 +101,12 @@ def _augmented(t, kinetic, et, before) -> float:
     return float(np.ptp(K) / K[0])
 
 
+def _storage(et, t, before) -> float:
+    """Return passive DS's W = U_k + lambda_1 V_c + s drift (its own model) before a push."""
+    W = et['storage'][np.isin(et['t'], t[before])]
+    return float(np.ptp(W) / W[0])
+
+
 def _kept(m: dict) -> float:
     """Return the drift of the energy the paper's law keeps (U_k, or U_k + U) before a push."""
     for key in ('kinetic_drift_before_push', 'total_energy_drift', 'kinetic_drift'):
@@ -104,7 +124,7 @@ def spec(config: str, rates=(100.0, 1000.0), duration=None) -> dict:
         'cases': [
             {'label': label, **({'controller': node} if node != 'passive_controller' else {}),
              **{f'{node}.{k}': v for k, v in over.items()}}
-            for label, node, over in CONTROLLERS
+            for label, node, over in controllers(config)
         ],
         'recordings': True,
         'measure': f'{__name__}:measure',

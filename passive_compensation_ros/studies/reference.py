@@ -246,6 +246,42 @@ def scenario_sampled(
     return m, (t, Q, V, tau), arm, law
 
 
+def scenario_passive_ds(config, rate_hz: float | None = None, *, duration: float | None = None,
+                        plant: dict | None = None):
+    """
+    Run a scenario under passive DS offline, as run_scenario --controller passive_ds_controller.
+
+    Model and field from the passive_controller section, the rest from passive_ds_controller;
+    returns ((t, q, qdot, tau), the SampledPassiveDS, the tank before each command).
+    """
+    from ..control.passive_ds import SampledPassiveDS
+    from ..params import build, scenario, schema as parameter_schema
+    from ..sim.robot import simulate
+
+    params = config if isinstance(config, dict) else scenario.load(config)
+    sim, _, arm, _, q0, qdot0, T, pulses = _load_scenario(params, duration)
+    sim = dict(sim, **(plant or {}))
+    shared = parameter_schema.node_schema('passive_ds_controller')
+    p = {k: v for k, v in params.get('passive_controller', {}).items() if k in shared}
+    p.update(params.get('passive_ds_controller', {}))
+    law, settings = build.passive_ds(p)
+    rate = float(rate_hz or sim.get('rate_hz', 1000.0))
+    ds = SampledPassiveDS(law, period=1.0 / rate, **settings)
+    tanks = []
+
+    class _Tank:  # the tank as the node publishes it: after the interval that ended there
+
+        def command(self, t, q, qdot, applied=None):
+            out = ds.command(t, q, qdot, applied)
+            tanks.append(ds.tank)
+            return out
+
+    steps = build.pulse_steps([(p.start, p.duration, p.torque) for p in pulses], rate)
+    run = simulate(arm, _Tank(), q0, qdot0, T, rate, pulses=steps,
+                   integrator=build.plant(dict(sim, rate_hz=rate), arm))
+    return run, ds, np.array(tanks)
+
+
 def _sampled_metrics(true, ctrl, plant, pulses, steps, run, analysis=None, damped=None) -> dict:
     """
     Return a sampled run's metrics: energies of the true arm, tracking, the push's work.

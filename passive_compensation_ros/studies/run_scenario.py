@@ -7,7 +7,7 @@ prints a metrics summary.
 
   run_scenario config/fig6_lines.yaml [--out runs/fig6_lines] [--force] [--rate-hz 1000]
                [--duration 20] [--set passive_controller:energy_correction.enabled=false]
-               [--controller pvfc_controller]
+               [--controller pvfc_controller|passive_ds_controller]
 """
 
 from __future__ import annotations
@@ -59,8 +59,9 @@ def run(
     Run one scenario; ``overrides`` = {node: {parameter: value}} on top of the YAML.
 
     ``stop``: a list a signal handler appends to (common.stop_signals): the run ends early, its
-    recording complete, without metrics or figures. ``controller``: or 'pvfc_controller' (model
-    and field from the passive_controller section, the rest its own).
+    recording complete, without metrics or figures. ``controller``: or 'pvfc_controller' or
+    'passive_ds_controller' (model and field from the passive_controller section, the rest its
+    own).
     """
     stop = [] if stop is None else stop
     from ..nodes.robot_sim import RobotSim
@@ -125,19 +126,18 @@ def _node_parameters(config, overrides, rate_hz, duration, controller='passive_c
     # The controller learns the period from the stamps; told it, it corrects the very first
     # command too.
     period = 1.0 / float(sim_p.get('rate_hz', 1000.0))
-    if controller == 'pvfc_controller':
+    if controller in ('pvfc_controller', 'passive_ds_controller'):
         from ..params import schema as parameter_schema
 
-        shared = parameter_schema.node_schema('pvfc_controller')
+        shared = parameter_schema.node_schema(controller)
         ctl_p = {k: v for k, v in ctl_p.items() if k in shared}  # model, field, limits
-        ctl_p.update(params.get('pvfc_controller', {}))
-        ctl_p.setdefault('period', period)
+        ctl_p.update(params.get(controller, {}))
+        if controller == 'pvfc_controller':
+            ctl_p.setdefault('period', period)
     elif controller == 'passive_controller':
         ctl_p.setdefault('energy_correction.period', period)
     else:
-        raise ConfigError(
-            f"unknown controller '{controller}' (passive_controller or pvfc_controller)"
-        )
+        raise ConfigError(f"unknown controller '{controller}' ({', '.join(CONTROLLERS)})")
     if not sim_p.get('duration', 0) > 0:
         raise ConfigError(f'{config}: robot_sim.duration must be > 0 for a run')
     return name, sim_p, ctl_p
@@ -149,6 +149,8 @@ def _start_controller_and_recorder(ctx, executor, nodes, controller, ctl_p, bag_
 
     if controller == 'pvfc_controller':
         from ..nodes.pvfc_controller import PVFCControllerNode as Controller
+    elif controller == 'passive_ds_controller':
+        from ..nodes.passive_ds_controller import PassiveDSControllerNode as Controller
     else:
         from ..nodes.passive_controller import PassiveControllerNode as Controller
     ctl = Controller(context=ctx, parameter_overrides=parameters_from_dict(ctl_p))
@@ -240,7 +242,8 @@ def _report(bag_path, out_dir, name, sim, wall, figures, say, count) -> dict:
     return m
 
 
-RUN_NODES = ('robot_sim', 'passive_controller', 'pvfc_controller')
+CONTROLLERS = ('passive_controller', 'pvfc_controller', 'passive_ds_controller')
+RUN_NODES = ('robot_sim',) + CONTROLLERS
 #: Not a node: what the metrics and figures measure (``settle``), recorded with the run.
 ANALYSIS = 'analysis'
 
@@ -326,9 +329,10 @@ def main(argv=None) -> int:
     )
     ap.add_argument(
         '--controller',
-        choices=('passive_controller', 'pvfc_controller'),
+        choices=CONTROLLERS,
         default='passive_controller',
-        help='the controller node of the run (pvfc_controller: the Li-Horowitz baseline)',
+        help='the controller node of the run (pvfc_controller: the Li-Horowitz baseline; '
+             'passive_ds_controller: Kronander-Billard passive DS, task-space fields only)',
     )
     ap.add_argument('--no-figures', action='store_true')
     a = ap.parse_args(argv)

@@ -1,5 +1,5 @@
 """
-The same wall under four controllers: ours (plain hold, energy mode) and two a user would pick.
+The same wall under six controllers: ours (two), two a user would pick, PVFC and passive DS.
 
     python -m passive_compensation_ros.studies.wall config/two_link_wall.yaml --out DIR
 
@@ -13,11 +13,17 @@ its boxes, at 100 Hz and 1 kHz, the command held over each sample (zero-order ho
   to energy);
 - velocity tracking: computed torque on the field's velocity, tau = M (K_v (qdot_d - qdot)) +
   C qdot + G with qdot_d = w sqrt(2 U* / <w, w>): it asks for the target speed along w, and when
-  the wall stops the tip it pushes to get it back.
+  the wall stops the tip it pushes to get it back;
+- PVFC (Li-Horowitz, control.pvfc): V = w with its flywheel (the scenario's pvfc_controller
+  section, E_bar not checked against the configuration grid), the 'exchange' update;
+- passive DS (Kronander-Billard, control.passive_ds): F = -D (xdot - f(x)) with f = ds.speed v(x)
+  and its tank (the scenario's passive_ds_controller section).
 
-Measured per run: the peak contact force, the energy the controller put in while touching (the
+Measured per run: the tip's mean distance to the curve over the second half of the run, the
+peak |tau|, the peak contact force, the energy the controller put in while touching (the
 positive part of its work tau . dq over the contact samples), the controller's net work beyond
-what its tank paid (ours) or overall (the baselines, which have no tank), both less the work of
+what its tank paid (ours, passive DS; PVFC: its flywheel) or overall (the two baselines, which
+have no tank), both less the work of
 the gravity compensation that lifts the arm (storage: V(q) - V(q_0)), the largest kinetic
 energy, and whether the run stayed bounded. Writes interaction.md, interaction.json and
 interaction.png.
@@ -100,6 +106,18 @@ class VelocityTracker:
         return _Out(M @ (self.Kv * (qd - qdot)) + m.coriolis(q, qdot) + m.gravity_torque(q))
 
 
+class _Tank:
+    """A controller's energy store as _row reads it: ``initial`` and ``level`` [J]."""
+
+    def __init__(self, owner, attribute: str):
+        self.owner, self.attribute = owner, attribute
+        self.initial = self.level
+
+    @property
+    def level(self) -> float:
+        return float(getattr(self.owner, self.attribute))
+
+
 class _Recorder:
     """Runs a law and keeps, per sample, the plant's contact state and the regulator's tank."""
 
@@ -129,6 +147,27 @@ def _laws(params: dict, arm, rate: float):
     tip_speed = float(np.linalg.norm(J0 @ v0))
     yield 'impedance (task space)', ImpedanceTracker(arm, field, tip_speed, x0=x0), None
     yield 'velocity tracking (computed torque)', VelocityTracker(arm, field, target), None
+    yield from _passive_baselines(params, arm, rate)
+
+
+def _passive_baselines(params: dict, arm, rate: float):
+    """Yield PVFC and passive DS on the scenario's field, each with its energy store."""
+    from ..control.passive_ds import SampledPassiveDS
+    from ..control.pvfc import SampledPVFC
+    from ..params import schema as parameter_schema
+
+    ctl = params.get('passive_controller', {})
+    for node in ('pvfc_controller', 'passive_ds_controller'):
+        shared = parameter_schema.node_schema(node)
+        p = dict({k: v for k, v in ctl.items() if k in shared}, **params.get(node, {}))
+        if node == 'pvfc_controller':
+            law, settings = build.pvfc(dict(p, period=1.0 / rate), arm, check_E_bar=False)
+            pvfc = SampledPVFC(law, **settings)
+            yield 'PVFC (Li-Horowitz)', pvfc, _Tank(pvfc, 'ledger')
+        else:
+            law, settings = build.passive_ds(p, arm)
+            ds = SampledPassiveDS(law, period=1.0 / rate, **settings)
+            yield 'passive DS (Kronander-Billard)', ds, _Tank(ds, 'tank')
 
 
 def run(config: str, duration: float | None = None, rates=RATES) -> list:
@@ -140,6 +179,7 @@ def run(config: str, duration: float | None = None, rates=RATES) -> list:
     q0 = np.array(sim['initial.q'], dtype=float)
     v0 = np.array(sim['initial.qdot'], dtype=float)
     rows = []
+    curve = build.controller(params.get('passive_controller', {})).field
     for rate in rates:
         for name, law, speed in _laws(params, arm, rate):
             plant = build.plant(dict(sim, rate_hz=rate, substeps=int(round(PLANT_HZ / rate))),
@@ -150,8 +190,14 @@ def run(config: str, duration: float | None = None, rates=RATES) -> list:
                 failed = None
             except FloatingPointError as exc:  # the plant's state went non-finite
                 failed, t = str(exc), None
-            rows.append(_row(name, rate, arm, rec, speed, (t, Q, V, tau) if t is not None
-                             else None, failed))
+            row = _row(name, rate, arm, rec, speed, (t, Q, V, tau) if t is not None else None,
+                       failed)
+            if t is not None:
+                half = t >= 0.5 * t[-1]
+                row['curve_distance_mean_m'] = float(np.mean(
+                    [curve.distance(arm.tip_position(x)) for x in Q[half]]))
+                row['torque_max_nm'] = float(np.abs(tau).max())
+            rows.append(row)
     return rows
 
 
@@ -186,6 +232,8 @@ def _row(name, rate, arm, rec, speed, run, failed) -> dict:
 COLUMNS = (
     ('controller', 'controller'),
     ('rate_hz', 'loop [Hz]'),
+    ('curve_distance_mean_m', 'to the curve, mean of the 2nd half [m]'),
+    ('torque_max_nm', 'peak abs tau [N m]'),
     ('contact_force_max_n', 'peak contact force [N]'),
     ('injected_in_contact_j', 'energy put in while touching [J]'),
     ('work_beyond_tank_max_j', 'most net work beyond its tank [J]'),
@@ -209,7 +257,8 @@ def table(rows) -> str:
 
 SHORT = {'ours, plain hold': 'ours\nplain hold', 'ours, energy mode': 'ours\nenergy mode',
          'impedance (task space)': 'impedance', 'velocity tracking (computed torque)':
-         'velocity\ntracking'}
+         'velocity\ntracking', 'PVFC (Li-Horowitz)': 'PVFC',
+         'passive DS (Kronander-Billard)': 'passive DS'}
 
 
 def figure(rows, path: str) -> str:

@@ -23,7 +23,8 @@ A study's spec (ROS-free): which scenario, which parameters swept how, what to k
 
 A case is what a grid cannot say: values that go together (a sensor and the velocity source
 that suits it; a controller and its own parameters). ``controller`` picks the run's controller
-node (passive_controller, the default, or pvfc_controller, which runs in the ros loop only).
+node (passive_controller, the default, or pvfc_controller or passive_ds_controller, which run in
+the ros loop only).
 
 Every swept name is checked against its node's schema (an unknown one is refused by name), every
 value against the parameter's validators, before a single run starts.
@@ -47,8 +48,8 @@ from ...params import scenario
 from ...params import schema as parameter_schema
 
 #: The nodes a study may sweep, by the scenario YAML's section names.
-NODES = ('robot_sim', 'passive_controller', 'pvfc_controller')
-CONTROLLERS = ('passive_controller', 'pvfc_controller')
+NODES = ('robot_sim', 'passive_controller', 'pvfc_controller', 'passive_ds_controller')
+CONTROLLERS = ('passive_controller', 'pvfc_controller', 'passive_ds_controller')
 LOOPS = ('offline', 'ros')
 MODES = ('grid', 'random')
 KEYS = ('scenario', 'loop', 'duration', 'sweep', 'cases', 'mode', 'samples', 'seed', 'repeats',
@@ -237,10 +238,10 @@ def _axes(sweep, base: dict) -> dict:
 
 def _check_loop(loop, recordings, measure, cases, axes) -> None:
     """Refuse, in the offline loop, what only the ros loop has."""
-    pvfc = any(Study.controller(c) == 'pvfc_controller' for c in cases) or any(
-        a.startswith('pvfc_controller.') for a in axes)
-    ros_only = [what for what, used in (
-        ('recordings', recordings), ('measure', measure), ('pvfc_controller', pvfc)) if used]
+    others = [node for node in CONTROLLERS[1:] if any(
+        Study.controller(c) == node for c in cases) or any(a.startswith(f'{node}.') for a in axes)]
+    ros_only = [what for what, used in (('recordings', recordings), ('measure', measure))
+                if used] + others
     if loop == 'offline' and ros_only:
         raise SpecError(f'study: {", ".join(ros_only)} need loop: ros (the offline loop runs '
                         'passive_controller and records nothing)')
