@@ -38,7 +38,7 @@ docs: setup
 # Each paper scenario under ours (plain hold, energy mode) and PVFC at 100 Hz and 1 kHz; the tables
 # and figures are copied into docs/compare/ for docs/compare.md.
 compare: setup
-	for s in fig6_lines fig7_potential fig8_mismatch; do \
+	for s in fig6_lines fig7_potential fig8_mismatch two_link_circle; do \
 	  rm -rf runs/compare/$$s && $(VENV)/bin/compare config/$$s.yaml --out runs/compare/$$s || exit 1; \
 	  mkdir -p docs/compare && cp runs/compare/$$s/compare.png docs/compare/$$s.png && \
 	  cp runs/compare/$$s/compare.md docs/compare/$$s.md; \

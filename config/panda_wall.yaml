@@ -48,6 +48,13 @@ passive_controller:
       target: 0.1711934   # [J]: the start's U_k
       gain: 50.0
       tank: 5.0           # [J]
+passive_ds_controller:  # the wall study's passive DS: panda_circle.yaml's
+  ros__parameters:
+    ds.lambda1: 200.0
+    ds.lambda2: 200.0
+    ds.speed: 0.5
+    ds.null_damping: 1.0
+    ds.posture_stiffness: 20.0
 analysis:
   ros__parameters:
     settle: 10.0

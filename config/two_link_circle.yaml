@@ -22,9 +22,10 @@ passive_controller:
       radius: 0.4
       gain: 3.0
       sense: 1
-pvfc_controller:  # the baseline of `compare`: E_bar above max 1/2 w'M(q)w on the joint grid
-  ros__parameters:
-    E_bar: 200.0
+pvfc_controller:  # the baseline of `compare`: w grows without bound near the straight arm, so no
+  ros__parameters:  # E_bar exceeds 1/2 w'M(q)w on the whole joint grid; 2 J does along this circle
+    E_bar: 2.0
+    E_bar_check: false
 passive_ds_controller:  # the third controller of `compare` (Kronander-Billard passive DS)
   ros__parameters:
     ds.lambda1: 100.0   # [N s/m] along f

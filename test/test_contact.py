@@ -48,17 +48,22 @@ def test_the_arm_gains_no_energy_but_what_the_wall_and_the_tank_gave(tmp_path):
 
 def test_beside_an_impedance_and_a_velocity_tracking_controller_on_the_same_wall(tmp_path):
     """
-    3 s of the wall offline under the four controllers at 100 Hz and 1 kHz (studies/wall.py).
+    3 s of the wall offline under the six controllers at 100 Hz and 1 kHz (studies/wall.py).
 
     Ours with the energy mode puts in no more than its tank paid, but for its energy error
     (measured over these 3 s: 7.9e-7 J at 1 kHz, 7.0e-5 J at 100 Hz; the bounds leave a factor 3
     and more); plain hold at 100 Hz puts in more than ten times that (0.25 J), and both baselines,
     which have no tank, do net work of over 0.5 J (measured 1.7-1.8 J) pressing into the wall.
+    PVFC's flywheel and passive DS's tank pay exactly the work of each held command: nothing
+    beyond them but rounding (1e-9 J: the sums of 3000 intervals' works, ~1e-16 J each).
     """
     from passive_compensation_ros.studies import wall
 
     rows = {(r['controller'], r['rate_hz']): r for r in wall.run(WALL, duration=3.0)}
-    assert len(rows) == 8 and all(r['stable'] for r in rows.values())
+    assert len(rows) == 12 and all(r['stable'] for r in rows.values())
+    for name in ('PVFC (Li-Horowitz)', 'passive DS (Kronander-Billard)'):
+        for rate in wall.RATES:
+            assert rows[(name, rate)]['work_beyond_tank_max_j'] < 1e-9, (name, rate)
     assert rows[('ours, energy mode', 1000.0)]['work_beyond_tank_max_j'] < 3e-6
     assert rows[('ours, energy mode', 100.0)]['work_beyond_tank_max_j'] < 1e-3
     plain = rows[('ours, plain hold', 100.0)]['work_beyond_tank_max_j']

@@ -50,7 +50,7 @@ class PVFCControllerNode(EffortControllerNode):
 
     def _parameters_with(self, changes: dict) -> dict:
         names = PARAMETERS_LIVE + (
-            'flywheel_inertia', 'flywheel_velocity', 'flywheel_update', 'period'
+            'flywheel_inertia', 'flywheel_velocity', 'flywheel_update', 'period', 'E_bar_check'
         )
         return {n: changes[n] if n in changes else value(self, n) for n in names}
 

@@ -143,7 +143,7 @@ def _potential(p: dict, own):
     return PotentialField.task_space_quadratic(own, p['potential.target'], p['potential.mu'])
 
 
-def pvfc(p: dict, own=None, check_E_bar=True):
+def pvfc(p: dict, own=None, check_E_bar=None):
     """Return (PVFController, SampledPVFC settings) of pvfc_controller parameters."""
     from ..control.pvfc import PVFController
 
@@ -156,7 +156,7 @@ def pvfc(p: dict, own=None, check_E_bar=True):
         p['gamma'],
         p['flywheel_inertia'],
         torque_limit=p['torque_limit'] or own.default_torque_limits,
-        check_E_bar=check_E_bar,
+        check_E_bar=p['E_bar_check'] if check_E_bar is None else check_E_bar,
     )
     settings = {
         'qdot_r': p['flywheel_velocity'],

@@ -10,6 +10,11 @@ pvfc_controller:
     validation:
       gt<>: [0.0]
       lt_eq<>: [1000000.0]
+  E_bar_check:
+    type: bool
+    default_value: true
+    description: 'refuse an E_bar at or below max 1/2 V''M(q)V over the configuration grid (false, for a field that grows without bound near singular configurations, as a task-space curve''s does: where 1/2 V''MV exceeds E_bar, V_r = 0 there and the energy topic says saturated)'
+    read_only: true
   gamma:
     type: double
     default_value: 1.0

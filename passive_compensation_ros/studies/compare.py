@@ -31,6 +31,7 @@ import numpy as np
 
 from .batch import study_batch
 from ..analysis import metrics
+from ..fields.constant import ConstantField
 from ..recording import runs
 
 #: (label, controller node, overrides of its parameters)
@@ -74,9 +75,15 @@ def measure(path: str) -> dict:
         'angle_deg': float(np.nanmax(np.minimum(angle, 180.0 - angle))),
         'peak_torque': m['max_abs_torque'],
     }
-    if not np.any(s['potential'] != 0):
+    field = s['field']
+    if isinstance(field, ConstantField):  # straight tip lines through the origin (Fig. 6, 8)
         d = metrics.tip_direction_deg(s['tip'][last])
         out['tip_spread_deg'] = float(np.ptp(d))
+    if 'curve_distance_max_after_settle_m' in m:  # a curve: how close the tip stays to it
+        out['curve_distance_m'] = m['curve_distance_max_after_settle_m']
+    if field.has_potential and getattr(field.potential, 'target', None) is not None:
+        out['target_distance_m'] = float(np.linalg.norm(
+            s['tip3'][-1][: len(field.potential.target)] - field.potential.target))
     if pulses:
         out['push_kinetic_change'] = m['kinetic_change_by_push']
         if 'flywheel' in et:
@@ -146,6 +153,8 @@ COLUMNS = (
     ('kept_drift', 'kept-energy drift'),
     ('angle_deg', 'worst angle to the line of w, last 2 s [deg]'),
     ('tip_spread_deg', 'tip spread, last 2 s [deg]'),
+    ('curve_distance_m', 'tip to the curve, max after settle [m]'),
+    ('target_distance_m', 'tip to the target at the end [m]'),
     ('peak_torque', 'peak abs tau [N m]'),
     ('push_kinetic_change', 'push: robot U_k change [J]'),
     ('push_flywheel_change', 'push: flywheel change [J]'),
