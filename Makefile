@@ -25,7 +25,7 @@ demo: setup
 
 # Every scenario; figures and metrics are copied into docs/ for the README.
 figures: setup
-	for s in fig6_lines fig7_potential fig8_mismatch two_link_circle two_link_circle_friction two_link_wall panda_circle panda_wall panda_path two_link_path_live ur5_target ur5_settle panda_joint_limit; do \
+	for s in fig6_lines fig7_potential fig8_mismatch two_link_circle two_link_circle_friction two_link_wall panda_circle panda_wall panda_path two_link_path_live ur5_target ur5_settle panda_joint_limit two_link_circle_beta_auto; do \
 	  $(VENV)/bin/run_scenario --force config/$$s.yaml || exit 1; \
 	  mkdir -p docs/$$s && cp runs/$$s/*.png runs/$$s/metrics.json docs/$$s/; \
 	done
