@@ -1,14 +1,17 @@
 """
 What every effort controller node here shares: joint_states in, one command per state out.
 
-The shell of passive_controller and pvfc_controller: the command order (``joints``), the JointState
-reader and its refusals, the stamp order, the silence watch, the command message that names the
-state it answers, and an energy message whose layout label lists its fields. A subclass supplies
-``_command(stamp_ns, reading)`` (the law) and ``ENERGY_FIELDS``.
+The shell of passive_controller, pvfc_controller and passive_ds_controller: the command order
+(``joints``), the JointState reader and its refusals, the stamp order, the silence watch, the
+command message that names the state it answers, and an energy message whose layout label lists its
+fields. A subclass supplies ``self.sampled`` (a sampled law: ``command(t, q, qdot, applied)``,
+``law``, ``limit_hold(q)``), ``ENERGY_FIELDS`` and ``ENERGY_VALUES`` (control.energy_record), or
+its own ``_command`` and ``_publish_energy``.
 """
 
 from __future__ import annotations
 
+from array import array
 import time
 
 import numpy as np
@@ -49,6 +52,8 @@ class EffortControllerNode(Node):
     """Joint states in, effort commands out; the law is the subclass's ``_command``."""
 
     ENERGY_FIELDS: tuple = ()
+    #: f(t_ns, e, beta0, ctrl, out, mode, q, qdot, distance, priority) -> the energy message's data
+    ENERGY_VALUES = None
 
     def __init__(self, name: str, **kwargs):
         """
@@ -268,10 +273,20 @@ class EffortControllerNode(Node):
 
     def _command(self, stamp_ns: int, reading) -> np.ndarray | None:
         """Return the torque for a checked reading (model order), or None after a refusal."""
-        raise NotImplementedError
+        try:
+            self._out = self.sampled.command(stamp_ns * 1e-9, reading.q, reading.qdot,
+                                             reading.effort)
+        except ValueError as exc:
+            return self._refuse(str(exc))
+        except FloatingPointError as exc:
+            return self._internal(str(exc))
+        return self._out.tau
 
     def _publish_energy(self, stamp_ns: int, reading) -> None:
-        raise NotImplementedError
+        s = self.sampled
+        self.energy.data = array('d', self.ENERGY_VALUES(
+            stamp_ns, None, None, s.law, self._out, s, reading.q, reading.qdot, None, None))
+        self.energy_pub.publish(self.energy)
 
     def _watch_state(self):
         if self.publish_energy:

@@ -9,8 +9,6 @@ task-space one (a curve, or a target). The tank lives in the node
 
 from __future__ import annotations
 
-from array import array
-
 from rcl_interfaces.msg import SetParametersResult
 
 from .effort_controller import EffortControllerNode
@@ -21,7 +19,6 @@ from ..control.passive_ds import SampledPassiveDS
 from ..params import build, schema as parameter_schema
 
 ENERGY_FIELDS = energy_record.PASSIVE_DS_ENERGY_FIELDS
-_ENERGY_VALUES = energy_record.values_function(energy_record.PASSIVE_DS)
 
 #: What may change while the node runs: the schema's parameters that are not read_only.
 PARAMETERS_LIVE = parameter_schema.live('passive_ds_controller')
@@ -30,6 +27,7 @@ PARAMETERS_LIVE = parameter_schema.live('passive_ds_controller')
 class PassiveDSControllerNode(EffortControllerNode):
 
     ENERGY_FIELDS = ENERGY_FIELDS
+    ENERGY_VALUES = staticmethod(energy_record.values_function(energy_record.PASSIVE_DS))
 
     def __init__(self, **kwargs):
         super().__init__('passive_ds_controller', **kwargs)  # parameters, checks, model, _setup
@@ -68,22 +66,6 @@ class PassiveDSControllerNode(EffortControllerNode):
             'parameters set: ' + ', '.join(f'{k} = {v}' for k, v in changes.items())
         )
         return SetParametersResult(successful=True)
-
-    def _command(self, stamp_ns: int, r):
-        try:
-            self._out = self.sampled.command(stamp_ns * 1e-9, r.q, r.qdot, r.effort)
-        except ValueError as exc:
-            return self._refuse(str(exc))
-        except FloatingPointError as exc:
-            return self._internal(str(exc))
-        return self._out.tau
-
-    def _publish_energy(self, stamp_ns, r):
-        s, o = self.sampled, self._out
-        self.energy.data = array(
-            'd', _ENERGY_VALUES(stamp_ns, None, None, s.law, o, s, r.q, r.qdot, None, None)
-        )
-        self.energy_pub.publish(self.energy)
 
 
 def main(args=None):

@@ -8,8 +8,6 @@ fictitious flywheel's state lives in the node (passive_compensation_ros.control.
 
 from __future__ import annotations
 
-from array import array
-
 from rcl_interfaces.msg import SetParametersResult
 
 from .effort_controller import EffortControllerNode
@@ -20,7 +18,6 @@ from ..control.pvfc import SampledPVFC
 from ..params import build, schema as parameter_schema
 
 ENERGY_FIELDS = energy_record.PVFC_ENERGY_FIELDS
-_ENERGY_VALUES = energy_record.values_function(energy_record.PVFC)
 
 #: What may change while the node runs: the schema's parameters that are not read_only.
 PARAMETERS_LIVE = parameter_schema.live('pvfc_controller')
@@ -29,6 +26,7 @@ PARAMETERS_LIVE = parameter_schema.live('pvfc_controller')
 class PVFCControllerNode(EffortControllerNode):
 
     ENERGY_FIELDS = ENERGY_FIELDS
+    ENERGY_VALUES = staticmethod(energy_record.values_function(energy_record.PVFC))
 
     def __init__(self, **kwargs):
         super().__init__('pvfc_controller', **kwargs)  # parameters, checks, model, then _setup
@@ -69,22 +67,6 @@ class PVFCControllerNode(EffortControllerNode):
             'parameters set: ' + ', '.join(f'{k} = {v}' for k, v in changes.items())
         )
         return SetParametersResult(successful=True)
-
-    def _command(self, stamp_ns: int, r):
-        try:
-            self._out = self.sampled.command(stamp_ns * 1e-9, r.q, r.qdot, r.effort)
-        except ValueError as exc:
-            return self._refuse(str(exc))
-        except FloatingPointError as exc:
-            return self._internal(str(exc))
-        return self._out.tau
-
-    def _publish_energy(self, stamp_ns, r):
-        s, o = self.sampled, self._out
-        self.energy.data = array(
-            'd', _ENERGY_VALUES(stamp_ns, None, None, s.law, o, s, r.q, r.qdot, None, None)
-        )
-        self.energy_pub.publish(self.energy)
 
 
 def main(args=None):
