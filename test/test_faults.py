@@ -133,7 +133,8 @@ def test_controller_killed_then_restarted(tmp_path):
             spin_until(ex, lambda: False, 0.5)  # the recorder takes the last states
         steps = sim.k
         assert steps == duration * RATE
-        t, Q, V, effort = _recorded_states(path, steps, sim.report())
+        report = sim.report()
+        t, Q, V, effort = _recorded_states(path, steps, report)
         ks = np.round(t * RATE).astype(int)  # the step of each recorded state
     finally:
         for p in procs:
@@ -158,7 +159,8 @@ def test_controller_killed_then_restarted(tmp_path):
     off = (int(old[-1]) + 1 if old.size else 0) + k_kill
     assert ks[off] - k_dead <= 0.05 * RATE + 3  # + 3 steps: the tick's phase, a late tick
     on = int(np.argmax(active[off:])) + off
-    assert on > restart and not active[off:on].any()
+    # (if not: what the sim saw of the new controller, to tell a slow start from a refusal)
+    assert on > restart and not active[off:on].any(), (on, restart, dict(sim.stats), report)
     assert timeouts_before_restart > 0
     # Free motion: the kinetic energy is constant (RK4 at 500 Hz: ~1e-10 over 2 s measured; 1e-8
     # bound).

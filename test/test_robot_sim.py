@@ -538,9 +538,15 @@ import rclpy, sys
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from passive_compensation_ros.nodes.wire import command_label, COMMAND_QOS, STATE_QOS
+import time
 rclpy.init()
 n = rclpy.create_node('label_copier')
 pub = n.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
+# Heard by the sim before it hears us: our joint_states subscription, which the sim waits for,
+# comes only once our commands reach it (on a busy machine the publisher matched after the run).
+deadline = time.monotonic() + 60.0
+while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+    rclpy.spin_once(n, timeout_sec=0.05)
 
 def answer(m):  # each state answered with the controller's label and a torque of its own
     out = Float64MultiArray(data=[0.9, -0.9])
@@ -573,7 +579,8 @@ def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     copier = subprocess.Popen([sys.executable, '-c', _COPIER], env=dict(os.environ))
     try:
         with ros_context() as (ctx, ex, nodes):
-            # The sim starts once the collector, the controller and the copier all hear it.
+            # The sim starts once the collector, the controller and the copier all hear it (the
+            # copier subscribes once its commands reach the sim).
             sim, ctl = fig6_nodes(ctx, duration=0.5, wait_for_subscribers=3)
             col = Collector(ctx, {'joint_states': JointState})
             add(ex, nodes, ctl, col, sim)
