@@ -74,8 +74,11 @@ def test_an_empty_tank_pays_nothing():
         out = ds.command(k * 1e-3, q, v)
         assert out.beta == 0.0
         np.testing.assert_array_equal(out.tau, np.zeros(2))
-    full = SampledPassiveDS(law, **dict(settings, tank_initial=1.0)).command(0.0, q, v)
-    assert full.beta == 1.0 and np.abs(full.tau).max() > 1.0  # a tank pays to start
+    full = SampledPassiveDS(law, **dict(settings, tank_initial=1.0))
+    out = full.command(0.0, q, v)
+    assert out.beta == 1.0 and np.abs(out.tau).max() > 1.0  # a tank pays to start
+    full.configure(tank_max=0.25)  # live: what the tank no longer holds is let go, and said
+    assert full.tank == 0.25 and full.discarded == 0.75
 
 
 @pytest.mark.parametrize('change, why', [

@@ -199,11 +199,18 @@ class SampledPassiveDS:
         self._h = None
 
     def configure(self, law: PassiveDS | None = None, tank_max=None, tank_min=None) -> None:
-        """Set a new law or tank bounds (checked before either changes); the level stays."""
+        """
+        Set a new law or tank bounds (checked before either changes).
+
+        The level stays, but for what a lower ``tank_max`` no longer holds: that is let go
+        (``discarded``), as what comes into a full tank is.
+        """
         hi, lo = _bounds(self.tank_max if tank_max is None else tank_max,
                          self.tank_min if tank_min is None else tank_min)
         self.tank_max, self.tank_min = hi, lo
-        self.tank = min(self.tank, hi)
+        if self.tank > hi:
+            self.discarded += self.tank - hi
+            self.tank = hi
         if law is not None:
             self.law = law
 
