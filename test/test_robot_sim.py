@@ -569,8 +569,10 @@ def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     Without a publisher identity per message (rclpy on Jazzy gives none) the sim cannot tell which
     answer is the controller's; it used to apply whichever came first (+37 % kinetic energy in
     lockstep). Now the second answer to a state is a fault: from then on zero torque, the run goes
-    on, the report says why. At most the one command applied before the duplicate came can be the
-    rogue's.
+    on, the report says why. At most two applied commands can be the rogue's: the one applied
+    before the duplicate came, and an answer to the t = 0 state, not checked for a second answer
+    (the sim offers that state until it is answered, so a controller may answer it more than
+    once). The copier is there from the start, so it can answer t = 0 first.
     """
     import os
     import subprocess
@@ -593,9 +595,9 @@ def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     assert sim.stats['blocked'] >= 1 and 'two commands answered the state' in report['blocked_why']
     efforts = np.array([list(m.effort) for m in col.msgs['joint_states']])
     rogue = np.all(efforts == [0.9, -0.9], axis=1)
-    assert rogue.sum() <= 1, rogue.sum()
-    # Blocked at the copier's first answer that arrived (its publisher is matched a little after
-    # its subscriber: tens of ms), then zero torque to the end.
+    assert rogue.sum() <= 2, rogue.sum()
+    # Blocked at the copier's first duplicate answer (it hears every state from the start), then
+    # zero torque to the end.
     blocked_at = int(np.flatnonzero(np.any(efforts != 0.0, axis=1))[-1]) + 1  # the last command
     assert blocked_at < 300 and np.all(efforts[blocked_at:] == 0.0), blocked_at
     assert len(efforts) == 501  # the run went on to its end
