@@ -13,7 +13,7 @@ It is one more conservative term of U: the controller commands tau = tau_a - dU 
 so <tau | qdot> = -d(U + U_b)/dt and U_k + U + U_b is kept as U_k + U is (less what damping
 takes). Hence the barrier's guarantee, passive and independent of the field: a state with
 U_b > E can never be reached from a start whose U_k + U + U_b - min U is E. With H above the
-energy the arm has to spend, no joint reaches its limit (``reachable`` says how far it can go).
+energy the arm has to spend, no joint reaches its limit.
 Beyond a limit the cubic goes on rising; the node's hold (effort_controller) then commands the
 barrier's push back alone, never one further in.
 
@@ -99,10 +99,6 @@ class JointBarrier:
         if d is None:
             return None
         return np.array([3.0 * c * x * abs(x) for c, x in zip(self._c, d)])
-
-    def reachable(self, energy: float, joint: int) -> float:
-        """Return the deepest delta [rad] an energy E [J] can reach into a joint's margin."""
-        return (max(energy, 0.0) / self._c[joint]) ** (1.0 / 3.0)
 
     def describe(self) -> str:
         lowered = [f'{n} {k:.3g}' for n, k in zip(self.names, self.stiffnesses)

@@ -120,11 +120,12 @@ PVFC = _table(
 #: passive_ds_controller/energy.
 PASSIVE_DS = _table(
     ('t', 's', 't_ns * 1e-9', 'header.stamp of the joint_states sample'),
-    ('kinetic', 'J', 'out.kinetic', "U_k = 1/2 qdot' M qdot, in the controller's model"),
+    ('kinetic', 'J', 'ctrl.model.kinetic_energy(q, qdot)',
+     "U_k = 1/2 qdot' M qdot, in the controller's model"),
     ('tank', 'J', 'mode.tank', 's: the tank, after it paid the interval that ended here'),
     ('stored', 'J', 'out.stored',
      'lambda_1 V_c(x): what the conservative part of f stores (a target)'),
-    ('storage', 'J', 'out.kinetic + out.stored + mode.tank',
+    ('storage', 'J', 'ctrl.model.kinetic_energy(q, qdot) + out.stored + mode.tank',
      'W = U_k + lambda_1 V_c + s: never rises but by external work (passivity)'),
     ('beta', '1', 'out.beta', "the share of f's non-conservative part commanded (1: all)"),
     ('power', 'W', 'float(out.tau @ qdot)', '<tau | qdot> of the published command'),

@@ -103,7 +103,6 @@ class DSTerms(NamedTuple):
     beta: float  # the share of f_r commanded (1: all)
     damping_power: float  # <qdot, tau_d> of the damping terms (<= 0)
     nonconservative_power: float  # beta (lambda_1 xdot' f_r + the posture's power)
-    kinetic: float  # U_k in the controller's model
     stored: float  # lambda_1 V_c(x)
     limited: bool
 
@@ -254,8 +253,7 @@ class SampledPassiveDS:
         nc = 0.0 if law.field.conservative else law.lambda1 * beta * float(k.f @ k.xdot)
         if k.posture is not None:
             nc += beta * float(k.posture @ qdot)
-        return DSTerms(sent, k.x, k.f, k.xdot, beta, float(tau_d @ qdot), nc,
-                       0.5 * float(qdot @ model.mass_matrix(q) @ qdot), stored, limited)
+        return DSTerms(sent, k.x, k.f, k.xdot, beta, float(tau_d @ qdot), nc, stored, limited)
 
     def _account(self, t, q, stored, V, applied) -> None:
         """Let the tank give up the interval's work beyond the storage change (module doc)."""
