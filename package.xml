@@ -24,6 +24,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <!-- Recording, replay and plots also need the PyPI packages mcap and mcap-ros2-support (see the
        README: no rosdep key is known to us for them, so they are not listed here). The study
        command needs dask[distributed], pyarrow and tqdm from PyPI, for the same reason. -->

@@ -77,6 +77,17 @@ def test_coriolis_matrix_identities(rng):
             np.testing.assert_allclose(N, -N.T, atol=1e-12)
 
 
+def test_one_coriolis_pass_gives_the_frame_jacobian_rate(arm, rng):
+    """C(q, v) and the tip's Jdot from computeCoriolisMatrix alone equal Pinocchio's own passes."""
+    for model in (arm, RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])):
+        n = model.n
+        for q, v in zip(rng.uniform(-3, 3, size=(20, n)), rng.normal(size=(20, n))):
+            C, Jdot = model.coriolis_matrix_and_frame_rate(q, v, model.tip_frame_id)
+            # the same operations as the two passes, in another order: rounding of O(1) entries
+            np.testing.assert_allclose(C, model.coriolis_matrix(q, v), atol=1e-12)
+            np.testing.assert_allclose(Jdot[:3], model.tip_jacobian_derivative(q, v), atol=1e-12)
+
+
 def levi_civita_fd(model, q, u, v, eps=1e-6):
     """
     Compute Gamma_ljk u^j v^k from the Christoffel formula by central differences.

@@ -201,3 +201,40 @@ def test_a_curve_no_arm_can_follow_is_refused_as_a_target_out_of_reach_is(kwargs
     with pytest.raises(ValueError, match=reason):
         TaskCurveField.circle(arm, **kwargs)
     TaskCurveField.circle(arm, [0.0, 1.2], 0.4)  # the scenario's own circle is fine
+
+
+_PLAIN_PYTHON = """
+import json, sys
+import numpy as np
+from passive_compensation_ros.fields import kernels
+assert kernels.COMPILED is False or __import__('numba').config.DISABLE_JIT
+sys.path.insert(0, sys.argv[1])
+import test_task_curve as t
+out = {}
+for name, model, field, qs in t.cases():
+    out[name] = [np.concatenate(field.evaluate(model, q, model.mass_matrix(q))[::3]).tolist()
+                 for q in qs[:20]]
+print(json.dumps(out))
+"""
+
+
+def test_the_compiled_kernels_are_their_plain_python_source():
+    """fields/kernels.py run by Python (NUMBA_DISABLE_JIT: what a machine without numba runs)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = dict(os.environ, NUMBA_DISABLE_JIT='1')
+    run = subprocess.run([sys.executable, '-c', _PLAIN_PYTHON, here], env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    plain = json.loads(run.stdout)
+    for name, model, field, qs in cases():
+        for q, ref in zip(qs[:20], plain[name]):
+            w, _, _, g_nww = field.evaluate(model, q, model.mass_matrix(q))
+            got = np.concatenate([w, g_nww])
+            # the same operations in the same order, compiled or not: equal to rounding
+            assert np.abs(got - ref).max() <= 1e-12 * max(1.0, np.abs(got).max()), name
+

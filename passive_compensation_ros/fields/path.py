@@ -28,10 +28,11 @@ centres of curvature: keep the tip nearer the path than its tightest radius).
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
+
+from . import kernels
 
 #: An open path's field slows to zero over this fraction of its length before the end.
 END_FRACTION = 0.1
@@ -62,14 +63,25 @@ class PathSpline:
         self.spline = CubicSpline(knots, P, bc_type='periodic' if closed else 'natural')
         # the pieces' coefficients as Python floats: one evaluation is ~40 flops, and a scipy or
         # numpy call costs ~1-10 us here
-        self._knots = self.spline.x.tolist()
-        c = self.spline.c  # (4, intervals, 3): a (s - s_i)^3 + b (s - s_i)^2 + c (s - s_i) + d
-        self._coef = [[c[:, i, j].tolist() for j in range(3)] for i in range(c.shape[1])]
+        # the spline for the compiled kernels (fields/kernels.py): the pieces' coefficients
+        # (a, b, k, d of each axis: a (s - s_i)^3 + b (s - s_i)^2 + k (s - s_i) + d) and samples
+        # for the closest-point search, argmin |p|^2 - 2 p.x
+        c = self.spline.c  # (4, intervals, 3)
+        self.knots = np.ascontiguousarray(self.spline.x, dtype=float)
+        self.coef = np.ascontiguousarray(c.transpose(1, 2, 0).reshape(c.shape[1], 12))
         n = max(SAMPLES_PER_SEGMENT * (len(P) - 1), 64)
-        self._s = np.linspace(0.0, self.length, n + 1)
-        self._pts = self.spline(self._s)
-        self._pp = np.einsum('ij,ij->i', self._pts, self._pts)  # |p|^2 - 2 p.x: the same argmin
-        self._ds = self.length / n
+        self.samples = np.linspace(0.0, self.length, n + 1)
+        pts = self.spline(self.samples)
+        self.pp, self.pts2 = np.einsum('ij,ij->i', pts, pts), np.ascontiguousarray(-2.0 * pts)
+        self.P = kernels.parameters()
+        self.P[[kernels.SHAPE, kernels.LENGTH, kernels.CLOSED, kernels.TOLERANCE,
+                kernels.END_LENGTH, kernels.NEWTON]] = (
+            kernels.PATH, self.length, float(self.closed), 1e-13 * max(self.length, 1.0),
+            END_FRACTION * self.length, NEWTON_STEPS)
+
+    def arrays(self) -> tuple:
+        """Return the spline as the kernels take it: (knots, coef, pp, pts2, samples)."""
+        return self.knots, self.coef, self.pp, self.pts2, self.samples
 
     def points(self, count: int) -> np.ndarray:
         """Return ``count`` points of the path (count x 3)."""
@@ -77,78 +89,21 @@ class PathSpline:
 
     def jet(self, s: float):
         """Return (c, c', c'') at s, each a list of 3."""
-        i = min(max(bisect.bisect_right(self._knots, s) - 1, 0), len(self._coef) - 1)
-        h = s - self._knots[i]
-        c, c1, c2 = [], [], []
-        for a, b, k, d in self._coef[i]:
-            c.append(((a * h + b) * h + k) * h + d)
-            c1.append((3.0 * a * h + 2.0 * b) * h + k)
-            c2.append(6.0 * a * h + 2.0 * b)
-        return c, c1, c2
+        out = np.empty(9)
+        kernels.spline_jet(self.knots, self.coef, float(s), out)
+        out = out.tolist()
+        return out[:3], out[3:6], out[6:]
 
-    def _wrap(self, s: float) -> float:
-        return s % self.length if self.closed else min(max(s, 0.0), self.length)
-
-    def closest(self, x: np.ndarray) -> float:
+    def closest(self, x) -> float:
         """Return s* of the point of the path nearest to x (3-D)."""
-        s = float(self._s[int(np.argmin(self._pp - 2.0 * (self._pts @ x)))])
-        x = x.tolist()
-        for _ in range(NEWTON_STEPS):
-            c, c1, c2 = self.jet(s)
-            e = [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
-            f = _dot(e, c1)  # the closest-point condition
-            df = _dot(e, c2) - _dot(c1, c1)  # its slope in s
-            if df >= 0.0:  # not a minimum of the distance here: keep the point
-                break
-            s_new = self._wrap(s - f / df)
-            done = abs(s_new - s) < 1e-13 * max(self.length, 1.0)
-            s = s_new
-            if done:
-                break
-        return s
+        return kernels.nearest(self.P, *self.arrays(),
+                               np.asarray(x, dtype=float), np.empty(9))
 
     def held(self, s: float) -> bool:
         """Tell whether s* is held at an open path's end (x beyond it)."""
         return not self.closed and (s <= 0.0 or s >= self.length)
 
-    def phi(self, s: float):
-        """Return (phi, dphi/ds): 1 on a closed path, a C^1 ramp to 0 at an open path's end."""
-        if self.closed:
-            return 1.0, 0.0
-        ell = END_FRACTION * self.length
-        r = (self.length - s) / ell
-        if r >= 1.0:
-            return 1.0, 0.0
-        r = max(r, 0.0)
-        return r * r * (3.0 - 2.0 * r), -6.0 * r * (1.0 - r) / ell  # smoothstep
-
-    def direction(self, x3: np.ndarray, sigma: float, k: float):
-        """Return (v as a list, jet) at x3: the module's v and what dv/dx times a vector needs."""
-        s = self.closest(x3)
-        c, c1, c2 = self.jet(s)
-        speed = math.sqrt(_dot(c1, c1))
-        t = [y / speed for y in c1]
-        e = [a - b for a, b in zip(x3.tolist(), c)]
-        phi, dphi = self.phi(s)
-        v = [sigma * phi * ti - k * ei for ti, ei in zip(t, e)]
-        return v, (s, e, c1, c2, t, speed, phi, dphi)
-
-    def dv_times(self, jet, a: list, sigma: float, k: float) -> list:
-        """Return (dv/dx) a for a 3-vector a (module text)."""
-        s, e, c1, c2, t, speed, phi, dphi = jet
-        if self.held(s):
-            return [-k * y for y in a]
-        ds = _dot(c1, a) / (_dot(c1, c1) - _dot(e, c2))  # ds*/dx a
-        tc2 = _dot(t, c2)
-        dt = [(y - ti * tc2) / speed for y, ti in zip(c2, t)]
-        return [sigma * (dphi * ti + phi * dti) * ds - k * (ai - ci * ds)
-                for ti, dti, ai, ci in zip(t, dt, a, c1)]
-
-    def distance(self, x3: np.ndarray) -> float:
+    def distance(self, x3) -> float:
         """Return the distance from x3 to the path [m]."""
-        c = self.jet(self.closest(x3))[0]
-        return math.dist(x3.tolist(), c)
-
-
-def _dot(a, b) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        x3 = np.asarray(x3, dtype=float)
+        return math.dist(x3.tolist(), self.jet(self.closest(x3))[0])

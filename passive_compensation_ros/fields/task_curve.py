@@ -34,6 +34,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from . import kernels
 from .base import _finite_vector, _positive, CurveField
 from .path import PathSpline
 from ..model.robot import RobotModel
@@ -41,10 +42,6 @@ from ..model.robot import RobotModel
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Within this fraction of the radius of the circle's axis, v = 0 (it is undefined on the axis).
 AXIS_FRACTION = 1e-3
-
-
-def _cross(a, b) -> list:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def _waypoints(points, dimension) -> np.ndarray:
@@ -56,20 +53,6 @@ def _waypoints(points, dimension) -> np.ndarray:
         raise ValueError(f'curve.points must hold {dimension} numbers per waypoint '
                          f'(curve.dimension), got {p.size}')
     return p.reshape(-1, dimension)
-
-
-def _inverse(A: np.ndarray) -> np.ndarray:
-    """Return the inverse of a 2 x 2 or 3 x 3 matrix by its adjugate (A symmetric definite)."""
-    if A.shape == (2, 2):
-        (a, b), (c, d) = A.tolist()
-        det = a * d - b * c
-        return np.array([[d, -b], [-c, a]]) / det
-    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
-    co = [[e * i - f * h, c * h - b * i, b * f - c * e],
-          [f * g - d * i, a * i - c * g, c * d - a * f],
-          [d * h - e * g, b * g - a * h, a * e - b * d]]
-    det = a * co[0][0] + b * co[1][0] + c * co[2][0]
-    return np.array(co) / det
 
 
 #: The smallest curve size [m]: a circle of radius r turns the tip's direction at 1/r per metre, so
@@ -155,14 +138,37 @@ class TaskCurveField(CurveField):
         self.q_rest = (np.zeros(model.n) if q_rest is None or not len(q_rest)
                        else _finite_vector('curve.q_rest', q_rest, model.n))
         self.n = model.n
-        self._c, self._n = self.center.tolist(), self.normal.tolist()
-        if shape == 'ellipse':
-            self._a, self._b = self.major.tolist(), self.minor.tolist()
         self.frame = frame or model.tip_frame
         if not model.model.existFrame(self.frame):
             raise ValueError(f"curve frame '{self.frame}' is not in the model")
         self._fid = model.model.getFrameId(self.frame)
         self._check_reach(model)
+        self._kernel_set_up()
+        q0 = np.clip(self.q_rest, model.lower_limits, model.upper_limits)
+        self.evaluate(model, q0, model.mass_matrix(q0))  # the kernels compile now, not in a sample
+
+    def _kernel_set_up(self) -> None:
+        """Lay the curve out for fields/kernels.py: P, the spline arrays, the lift's scratch."""
+        K = kernels
+        if self.shape == 'path':
+            P, self._spline = self._path.P.copy(), self._path.arrays()
+        else:
+            P = K.parameters()
+            self._spline = (np.zeros(1), np.zeros((1, 12)), np.zeros(0), np.zeros((0, 3)),
+                            np.zeros(0))
+        P[K.SHAPE] = {'circle': K.CIRCLE, 'ellipse': K.ELLIPSE, 'path': K.PATH}[self.shape]
+        P[K.CENTER: K.CENTER + 3], P[K.NORMAL: K.NORMAL + 3] = self.center, self.normal
+        P[K.GAIN], P[K.SENSE], P[K.POSTURE] = self.gain, self.sense, self.posture_gain
+        if self.shape == 'circle':
+            P[K.RADIUS], P[K.AXIS_MIN] = self.radius, AXIS_FRACTION * self.radius
+        elif self.shape == 'ellipse':
+            P[K.AXIS_A], P[K.AXIS_B] = self.axes
+            P[K.MAJOR: K.MAJOR + 3], P[K.MINOR: K.MINOR + 3] = self.major, self.minor
+        self._P = P
+        self._pg_rest = self.posture_gain * self.q_rest
+        n = self.n  # the lift's scratch: Y (n x m used), Lambda, nu, u, v, the jet
+        self._Y, self._Lam, self._nu = np.empty((n, 3)), np.empty((3, 3)), np.empty(3)
+        self._u, self._v, self._jet = np.empty(n), np.empty(self.m), np.empty(kernels.JET)
 
     def _check_reach(self, model: RobotModel) -> None:
         """Refuse a curve with points beyond the frame's reach (as potential.target is)."""
@@ -198,78 +204,27 @@ class TaskCurveField(CurveField):
 
     # -- task space
     def _x3(self, x) -> np.ndarray:
+        """Return the task position x (m entries) as 3 (z = 0 in the plane)."""
         x = np.asarray(x, dtype=float)
-        return np.append(x[:2], 0.0) if self.m == 2 else x[:3]
+        return np.array([x[0], x[1], 0.0]) if self.m == 2 else np.array(x[:3])
+
+    def _direction(self, x) -> tuple[np.ndarray, int]:
+        """Return (v(x) in 3-D, flag) at a task position; the jet stays in self._jet."""
+        v = np.empty(3)
+        flag = kernels.direction(self._P, *self._spline, self._x3(x), v, self._jet)
+        return v, flag
 
     def task_direction(self, x) -> np.ndarray:
         """Return v(x), the guiding field at the task position x (m entries)."""
-        return np.array(self._direction(self._x3(x))[0][: self.m])
+        return self._direction(x)[0][: self.m]
 
     def task_jacobian(self, x) -> np.ndarray:
         """Return dv/dx at the task position x (m x m): column j is dv/dx times e_j."""
-        v, jet = self._direction(self._x3(x))
-        eye = np.eye(3)[: self.m]
-        return np.column_stack([self._dv_times(jet, e)[: self.m] for e in eye])
-
-    def _direction(self, x3):
-        """
-        Return (v, jet) in 3-D at x3: v as a list, jet what dv/dx times a vector needs.
-
-        Python floats: a numpy call costs ~1 us here, and dv/dx is only ever needed times one
-        vector (J delta), so the 3 x 3 matrix is never formed.
-        """
-        n, k, sigma = self._n, self.gain, self.sense
-        if self.shape == 'path':
-            return self._path.direction(x3, sigma, k)
-        d = [a - b for a, b in zip(x3.tolist(), self._c)]
-        s = n[0] * d[0] + n[1] * d[1] + n[2] * d[2]
-        if self.shape == 'circle':
-            dp = [d[0] - s * n[0], d[1] - s * n[1], d[2] - s * n[2]]
-            rho = math.sqrt(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2])
-            if rho < AXIS_FRACTION * self.radius:
-                return [0.0, 0.0, 0.0], None
-            u = [dp[0] / rho, dp[1] / rho, dp[2] / rho]
-            e = rho - self.radius
-            t = _cross(n, u)
-            return [sigma * t[i] - k * (e * u[i] + s * n[i]) for i in range(3)], (u, rho, e)
-        (A, B), a, b = self.axes, self._a, self._b
-        xi = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-        eta = b[0] * d[0] + b[1] * d[1] + b[2] * d[2]
-        phi = (xi / A) ** 2 + (eta / B) ** 2 - 1.0
-        grad = [2.0 * (xi / A**2 * a[i] + eta / B**2 * b[i]) for i in range(3)]
-        t = _cross(n, grad)
-        return [sigma * t[i] - k * phi * grad[i] - k * s * n[i] for i in range(3)], (grad, phi)
-
-    def _dv_times(self, jet, x) -> list:
-        """
-        Return (dv/dx) x for a task vector x (m or 3 entries): 3 entries.
-
-        Circle, with du/dx = (P_n - u u') / rho and dt/dx = [n]x du/dx:
-          dv/dx x = sigma n x (du x) - k [u (u.x) + (rho - r) du x + n (n.x)].
-        Ellipse, with H = d^2 phi/dx^2 = 2 (a a' / A^2 + b b' / B^2):
-          dv/dx x = sigma n x (H x) - k [grad (grad.x) + phi H x + n (n.x)].
-        """
-        if jet is None:  # on the circle's axis, where v = 0 around it
-            return [0.0, 0.0, 0.0]
-        x = list(x) + [0.0] * (3 - len(x))
-        n, k, sigma = self._n, self.gain, self.sense
-        if self.shape == 'path':
-            return self._path.dv_times(jet, x, sigma, k)
-        nx = n[0] * x[0] + n[1] * x[1] + n[2] * x[2]
-        if self.shape == 'circle':
-            u, rho, e = jet
-            ux = u[0] * x[0] + u[1] * x[1] + u[2] * x[2]
-            dx = [(x[i] - n[i] * nx - u[i] * ux) / rho for i in range(3)]  # (du/dx) x
-            t = _cross(n, dx)
-            return [sigma * t[i] - k * (u[i] * ux + e * dx[i] + n[i] * nx) for i in range(3)]
-        grad, phi = jet
-        (A, B), a, b = self.axes, self._a, self._b
-        ax = (a[0] * x[0] + a[1] * x[1] + a[2] * x[2]) / A**2
-        bx = (b[0] * x[0] + b[1] * x[1] + b[2] * x[2]) / B**2
-        Hx = [2.0 * (a[i] * ax + b[i] * bx) for i in range(3)]
-        gx = grad[0] * x[0] + grad[1] * x[1] + grad[2] * x[2]
-        t = _cross(n, Hx)
-        return [sigma * t[i] - k * (grad[i] * gx + phi * Hx[i] + n[i] * nx) for i in range(3)]
+        flag = self._direction(x)[1]
+        out = np.empty((self.m, 3))  # row j: (dv/dx) e_j
+        for j, e in enumerate(np.eye(self.m)):
+            kernels.dv_times(self._P, self._jet, flag, e, out[j])
+        return out[:, : self.m].T
 
     def distance(self, x) -> float:
         """Return the distance from the task position x to the curve [m] (ellipse: approximate)."""
@@ -302,74 +257,63 @@ class TaskCurveField(CurveField):
         return self.center + np.outer(A * np.cos(theta), a) + np.outer(B * np.sin(theta), b)
 
     # -- the field on the joints
-    def _parts(self, model, q, M):
+    def _parts(self, model, q):
+        """
+        Return w(q) and what its derivative reuses (J, the flag of v), the rest in the scratch.
+
+        With lambda = Lambda v and mu = Lambda J z (the posture's task part), nu = lambda - mu
+        and u = Y nu, w = u + z (= Y Lambda v + N z): kernels.lift.
+        """
         pin.computeJointJacobians(model.model, model.data, q)
         x = pin.updateFramePlacement(model.model, model.data, self._fid).translation
-        J = pin.getFrameJacobian(model.model, model.data, self._fid, _WORLD)[: self.m].copy()
-        Minv = model.inverse_mass_matrix(q)  # g^-1, used in Y and in its derivative
-        Y = Minv @ J.T  # g^-1 J'
-        Ainv = _inverse(J @ Y)  # Lambda = (J g^-1 J')^-1
-        v3, jet = self._direction(self._x3(x))
-        lam = Ainv @ v3[: self.m]
-        w = w_t = Y @ lam
-        z = mu = y = None
-        if self.posture_gain:
-            z = -self.posture_gain * (q - self.q_rest)
-            mu = Ainv @ (J @ z)
-            y = Y @ mu
-            w = w_t + z - y
-        return w, (J, Y, Ainv, jet, lam, w_t, z, mu, y)
+        J = pin.getFrameJacobian(model.model, model.data, self._fid, _WORLD)[: self.m]
+        w, flag = kernels.lift(self._P, *self._spline, J, model.inverse_mass_matrix(q), x, q,
+                               self._pg_rest, self._Y, self._Lam, self._nu, self._u, self._v,
+                               self._jet)
+        return w, (J, flag)
 
     def w(self, model, q):
-        return self._parts(model, q, model.mass_matrix(q))[0]
+        return self._parts(model, q)[0]
 
-    def _g_derivative(self, model, q, M, parts, delta):
+    def _g_derivative(self, model, q, parts, w, delta, g_delta, J_delta=None, coriolis=False):
         """
-        Return g D_delta w (D: the derivative along delta at q), exactly, by vector products.
+        Return g D_delta w (D: the derivative along delta at q), exactly; + C(q, delta) w if asked.
 
-        With w_t = Y lambda: D(Y) lambda = g^-1 r, r = Jdot' lambda - (D g) w_t, and
-        D(A) lambda = Jdot w_t + Y' r, so g D w_t = r + J' A^-1 (D v - D(A) lambda). The posture
-        part N z = z - Y mu the same way, with mu = A^-1 J z and y = Y mu in place of lambda
-        and w_t: g D(Y mu) = r_mu + J' D mu, D mu = A^-1 (Jdot z + J D z - Jdot y - Y' r_mu),
-        D z = -k_n delta.
+        With D g = C + C' (Pinocchio's C, dM/dt = C + C'), D(g^-1) = -g^-1 (D g) g^-1,
+        D J = Jdot(q, delta) and D v = (dv/dx) J delta, the product rule on w = Y nu + z gives
+
+          R = Jdot' nu - (D g) u,   K = D v - Jdot w - Y' R + k_n J delta,
+          g D_delta w = R + J' Lambda K - k_n g delta,
+
+        (D z = -k_n delta, and A D(nu) = K: the derivative of A nu = v - J z, A = J Y).
+        ``g_delta`` is g delta, ``J_delta`` J delta if known (J w = v). kernels.lift_rate.
         """
-        J, Y, Ainv, jet, lam, w_t, z, mu, y = parts
-        C = model.coriolis_matrix(q, delta)
-        Dg = C + C.T  # D g = C + C' (dM/dt = C + C')
-        pin.computeJointJacobiansTimeVariation(model.model, model.data, q, delta)
-        pin.updateFramePlacement(model.model, model.data, self._fid)
-        Jdot = pin.getFrameJacobianTimeVariation(model.model, model.data, self._fid, _WORLD)
-        Jdot = Jdot[: self.m]
-        Jd = J @ delta
-        r = Jdot.T @ lam - Dg @ w_t
-        Dv = np.array(self._dv_times(jet, Jd.tolist())[: self.m])  # D v = (dv/dx) J delta
-        Dlam = Dv - Jdot @ w_t - Y.T @ r  # A D lambda, A^-1 applied below
-        if z is None:
-            return r + J.T @ (Ainv @ Dlam)
-        pg = self.posture_gain
-        r_mu = Jdot.T @ mu - Dg @ y
-        Dmu = Jdot @ (z - y) - pg * Jd - Y.T @ r_mu
-        return (r - r_mu) + J.T @ (Ainv @ (Dlam - Dmu)) - pg * (M @ delta)
+        J, flag = parts
+        C, Jdot = model.coriolis_matrix_and_frame_rate(q, delta, self._fid)
+        return kernels.lift_rate(self._P, self._jet, flag, J, self._Y, self._Lam, self._nu,
+                                 self._u, w, C, Jdot, J.dot(delta) if J_delta is None else J_delta,
+                                 g_delta, coriolis)
 
     def evaluate(self, model, q, M):
-        w, parts = self._parts(model, q, M)
-        gw = M @ w
-        # g nabla_w w = g D_w w + g Gamma(w, w), g Gamma(w, w) = C(q, w) w (RNEA, no gravity).
-        g_nww = self._g_derivative(model, q, M, parts, w) + model.coriolis(q, w)
-        return w, gw, None, g_nww
+        w, parts = self._parts(model, q)
+        gw = M.dot(w)
+        # g nabla_w w = g D_w w + g Gamma(w, w), g Gamma(w, w) = C(q, w) w (Pinocchio's C: C v is
+        # the Coriolis torque of v); J w = v exactly, so J delta is v.
+        return w, gw, None, self._g_derivative(model, q, parts, w, w, gw, self._v, True)
 
     def jacobian(self, model, q):
         """Return dw/dq exactly, column j the derivative along e_j."""
-        M = model.mass_matrix(q)
-        _, parts = self._parts(model, q, M)
+        M = model.mass_matrix(q)  # symmetric: row j is g e_j
+        w, parts = self._parts(model, q)
         Minv = model.inverse_mass_matrix(q)
         return np.column_stack(
-            [Minv @ self._g_derivative(model, q, M, parts, e) for e in np.eye(model.n)]
+            [Minv.dot(self._g_derivative(model, q, parts, w, e, M[j]))
+             for j, e in enumerate(np.eye(model.n))]
         )
 
     def __repr__(self):
         what = (f'radius={self.radius}' if self.shape == 'circle'
-                else f'{len(self._path.spline.x) - self.closed} points, closed={self.closed}, '
+                else f'{len(self._path.knots) - self.closed} points, closed={self.closed}, '
                 f'length={self._path.length:.4g}' if self.shape == 'path'
                 else f'axes={list(self.axes)}, major={self.major.tolist()}')
         return (f'TaskCurveField.{self.shape}(center={self.center[: self.m].tolist()}, {what}, '

@@ -28,6 +28,7 @@ from .urdf import lock_joints, planar_urdf, reduced_model, refuse_mimic
 
 GRAVITY = np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0])
 _NO_GRAVITY = np.zeros(6)
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: The torque bound [N m] of a model without URDF effort limits (the built-in benchmark arm).
 DEFAULT_TORQUE_LIMIT = 50.0
 
@@ -50,12 +51,7 @@ class TwoLinkParameters:
 
 
 def _owned(a: np.ndarray) -> np.ndarray:
-    """
-    Copy a result only if Pinocchio returned a view of Data.
-
-    Pinocchio 4 returns results as new arrays; older bindings may return views of Data. Copy only
-    then.
-    """
+    """Copy a result only if Pinocchio returned a view of Data (older bindings; 4 returns new)."""
     return a if a.flags.owndata else a.copy()
 
 
@@ -295,12 +291,17 @@ class RobotModel:
         """Return Pinocchio's C(q, qdot): C qdot = coriolis, dM/dt = C + C' (skew M_dot - 2C)."""
         return _owned(pin.computeCoriolisMatrix(self._model0, self._data0, q, qdot))
 
+    def coriolis_matrix_and_frame_rate(self, q: np.ndarray, v: np.ndarray, frame_id: int):
+        """Return C(q, v) and a frame's Jdot along v (6 x n, LOCAL_WORLD_ALIGNED) in one pass."""
+        C = _owned(pin.computeCoriolisMatrix(self._model0, self._data0, q, v))
+        # computeCoriolisMatrix fills data.J, data.dJ and data.ov: all this reads (test_model)
+        return C, pin.getFrameJacobianTimeVariation(self._model0, self._data0, frame_id, _LWA)
+
     def christoffel(self, q: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """
         Return the lowered symmetric contraction Gamma_ijk u^j v^k.
 
-        Lowered symmetric contraction Gamma_ijk u^j v^k, by polarization of the quadratic form
-        u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k).
+        By polarization of u -> Gamma(u, u) (exact: Gamma is bilinear and symmetric in j, k).
         """
         return 0.25 * (self.coriolis(q, u + v) - self.coriolis(q, u - v))
 
