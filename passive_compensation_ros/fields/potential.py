@@ -37,11 +37,15 @@ class TaskSpaceQuadratic:
         Ke = self.K.dot(x[:m] - self.target)
         return J.T.dot(Ke), (J, Ke)
 
-    def hessian_vector(self, model, q, v, parts):
-        """H v = J' K J v + (dJ/dt along v)' K e, with (J, K e) of gradient_parts at this q."""
+    def hessian_vector(self, model, q, v, parts, dJ=None):
+        """
+        H v = J' K J v + (dJ/dt along v)' K e, with (J, K e) of gradient_parts at this q.
+
+        ``dJ``: the tip's dJ/dt along v (6 x n) if known.
+        """
         J, Ke = parts
-        dJ = model.tip_jacobian_derivative(q, v)[: self.m]
-        return J.T.dot(self.K.dot(J.dot(v))) + dJ.T.dot(Ke)
+        dJ = model.tip_jacobian_derivative(q, v) if dJ is None else dJ
+        return J.T.dot(self.K.dot(J.dot(v))) + dJ[: self.m].T.dot(Ke)
 
     def hessian(self, model, q):
         """
@@ -77,7 +81,7 @@ class JointSpaceQuadratic:
     def gradient_parts(self, model, q):
         return self.K.dot(q - self.q_star), None
 
-    def hessian_vector(self, model, q, v, parts):
+    def hessian_vector(self, model, q, v, parts, dJ=None):
         return self.K.dot(v)
 
     def hessian(self, model, q):
@@ -193,8 +197,11 @@ class PotentialField(CurveField):
         # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
         # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w),
         # C + C' = dM/dt.
-        Hw = self.potential.hessian_vector(model, q, w, parts)
-        return w, dU, dU, Hw - model.coriolis_matrix(q, w).T.dot(w)
+        if isinstance(self.potential, TaskSpaceQuadratic):  # C and the tip's dJ/dt in one pass
+            C, dJ = model.coriolis_matrix_and_frame_rate(q, w, model.tip_frame_id)
+        else:
+            C, dJ = model.coriolis_matrix(q, w), None
+        return w, dU, dU, self.potential.hessian_vector(model, q, w, parts, dJ) - w.dot(C)
 
     def __repr__(self):
         return f'PotentialField.{self.description}'
