@@ -237,4 +237,3 @@ def test_the_compiled_kernels_are_their_plain_python_source():
             got = np.concatenate([w, g_nww])
             # the same operations in the same order, compiled or not: equal to rounding
             assert np.abs(got - ref).max() <= 1e-12 * max(1.0, np.abs(got).max()), name
-
