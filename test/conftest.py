@@ -48,6 +48,22 @@ if 'PCR_TEST_DOMAIN_ID' not in os.environ:
     os.environ['PCR_TEST_DOMAIN_ID'] = str(claim_domain())
 os.environ['ROS_DOMAIN_ID'] = os.environ['PCR_TEST_DOMAIN_ID']
 
+
+def pytest_sessionstart(session):
+    """
+    Compile the task curve's kernels once, before any test (fields/kernels.py).
+
+    On a clean checkout numba compiles them in ~6 s and caches them; without this the first test
+    that builds a task curve, possibly a node in a subprocess with a deadline, would pay it.
+    """
+    from passive_compensation_ros import RobotModel, TaskCurveField
+
+    two = RobotModel.two_link()
+    TaskCurveField.circle(two, [0.0, 1.2], 0.4).task_jacobian([0.0, 1.5])
+    TaskCurveField(two, 'path', [0.0, 0.0], points=[0.3, 1.0, 0.0, 1.3, -0.3, 1.0],
+                   closed=False, dimension=2).distance([0.0, 1.2])
+
+
 # The paper-reproduction scenarios: q1 absolute, q2 relative, SI units.
 FIG6_Q0 = np.array([-0.39082085365120567, 2.636232143305636])
 FIG6_QDOT0 = np.array([-0.26619171407038844, -1.9939784398750986])

@@ -225,13 +225,14 @@ def test_the_compiled_kernels_are_their_plain_python_source():
     import subprocess
     import sys
 
+    compiled = cases()  # skips here, not in the subprocess, without the Panda's URDF
     here = os.path.dirname(os.path.abspath(__file__))
     env = dict(os.environ, NUMBA_DISABLE_JIT='1')
     run = subprocess.run([sys.executable, '-c', _PLAIN_PYTHON, here], env=env,
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     plain = json.loads(run.stdout)
-    for name, model, field, qs in cases():
+    for name, model, field, qs in compiled:
         for q, ref in zip(qs[:20], plain[name]):
             w, _, _, g_nww = field.evaluate(model, q, model.mass_matrix(q))
             got = np.concatenate([w, g_nww])
