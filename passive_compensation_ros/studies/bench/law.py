@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import robots, time_pair
+from .common import config as common_config, robots, time_pair
 
 
 def _bench_curve(name: str, model):
@@ -164,3 +164,47 @@ def section_7(a) -> None:
             f'{r["ours_median_us"]:7.1f} {r["ratio"]:6.2f}',
             flush=True,
         )
+
+
+def bench_energy_mode(config: str, seconds: float = 1.0, repeat: int = 3):
+    """
+    Return the energy mode's command per sample beside the bare law at the same states.
+
+    The states are the scenario's own sampled run (offline, 1 kHz, the energy mode). Each round
+    replays them through a new SampledPassiveController (energy mode, then plain hold) and the
+    law, call by call; the figure per state is its fastest round (the machine's noise is upward).
+    """
+    import time
+
+    from .. import reference
+    from ...params import build
+
+    path = config if config.endswith('.yaml') else common_config(config)
+    _, (t, Q, V, _), _, _ = reference.scenario_sampled(path, duration=seconds)
+    _, ctl_p, _, ctrl, _, _, _, _ = reference._load_scenario(path, seconds)
+    clock = time.perf_counter_ns
+    rows = {}
+    for name, correct in (('energy mode', True), ('plain hold', False)):
+        tm, tl = np.full(len(t), np.inf), np.full(len(t), np.inf)
+        for _ in range(repeat):
+            mode = build.sampled(ctl_p, ctrl, speed_regulator=build.speed(ctl_p),
+                                 period=float(t[1] - t[0]), correct=correct)
+            for k in range(len(t)):
+                t0 = clock()
+                mode.command(t[k], Q[k], V[k])
+                t1 = clock()
+                ctrl.torque(Q[k], V[k])
+                t2 = clock()
+                tm[k], tl[k] = min(tm[k], t1 - t0), min(tl[k], t2 - t1)
+        rows[name] = (float(np.median(tm)) / 1e3, float(np.median(tl)) / 1e3)
+    return rows
+
+
+def section_12(a) -> None:
+    """Run and print section 12: the energy mode's command per sample against the law."""
+    print('\n12. the energy mode per sample: SampledPassiveController.command vs the law '
+          '(PassiveController.torque) at the same states, us (offline, 1 s at 1 kHz, same run)')
+    print(f'   {"scenario":16s} {"configuration":12s} {"command":>8s} {"law":>7s} {"ratio":>6s}')
+    for config in ('fig6_lines', 'two_link_circle', 'panda_circle'):
+        for name, (cmd, law) in bench_energy_mode(config).items():
+            print(f'   {config:16s} {name:12s} {cmd:8.1f} {law:7.1f} {cmd / law:6.2f}', flush=True)
