@@ -32,6 +32,13 @@ passive_controller:
       gain: 5.0
       posture_gain: 1.0
       q_rest: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]
+    # The joint-limit barrier (docs/curves.md). In lockstep the arm stays >= 0.78 rad from every
+    # limit, so the barrier is never active there (U_b = 0, the same numbers). The self-motion
+    # is sensitive, though: in real time, with late commands, it can take joints 5 and 6 to their
+    # stops (measured: 0.15 J lost into a stop in 12 s). The barrier holds them off passively.
+    limits:
+      margin: 0.3
+      stiffness: 100.0
 passive_ds_controller:  # `run_scenario --controller passive_ds_controller`: the same circle
   ros__parameters:
     ds.lambda1: 200.0          # [N s/m]

@@ -26,3 +26,10 @@ def test_plant_benchmark_steps_every_robot_on_both_plants():
     rows = plants.bench_plants(steps=50)
     assert [r['dof'] for r in rows] == [2, 4, 6, 7] and not any('skipped' in r for r in rows)
     assert all(r['mass_matrix_error'] < 1e-13 and r['mujoco_us'] > 0 for r in rows)
+
+
+def test_energy_mode_benchmark_times_both_configurations():
+    """Section 12 replays a scenario's states through the mode and the law (figures not asserted)."""
+    rows = law.bench_energy_mode('fig6_lines', seconds=0.05, repeat=1)
+    assert set(rows) == {'energy mode', 'plain hold'}
+    assert all(cmd > 0 and bare > 0 for cmd, bare in rows.values())

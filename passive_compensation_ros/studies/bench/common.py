@@ -112,7 +112,7 @@ def kept_energy_deviation(params, model, pulses, rate, t, Q, V) -> dict:
     start = int(np.argmax(t > 0)) - 1  # the handshake repeats the initial state
     t, Q, V = t[start:], Q[start:], V[start:]
     law = build.controller(params.get('passive_controller', {}), metric=model)
-    potential = law.field.has_potential
+    potential = law.field.has_potential or law.barrier is not None  # U_k + U (+ U_b) is kept
     E = np.array([(lambda e: e.total if potential else e.kinetic)(law.energies(q, v))
                   for q, v in zip(Q, V)])
     # The push's steps k0 <= k < k1, by the states' stamps (a realtime sim's overrun leaves states
