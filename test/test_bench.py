@@ -29,7 +29,7 @@ def test_plant_benchmark_steps_every_robot_on_both_plants():
 
 
 def test_energy_mode_benchmark_times_both_configurations():
-    """Section 12 replays a scenario's states through the mode and the law (figures not asserted)."""
+    """Section 12 replays a run's states through the mode and the law (figures not asserted)."""
     rows = law.bench_energy_mode('fig6_lines', seconds=0.05, repeat=1)
     assert set(rows) == {'energy mode', 'plain hold'}
     assert all(cmd > 0 and bare > 0 for cmd, bare in rows.values())
