@@ -150,7 +150,15 @@ def direction(P, knots, coef, pp, pts2, ss, x, v, jet):
 
 @njit(cache=True, error_model='numpy')
 def dv_times(P, jet, flag, a, out):
-    """Write (dv/dx) a (3) for a task vector a (2 or 3 entries; module texts of the fields)."""
+    """
+    Write (dv/dx) a (3) for a task vector a (2 or 3 entries).
+
+    Circle, with du/dx = (P_n - u u') / rho and dt/dx = [n]x du/dx:
+      dv/dx a = sigma n x (du a) - k [u (u.a) + (rho - r) du a + n (n.a)].
+    Ellipse, with H = d^2 phi/dx^2 = 2 (a a' / A^2 + b b' / B^2) (a, b its axes here):
+      dv/dx a = sigma n x (H a) - k [grad (grad.a) + phi H a + n (n.a)].
+    Path: fields/path.py's module text (ds*/dx a from the closest-point condition).
+    """
     x0, x1 = a[0], a[1]
     x2 = a[2] if a.shape[0] > 2 else 0.0
     if flag == 0:  # on the circle's axis, where v = 0 around it
