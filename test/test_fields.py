@@ -60,7 +60,7 @@ def test_potential_derivatives_against_finite_differences(arm, fig7, rng):
         )
 
 
-@pytest.mark.parametrize('kind', ['constant', 'task', 'joint3'])
+@pytest.mark.parametrize('kind', ['constant', 'task', 'task3', 'joint3'])
 def test_nabla_w_w_control_path_equals_geometry(kind, rng):
     if kind == 'constant':
         model = RobotModel.two_link()
@@ -68,6 +68,10 @@ def test_nabla_w_w_control_path_equals_geometry(kind, rng):
     elif kind == 'task':
         model = RobotModel.two_link()
         field = PotentialField.task_space_quadratic(model, [0.0, 1.0], 1.0)
+    elif kind == 'task3':  # redundant: m = 2 of n = 3 (the compiled kernel's general case)
+        model = RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])
+        field = PotentialField.task_space_quadratic(model, [0.6, 1.2], 1.5,
+                                                    q_guess=[0.3, 0.6, 0.4])
     else:
         model = RobotModel.planar([1.0, 0.8, 0.5], [1.0, 0.6, 0.3])
         field = PotentialField.joint_space_quadratic(model, [0.2, 0.9, -0.4], 2.0)

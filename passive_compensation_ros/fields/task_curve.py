@@ -91,7 +91,11 @@ def _unit(name: str, v) -> np.ndarray:
 
 
 class TaskCurveField(CurveField):
-    """A circle or an ellipse of the tip frame's position, lifted to the joints (module text)."""
+    """
+    A circle, an ellipse or a path of the tip frame's position, lifted to the joints (module text).
+
+    Not thread-safe, as RobotModel is not: the lift keeps its scratch arrays in the field.
+    """
 
     def __init__(self, model: RobotModel, shape: str, center, normal=(0.0, 0.0, 1.0), *,
                  radius=None, axes=None, major=(1.0, 0.0, 0.0), gain=1.0, sense=1,
