@@ -203,6 +203,14 @@ def test_a_curve_no_arm_can_follow_is_refused_as_a_target_out_of_reach_is(kwargs
     TaskCurveField.circle(arm, [0.0, 1.2], 0.4)  # the scenario's own circle is fine
 
 
+def test_a_curve_in_space_on_a_planar_arm_is_refused():
+    """Its Jacobian's z row is 0: Lambda would be NaN everywhere and tau_a silently off."""
+    planar = RobotModel.planar([0.5] * 4, [1.0] * 4)
+    with pytest.raises(ValueError, match="3-D curve needs 'tip' to move in 3 directions"):
+        TaskCurveField.circle(planar, [0.0, 1.0, 0.0], 0.3)
+    TaskCurveField.circle(planar, [0.0, 1.0], 0.3)  # the same circle in the plane is fine
+
+
 _PLAIN_PYTHON = """
 import json, sys
 import numpy as np

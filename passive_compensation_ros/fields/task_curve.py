@@ -146,6 +146,7 @@ class TaskCurveField(CurveField):
         if not model.model.existFrame(self.frame):
             raise ValueError(f"curve frame '{self.frame}' is not in the model")
         self._fid = model.model.getFrameId(self.frame)
+        self._check_directions(model)
         self._check_reach(model)
         self._kernel_set_up()
         q0 = np.clip(self.q_rest, model.lower_limits, model.upper_limits)
@@ -173,6 +174,21 @@ class TaskCurveField(CurveField):
         n = self.n  # the lift's scratch: Y (n x m used), Lambda, nu, u, v, the jet
         self._Y, self._Lam, self._nu = np.empty((n, 3)), np.empty((3, 3)), np.empty(3)
         self._u, self._v, self._jet = np.empty(n), np.empty(self.m), np.empty(kernels.JET)
+
+    def _check_directions(self, model: RobotModel) -> None:
+        """Refuse a curve in directions the frame cannot move (a 3-D curve on a planar arm)."""
+        rng = np.random.default_rng(0)
+        lo = np.where(np.isfinite(model.lower_limits), model.lower_limits, -math.pi)
+        hi = np.where(np.isfinite(model.upper_limits), model.upper_limits, math.pi)
+        ranks = [np.linalg.matrix_rank(pin.computeFrameJacobian(
+            model.model, model.data, rng.uniform(lo, hi), self._fid, _WORLD)[: self.m])
+            for _ in range(4)]
+        if max(ranks) < self.m:
+            raise ValueError(
+                f"a {self.m}-D curve needs '{self.frame}' to move in {self.m} directions, and "
+                f'it moves in {max(ranks)} (its Jacobian at four configurations): give a planar '
+                'curve (a 2-entry curve.center, in the base x-y plane)'
+            )
 
     def _check_reach(self, model: RobotModel) -> None:
         """Refuse a curve with points beyond the frame's reach (as potential.target is)."""
