@@ -141,7 +141,8 @@ def test_controller_killed_then_restarted(tmp_path):
             if p.poll() is None:
                 p.terminate()
                 p.wait(10)
-    assert procs[1].returncode == 0, procs[1].stderr.read()
+    restarted_log = procs[1].stderr.read()  # the new controller's console, for the messages below
+    assert procs[1].returncode == 0, restarted_log
 
     active = np.any(effort != 0.0, axis=1)
     # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
@@ -159,8 +160,11 @@ def test_controller_killed_then_restarted(tmp_path):
     off = (int(old[-1]) + 1 if old.size else 0) + k_kill
     assert ks[off] - k_dead <= 0.05 * RATE + 3  # + 3 steps: the tick's phase, a late tick
     on = int(np.argmax(active[off:])) + off
-    # (if not: what the sim saw of the new controller, to tell a slow start from a refusal)
-    assert on > restart and not active[off:on].any(), (on, restart, dict(sim.stats), report)
+    # (if not: what the sim saw of the new controller, to tell a slow start from a refusal; the
+    # whole of it, as text, so that pytest does not cut it)
+    assert on > restart and not active[off:on].any(), (
+        f'on {on}, restart {restart}, sim stats {dict(sim.stats)}, report {report}, the restarted '
+        f'controller said: {restarted_log[-3000:]}')
     assert timeouts_before_restart > 0
     # Free motion: the kinetic energy is constant (RK4 at 500 Hz: ~1e-10 over 2 s measured; 1e-8
     # bound).
