@@ -197,10 +197,8 @@ class PotentialField(CurveField):
         # g nabla_w w = H w - Gamma^l_jk dU_l w^k (Section V), and Gamma^l_jk dU_l w^k
         # = 1/2 d(w' g w)/dq^j with w frozen = C(q, w)' w for any C with C w = Gamma(w, w),
         # C + C' = dM/dt.
-        if isinstance(self.potential, TaskSpaceQuadratic):  # C and the tip's dJ/dt in one pass
-            C, dJ = model.coriolis_matrix_and_frame_rate(q, w, model.tip_frame_id)
-        else:
-            C, dJ = model.coriolis_matrix(q, w), None
+        # C and the tip's dJ/dt in one pass (a joint-space U does not read dJ)
+        C, dJ = model.coriolis_matrix_and_frame_rate(q, w, model.tip_frame_id)
         return w, dU, dU, self.potential.hessian_vector(model, q, w, parts, dJ) - w.dot(C)
 
     def __repr__(self):
