@@ -51,13 +51,17 @@ os.environ['ROS_DOMAIN_ID'] = os.environ['PCR_TEST_DOMAIN_ID']
 
 def pytest_sessionstart(session):
     """
-    Compile the task curve's kernels once, before any test (fields/kernels.py).
+    Compile the kernels once, before any test (fields/, control/ and energy_mode/kernels.py).
 
     On a clean checkout numba compiles them in ~6 s and caches them; without this the first test
     that builds a task curve, possibly a node in a subprocess with a deadline, would pay it.
     """
     from passive_compensation_ros import RobotModel, TaskCurveField
+    from passive_compensation_ros.control import kernels
+    from passive_compensation_ros.control.energy_mode import kernels as mode_kernels
 
+    kernels.warm_up()
+    mode_kernels.warm_up()
     two = RobotModel.two_link()
     TaskCurveField.circle(two, [0.0, 1.2], 0.4).task_jacobian([0.0, 1.5])
     TaskCurveField(two, 'path', [0.0, 0.0], points=[0.3, 1.0, 0.0, 1.3, -0.3, 1.0],

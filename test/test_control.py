@@ -328,3 +328,26 @@ def test_per_joint_torque_limits_scale_the_whole_vector_to_the_tightest_joint(ar
     assert acted > 50
     with pytest.raises(ValueError, match='torque_limit must be'):
         PassiveController(arm, ConstantField([1.0, -2.0]), 1.5, torque_limit=[1.0, 2.0, 3.0])
+
+
+_PLAIN_LAW = """
+import test_control as t
+rng = np.random.default_rng(5)
+out = {}
+for name, ctrl in t.controllers().items():
+    out[name] = [ctrl.evaluate(rng.uniform(-2, 2, ctrl.n), rng.uniform(-2, 2, ctrl.n)).tau.tolist()
+                 for _ in range(50)]
+"""
+
+
+def test_the_compiled_law_is_its_plain_python_source():
+    """control/kernels.py run by Python (NUMBA_DISABLE_JIT: what a machine without numba runs)."""
+    from uncompiled import run_uncompiled
+
+    plain = run_uncompiled(_PLAIN_LAW)
+    rng = np.random.default_rng(5)
+    for name, ctrl in controllers().items():
+        for ref in plain[name]:
+            tau = ctrl.evaluate(rng.uniform(-2, 2, ctrl.n), rng.uniform(-2, 2, ctrl.n)).tau
+            # the same operations in the same order, compiled or not: equal to rounding
+            assert np.abs(tau - ref).max() <= 1e-12 * max(1.0, np.abs(tau).max()), name

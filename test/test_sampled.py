@@ -333,3 +333,35 @@ def test_a_burst_of_late_states_cannot_move_the_period(declared):
     bad = s.command(t + 1e-4, robot.q + 1e-4 * robot.qdot, robot.qdot, out.tau)
     assert bad.skipped is not None and 'shorter than half the period' in bad.skipped
     assert s.h == pytest.approx(1e-3, rel=1e-9)
+
+
+_PLAIN_MODE = """
+from passive_compensation_ros.studies.reference import scenario_sampled
+import test_sampled as t
+out = {}
+for name in ('fig6_lines', 'fig7_potential'):
+    _, (_, q, qdot, tau), _, _ = scenario_sampled(
+        t.cfg(name), correction=True, duration=0.5,
+        channel={'command_delay': 1, 'late_probability': 0.2, 'late_burst': 3, 'late_seed': 0})
+    out[name] = np.column_stack([q, qdot, tau]).tolist()
+"""
+
+
+def test_the_compiled_mode_is_its_plain_python_source():
+    """
+    energy_mode/kernels.py run by Python (NUMBA_DISABLE_JIT: what a machine without numba runs).
+
+    0.5 s of Fig. 6 and Fig. 7 with delayed and late commands: every kernel of the account and
+    the plan, the correction with the torque limits and the storage (Fig. 7's potential).
+    """
+    from uncompiled import run_uncompiled
+
+    plain = run_uncompiled(_PLAIN_MODE)
+    for name in ('fig6_lines', 'fig7_potential'):
+        _, (_, q, qdot, tau), _, _ = scenario_sampled(
+            cfg(name), correction=True, duration=0.5,
+            channel={'command_delay': 1, 'late_probability': 0.2, 'late_burst': 3,
+                     'late_seed': 0})
+        got = np.column_stack([q, qdot, tau])
+        # the same operations in the same order, compiled or not: the same run to rounding
+        assert np.abs(got - plain[name]).max() <= 1e-12 * max(1.0, np.abs(got).max()), name

@@ -212,34 +212,20 @@ def test_a_curve_in_space_on_a_planar_arm_is_refused():
 
 
 _PLAIN_PYTHON = """
-import json, sys
-import numpy as np
-from passive_compensation_ros.fields import kernels
-assert kernels.COMPILED is False or __import__('numba').config.DISABLE_JIT
-sys.path.insert(0, sys.argv[1])
 import test_task_curve as t
 out = {}
 for name, model, field, qs in t.cases():
     out[name] = [np.concatenate(field.evaluate(model, q, model.mass_matrix(q))[::3]).tolist()
                  for q in qs[:20]]
-print(json.dumps(out))
 """
 
 
 def test_the_compiled_kernels_are_their_plain_python_source():
     """fields/kernels.py run by Python (NUMBA_DISABLE_JIT: what a machine without numba runs)."""
-    import json
-    import os
-    import subprocess
-    import sys
+    from uncompiled import run_uncompiled
 
     compiled = cases()  # skips here, not in the subprocess, without the Panda's URDF
-    here = os.path.dirname(os.path.abspath(__file__))
-    env = dict(os.environ, NUMBA_DISABLE_JIT='1')
-    run = subprocess.run([sys.executable, '-c', _PLAIN_PYTHON, here], env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr[-2000:]
-    plain = json.loads(run.stdout)
+    plain = run_uncompiled(_PLAIN_PYTHON)
     for name, model, field, qs in compiled:
         for q, ref in zip(qs[:20], plain[name]):
             w, _, _, g_nww = field.evaluate(model, q, model.mass_matrix(q))

@@ -19,9 +19,10 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .terms import ControlTerms, Energies, Metric, Sample
 from ..fields.base import _positive, CurveField
-from ..floats import all_finite, combine, dot, minus, over, scaled
+from ..floats import dot, over, scaled
 from ..model.robot import RobotModel
 from ..params import schema as parameter_schema
 
@@ -71,12 +72,29 @@ class PassiveController:
         self.beta = _positive('beta', beta)
         self.w_min = _nonnegative('w_min', w_min)
         self.torque_limits = per_joint_limits(torque_limit, model.n)
-        self.torque_limit = None if self.torque_limits is None else min(self.torque_limits)
         self.enabled = bool(enabled)
         self.barrier = barrier
         self.n = model.n
         self._zero_dU = np.zeros(self.n)
         self._zero_dU.flags.writeable = False  # shared by every ControlTerms of a pure curve field
+        self._none = np.empty(0)  # the kernel's "no dU"
+        kernels.warm_up()  # compiled (or loaded from the cache) here, never inside a sample
+
+    @property
+    def torque_limits(self) -> list | None:
+        """Return the torque limit of each joint [N m], or None."""
+        return self._torque_limits
+
+    @torque_limits.setter
+    def torque_limits(self, limits) -> None:
+        self._torque_limits = limits
+        # the same as one float vector (empty: none), for the kernels
+        self.torque_limit_vector = np.empty(0) if limits is None else np.array(limits, dtype=float)
+
+    @property
+    def torque_limit(self) -> float | None:
+        """Return the smallest torque limit [N m], or None."""
+        return None if self._torque_limits is None else min(self._torque_limits)
 
     # ------------------------------------------------------------------ the control law
     def evaluate(self, q, qdot) -> ControlTerms:
@@ -94,66 +112,26 @@ class PassiveController:
         w, gw, dU, g_nww = self.field.evaluate(self.model, q, M)  # g w, and g nabla_w w
         if self.barrier is not None and (dU_b := self.barrier.gradient(q)) is not None:
             dU = dU_b if dU is None else dU + dU_b  # U + U_b: the barrier is a part of U
-        v, gwl = qdot.tolist(), gw.tolist()
-        ww = dot(w.tolist(), gwl)  # <w, w>
-        qw = dot(v, gwl)  # <qdot, w>
-        w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
-        alpha = qw / ww if ww > 0.0 else 0.0
-        switched_off = w_norm < self.w_min
-        a = b = 0.0
-        tau_a = None
-        if not switched_off:
-            nwl = g_nww.tolist()
-            a, b = _nominal(qw, ww, nwl, v)  # (11)
-            if self.enabled:
-                tau_a = self._steering(a, b, qw, alpha, w_norm, qq, nwl, gwl, gq.tolist())  # (12)
-        if tau_a is None:
-            tau_a = [0.0] * self.n
-        tau_a, tau, limited = self._limit(tau_a, dU)  # (14) within the torque limit
-        if not all_finite(tau):
+        tau_a, tau, out = np.empty(self.n), np.empty(self.n), np.empty(kernels.OUT_SIZE)
+        # (11), (12), and (14) within the torque limit, compiled (control/kernels.py)
+        kernels.law(w, gw, g_nww, qdot, gq, qq, self._none if dU is None else dU,
+                    float(self.beta), float(self.w_min), bool(self.enabled),
+                    self.torque_limit_vector, tau_a, tau, out)
+        ww, w_norm, qw, alpha, a, b, off, limited, finite = out.tolist()
+        if not finite:
             raise FloatingPointError(f'non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}')
-        tau = np.array(tau)
         if self.model.gravity_enabled:
             tau += self.model.gravity_torque(q)
         return ControlTerms(
             q=q, qdot=qdot, M=M, g_qdot=gq, qq=qq, w=w, gw=gw, ww=ww, w_norm=w_norm, qw=qw,
-            tau=tau, tau_a=np.array(tau_a), dU=self._zero_dU if dU is None else dU, alpha=alpha,
-            switched_off=switched_off, limited=limited, g_nww=g_nww, a=a, b=b,
+            tau=tau, tau_a=tau_a, dU=self._zero_dU if dU is None else dU, alpha=alpha,
+            switched_off=off != 0.0, limited=limited != 0.0, g_nww=g_nww, a=a, b=b,
         )
-
-    def _steering(self, a, b, qw, alpha, w_norm, qq, nwl, gwl, gql) -> list:
-        """
-        Return tau_a of eq. (12) from tau_n = a g nabla_w w - b g w (11).
-
-        With <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w> and g p = g qdot - alpha g w, (12) is
-        tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w - k_p g qdot,
-        k_p = beta |<qdot, w>| / |w|; <tau_a | qdot> = 0 term by term with this <p, p>.
-        """
-        pp = max(qq - qw * alpha, 0.0)
-        sign_qw = (qw > 0.0) - (qw < 0.0)
-        k_p = self.beta * abs(qw) / w_norm
-        c = self.beta * pp * sign_qw / w_norm - b + k_p * alpha
-        return combine(a, nwl, c, gwl, k_p, gql)
-
-    def _limit(self, tau_a: list, dU) -> tuple[list, list, bool]:
-        """
-        Return (tau_a, tau = tau_a - dU (14), limited) within the torque limit.
-
-        tau_a is scaled as a whole vector first (still power continuous); if tau_a - dU still
-        exceeds the limit the whole command is scaled. Never clipped per component.
-        """
-        limits, limited = self.torque_limits, False
-        if limits is not None and (r := over(tau_a, limits)) > 1.0:
-            tau_a, limited = scaled(tau_a, 1.0 / r), True
-        tau = tau_a if dU is None else minus(tau_a, dU.tolist())  # (14)
-        if limits is not None and (r := over(tau, limits)) > 1.0:
-            tau, limited = scaled(tau, 1.0 / r), True
-        return tau_a, tau, limited
 
     def metric_terms(self, q, qdot) -> Metric:
         """Return the metric part of evaluate() alone, q and qdot validated (once per sample)."""
-        q = np.asarray(q, dtype=float)
-        qdot = np.asarray(qdot, dtype=float)
+        q = np.ascontiguousarray(q, dtype=float)  # as the kernels take them
+        qdot = np.ascontiguousarray(qdot, dtype=float)
         if q.shape != (self.n,) or qdot.shape != (self.n,):
             self._check_state(q, qdot)  # raises, naming the argument
         metric = self.trusted_metric(q, qdot)
@@ -316,11 +294,6 @@ class PassiveController:
 
     def _check_state(self, q, qdot):
         return self._check_vector('q', q), self._check_vector('qdot', qdot)
-
-
-def _nominal(qw: float, ww: float, nwl: list, v: list) -> tuple[float, float]:
-    """Return (a, b) of eq. (11), tau_n = a g nabla_w w - b g w."""
-    return qw * qw / (ww * ww), qw * dot(nwl, v) / (ww * ww)
 
 
 def tau_a_as_printed(M: np.ndarray, w, g_nabla_w_w, qdot, beta: float):

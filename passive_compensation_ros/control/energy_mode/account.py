@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .settings import COMMAND_MEMORY, EFFORT_FACTOR, MIN_PERIOD
 from ...floats import all_finite
 
@@ -13,7 +14,7 @@ from ...floats import all_finite
 class Account:
     """The energy account: each interval's E_k - D_k added to e if the states explain it."""
 
-    def _account(self, t: float, q: np.ndarray, v: list, applied, events):
+    def _account(self, t: float, q: np.ndarray, qdot: np.ndarray, applied, events):
         """Add the interval that ended at t to e if the states explain it: (accounted, why not)."""
         prev = self._prev
         if prev is None:
@@ -22,13 +23,15 @@ class Account:
         if not (0.0 < dt <= self.max_gap):
             self._charge_unmeasured(dt, prev)
             return False, None  # a repeated state, or the loop was not running
-        tau = prev.tau if applied is None else np.asarray(applied, dtype=float)
+        tau = prev.tau if applied is None else np.ascontiguousarray(applied, dtype=float)
         tl = tau.tolist()
         if tau.shape != q.shape or not all_finite(tl):
             raise ValueError(f'applied torque must be {q.size} finite numbers, got {tl}')
-        dq = q - prev.q
+        dq = np.empty(q.size)
+        bad, work = kernels.interval(q, prev.q, prev.qdot, qdot, dt, self.position_tolerance,
+                                     tau, dq)
         h = self.h  # before this step is learned: a short step is judged by the period so far
-        why = self._implausible(dt, dq.tolist(), v, prev, tl)
+        why = self._implausible(bad, dt, dq, qdot, prev, tl)
         if why is None:
             self._learn_step(t, dt)
             if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
@@ -48,7 +51,7 @@ class Account:
             )
             return False, why
         self.stats['accounted'] += 1
-        dE = float(tau.dot(dq)) + (prev.controller.storage(q) - prev.phi)
+        dE = work + (prev.controller.storage(q) - prev.phi)
         if not math.isfinite(dE):
             # Cannot come from checked states and torques: say so as ours.
             self._trip(
@@ -66,7 +69,8 @@ class Account:
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
         if applied is not None and j_before is not None and j != j_before and h and dt > 1.5 * h:
-            self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot, v, j_before, j)
+            self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot.tolist(), qdot.tolist(),
+                                                      j_before, j)
         return True, None
 
     def _meant_work(self, j, dq) -> float:
@@ -97,7 +101,7 @@ class Account:
         """Charge the tank the most tau_s could have done over an interval not measured."""
         tau_s = self._speed_torque(None)
         if tau_s is not None and dt > 0.0:
-            self.speed.account(abs(float(tau_s.dot(np.asarray(prev.qdot)))) * dt)
+            self.speed.account(abs(float(tau_s.dot(prev.qdot))) * dt)
 
     def _gap_uncertainty(self, dt, tau, a, b, j_before, j) -> float:
         """
@@ -129,16 +133,19 @@ class Account:
             )
         return total
 
-    def _implausible(self, dt: float, dq: list, v: list, prev, tl: list) -> str | None:
-        """Why the interval cannot be what the states say (positions, effort), or None."""
-        tol = self.position_tolerance
-        for i, (x, a, b) in enumerate(zip(dq, prev.qdot, v)):
-            if abs(x - 0.5 * (a + b) * dt) > max(abs(a), abs(b)) * dt + tol:
-                return (
-                    f'joint {i} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain '
-                    f'{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt '
-                    'state?)'
-                )
+    def _implausible(self, bad: int, dt: float, dq, qdot, prev, tl: list) -> str | None:
+        """
+        Why the interval cannot be what the states say (positions, effort), or None.
+
+        bad: the first joint whose velocities cannot explain its motion (kernels.interval), or -1.
+        """
+        if bad >= 0:
+            x, a, b = float(dq[bad]), float(prev.qdot[bad]), float(qdot[bad])
+            return (
+                f'joint {bad} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain '
+                f'{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt '
+                'state?)'
+            )
         biggest = self._peaks.value(self._n_sent - COMMAND_MEMORY + 1)
         if self._n_sent and (peak := max(map(abs, tl))) > EFFORT_FACTOR * biggest + 1e-9:
             return (

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections import deque
 import math
 
+from . import kernels
 from .account import Account
 from .delay import DelayIdentification, WindowMax
 from .plan import Plan
@@ -71,6 +72,7 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
             raise ValueError(f'state_timeout must be > 0, got {max_gap!r}')
         self.max_gap = float(max_gap)
         self.configure(**dict(DEFAULTS, **settings))
+        kernels.warm_up()  # compiled (or loaded from the cache) here, never inside a sample
         self.energy_error = 0.0
         self.max_energy_error = 0.0  # the most the robot ever held beyond the continuous law [J]
         self.uncertainty = 0.0  # the most energy the account may have missed since it began [J]
@@ -160,9 +162,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         t = float(t)
         metric = ctrl.metric_terms(q, qdot)  # validates q, qdot
         q, qdot, _, g_qdot, qq = metric
-        v = qdot.tolist()
         events = []
-        accounted, skipped = self._account(t, q, v, applied, events)
+        accounted, skipped = self._account(t, q, qdot, applied, events)
         phi = ctrl.storage(q)
         D, H = self.hold(t)
         self._supervise(t, 0.5 * qq + abs(phi), D, events)
@@ -188,7 +189,7 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self._sent.append((t, tl))
         self._n_sent += 1
         self._peaks.add(self._n_sent, max(map(abs, tl)))
-        self._prev = KeptSample(t, q.copy(), v, phi, ctrl, tau)
+        self._prev = KeptSample(t, q.copy(), qdot.copy(), phi, ctrl, tau)
         out = SampledTerms(
             tau=tau, law=law, energy_error=self.energy_error, correction=lam, clipped=clipped,
             steering=steer, accounted=accounted, evaluated=terms, at=(ctrl, metric),

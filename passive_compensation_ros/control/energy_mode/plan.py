@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from . import kernels
 from ..damping import within_limits
-from ...floats import all_finite, dot, over
+from ...floats import all_finite, over
 
 
 class Plan:
@@ -45,7 +46,7 @@ class Plan:
             # The torque held until this command applies: the last command if the last interval ran
             # normally, else the law's own torque at the sample.
             held = prev.tau if accounted else ctrl.evaluate_at(metric).tau
-            qddot = ctrl.acceleration(q, qdot, held).tolist()
+            qddot = ctrl.acceleration(q, qdot, held)
         if lead > 0.0:
             metric = ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead))
             phi = ctrl.storage(metric.q)
@@ -56,9 +57,7 @@ class Plan:
         else:
             law = ctrl.evaluate_at(metric)
         tau, steer = self._limit_steering(ctrl, q_s, law, h, D)
-        lam, clipped = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
-        if lam != 0.0:
-            tau = tau + lam * g_qdot
+        lam, clipped, tau = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
         if not (math.isfinite(lam) and all_finite(tau.tolist())):
             raise FloatingPointError(f'non-finite command {tau.tolist()} (lambda = {lam})')
         return law, tau, lam, clipped, steer
@@ -102,39 +101,26 @@ class Plan:
         Solve for lambda of the correction tau' = tau + lambda g qdot.
 
         Lambda for tau' = tau + lambda g qdot (qq = <qdot, qdot> = 2 U_k), removing K of e and all
-        of the interval's own predicted error; returns (lambda, clipped).
+        of the interval's own predicted error; returns (lambda, clipped, tau').
+
+        qddot is affine in the torque and qddot(tau + lambda g qdot) = qddot(tau) + lambda qdot,
+        so Delta q(lambda) = dq0 + 1/2 h^2 lambda qdot, and the predicted interval error is
+          f(lambda) = (tau + lambda g qdot) . Delta q(lambda) + Phi(q + Delta q(lambda)) - Phi(q)
+                    ~ c0 + b lambda + a lambda^2,
+        with dPhi/dlambda ~ 1/2 h dphi0 (dPhi along qdot is first order in h). lambda is bounded
+        by |lambda| h (D + 1) <= max_speed_change and by the torque limits:
+        |tau_i + lambda (g qdot)_i| <= max(limit_i, |tau_i|), the correction never adds to an
+        excess (kernels.correction).
         """
-        lam_max = self.max_speed_change / (h * (D + 1))
-        e = self.energy_error
-        if not qq > 0.0:
-            return 0.0, e != 0.0
-        # qddot is affine in the torque and qddot(tau + lambda g qdot) = qddot(tau) + lambda qdot,
-        # so Delta q(lambda) = dq0 + 1/2 h^2 lambda qdot, and the predicted interval error is
-        #   f(lambda) = (tau + lambda g qdot) . Delta q(lambda) + Phi(q + Delta q(lambda)) - Phi(q)
-        #             ~ c0 + b lambda + a lambda^2,
-        # with dPhi/dlambda ~ 1/2 h dphi0 (dPhi along qdot is first order in h).
-        hh2 = 0.5 * h * h
-        v, tl = qdot.tolist(), tau.tolist()
-        dq0 = [h * x + hh2 * y for x, y in zip(v, ctrl.acceleration(q, qdot, tau).tolist())]
-        dphi0 = ctrl.storage(q + np.array(dq0)) - phi if ctrl.has_storage else 0.0
-        a = hh2 * qq
-        b = dot(g_qdot.tolist(), dq0) + hh2 * dot(tl, v) + 0.5 * h * dphi0
-        c = dot(tl, dq0) + dphi0 + K * e  # solve K e + f(lambda) = 0
-        if not b > 0.0:
-            return 0.0, True
-        disc = b * b - 4.0 * a * c
-        lam = -2.0 * c / (b + math.sqrt(disc)) if disc >= 0.0 else -c / b
-        lo, hi = -lam_max, lam_max
-        if ctrl.torque_limits is not None:
-            # |tau_i + lambda (g qdot)_i| <= max(limit_i, |tau_i|): the correction never adds to
-            # an excess.
-            for t_i, g_i, limit in zip(tl, g_qdot.tolist(), ctrl.torque_limits):
-                if g_i != 0.0:
-                    bound = max(limit, abs(t_i))
-                    l1, l2 = (-bound - t_i) / g_i, (bound - t_i) / g_i
-                    lo, hi = max(lo, min(l1, l2)), min(hi, max(l1, l2))
-        clipped = not (lo <= lam <= hi)
-        return min(max(lam, lo), hi), clipped
+        n = q.size
+        dq0, q1, out = np.empty(n), np.empty(n), np.empty(n)
+        kernels.advance(q, qdot, ctrl.acceleration(q, qdot, tau), h, dq0, q1)
+        dphi0 = ctrl.storage(q1) - phi if ctrl.has_storage else 0.0
+        lam, clipped = kernels.correction(
+            h, self.max_speed_change / (h * (D + 1)), self.energy_error, K, qq, qdot, tau, g_qdot,
+            dq0, dphi0, ctrl.torque_limit_vector, out,
+        )
+        return lam, clipped, out
 
 
 def _within_limits(lam: float, tau: np.ndarray, g_qdot: np.ndarray, limits) -> float:
@@ -149,10 +135,8 @@ def _within_limits(lam: float, tau: np.ndarray, g_qdot: np.ndarray, limits) -> f
     return lam
 
 
-def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: list, s: float):
+def _taylor(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, s: float):
     """Return the state s seconds on: q + s qdot + 1/2 s^2 qddot, qdot + s qddot."""
-    v, hs = qdot.tolist(), 0.5 * s * s
-    return (
-        np.array([x + s * y + hs * a for x, y, a in zip(q.tolist(), v, qddot)]),
-        np.array([y + s * a for y, a in zip(v, qddot)]),
-    )
+    q_s, qdot_s = np.empty(q.size), np.empty(q.size)
+    kernels.taylor(q, qdot, qddot, s, q_s, qdot_s)
+    return q_s, qdot_s

@@ -70,7 +70,7 @@ class SampledTerms:
 class KeptSample:
     t: float
     q: np.ndarray
-    qdot: list
+    qdot: np.ndarray
     phi: float
     controller: PassiveController
     tau: np.ndarray
