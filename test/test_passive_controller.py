@@ -343,6 +343,27 @@ def test_bad_joint_states_are_refused_and_reordered_ones_handled_by_name():
     np.testing.assert_allclose(src.commands[0], [expected[1], expected[0]], rtol=0, atol=1e-15)
 
 
+def test_state_bytes_no_decoder_takes_are_refused_and_good_ones_read_as_rclpy_reads_them():
+    """The states come as CDR bytes (decoded by recording/cdr.py); bad bytes never crash it."""
+    from rclpy.serialization import serialize_message
+
+    arm = RobotModel.two_link()
+    expected = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5).torque(FIG6_Q0, FIG6_QDOT0)
+    with ros_context() as (ctx, ex, nodes):
+        ctl = PassiveControllerNode(context=ctx)
+        add(ex, nodes, ctl)
+        for data in (b'', b'\x00\x01\x00\x00\xff', b'\x00\x01\x00\x00' + b'\xff' * 64):
+            ctl._on_state_bytes(data)
+        assert ctl.stats == {'commands': 0, 'refused': 3, 'internal': 0, 'outside': 0}
+        msg = JointState(name=['joint1', 'joint2'], position=list(FIG6_Q0),
+                         velocity=list(FIG6_QDOT0))
+        msg.header.stamp.sec = 1
+        ctl._on_state_bytes(serialize_message(msg))
+        assert ctl.stats['commands'] == 1
+        # the same numbers as the law's own (the message carries the floats bit for bit)
+        np.testing.assert_array_equal(ctl._out.tau, expected)
+
+
 @pytest.mark.parametrize('margin', [0.0, 0.3])
 def test_beyond_its_joint_limits_the_arm_is_held_passively_and_the_law_resumes(tmp_path, margin):
     """

@@ -601,3 +601,19 @@ def test_a_rogue_that_copies_the_label_stops_every_command_and_is_reported():
     blocked_at = int(np.flatnonzero(np.any(efforts != 0.0, axis=1))[-1]) + 1  # the last command
     assert blocked_at < 300 and np.all(efforts[blocked_at:] == 0.0), blocked_at
     assert len(efforts) == 501  # the run went on to its end
+
+
+def test_command_bytes_no_decoder_takes_are_refused_and_cost_no_step():
+    """The commands come as CDR bytes (recording/cdr.py decodes them); bad bytes never crash it."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    with ros_context() as (ctx, ex, nodes):
+        sim = RobotSim(context=ctx, parameter_overrides=[Parameter('commands_labelled',
+                                                                   value=False)])
+        nodes.append(sim)
+        for data in (b'', b'\x00\x01\x00\x00\xff', b'\x00\x01\x00\x00' + b'\xff' * 64):
+            sim._on_command_bytes(data)
+        assert sim.stats['rejected'] == 3 and sim.stats['steps'] == 0
+        sim._on_command_bytes(serialize_message(Float64MultiArray(data=[1e9, 0.0])))
+        assert sim.stats['rejected'] == 4  # decoded, then refused as beyond max_command

@@ -32,6 +32,7 @@ from .parameters import (
 from .runtime import LogSummary, short as _short
 from .wire import (
     as_float64_array,
+    bytes_decoder,
     command_label,
     COMMAND_QOS,
     DESCRIPTION_QOS,
@@ -125,7 +126,9 @@ class EffortControllerNode(Node):
         self._energy_next_ns = None
         self._energy_listeners = 0  # counted at every sample while 0, by the watch timer after
         self._messages()
-        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self._decode_state = bytes_decoder(JointState, 'sensor_msgs/msg/JointState')
+        self.create_subscription(JointState, 'joint_states', self._on_state_bytes, STATE_QOS,
+                                 raw=True)
         self.reader = JointStateReader(self.model, value(self, 'joint_limit_tolerance'))
         self.last_stamp_ns = None
         self.last_state_wall = None
@@ -186,6 +189,14 @@ class EffortControllerNode(Node):
                  'compensation (and the barrier, if any) only, no field, no steering, until the '
                  'arm is back inside')
         return self.sampled.limit_hold(r.q)
+
+    def _on_state_bytes(self, data: bytes):
+        """Decode a JointState from its CDR bytes and read it; bytes no decoder takes: refused."""
+        try:
+            msg = self._decode_state(data)
+        except ValueError as exc:
+            return self._refuse(str(exc))
+        return self._on_state(msg)
 
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)

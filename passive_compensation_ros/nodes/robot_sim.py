@@ -43,6 +43,7 @@ from .sim_loops import Lockstep, Realtime
 from .wire import (
     answered_stamp,
     as_float64_array,
+    bytes_decoder,
     COMMAND_QOS,
     DESCRIPTION_QOS,
     ns_to_stamp,
@@ -97,8 +98,10 @@ class RobotSim(Node):
             dim = MultiArrayDimension(label=','.join(CONTACT_FIELDS), size=len(CONTACT_FIELDS),
                                       stride=len(CONTACT_FIELDS))
             self.contact.layout.dim = [dim]
+        self._decode_command = bytes_decoder(Float64MultiArray, 'std_msgs/msg/Float64MultiArray')
         self.cmd_sub = self.create_subscription(
-            Float64MultiArray, 'effort_controller/commands', self._on_command, COMMAND_QOS
+            Float64MultiArray, 'effort_controller/commands', self._on_command_bytes, COMMAND_QOS,
+            raw=True,
         )
         self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance, 10)
         self.msg = JointState()
@@ -170,6 +173,16 @@ class RobotSim(Node):
         return robot, channel
 
     # ------------------------------------------------------------------ inputs
+    def _on_command_bytes(self, data: bytes):
+        """Decode a command from its CDR bytes and take it; bytes no decoder takes: refused."""
+        try:
+            msg = self._decode_command(data)
+        except ValueError as exc:
+            self.stats['rejected'] += 1
+            self.log('error', 'refused', f'refused: {_short(str(exc))}; ignored')
+            return
+        self._on_command(msg)
+
     def _on_command(self, msg: Float64MultiArray):
         if self.finished.done():
             return  # the answer to the final state, or the run has stopped

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from array import array
+import struct
 
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from ..recording import cdr
 
 
 #: Reliable, keep-last: what ros2_control's joint_state_broadcaster and effort controllers use
@@ -72,3 +76,27 @@ def stamp_to_ns(stamp) -> int:
 
 def ns_to_stamp(ns: int, stamp) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def bytes_decoder(msg_type, type_name: str):
+    """
+    Return decode(data) of a raw subscription's CDR bytes: a record with the message's fields.
+
+    recording/cdr.py reads the fields straight from the bytes (a JointState in ~11 us against
+    ~23 us for rclpy's message object); another encoding goes to rclpy's own decoder. Bytes no
+    decoder takes raise ValueError, with the reason, for the node to refuse.
+    """
+    fast = cdr.decoder(type_name)
+
+    def decode(data):
+        try:
+            return fast(data)
+        except (ValueError, struct.error):  # not little-endian XCDR1: rclpy's own decoder
+            pass
+        try:
+            return deserialize_message(data, msg_type)
+        except Exception as exc:  # noqa: BLE001 - whatever the bytes were, a reason, not a crash
+            raise ValueError(f'{type_name} could not be decoded ({type(exc).__name__}: {exc}; '
+                             f'{len(data)} bytes)') from None
+
+    return decode

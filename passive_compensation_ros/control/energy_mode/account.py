@@ -14,8 +14,13 @@ from ...floats import all_finite
 class Account:
     """The energy account: each interval's E_k - D_k added to e if the states explain it."""
 
-    def _account(self, t: float, q: np.ndarray, qdot: np.ndarray, applied, events):
-        """Add the interval that ended at t to e if the states explain it: (accounted, why not)."""
+    def _account(self, t: float, q: np.ndarray, qdot: np.ndarray, applied, events, phi: float):
+        """
+        Add the interval that ended at t to e if the states explain it: (accounted, why not).
+
+        phi: the storage Phi(q) of the controller now (the interval's end is taken with the one
+        that made the command, if the parameters changed since).
+        """
         prev = self._prev
         if prev is None:
             return False, None
@@ -51,7 +56,8 @@ class Account:
             )
             return False, why
         self.stats['accounted'] += 1
-        dE = work + (prev.controller.storage(q) - prev.phi)
+        end = phi if prev.controller is self.controller else prev.controller.storage(q)
+        dE = work + (end - prev.phi)
         if not math.isfinite(dE):
             # Cannot come from checked states and torques: say so as ours.
             self._trip(

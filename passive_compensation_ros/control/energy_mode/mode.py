@@ -163,8 +163,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         metric = ctrl.metric_terms(q, qdot)  # validates q, qdot
         q, qdot, _, g_qdot, qq = metric
         events = []
-        accounted, skipped = self._account(t, q, qdot, applied, events)
         phi = ctrl.storage(q)
+        accounted, skipped = self._account(t, q, qdot, applied, events, phi)
         D, H = self.hold(t)
         self._supervise(t, 0.5 * qq + abs(phi), D, events)
         self._e_hist.append(abs(self.energy_error))
