@@ -91,3 +91,40 @@ def test_the_tf_template_is_the_dynamic_serializers_bytes(urdf):
                 for ((p, c), _), pose in zip(pairs, frames._poses(pairs, at))]}
             assert len(msg['transforms']) == len(pairs)
             assert fast == slow(msg)
+
+
+@pytest.mark.parametrize('velocity', [[0.3, -0.4, 1e300], []])
+@pytest.mark.parametrize('effort', [[0.5, float('nan'), -2.0], []])
+def test_the_state_encoder_makes_the_message_rclpy_reads(velocity, effort):
+    """robot_sim's JointState bytes: rclpy decodes the message that was meant, and so does ours."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    names = ['joint1', 'gelenk_ä', 'j3']  # a non-ASCII name: its UTF-8 length counts
+    data = cdr.JointStateEncoder(names).encode(12_000_000_345, [0.1, -0.2, 3.0], velocity, effort)
+    msg = deserialize_message(data, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name) == (12, 345, names)
+    _same(msg.position, [0.1, -0.2, 3.0])
+    _same(msg.velocity, velocity)
+    _same(msg.effort, effort)
+    fast = cdr.decoder('sensor_msgs/msg/JointState')(data)
+    assert (fast.header.stamp.sec, fast.header.stamp.nanosec, fast.name) == (12, 345, names)
+    for field in ('position', 'velocity', 'effort'):
+        _same(getattr(fast, field), getattr(msg, field))
+
+
+@pytest.mark.parametrize('label', ['', 'abc', 'joints:joint1,joint2;answers:123456789012'])
+@pytest.mark.parametrize('values', [[], [1.0], [1.5, -2.0, 1e-300]])
+def test_the_command_and_clock_encoders_make_the_messages_rclpy_reads(label, values):
+    """passive_controller's command and robot_sim's /clock bytes, every label length's padding."""
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+
+    msg = deserialize_message(cdr.encode_float64_multi_array(label, values), Float64MultiArray)
+    dim = msg.layout.dim[0]
+    assert (dim.label, dim.size, dim.stride, msg.layout.data_offset) == (label, len(values),
+                                                                         len(values), 0)
+    _same(msg.data, values)
+    clock = deserialize_message(cdr.encode_clock(2**31 * 1_000_000_000 - 1), Clock).clock
+    assert (clock.sec, clock.nanosec) == (2**31 - 1, 999_999_999)

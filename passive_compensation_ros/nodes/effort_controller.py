@@ -31,7 +31,6 @@ from .parameters import (
 )
 from .runtime import LogSummary, short as _short
 from .wire import (
-    as_float64_array,
     bytes_decoder,
     command_label,
     COMMAND_QOS,
@@ -42,6 +41,7 @@ from .wire import (
 from ..control.joint_state import JointStateReader
 from ..floats import all_finite
 from ..params import build
+from ..recording import cdr
 
 
 #: A state stamped more than this ahead of the last one, while the states keep coming, is not the
@@ -152,12 +152,8 @@ class EffortControllerNode(Node):
         self.cmd_identity = bool(np.all(self.cmd_index == np.arange(self.model.n)))
 
     def _messages(self):
-        """Build the command and energy messages once (they are refilled every sample)."""
-        self.cmd = Float64MultiArray()
+        """Build the energy message once (it is refilled every sample); the command's label."""
         self.cmd_label = command_label(self.joints)
-        n = len(self.joints)
-        self.cmd.layout.dim = [MultiArrayDimension(label=self.cmd_label + '0', size=n, stride=n)]
-        self.cmd_dim = self.cmd.layout.dim[0]
         self.energy = Float64MultiArray()
         k = len(self.ENERGY_FIELDS)
         self.energy.layout.dim = [
@@ -223,9 +219,10 @@ class EffortControllerNode(Node):
         tau = tau if self.cmd_identity else tau[self.cmd_index]
         if not all_finite(tau.tolist()):  # the laws check this; a last guard on the topic
             return self._internal(f'non-finite command {tau.tolist()}')
-        self.cmd.data = as_float64_array(tau)
-        self.cmd_dim.label = self.cmd_label + str(stamp)  # the state it answers: robot_sim checks
-        self.cmd_pub.publish(self.cmd)
+        # CDR bytes (recording/cdr.py; the same message as rclpy's): the label names the state
+        # it answers, which robot_sim checks
+        self.cmd_pub.publish(cdr.encode_float64_multi_array(self.cmd_label + str(stamp),
+                                                            tau.tolist()))
         self.stats['commands'] += 1
         if r.outside is not None:  # the hold: the law did not run, it has nothing to report
             return None

@@ -42,14 +42,13 @@ from .runtime import LogSummary, run, short as _short
 from .sim_loops import Lockstep, Realtime
 from .wire import (
     answered_stamp,
-    as_float64_array,
     bytes_decoder,
     COMMAND_QOS,
     DESCRIPTION_QOS,
-    ns_to_stamp,
     STATE_QOS,
 )
 from ..params import build, schema as parameter_schema
+from ..recording import cdr
 
 #: The states whose answers are remembered: a second answer to one of them is a second commander.
 ANSWERS_KEPT = 256
@@ -104,9 +103,7 @@ class RobotSim(Node):
             raw=True,
         )
         self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance, 10)
-        self.msg = JointState()
-        self.msg.name = list(self.model.joint_names)
-        self.clock = Clock()
+        self._state_encoder = cdr.JointStateEncoder(self.model.joint_names)
         self.loop = (Lockstep if self.mode == 'lockstep' else Realtime)(self)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self.create_timer(0.5, self._watch_commanders)
@@ -398,19 +395,19 @@ class RobotSim(Node):
 
     def _publish_state(self):
         ns = round(self.k * 1e9 / self.rate_hz)
-        ns_to_stamp(ns, self.msg.header.stamp)
         q, qdot = self.robot.reported()
-        self.msg.position = as_float64_array(q)
-        self.msg.velocity = as_float64_array(qdot) if qdot is not None else array('d')
-        self.msg.effort = as_float64_array(self.applied)
+        position, effort = q.tolist(), self.applied.tolist()
+        velocity = qdot.tolist() if qdot is not None else []
+        # CDR bytes from a template (recording/cdr.py): ~3 us against rclpy's ~9 us for the
+        # message object; the same message on the wire (test_cdr)
+        state = self._state_encoder.encode(ns, position, velocity, effort)
         if self.true_pub is not None:
-            self._publish_true_state()
+            self._publish_true_state(ns, effort)
         if self.contact_pub is not None:
             self._publish_contact(ns)
-        ns_to_stamp(ns, self.clock.clock)
-        self.clock_pub.publish(self.clock)
+        self.clock_pub.publish(cdr.encode_clock(ns))
         self.loop.publishing(self.steps_total is not None and self.k >= self.steps_total)
-        self.state_pub.publish(self.msg)
+        self.state_pub.publish(state)
         self.loop.published()
 
     def _publish_description(self):
@@ -431,14 +428,9 @@ class RobotSim(Node):
                                         r.work_disturbance, r.work_actuator, energy])
         self.contact_pub.publish(self.contact)
 
-    def _publish_true_state(self):
-        true = JointState()
-        true.header.stamp = self.msg.header.stamp
-        true.name = self.msg.name
-        true.position = as_float64_array(self.q)
-        true.velocity = as_float64_array(self.qdot)
-        true.effort = self.msg.effort
-        self.true_pub.publish(true)
+    def _publish_true_state(self, ns: int, effort: list):
+        self.true_pub.publish(self._state_encoder.encode(ns, self.q.tolist(), self.qdot.tolist(),
+                                                         effort))
 
 
 def _plant_name(integrator) -> str:

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from array import array
 import struct
 
-import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
@@ -32,17 +30,6 @@ DESCRIPTION_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-
-
-def as_float64_array(x: np.ndarray) -> array:
-    """
-    Return a float64 ndarray as the array.array('d') a float64[] field stores.
-
-    Assigning one is not checked element by element, as a list is.
-    """
-    out = array('d')
-    out.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
-    return out
 
 
 #: A command names the state it answers in its layout label: "joints:joint1,joint2;answers:<stamp

@@ -1,5 +1,5 @@
 """
-CDR at C speed for the few message types a run records every sample (ROS-free).
+CDR at C speed for the few message types a loop sends and records every sample (ROS-free).
 
 mcap_ros2's dynamic (de)serializer walks the message definition in Python for every message:
 ~4 s of a 21-s Fig. 6 run went to it. The types recorded at every sample have a fixed layout, so
@@ -9,7 +9,12 @@ here they are read and written with ``struct`` and ``numpy.frombuffer`` straight
   names as the ROS messages (``m.header.stamp.sec``, ``m.position``, ``m.layout.dim[0].label``);
 - tf2_msgs/TFMessage is encoded from a template made once per set of frames (their names, and so
   every offset, are fixed per model): a message is the template with the stamps and poses packed
-  into it.
+  into it;
+- the loop's own messages go out the same way: robot_sim's JointState (a template per model) and
+  /clock, passive_controller's command (Float64MultiArray; its label, the state it answers,
+  changes every sample). rclpy publishes the bytes as they are (~3 us to encode and ~4 us to
+  publish, against ~9 us to publish a message object); rclpy's decoder reads back the message that
+  was meant (test_cdr; its own bytes differ only in the padding it leaves unset).
 
 CDR (XCDR1, little endian: encapsulation 00 01 00 00) aligns each primitive to its size, counted
 from the end of the 4-byte encapsulation header. Anything else (big endian, another layout)
@@ -157,3 +162,89 @@ class TfEncoder:
         for at, pose in zip(self._poses, poses):
             _POSE.pack_into(buf, at, *pose)
         return bytes(buf)
+
+
+class _Template:
+    """CDR bytes laid out once: fixed parts written, the places of the variable ones kept."""
+
+    def __init__(self):
+        self.out = bytearray(_CDR_LE + b'\x00\x00')
+
+    def align(self, n: int) -> None:
+        self.out.extend(b'\x00' * (-(len(self.out) - 4) % n))
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.out.extend(_U32.pack(v))
+
+    def string(self, s: str) -> None:
+        b = s.encode() + b'\x00'
+        self.u32(len(b))
+        self.out.extend(b)
+
+    def hole(self, size: int, align: int) -> int:
+        """Leave ``size`` zero bytes aligned to ``align``; return where they start."""
+        self.align(align)
+        at = len(self.out)
+        self.out.extend(b'\x00' * size)
+        return at
+
+    def doubles(self, n: int) -> int:
+        """Write a sequence of n doubles' length and leave room for them; return where."""
+        self.u32(n)
+        return self.hole(8 * n, 8) if n else len(self.out)
+
+
+class JointStateEncoder:
+    """
+    sensor_msgs/msg/JointState of fixed joint names, as CDR bytes (one template per field size).
+
+    ``encode(stamp_ns, position, velocity, effort)``: float arrays (velocity or effort may be
+    empty); the bytes rclpy's serializer makes of the same message (test_cdr).
+    """
+
+    def __init__(self, names, frame_id: str = ''):
+        self._names, self._frame_id = list(names), frame_id
+        self._layouts = {}
+
+    def _layout(self, sizes):
+        t = _Template()
+        stamp = t.hole(8, 4)
+        t.string(self._frame_id)
+        t.u32(len(self._names))
+        for name in self._names:
+            t.string(name)
+        at = [t.doubles(n) for n in sizes]
+        layout = self._layouts[sizes] = (bytes(t.out), stamp, at, struct.Struct(
+            '<' + ''.join(f'{n}d' for n in sizes)))
+        return layout
+
+    def encode(self, stamp_ns: int, position, velocity, effort) -> bytes:
+        sizes = (len(position), len(velocity), len(effort))
+        template, stamp, at, _ = self._layouts.get(sizes) or self._layout(sizes)
+        buf = bytearray(template)
+        _TIME.pack_into(buf, stamp, *divmod(int(stamp_ns), 1_000_000_000))
+        for where, values in zip(at, (position, velocity, effort)):
+            if len(values):
+                struct.pack_into(f'<{len(values)}d', buf, where, *values)
+        return bytes(buf)
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """Return rosgraph_msgs/msg/Clock at stamp_ns as CDR bytes."""
+    return _CDR_LE + b'\x00\x00' + _TIME.pack(*divmod(int(stamp_ns), 1_000_000_000))
+
+
+def encode_float64_multi_array(label: str, data) -> bytes:
+    """Return std_msgs/msg/Float64MultiArray of one dimension (label, size = stride = n)."""
+    n = len(data)
+    t = _Template()
+    t.u32(1)
+    t.string(label)
+    t.u32(n)
+    t.u32(n)
+    t.u32(0)  # data_offset
+    at = t.doubles(n)
+    if n:
+        struct.pack_into(f'<{n}d', t.out, at, *data)
+    return bytes(t.out)

@@ -15,12 +15,7 @@ class Account:
     """The energy account: each interval's E_k - D_k added to e if the states explain it."""
 
     def _account(self, t: float, q: np.ndarray, qdot: np.ndarray, applied, events, phi: float):
-        """
-        Add the interval that ended at t to e if the states explain it: (accounted, why not).
-
-        phi: the storage Phi(q) of the controller now (the interval's end is taken with the one
-        that made the command, if the parameters changed since).
-        """
+        """Add the interval that ended at t to e if the states explain it (phi: Phi(q) now)."""
         prev = self._prev
         if prev is None:
             return False, None
@@ -56,6 +51,7 @@ class Account:
             )
             return False, why
         self.stats['accounted'] += 1
+        # Phi at the end, of the controller that made the command (parameters may change)
         end = phi if prev.controller is self.controller else prev.controller.storage(q)
         dE = work + (end - prev.phi)
         if not math.isfinite(dE):
