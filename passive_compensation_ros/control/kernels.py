@@ -25,7 +25,8 @@ OUT_SIZE = 9
 
 
 @njit(cache=True, error_model='numpy')
-def _dot(a, b):
+def dot(a, b):
+    """Return sum_i a_i b_i, in order."""
     s = 0.0
     for i in range(a.size):
         s += a[i] * b[i]
@@ -44,6 +45,20 @@ def _over(x, limits):
 
 
 @njit(cache=True, error_model='numpy')
+def _within(x, limits):
+    """Scale x as a whole vector into the limits (none if empty); return whether it was."""
+    if not limits.size:
+        return False
+    r = _over(x, limits)
+    if not r > 1.0:
+        return False
+    s = 1.0 / r
+    for i in range(x.size):
+        x[i] = x[i] * s
+    return True
+
+
+@njit(cache=True, error_model='numpy')
 def law(w, gw, g_nww, qdot, g_qdot, qq, dU, beta, w_min, enabled, limits, tau_a, tau, out):
     """
     Write tau_a (12) and tau = tau_a - dU (14), both within the torque limits, and out.
@@ -52,8 +67,8 @@ def law(w, gw, g_nww, qdot, g_qdot, qq, dU, beta, w_min, enabled, limits, tau_a,
     power continuous); if tau_a - dU still exceeds a limit the whole command is scaled.
     """
     n = w.size
-    ww = _dot(w, gw)  # <w, w>
-    qw = _dot(qdot, gw)  # <qdot, w>
+    ww = dot(w, gw)  # <w, w>
+    qw = dot(qdot, gw)  # <qdot, w>
     w_norm = math.sqrt(ww) if ww > 0.0 else 0.0
     alpha = qw / ww if ww > 0.0 else 0.0
     off = w_norm < w_min
@@ -62,7 +77,7 @@ def law(w, gw, g_nww, qdot, g_qdot, qq, dU, beta, w_min, enabled, limits, tau_a,
         tau_a[i] = 0.0
     if not off:
         a = qw * qw / (ww * ww)  # (11): tau_n = a g nabla_w w - b g w
-        b = qw * _dot(g_nww, qdot) / (ww * ww)
+        b = qw * dot(g_nww, qdot) / (ww * ww)
         if enabled:
             # (12) with <p, p> = <qdot, qdot> - <qdot, w>^2 / <w, w>, g p = g qdot - alpha g w:
             #   tau_a = a g nabla_w w + (beta <p,p> sign<qdot,w> / |w| - b + k_p alpha) g w
@@ -76,23 +91,10 @@ def law(w, gw, g_nww, qdot, g_qdot, qq, dU, beta, w_min, enabled, limits, tau_a,
             c = beta * pp * sign / w_norm - b + k_p * alpha
             for i in range(n):
                 tau_a[i] = a * g_nww[i] + c * gw[i] - k_p * g_qdot[i]
-    limited = False
-    if limits.size:
-        r = _over(tau_a, limits)
-        if r > 1.0:
-            s = 1.0 / r
-            for i in range(n):
-                tau_a[i] = tau_a[i] * s
-            limited = True
+    limited = _within(tau_a, limits)
     for i in range(n):
         tau[i] = tau_a[i] - dU[i] if dU.size else tau_a[i]
-    if limits.size:
-        r = _over(tau, limits)
-        if r > 1.0:
-            s = 1.0 / r
-            for i in range(n):
-                tau[i] = tau[i] * s
-            limited = True
+    limited = _within(tau, limits) or limited
     total = 0.0
     for i in range(n):
         total += tau[i]

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from ..kernels import dot
 from ...fields.kernels import njit
 
 
@@ -85,8 +86,8 @@ def correction(h, lam_max, e, K, qq, qdot, tau, g_qdot, dq0, dphi0, limits, tau_
         return 0.0, e != 0.0
     hh2 = 0.5 * h * h
     a = hh2 * qq
-    b = _dot(g_qdot, dq0) + hh2 * _dot(tau, qdot) + 0.5 * h * dphi0
-    c = _dot(tau, dq0) + dphi0 + K * e
+    b = dot(g_qdot, dq0) + hh2 * dot(tau, qdot) + 0.5 * h * dphi0
+    c = dot(tau, dq0) + dphi0 + K * e
     if not b > 0.0:
         return 0.0, True
     disc = b * b - 4.0 * a * c
@@ -105,14 +106,6 @@ def correction(h, lam_max, e, K, qq, qdot, tau, g_qdot, dq0, dphi0, limits, tau_
         for i in range(n):
             tau_out[i] = tau[i] + lam * g_qdot[i]
     return lam, clipped
-
-
-@njit(cache=True, error_model='numpy')
-def _dot(a, b):
-    s = 0.0
-    for i in range(a.size):
-        s += a[i] * b[i]
-    return s
 
 
 def warm_up() -> None:
