@@ -34,9 +34,13 @@ FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
 
 def _controller_process():
     script = [sys.executable, '-m', 'passive_compensation_ros.nodes.passive_controller']
+    # UDP only: after a SIGKILL, Fast DDS's shared-memory transport may leave the dead process's
+    # port so that a restarted subscriber matches but gets no data (eProsima/Fast-DDS#2811,
+    # #5053; CI saw it twice: the restarted controller never received a state). docs/realtime.md
+    # says what a user does about it.
     return subprocess.Popen(
         script + ['--ros-args', '--params-file', FIG6],
-        env=dict(os.environ),
+        env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
