@@ -33,3 +33,34 @@ def test_energy_mode_benchmark_times_both_configurations():
     rows = law.bench_energy_mode('fig6_lines', seconds=0.05, repeat=1)
     assert set(rows) == {'energy mode', 'plain hold'}
     assert all(cmd > 0 and bare > 0 for cmd, bare in rows.values())
+
+
+def test_the_push_work_of_a_gappy_recording_comes_from_the_sim():
+    """
+    kept_energy_deviation after the push: the sim's exact push work, not the states' estimate.
+
+    Fig. 6 offline (1 kHz, energy mode, the push at 10 s for 0.1 s), then the 5 states after the
+    push's end dropped, as a starved realtime loop loses them. From the states alone one interval
+    then spans the push's last step and 5 steps without it, and the estimate of W_push is off by
+    ~tau_e . qdot h per lost step; with the exact work the deviation is the full run's.
+    """
+    import numpy as np
+    from passive_compensation_ros.params import scenario
+    from passive_compensation_ros.studies.bench.common import config, kept_energy_deviation
+    from passive_compensation_ros.studies.reference import scenario_sampled
+
+    cfg = config('fig6_lines')
+    params = scenario.load(cfg)
+    _, (t, Q, V, _), arm, _ = scenario_sampled(cfg, duration=11.0)
+    pulses = [(10.0, 0.1, [0.0, 2.0])]
+    full, _ = kept_energy_deviation(params, arm, pulses, 1000.0, t, Q, V)
+    k1 = int(np.argmax(t > 10.1 - 1e-9))  # the first state after the push
+    w_exact = float(np.sum(np.diff(Q[10000:k1 + 1], axis=0) @ np.array(pulses[0][2])))
+    keep = np.r_[0:k1 - 1, k1 + 4:len(t)]  # the push's last state and 4 after it lost
+    gappy = t[keep], Q[keep], V[keep]
+    estimated, _ = kept_energy_deviation(params, arm, pulses, 1000.0, *gappy)
+    exact, _ = kept_energy_deviation(params, arm, pulses, 1000.0, *gappy, push_work=w_exact)
+    assert exact['deviation_after_push'] <= full['deviation_after_push'] + 1e-15
+    # the estimate's error is the lost steps' tau_e . dq: orders above the mode's drift (~1e-9)
+    assert estimated['deviation_after_push'] > 1e3 * full['deviation_after_push']
+    assert exact['deviation_before_push'] == full['deviation_before_push']

@@ -382,6 +382,7 @@ class RobotSim(Node):
             )
         if self.stats['steps']:
             out.update(self.loop.report())
+        out['disturbance_work_j'] = self.robot.work_disturbance  # exact: tau_e . dq of each step
         stops = getattr(self.robot.integrator, 'stops', None)
         if stops is not None:  # our RK4 plant's joint stops (plant.joint_limits)
             out.update(stop_work_j=stops.work, stop_depth_max=stops.deepest)

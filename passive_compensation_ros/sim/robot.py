@@ -155,8 +155,9 @@ class SimulatedRobot:
         self.push_until = -1  # ... acts until this sample index (exclusive)
         self.sensor = sensor  # sensors.Sensor: what the robot reports; None = the true state
         self._reported = (-1, None)
-        # Work done on the arm so far [J], exact under zero-order hold: tau . (q_k+1 - q_k); kept
-        # where a plant has an environment (robot_sim/contact reports it), not on every loop.
+        # Work done on the arm so far [J], exact under zero-order hold: tau . (q_k+1 - q_k); the
+        # disturbances' always, the commands' where a plant has an environment (robot_sim/contact
+        # reports it), not on every loop.
         self.work_actuator = self.work_disturbance = 0.0
         self._account_work = getattr(self.integrator, 'environment', None) is not None
 
@@ -228,11 +229,12 @@ class SimulatedRobot:
                 f'{self.q.tolist()}, qdot = {self.qdot.tolist()}, tau = {tau.tolist()}, tau_e = '
                 f'{None if tau_e is None else tau_e.tolist()})'
             )
-        if self._account_work:
+        dq = None
+        if tau_e is not None:  # a disturbance's work always (it acts on few steps)
             dq = q - self.q
-            self.work_actuator += float(tau @ dq)
-            if tau_e is not None:
-                self.work_disturbance += float(tau_e @ dq)
+            self.work_disturbance += float(tau_e @ dq)
+        if self._account_work:
+            self.work_actuator += float(tau @ (q - self.q if dq is None else dq))
         self.q, self.qdot = q, qdot
         self.applied = tau
         self.k += 1

@@ -106,8 +106,16 @@ def controller_process(cfg: str, rate: float, correction: bool, domain_id: int):
     )
 
 
-def kept_energy_deviation(params, model, pulses, rate, t, Q, V) -> dict:
-    """Return (max |E - E_0 - W_push| / E_0 of the energy the law keeps, states counted)."""
+def kept_energy_deviation(params, model, pulses, rate, t, Q, V, push_work=None) -> dict:
+    """
+    Return (max |E - E_0 - W_push| / E_0 of the energy the law keeps, states counted).
+
+    W_push from the recorded states' steps, or after the push the sim's exact ``push_work``
+    (robot_sim's report: disturbance_work_j) if given. From the recorded states alone a state lost
+    at a push's edge makes one interval span steps with and without the push, and its tau_e . dq
+    is off by up to tau_e . qdot h per lost step: ~1e-3 of Fig. 6's energy, more than the energy
+    mode's own drift (section 6's starved runs read as worse than plain hold after the push).
+    """
     from ...analysis.metrics import energy_deviation
     start = int(np.argmax(t > 0)) - 1  # the handshake repeats the initial state
     t, Q, V = t[start:], Q[start:], V[start:]
@@ -122,4 +130,6 @@ def kept_energy_deviation(params, model, pulses, rate, t, Q, V) -> dict:
     for k0, k1, tau in build.pulse_steps(pulses, rate):
         tau_e[(k >= k0) & (k < k1)] = tau
     w = np.concatenate([[0.0], np.cumsum(np.einsum('ij,ij->i', tau_e, np.diff(Q, axis=0)))])
+    if push_work is not None and pulses:
+        w[t > max(s0 + d for s0, d, _ in pulses) + 1e-9] = push_work
     return energy_deviation(t, E, w, [(s0, d) for s0, d, _ in pulses]), len(t)

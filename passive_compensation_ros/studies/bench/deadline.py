@@ -97,7 +97,8 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
             out = json.load(f)
         t, Q, V, _, _ = runs.load(bag).joint_states()
     model = build.model(sim_p)
-    drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V)
+    drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V,
+                                            out.get('disturbance_work_j'))
     out.update(drift, recorded=n)
     return out
 

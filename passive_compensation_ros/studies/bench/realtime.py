@@ -113,6 +113,13 @@ def _realtime_run(controller: str, seconds: float, domain_id: int, extra=()) -> 
             return json.load(f)
 
 
+def spin_for(ex, seconds: float) -> None:
+    """Spin the executor for ``seconds``."""
+    stop = time.monotonic() + seconds
+    while time.monotonic() < stop:
+        ex.spin_once(timeout_sec=0.01)
+
+
 def bench_realtime(seconds: float = 20.0):
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 151)
     return {kind: _realtime_run(kind, seconds, domain) for kind in ('echo', 'passive_controller')}
@@ -155,9 +162,7 @@ def _realtime_run_recorded(
             end = time.monotonic() + seconds * 3 + 60
             while not sim.finished.done() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.01)
-            stop = time.monotonic() + 0.5
-            while time.monotonic() < stop:
-                ex.spin_once(timeout_sec=0.01)
+            spin_for(ex, 0.5)  # the recorder takes the last states
             report = sim.report()
             rec.close()
             t, Q, V, _, _ = runs.load(bag).joint_states()
@@ -170,7 +175,8 @@ def _realtime_run_recorded(
             f'{name} at {rate:g} Hz: {len(t)} states recorded (the sim never started; the '
             f'controller process {"exited with " + str(early) if early is not None else "ran"})'
         )
-    out, n_states = kept_energy_deviation(params, sim.model, pulses, rate, t, Q, V)
+    out, n_states = kept_energy_deviation(params, sim.model, pulses, rate, t, Q, V,
+                                          push_work=report['disturbance_work_j'])
     return dict(
         out,
         states=n_states,
