@@ -16,24 +16,9 @@ def dot(a: list, b: list) -> float:
     return sum(map(mul, a, b))
 
 
-def combine(a: float, x: list, c: float, y: list, k: float, z: list) -> list:
-    """Return a x + c y - k z, element by element."""
-    return [a * xi + c * yi - k * zi for xi, yi, zi in zip(x, y, z)]
-
-
 def scaled(x: list, s: float) -> list:
     """Return s x."""
     return [xi * s for xi in x]
-
-
-def minus(x: list, y: list) -> list:
-    """Return x - y."""
-    return [xi - yi for xi, yi in zip(x, y)]
-
-
-def peak(x: list) -> float:
-    """Return max_i |x_i|."""
-    return max(map(abs, x))
 
 
 def over(x: list, limits: list) -> float:
