@@ -58,10 +58,11 @@ def pytest_sessionstart(session):
     """
     from passive_compensation_ros import RobotModel, TaskCurveField
     from passive_compensation_ros.control import kernels
-    from passive_compensation_ros.control.energy_mode import kernels as mode_kernels
+    from passive_compensation_ros.control.energy_mode import kernels as mode_kernels, ledger
 
     kernels.warm_up()
     mode_kernels.warm_up()
+    ledger.warm_up()
     two = RobotModel.two_link()
     TaskCurveField.circle(two, [0.0, 1.2], 0.4).task_jacobian([0.0, 1.5])
     TaskCurveField(two, 'path', [0.0, 0.0], points=[0.3, 1.0, 0.0, 1.3, -0.3, 1.0],

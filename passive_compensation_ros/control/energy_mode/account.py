@@ -2,20 +2,23 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from . import kernels
-from .settings import COMMAND_MEMORY, EFFORT_FACTOR, MIN_PERIOD
-from ...floats import all_finite
+from . import ledger
+from .settings import EFFORT_FACTOR, MIN_PERIOD
 
 
 class Account:
     """The energy account: each interval's E_k - D_k added to e if the states explain it."""
 
     def _account(self, t: float, q: np.ndarray, qdot: np.ndarray, applied, events, phi: float):
-        """Add the interval that ended at t to e if the states explain it (phi: Phi(q) now)."""
+        """
+        Add the interval that ended at t to e if the states explain it (phi: Phi(q) now).
+
+        Left out: a joint whose velocities cannot explain its motion, a reported effort larger
+        than EFFORT_FACTOR times every recent command, a step shorter than half the period (h as
+        it was before this step). The bookkeeping is the ledger's (ledger.account).
+        """
         prev = self._prev
         if prev is None:
             return False, None
@@ -24,24 +27,34 @@ class Account:
             self._charge_unmeasured(dt, prev)
             return False, None  # a repeated state, or the loop was not running
         tau = prev.tau if applied is None else np.ascontiguousarray(applied, dtype=float)
-        tl = tau.tolist()
-        if tau.shape != q.shape or not all_finite(tl):
-            raise ValueError(f'applied torque must be {q.size} finite numbers, got {tl}')
-        dq = np.empty(q.size)
-        bad, work = kernels.interval(q, prev.q, prev.qdot, qdot, dt, self.position_tolerance,
-                                     tau, dq)
-        h = self.h  # before this step is learned: a short step is judged by the period so far
-        why = self._implausible(bad, dt, dq, qdot, prev, tl)
-        if why is None:
-            self._learn_step(t, dt)
-            if dt < MIN_PERIOD or (h is not None and dt < 0.5 * h):
-                why = (
-                    f'stamp step {dt:.3g} s is shorter than half the period '
-                    f'({h or MIN_PERIOD:.3g} s)'
-                )
-        if why is not None:
+        if tau.shape != q.shape:
+            raise ValueError(f'applied torque must be {q.size} finite numbers, got {tau.tolist()}')
+        # Phi at the end, of the controller that made the command (parameters may change)
+        end = phi if prev.controller is self.controller else prev.controller.storage(q)
+        led, dq = self._ledger, np.empty(q.size)
+        while (found := ledger.account(
+            led.F, led.N, led.sent_t, led.sent_tau, led.sent_peak, led.steps, led.ages,
+            led.ident, led.wk, led.wv, t, dt, q, prev.q, prev.qdot, qdot, tau,
+            applied is not None, float(self.position_tolerance), self._period_given,
+            float(end - prev.phi), dq,
+        )) == ledger.NEEDS_ROOM:
+            led.grow()
+        if found == ledger.NONFINITE_EFFORT:
+            raise ValueError(f'applied torque must be {q.size} finite numbers, got {tau.tolist()}')
+        if found == ledger.NONFINITE_ENERGY:
+            # Cannot come from checked states and torques: say so as ours.
+            self._trip(
+                t,
+                f'internal: non-finite interval energy {led.F[ledger.ENERGY]} from checked '
+                'states; the account is reset',
+                events,
+                reset=True,
+            )
+            return False, None
+        if found != ledger.ACCOUNTED_OK:
+            why = self._left_out(found, dt, dq, qdot, prev, tau)
             self._charge_unmeasured(dt, prev)
-            self.stats['skipped'] += 1
+            self._n_skipped += 1
             self._skipped_at.append(t)
             events.append(
                 (
@@ -50,29 +63,20 @@ class Account:
                 )
             )
             return False, why
-        self.stats['accounted'] += 1
-        # Phi at the end, of the controller that made the command (parameters may change)
-        end = phi if prev.controller is self.controller else prev.controller.storage(q)
-        dE = work + (end - prev.phi)
-        if not math.isfinite(dE):
-            # Cannot come from checked states and torques: say so as ours.
-            self._trip(
-                t,
-                f'internal: non-finite interval energy {dE} from checked states; the account is '
-                'reset',
-                events,
-                reset=True,
-            )
-            return False, None
-        j_before = self._last_applied
-        j = self._identify(t, tl if applied is not None else None)
-        dE -= self._meant_work(j, dq)
+        N, F = led.N, led.F
+        j = float(F[ledger.J]) if N[ledger.HAS_J] else None
+        dE = float(F[ledger.ENERGY])
+        if self.speed is not None or self.damping is not None:
+            dE -= self._meant_work(j, dq)
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
-        if applied is not None and j_before is not None and j != j_before and h and dt > 1.5 * h:
-            self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot.tolist(), qdot.tolist(),
-                                                      j_before, j)
+        h = F[ledger.H_BEFORE]
+        if applied is not None and N[ledger.HAD_BEFORE] and h > 0.0 and dt > 1.5 * h:
+            j_before = float(F[ledger.J_BEFORE])
+            if j != j_before:
+                self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot.tolist(),
+                                                          qdot.tolist(), j_before, j)
         return True, None
 
     def _meant_work(self, j, dq) -> float:
@@ -119,7 +123,7 @@ class Account:
         """
         h = self.h
         m = round(dt / h) if h else 1
-        cands = [c for tj, c in self._sent if j_before <= tj and (j is None or tj < j)]
+        cands = [c for tj, c in self._ledger.sent() if j_before <= tj and (j is None or tj < j)]
         if m <= 1 or not cands:
             return 0.0
         tl = tau.tolist()
@@ -135,26 +139,28 @@ class Account:
             )
         return total
 
-    def _implausible(self, bad: int, dt: float, dq, qdot, prev, tl: list) -> str | None:
-        """
-        Why the interval cannot be what the states say (positions, effort), or None.
-
-        bad: the first joint whose velocities cannot explain its motion (kernels.interval), or -1.
-        """
-        if bad >= 0:
+    def _left_out(self, found: int, dt: float, dq, qdot, prev, tau) -> str:
+        """Why the ledger left the interval out (ledger.account's finding), in words."""
+        F = self._ledger.F
+        if found == ledger.UNEXPLAINED:
+            bad = int(self._ledger.N[ledger.BAD])
             x, a, b = float(dq[bad]), float(prev.qdot[bad]), float(qdot[bad])
             return (
                 f'joint {bad} moved {x:.6g} but its velocities ({a:.6g}, {b:.6g}) explain '
                 f'{0.5 * (a + b) * dt:.6g} over {dt:.3g} s (a wrap, re-homing or a corrupt '
                 'state?)'
             )
-        biggest = self._peaks.value(self._n_sent - COMMAND_MEMORY + 1)
-        if self._n_sent and (peak := max(map(abs, tl))) > EFFORT_FACTOR * biggest + 1e-9:
+        if found == ledger.EFFORT_TOO_LARGE:
             return (
-                f'the reported effort {tl} (largest {peak:.6g} N m) is more than '
-                f'{EFFORT_FACTOR:g} times every recent command (largest {biggest:.6g} N m)'
+                f'the reported effort {tau.tolist()} (largest {F[ledger.PEAK]:.6g} N m) is more '
+                f'than {EFFORT_FACTOR:g} times every recent command (largest '
+                f'{F[ledger.BIGGEST]:.6g} N m)'
             )
-        return None
+        h = F[ledger.H_BEFORE]
+        return (
+            f'stamp step {dt:.3g} s is shorter than half the period '
+            f'({h if h > 0.0 else MIN_PERIOD:.3g} s)'
+        )
 
 
 def _sent_torque(sent, last, j):

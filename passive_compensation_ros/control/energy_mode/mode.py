@@ -6,16 +6,16 @@ from __future__ import annotations
 from collections import deque
 import math
 
-from . import kernels
+from . import kernels, ledger
 from .account import Account
-from .delay import DelayIdentification, WindowMax
+from .delay import DelayIdentification
+from .ledger import ACCOUNTED, IDENTIFIED, Ledger, UNIDENTIFIED
 from .plan import Plan
 from .settings import (
     check_max_speed_change,
     COMMAND_MEMORY,
     DEFAULTS,
     GROWTH_WINDOW,
-    LEARNING_WINDOW,
     MAX_SKIPPED_PER_SECOND,
     MIN_PERIOD,
 )
@@ -73,35 +73,31 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         self.max_gap = float(max_gap)
         self.configure(**dict(DEFAULTS, **settings))
         kernels.warm_up()  # compiled (or loaded from the cache) here, never inside a sample
+        ledger.warm_up()
         self.energy_error = 0.0
         self.max_energy_error = 0.0  # the most the robot ever held beyond the continuous law [J]
         self.uncertainty = 0.0  # the most energy the account may have missed since it began [J]
         self._prev: KeptSample | None = None
-        self._steps = deque(maxlen=LEARNING_WINDOW)  # recent plausible stamp steps [s]
-        self._min_step = WindowMax()  # the shortest of them within PERIOD_MEMORY (negated)
-        self._learned_step = None
-        self._shortest = None
-        self._first_ages = deque(maxlen=LEARNING_WINDOW)  # age at which each command first applied
-        self._first_age_median = 0
-        self._n_late_first = 0  # of the ages in _first_ages, how many are > 0
-        self._max_age, self._max_held = WindowMax(), WindowMax()  # of late commands (age > 0)
-        self._identified = deque(maxlen=100)  # recent intervals: effort matched a command?
-        self._n_identified = 0  # how many of those did
-        self._sent = deque(maxlen=COMMAND_MEMORY)  # (stamp of the state answered, tau as a list)
+        self._ledger = Ledger(controller.n)  # commands sent, steps, ages (delay.py's rules)
         self._speed_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_s) of commands with a tau_s
         self._last_speed = None  # tau_s of the last command (None: it had none)
         self._damping_sent = deque(maxlen=COMMAND_MEMORY)  # (stamp, tau_d) of commands with one
         self._last_damping = None  # tau_d of the last command (None: it had none)
-        self._peaks = WindowMax()  # max |tau_i| of the last COMMAND_MEMORY commands
-        self._n_sent = 0
-        self._last_applied, self._first_age = None, 0
         self._skipped_at = deque(maxlen=MAX_SKIPPED_PER_SECOND)
         self._scale = 0.0  # the largest energy seen [J]
         self._e_hist = deque([0.0], maxlen=GROWTH_WINDOW)  # |e| of the recent samples
         self._fallback_until = None  # in fallback until this stamp [s]
         self._trips = 0
-        self.stats = {
-            'accounted': 0, 'skipped': 0, 'fallbacks': 0, 'identified': 0, 'unidentified': 0,
+        self._n_skipped = self._n_fallbacks = 0
+
+    @property
+    def stats(self) -> dict:
+        """Return the intervals accounted and skipped, the fallbacks, the efforts identified."""
+        led = self._ledger
+        return {
+            'accounted': led.count(ACCOUNTED), 'skipped': self._n_skipped,
+            'fallbacks': self._n_fallbacks, 'identified': led.count(IDENTIFIED),
+            'unidentified': led.count(UNIDENTIFIED),
         }
 
     def configure(self, **settings) -> None:
@@ -185,10 +181,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
             terms = law = ctrl.evaluate_at(metric)
             tau, lam, clipped, steer = law.tau, 0.0, False, 1.0
         tau, lam_s, tau_d = self._meant(ctrl, t, metric, h, D, tau)
-        tl = tau.tolist()
-        self._sent.append((t, tl))
-        self._n_sent += 1
-        self._peaks.add(self._n_sent, max(map(abs, tl)))
+        led = self._ledger
+        ledger.record(led.N, led.sent_t, led.sent_tau, led.sent_peak, t, tau)
         self._prev = KeptSample(t, q.copy(), qdot.copy(), phi, ctrl, tau)
         out = SampledTerms(
             tau=tau, law=law, energy_error=self.energy_error, correction=lam, clipped=clipped,

@@ -64,7 +64,7 @@ class Supervisor:
         wait = self.resume_after * 2.0 ** min(self._trips, 6)
         if not self.fallback:
             self._trips += 1
-            self.stats['fallbacks'] += 1
+            self._n_fallbacks += 1
             events.append(
                 ('warning', f'energy mode falls back to plain hold for {wait:g} s: {why}')
             )
