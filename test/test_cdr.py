@@ -33,11 +33,13 @@ def test_every_sample_type_decodes_as_the_dynamic_decoder_does(fig6_recording):
     """Each JointState, Float64MultiArray and Clock of a recording reads the same both ways."""
     rec = Recording(str(fig6_recording[0]))
     factory = DecoderFactory()
-    seen = {}
+    seen, decoders = {}, {}
     for m in rec.messages:
         ch = rec.channels[m.channel_id]
         schema = rec.schemas[ch.schema_id]
-        fast = cdr.decoder(schema.name)
+        if m.channel_id not in decoders:  # one per channel, as a reader keeps it: its cache works
+            decoders[m.channel_id] = cdr.decoder(schema.name)
+        fast = decoders[m.channel_id]
         if fast is None:
             continue
         assert schema.data.decode() == message_definition(schema.name)
@@ -46,6 +48,29 @@ def test_every_sample_type_decodes_as_the_dynamic_decoder_does(fig6_recording):
         seen[schema.name] = seen.get(schema.name, 0) + 1
     assert set(seen) == set(cdr.DECODERS), seen  # each type was in the recording
     assert seen['sensor_msgs/msg/JointState'] >= 500  # 0.5 s at 1 kHz
+
+
+def test_a_state_of_another_layout_is_not_read_at_the_last_ones_offsets():
+    """
+    The JointState decoder remembers the last layout; one of the same length that differs in
+    the names or in which arrays are filled is read field by field, not at the old offsets.
+    """
+    decode = cdr.decoder('sensor_msgs/msg/JointState')
+    ab, xy = cdr.JointStateEncoder(['a', 'b']), cdr.JointStateEncoder(['x', 'y'])
+    msgs = [
+        (ab, [9.0, 8.0, 7.0], [], [1.0]),
+        (ab, [6.0, 5.0, 4.0], [], [2.0]),  # the same layout: read at the remembered offsets
+        (ab, [9.0], [], [1.0, 2.0, 3.0]),  # the same length, other array sizes
+        (xy, [9.0], [], [1.0, 2.0, 3.0]),  # the same length, other names
+        (ab, [1.0, 2.0, 3.0, 4.0], [], []),  # the same length, effort empty
+    ]
+    for k, (enc, p, v, e) in enumerate(msgs):
+        data = enc.encode(10**9 * k + 7, p, v, e)
+        m = decode(data)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (k, 7)
+        assert m.name == enc._names
+        assert (m.position.tolist(), m.velocity.tolist(), m.effort.tolist()) == (p, v, e)
+    assert len({len(enc.encode(0, p, v, e)) for enc, p, v, e in msgs}) == 1
 
 
 def test_a_truncated_or_foreign_message_is_refused_not_misread():

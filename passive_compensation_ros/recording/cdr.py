@@ -33,6 +33,7 @@ _CDR_LE = b'\x00\x01'
 _U32 = struct.Struct('<I')
 _TIME = struct.Struct('<iI')
 _POSE = struct.Struct('<7d')
+_F8 = np.dtype('<f8')  # a dtype object: np.frombuffer parses a string dtype each call (~0.5 us)
 
 
 class _Reader:
@@ -66,7 +67,7 @@ class _Reader:
         n = self.u32()
         if n:
             self.align(8)
-        a = np.frombuffer(self.data, dtype='<f8', count=n, offset=self.pos)
+        a = np.frombuffer(self.data, _F8, n, self.pos)
         self.pos += 8 * n
         return a
 
@@ -78,6 +79,53 @@ def _joint_state(r: _Reader) -> SimpleNamespace:
         header=header, name=names, position=r.doubles(), velocity=r.doubles(),
         effort=r.doubles(),
     )
+
+
+class _JointStates:
+    """
+    JointState decoding that remembers the last message's layout (one per decoder).
+
+    A loop's states differ from one message to the next only in the stamp and the numbers. Where
+    the length and every byte between the stamp and the numbers (frame_id, names, the arrays'
+    lengths and padding) are the last message's, the numbers are where they were: read there
+    (~2 us instead of ~9 for two joints). Anything else is read field by field, and remembered.
+    """
+
+    def __init__(self):
+        self._layout = None  # (length, [(start, end, bytes)], frame_id, names, [(count, offset)])
+
+    def __call__(self, data) -> SimpleNamespace:
+        lay = self._layout
+        if lay is not None and len(data) == lay[0] and all(
+            data[a:b] == key for a, b, key in lay[1]
+        ):
+            sec, nanosec = _TIME.unpack_from(data, 4)
+            (n_p, o_p), (n_v, o_v), (n_e, o_e) = lay[4]
+            return SimpleNamespace(
+                header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec),
+                                       frame_id=lay[2]),
+                name=list(lay[3]), position=np.frombuffer(data, _F8, n_p, o_p),
+                velocity=np.frombuffer(data, _F8, n_v, o_v),
+                effort=np.frombuffer(data, _F8, n_e, o_e),
+            )
+        r = _Reader(memoryview(data))
+        stamp = r.time()
+        start = r.pos  # from here to the numbers: frame_id, names, the first array's length
+        header = SimpleNamespace(stamp=stamp, frame_id=r.string())
+        names = [r.string() for _ in range(r.u32())]
+        spans, arrays = [], []
+        for _ in range(3):
+            a = r.doubles()
+            off = r.pos - 8 * a.size
+            spans.append((start, off, bytes(data[start:off])))
+            arrays.append(a)
+            start = r.pos
+        if r.pos > len(data):
+            raise ValueError('message shorter than its fields')
+        self._layout = (len(data), spans, header.frame_id, tuple(names),
+                        [(a.size, s[1]) for a, s in zip(arrays, spans)])
+        return SimpleNamespace(header=header, name=names, position=arrays[0],
+                               velocity=arrays[1], effort=arrays[2])
 
 
 def _float64_multi_array(r: _Reader) -> SimpleNamespace:
@@ -106,6 +154,15 @@ def decoder(type_name: str):
     read = DECODERS.get(type_name)
     if read is None:
         return None
+    if read is _joint_state:
+        states = _JointStates()
+
+        def decode_state(data):
+            if bytes(data[:2]) != _CDR_LE:
+                raise ValueError('not little-endian CDR')
+            return states(data)
+
+        return decode_state
 
     def decode(data):
         if bytes(data[:2]) != _CDR_LE:
