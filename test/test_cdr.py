@@ -52,8 +52,10 @@ def test_every_sample_type_decodes_as_the_dynamic_decoder_does(fig6_recording):
 
 def test_a_state_of_another_layout_is_not_read_at_the_last_ones_offsets():
     """
-    The JointState decoder remembers the last layout; one of the same length that differs in
-    the names or in which arrays are filled is read field by field, not at the old offsets.
+    A JointState of the same length but another layout is read field by field.
+
+    The decoder remembers the last layout; one that differs in the names or in which arrays are
+    filled is not read at the old offsets.
     """
     decode = cdr.decoder('sensor_msgs/msg/JointState')
     ab, xy = cdr.JointStateEncoder(['a', 'b']), cdr.JointStateEncoder(['x', 'y'])

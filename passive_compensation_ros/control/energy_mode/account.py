@@ -52,17 +52,7 @@ class Account:
             )
             return False, None
         if found != ledger.ACCOUNTED_OK:
-            why = self._left_out(found, dt, dq, qdot, prev, tau)
-            self._charge_unmeasured(dt, prev)
-            self._n_skipped += 1
-            self._skipped_at.append(t)
-            events.append(
-                (
-                    'skipped',
-                    f'interval [{prev.t:.6f}, {t:.6f}] s left out of the energy account: {why}',
-                )
-            )
-            return False, why
+            return False, self._leave_out(found, t, dt, dq, qdot, prev, tau, events)
         N, F = led.N, led.F
         j = float(F[ledger.J]) if N[ledger.HAS_J] else None
         dE = float(F[ledger.ENERGY])
@@ -138,6 +128,16 @@ class Account:
                 for c in cands
             )
         return total
+
+    def _leave_out(self, found: int, t: float, dt: float, dq, qdot, prev, tau, events) -> str:
+        """Leave the interval out of e (ledger.account's finding); return why, in words."""
+        why = self._left_out(found, dt, dq, qdot, prev, tau)
+        self._charge_unmeasured(dt, prev)
+        self._n_skipped += 1
+        self._skipped_at.append(t)
+        span = f'[{prev.t:.6f}, {t:.6f}] s'
+        events.append(('skipped', f'interval {span} left out of the energy account: {why}'))
+        return why
 
     def _left_out(self, found: int, dt: float, dq, qdot, prev, tau) -> str:
         """Why the ledger left the interval out (ledger.account's finding), in words."""
