@@ -13,7 +13,7 @@ of going silent at the stop, and the law takes over again once the arm is back i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,9 +28,8 @@ MAX_JOINT_NAMES = 10_000
 MAX_SPEED = 1e4
 
 
-@dataclass(frozen=True)
-class JointReading:
-    """A state in the model's joint order."""
+class JointReading(NamedTuple):
+    """A state in the model's joint order (a named tuple: made every sample, ~5x a dataclass)."""
 
     q: np.ndarray
     qdot: np.ndarray | None  # None: the robot reports no velocity (need_velocity False)
@@ -72,9 +71,11 @@ class JointStateReader:
             )
         q = _take(position, idx)
         qdot = None if no_velocity else _take(velocity, idx)
-        if not (all_finite(q.tolist()) and (qdot is None or all_finite(qdot.tolist()))):
-            return f'non-finite state q = {q.tolist()}, qdot = {_list(qdot)}'
-        if qdot is not None and (fast := np.flatnonzero(np.abs(qdot) > MAX_SPEED)).size:
+        ql, vl = q.tolist(), (None if qdot is None else qdot.tolist())
+        if not (all_finite(ql) and (vl is None or all_finite(vl))):
+            return f'non-finite state q = {ql}, qdot = {vl}'
+        if vl is not None and max(map(abs, vl), default=0.0) > MAX_SPEED:
+            fast = np.flatnonzero(np.abs(qdot) > MAX_SPEED)
             joints = ', '.join(f'{self.model.joint_names[i]} = {float(qdot[i])!r}' for i in fast)
             return (
                 f'velocity beyond what a robot can reach (|qdot| > {MAX_SPEED:g} rad/s or m/s, '
@@ -108,10 +109,6 @@ class JointStateReader:
             idx = None  # the model's order: no reordering
         self._names, self._idx = key, idx
         return idx
-
-
-def _list(x):
-    return None if x is None else x.tolist()
 
 
 def _take(values, idx) -> np.ndarray:

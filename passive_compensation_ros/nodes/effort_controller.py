@@ -216,13 +216,12 @@ class EffortControllerNode(Node):
         tau = self._command(stamp, r) if r.outside is None else self._hold_outside(r)
         if tau is None:
             return None
-        tau = tau if self.cmd_identity else tau[self.cmd_index]
-        if not all_finite(tau.tolist()):  # the laws check this; a last guard on the topic
-            return self._internal(f'non-finite command {tau.tolist()}')
+        values = (tau if self.cmd_identity else tau[self.cmd_index]).tolist()
+        if not all_finite(values):  # the laws check this; a last guard on the topic
+            return self._internal(f'non-finite command {values}')
         # CDR bytes (recording/cdr.py; the same message as rclpy's): the label names the state
         # it answers, which robot_sim checks
-        self.cmd_pub.publish(cdr.encode_float64_multi_array(self.cmd_label + str(stamp),
-                                                            tau.tolist()))
+        self.cmd_pub.publish(cdr.encode_float64_multi_array(self.cmd_label + str(stamp), values))
         self.stats['commands'] += 1
         if r.outside is not None:  # the hold: the law did not run, it has nothing to report
             return None

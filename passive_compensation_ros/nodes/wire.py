@@ -69,7 +69,7 @@ def bytes_decoder(msg_type, type_name: str):
     """
     Return decode(data) of a raw subscription's CDR bytes: a record with the message's fields.
 
-    recording/cdr.py reads the fields straight from the bytes (a JointState in ~11 us against
+    recording/cdr.py reads the fields straight from the bytes (a JointState in ~3.5 us against
     ~23 us for rclpy's message object); another encoding goes to rclpy's own decoder. Bytes no
     decoder takes raise ValueError, with the reason, for the node to refuse.
     """

@@ -24,6 +24,7 @@ recording's messages.
 
 from __future__ import annotations
 
+import functools
 import struct
 from types import SimpleNamespace
 
@@ -138,6 +139,23 @@ def _float64_multi_array(r: _Reader) -> SimpleNamespace:
     return SimpleNamespace(layout=layout, data=r.doubles())
 
 
+def _one_dim_array(data) -> SimpleNamespace | None:
+    """Read a Float64MultiArray of one dimension (every command) at once; None: another shape."""
+    if len(data) < 12 or _U32.unpack_from(data, 4)[0] != 1:
+        return None
+    (length,) = _U32.unpack_from(data, 8)
+    pos = 12 + length
+    label = bytes(data[12:pos - 1]).decode()
+    pos += -(pos - 4) % 4
+    size, stride, offset, n = _SIZES.unpack_from(data, pos)
+    pos += 16
+    if n:
+        pos += -(pos - 4) % 8
+    values = np.frombuffer(data, _F8, n, pos)  # raises ValueError if the bytes are too few
+    dim = SimpleNamespace(label=label, size=size, stride=stride)
+    return SimpleNamespace(layout=SimpleNamespace(dim=[dim], data_offset=offset), data=values)
+
+
 def _clock(r: _Reader) -> SimpleNamespace:
     return SimpleNamespace(clock=r.time())
 
@@ -173,6 +191,13 @@ def decoder(type_name: str):
             raise ValueError('message shorter than its fields')
         return msg
 
+    if read is _float64_multi_array:
+
+        def decode_array(data):
+            msg = _one_dim_array(data) if bytes(data[:2]) == _CDR_LE else None
+            return decode(data) if msg is None else msg
+
+        return decode_array
     return decode
 
 
@@ -272,18 +297,18 @@ class JointStateEncoder:
         for name in self._names:
             t.string(name)
         at = [t.doubles(n) for n in sizes]
-        layout = self._layouts[sizes] = (bytes(t.out), stamp, at, struct.Struct(
-            '<' + ''.join(f'{n}d' for n in sizes)))
+        layout = self._layouts[sizes] = (bytes(t.out), stamp, at, [_doubles(n) for n in sizes])
         return layout
 
     def encode(self, stamp_ns: int, position, velocity, effort) -> bytes:
         sizes = (len(position), len(velocity), len(effort))
-        template, stamp, at, _ = self._layouts.get(sizes) or self._layout(sizes)
+        template, stamp, at, packs = self._layouts.get(sizes) or self._layout(sizes)
         buf = bytearray(template)
         _TIME.pack_into(buf, stamp, *divmod(int(stamp_ns), 1_000_000_000))
-        for where, values in zip(at, (position, velocity, effort)):
-            if len(values):
-                struct.pack_into(f'<{len(values)}d', buf, where, *values)
+        (p, v, e), (sp, sv, se) = at, packs
+        sp.pack_into(buf, p, *position)  # an empty one packs nothing
+        sv.pack_into(buf, v, *velocity)
+        se.pack_into(buf, e, *effort)
         return bytes(buf)
 
 
@@ -294,14 +319,21 @@ def encode_clock(stamp_ns: int) -> bytes:
 
 def encode_float64_multi_array(label: str, data) -> bytes:
     """Return std_msgs/msg/Float64MultiArray of one dimension (label, size = stride = n)."""
+    text = label.encode()
     n = len(data)
-    t = _Template()
-    t.u32(1)
-    t.string(label)
-    t.u32(n)
-    t.u32(n)
-    t.u32(0)  # data_offset
-    at = t.doubles(n)
-    if n:
-        struct.pack_into(f'<{n}d', t.out, at, *data)
-    return bytes(t.out)
+    # dim count 1, the label (length with its NUL), padding to 4, size, stride, data_offset 0,
+    # the data's length, padding to 8 (only before data), the data
+    head = _CDR_LE + b'\x00\x00' + _U32.pack(1) + _U32.pack(len(text) + 1) + text + b'\x00'
+    pad4 = -(len(head) - 4) % 4
+    pad8 = -(len(head) + pad4 + 16 - 4) % 8 if n else 0
+    return b''.join((head, _ZEROS[:pad4], _SIZES.pack(n, n, 0, n), _ZEROS[:pad8],
+                     _doubles(n).pack(*data)))
+
+
+_ZEROS = bytes(8)
+_SIZES = struct.Struct('<4I')
+
+
+@functools.lru_cache(maxsize=64)
+def _doubles(n: int) -> struct.Struct:
+    return struct.Struct(f'<{n}d')

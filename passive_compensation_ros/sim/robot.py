@@ -183,7 +183,7 @@ class SimulatedRobot:
                 f'command has {len(data)} entries, expected {self.n} '
                 f'({", ".join(self.model.joint_names)})',
             )
-        values = list(data)
+        values = data.tolist() if isinstance(data, np.ndarray) else list(data)
         if not all(map(math.isfinite, values)):
             return None, f'command is not finite: {values}'
         if max(map(abs, values)) > self.max_command:
