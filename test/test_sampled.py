@@ -349,7 +349,7 @@ for name in ('fig6_lines', 'fig7_potential'):
 
 def test_the_compiled_mode_is_its_plain_python_source():
     """
-    energy_mode/kernels.py and ledger.py run by Python (NUMBA_DISABLE_JIT: no numba).
+    energy_mode/kernels.py, ledger.py and the RK4 plant run by Python (NUMBA_DISABLE_JIT).
 
     0.5 s of Fig. 6 and Fig. 7 with delayed and late commands: every kernel of the account and
     the plan, the correction with the torque limits and the storage (Fig. 7's potential).

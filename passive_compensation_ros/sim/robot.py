@@ -15,8 +15,38 @@ import time
 
 import numpy as np
 
+from ..fields.kernels import njit
 from ..floats import all_finite
 from ..model.robot import RobotModel
+
+
+@njit(cache=True, error_model='numpy')
+def _stage(q, v, dq, dv, s, q_out, v_out):
+    """Write an RK4 stage's point: q + s dq, v + s dv."""
+    for i in range(q.size):
+        q_out[i] = q[i] + s * dq[i]
+        v_out[i] = v[i] + s * dv[i]
+
+
+@njit(cache=True, error_model='numpy')
+def _combine(q, v, v2, v3, v4, a1, a2, a3, a4, h6, q_out, v_out):
+    """Write RK4's step: q + h/6 (v + v4 + 2 (v2 + v3)), v + h/6 (a1 + a4 + 2 (a2 + a3))."""
+    for i in range(q.size):
+        q_out[i] = q[i] + h6 * (v[i] + v4[i] + 2.0 * (v2[i] + v3[i]))
+        v_out[i] = v[i] + h6 * (a1[i] + a4[i] + 2.0 * (a2[i] + a3[i]))
+
+
+def _owned_floats(x) -> np.ndarray:
+    """Return x as a writable contiguous float array (a read-only one would compile anew)."""
+    a = np.ascontiguousarray(x, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the RK4 kernels, outside any step."""
+    x, y = np.ones(2), np.empty(2)
+    _stage(x, x, x, x, 0.5, y, np.empty(2))
+    _combine(x, x, x, x, x, x, x, x, x, 0.1, y, np.empty(2))
 
 
 class RK4Integrator:
@@ -38,6 +68,8 @@ class RK4Integrator:
         self.substeps = int(substeps)
         self.friction = friction if friction is not None and friction.on else None
         self.stops = stops if stops is not None and stops.on else None  # plants.JointStops
+        self._stages = [np.empty(model.n) for _ in range(6)]  # the stage points, scratch
+        warm_up()
 
     def step(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
         """Advance (q, qdot) by dt under the constant joint torque tau. Returns new arrays."""
@@ -52,26 +84,23 @@ class RK4Integrator:
         h = self.dt / self.substeps
         hh, h6 = 0.5 * h, h / 6.0
         tau = np.asarray(tau, dtype=float)
-        q = np.asarray(q, dtype=float).tolist()
-        v = np.asarray(qdot, dtype=float).tolist()
-        # The stage combinations in Python floats (n multiply-adds each; a numpy call costs ~1 us
-        # here), the accelerations from Pinocchio's ABA.
+        q, v = _owned_floats(q), _owned_floats(qdot)
+        n = q.size
+        q2, v2, q3, v3, q4, v4 = self._stages if n == self.model.n else np.empty((6, n))
+        # The stage points and the combination compiled (the same operations, in the order the
+        # Python floats took them), the accelerations from Pinocchio's ABA.
         for _ in range(self.substeps):
-            a1 = fd(np.array(q), np.array(v), tau).tolist()
-            v2 = [x + hh * a for x, a in zip(v, a1)]
-            a2 = fd(np.array([x + hh * y for x, y in zip(q, v)]), np.array(v2), tau).tolist()
-            v3 = [x + hh * a for x, a in zip(v, a2)]
-            a3 = fd(np.array([x + hh * y for x, y in zip(q, v2)]), np.array(v3), tau).tolist()
-            v4 = [x + h * a for x, a in zip(v, a3)]
-            a4 = fd(np.array([x + h * y for x, y in zip(q, v3)]), np.array(v4), tau).tolist()
-            q = [
-                x + h6 * (k1 + k4 + 2.0 * (k2 + k3)) for x, k1, k2, k3, k4 in zip(q, v, v2, v3, v4)
-            ]
-            v = [
-                x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
-                for x, k1, k2, k3, k4 in zip(v, a1, a2, a3, a4)
-            ]
-        return np.array(q), np.array(v)
+            a1 = fd(q, v, tau)
+            _stage(q, v, v, a1, hh, q2, v2)  # q + h/2 v, v + h/2 a1
+            a2 = fd(q2, v2, tau)
+            _stage(q, v, v2, a2, hh, q3, v3)  # q + h/2 v2, v + h/2 a2
+            a3 = fd(q3, v3, tau)
+            _stage(q, v, v3, a3, h, q4, v4)  # q + h v3, v + h a3
+            a4 = fd(q4, v4, tau)
+            q_new, v_new = np.empty(n), np.empty(n)
+            _combine(q, v, v2, v3, v4, a1, a2, a3, a4, h6, q_new, v_new)
+            q, v = q_new, v_new
+        return q, v
 
     def _step_stopped(self, q, qdot, tau, fd):
         """step() with the joint stops' torque at every stage, and their work (RK4's weights)."""
