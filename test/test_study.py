@@ -181,7 +181,11 @@ def test_ctrl_c_keeps_what_finished_and_the_next_run_goes_on(tmp_path):
         'scenario': FIG6, 'duration': 3.0,
         'sweep': {'robot_sim.command_delay': list(range(8))}}}))
     out = tmp_path / 'out'
-    cmd = [sys.executable, '-m', 'passive_compensation_ros.studies.study', str(spec_path),
+    # As a study started at a terminal: Ctrl-C raises KeyboardInterrupt. (A test run started in
+    # the background by a script inherits SIGINT ignored, and so would the study.)
+    cmd = [sys.executable, '-c', 'import runpy, signal; signal.signal(signal.SIGINT, '
+           'signal.default_int_handler); runpy.run_module("passive_compensation_ros.studies.'
+           'study", run_name="__main__", alter_sys=True)', str(spec_path),
            '--out', str(out), '--workers', '1', '--no-progress']
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     end = time.monotonic() + 120
