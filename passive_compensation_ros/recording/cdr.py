@@ -73,15 +73,6 @@ class _Reader:
         return a
 
 
-def _joint_state(r: _Reader) -> SimpleNamespace:
-    header = SimpleNamespace(stamp=r.time(), frame_id=r.string())
-    names = [r.string() for _ in range(r.u32())]
-    return SimpleNamespace(
-        header=header, name=names, position=r.doubles(), velocity=r.doubles(),
-        effort=r.doubles(),
-    )
-
-
 class _JointStates:
     """
     JointState decoding that remembers the last message's layout (one per decoder).
@@ -161,7 +152,7 @@ def _clock(r: _Reader) -> SimpleNamespace:
 
 
 DECODERS = {
-    'sensor_msgs/msg/JointState': _joint_state,
+    'sensor_msgs/msg/JointState': _JointStates,  # one per decoder: it keeps a layout
     'std_msgs/msg/Float64MultiArray': _float64_multi_array,
     'rosgraph_msgs/msg/Clock': _clock,
 }
@@ -172,7 +163,7 @@ def decoder(type_name: str):
     read = DECODERS.get(type_name)
     if read is None:
         return None
-    if read is _joint_state:
+    if read is _JointStates:
         states = _JointStates()
 
         def decode_state(data):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from . import ledger
-from .ledger import AGE_MEDIAN, LEARNED
+from .ledger import AGE_MEDIAN
 
 
 class DelayIdentification:
@@ -35,10 +35,8 @@ class DelayIdentification:
         median is recomputed every 8th step or on a new shortest; 3 steps in the band are needed
         to move it.
         """
-        learned = float(self._ledger.F[LEARNED])
-        if self.period is not None and (math.isnan(learned) or learned > 0.8 * self.period):
-            return self.period
-        return None if math.isnan(learned) else learned
+        h = float(ledger.period_of(self._ledger.F, self._period_given))  # the ledger's rule
+        return None if math.isnan(h) else h
 
     @property
     def _period_given(self) -> float:

@@ -213,7 +213,7 @@ class Ledger:
     """The arrays the kernels above step, for a robot of n joints."""
 
     def __init__(self, n: int, capacity: int = 256):
-        self.F = np.full(9, math.nan)
+        self.F = np.full(BIGGEST + 1, math.nan)
         self.N = np.zeros(N_INT, dtype=np.int64)
         self.sent_t = np.zeros(COMMAND_MEMORY)
         self.sent_tau = np.zeros((COMMAND_MEMORY, n))
@@ -253,3 +253,4 @@ def warm_up() -> None:
                 led.ident, led.wk, led.wv, 1e-3 * (k + 1), 1e-3, x, x, x, x, x, k % 2 == 1,
                 1e-3, 1e-3 if k else math.nan, 0.0, np.empty(2))
         hold(led.N, led.ident, led.wk, led.wv, 1e-3 * k, 2.0, 0)
+        period_of(led.F, 1e-3 if k else math.nan)
