@@ -155,3 +155,43 @@ def test_the_command_and_clock_encoders_make_the_messages_rclpy_reads(label, val
     _same(msg.data, values)
     clock = deserialize_message(cdr.encode_clock(2**31 * 1_000_000_000 - 1), Clock).clock
     assert (clock.sec, clock.nanosec) == (2**31 - 1, 999_999_999)
+
+
+def test_the_marker_encoder_makes_the_bytes_rclpy_makes():
+    """
+    passive_controller's markers: rclpy's layout (its length), every field read back as meant.
+
+    Strings of every length modulo 4 (the padding before the pose's doubles), an empty marker and
+    a long trail. (rclpy leaves its padding unset: the bytes may differ there, nowhere else.)
+    """
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    pts = np.random.default_rng(1).normal(size=(1000, 3))
+    specs = [
+        cdr.MarkerSpec('base_ä', 'passive_controller', 0, 4, 0,
+                       (1.0, 2.0, 3.0, 0.0, 0.0, 0.6, 0.8), (0.005, 0.0, 0.0),
+                       (0.17, 0.63, 0.17, 1.0), (3, 7), pts[:7]),
+        cdr.MarkerSpec('b', 'ns', 1, 2, 2, scale=(0.01, 0.02, 0.03), points=pts),
+        cdr.MarkerSpec('ab', 'n', -5, 0, 0),
+        cdr.MarkerSpec('abc', '', 2, 0, 0, points=pts[:2]),
+    ]
+    data = cdr.encode_marker_array(12_000_000_345, specs)
+    msg = deserialize_message(data, MarkerArray)
+    again = serialize_message(msg)
+    assert len(again) == len(data)
+    assert all(data[i] == 0 for i in range(len(data)) if again[i] != data[i])  # pads only
+    for m, s in zip(msg.markers, specs, strict=True):
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (12, 345)
+        assert (m.header.frame_id, m.ns, m.id, m.type, m.action) == (s.frame_id, s.ns, s.id,
+                                                                     s.type, s.action)
+        p, o = m.pose.position, m.pose.orientation
+        assert (p.x, p.y, p.z, o.x, o.y, o.z, o.w) == s.pose
+        assert (m.scale.x, m.scale.y, m.scale.z) == s.scale
+        # float32 in the message: the color as rounded to it
+        assert (m.color.r, m.color.g, m.color.b, m.color.a) == tuple(
+            struct.unpack('<4f', struct.pack('<4f', *s.color)))
+        assert (m.lifetime.sec, m.lifetime.nanosec) == s.lifetime
+        assert np.array_equal(np.reshape([(q.x, q.y, q.z) for q in m.points], (-1, 3)), s.points)
+        assert (list(m.colors), m.text, m.mesh_resource, m.texture_resource, m.frame_locked) == (
+            [], '', '', '', False)

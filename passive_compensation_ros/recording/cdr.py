@@ -325,6 +325,77 @@ _ZEROS = bytes(8)
 _SIZES = struct.Struct('<4I')
 
 
+class MarkerSpec(SimpleNamespace):
+    """
+    One visualization_msgs/Marker as encode_marker_array writes it: the fields a controller sets.
+
+    ``pose``: (x, y, z, qx, qy, qz, qw); ``scale``: (x, y, z); ``color``: (r, g, b, a);
+    ``lifetime``: (sec, nanosec); ``points``: an (n, 3) float array. Everything else a Marker has
+    (per-point colors, texture, text, mesh) is empty.
+    """
+
+    def __init__(self, frame_id='', ns='', id=0, type=0, action=0,  # noqa: A002 - Marker's
+                 pose=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), scale=(1.0, 1.0, 1.0),
+                 color=(0.0, 0.0, 0.0, 0.0), lifetime=(0, 0), points=None):
+        super().__init__(frame_id=frame_id, ns=ns, id=id, type=type, action=action, pose=pose,
+                         scale=scale, color=color, lifetime=lifetime,
+                         points=np.empty((0, 3)) if points is None else points)
+
+
+_MARKER_INTS = struct.Struct('<3i')  # id, type, action
+_MARKER_SHAPE = struct.Struct('<10d4f')  # pose (position, orientation), scale; color (float32)
+# After the points, a Marker's empty fields: colors [], texture_resource '', texture (stamp 0,
+# frame_id '', format '', data []), uv_coordinates [], text '', mesh_resource '', mesh_file
+# (filename '', data []), mesh_use_embedded_materials false. Nothing among them is aligned to 8,
+# so from a 4-aligned offset they are always these bytes.
+_MARKER_TAIL = (_U32.pack(0) + _U32.pack(1) + b'\x00\x00\x00\x00' + bytes(8)
+                + (_U32.pack(1) + b'\x00\x00\x00\x00') * 2 + _U32.pack(0) + _U32.pack(0)
+                + (_U32.pack(1) + b'\x00\x00\x00\x00') * 3 + _U32.pack(0) + b'\x00')
+
+
+def encode_marker_array(stamp_ns: int, markers) -> bytes:
+    """
+    Return visualization_msgs/msg/MarkerArray of MarkerSpecs, all stamped stamp_ns, as CDR bytes.
+
+    A trail of 1 000 points takes ~20 us here, ~2 ms as Point objects through rclpy (it was on
+    the control thread at every markers_rate tick).
+    """
+    out = bytearray(_CDR_LE + b'\x00\x00')
+
+    def align(n):
+        out.extend(_ZEROS[:-(len(out) - 4) % n])
+
+    def string(s):
+        b = s.encode() + b'\x00'
+        align(4)
+        out.extend(_U32.pack(len(b)))
+        out.extend(b)
+
+    stamp = _TIME.pack(*divmod(int(stamp_ns), 1_000_000_000))
+    align(4)
+    out.extend(_U32.pack(len(markers)))
+    for m in markers:
+        align(4)
+        out.extend(stamp)
+        string(m.frame_id)
+        string(m.ns)
+        align(4)
+        out.extend(_MARKER_INTS.pack(m.id, m.type, m.action))
+        align(8)
+        out.extend(_MARKER_SHAPE.pack(*m.pose, *m.scale, *m.color))
+        out.extend(_TIME.pack(*m.lifetime))
+        out.extend(b'\x00')  # frame_locked
+        points = np.ascontiguousarray(m.points, dtype=_F8)
+        align(4)
+        out.extend(_U32.pack(len(points)))
+        if len(points):
+            align(8)
+            out.extend(points.tobytes())
+        align(4)
+        out.extend(_MARKER_TAIL)
+    return bytes(out)
+
+
 @functools.lru_cache(maxsize=64)
 def _doubles(n: int) -> struct.Struct:
     return struct.Struct(f'<{n}d')
