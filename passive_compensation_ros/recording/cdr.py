@@ -357,8 +357,7 @@ def encode_marker_array(stamp_ns: int, markers) -> bytes:
     """
     Return visualization_msgs/msg/MarkerArray of MarkerSpecs, all stamped stamp_ns, as CDR bytes.
 
-    A trail of 1 000 points takes ~20 us here, ~2 ms as Point objects through rclpy (it was on
-    the control thread at every markers_rate tick).
+    1 000 points take ~30 us here, ~2 ms as Point objects through rclpy.
     """
     out = bytearray(_CDR_LE + b'\x00\x00')
 
