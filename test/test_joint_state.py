@@ -66,6 +66,10 @@ def test_a_position_beyond_the_urdf_limits_is_read_and_said(tmp_path):
     r = reader.read(names, [1.2, 0.0], [0.0, 0.0])
     assert isinstance(r, JointReading) and r.q.tolist() == [1.2, 0.0]
     assert "beyond the model's joint limits" in r.outside and 'joint1 = 1.2' in r.outside
+    assert 'joint1 = -1.2' in reader.read(names, [-1.2, 0.0], [0.0, 0.0]).outside  # the other stop
+    reader.limit_tolerance = 0.5  # a new tolerance is the one the next state is checked against
+    assert reader.read(names, [1.2, 0.0], [0.0, 0.0]).outside is None
+    assert 'joint1 = 1.6' in reader.read(names, [1.6, 0.0], [0.0, 0.0]).outside
 
 
 @pytest.mark.parametrize('speed', [1.0e4 * (1 + 1e-12), 1e100, 1e155, 1e308])

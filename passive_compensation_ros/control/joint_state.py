@@ -13,6 +13,8 @@ of going silent at the stop, and the law takes over again once the arm is back i
 
 from __future__ import annotations
 
+import math
+
 from typing import NamedTuple
 
 import numpy as np
@@ -52,6 +54,7 @@ class JointStateReader:
         self.limit_tolerance = limit_tolerance
         self.need_velocity = need_velocity
         self._names, self._idx = None, None  # the last name list and its index array
+        self._bounds = None  # (limit_tolerance, widened lower limits, upper limits) as lists
 
     def read(self, names, position, velocity, effort=()) -> JointReading | str:
         """Return the state in model order, or why it is refused (a sentence)."""
@@ -81,7 +84,9 @@ class JointStateReader:
                 f'velocity beyond what a robot can reach (|qdot| > {MAX_SPEED:g} rad/s or m/s, '
                 f'the fastest drives): {joints}'
             )
-        outside = self.model.limit_violation(q, self.limit_tolerance)
+        outside = None
+        if not self._inside(ql):  # the model's message names the joints and by how much
+            outside = self.model.limit_violation(q, self.limit_tolerance)
         if outside is not None:
             outside = (f"beyond the model's joint limits (+ joint_limit_tolerance = "
                        f'{self.limit_tolerance:g}): {outside}')
@@ -93,6 +98,17 @@ class JointStateReader:
             )
             return JointReading(q, qdot, None, problem, outside)
         return JointReading(q, qdot, applied, None, outside)
+
+    def _inside(self, ql) -> bool:
+        """Tell whether q (a list) is within the joint limits widened by limit_tolerance."""
+        tol = self.limit_tolerance
+        if self._bounds is None or self._bounds[0] != tol:  # lists: ~1 us for 7 joints, not 9
+            m = self.model
+            lo = (m.lower_limits - tol).tolist() if m.has_position_limits else [-math.inf] * m.n
+            hi = (m.upper_limits + tol).tolist() if m.has_position_limits else [math.inf] * m.n
+            self._bounds = (tol, lo, hi)
+        _, lo, hi = self._bounds
+        return all(a <= x <= b for x, a, b in zip(ql, lo, hi))
 
     def _indices(self, names):
         """Return the model-order indices of the model's joints in ``names`` (None: as is)."""
