@@ -32,3 +32,13 @@ def test_a_flood_of_one_event_is_one_line_a_period_that_counts_the_rest():
     # Microseconds, not rclpy's throttled logger's ~0.6 ms a call (a bound a loaded machine keeps:
     # ~1 us measured).
     assert per_event < 50e-6, per_event
+
+
+def test_one_summary_logs_several_severities_through_rclpys_logger():
+    # rclpy keys a logger's state by the calling line: one line that logged an error and then a
+    # warning raised 'Logger severity cannot be changed between calls' inside robot_sim's loop.
+    from rclpy.logging import get_logger
+
+    summary = LogSummary(get_logger('test_log_summary'), period=0.0)
+    for level in ('error', 'warning', 'info', 'error', 'warning'):
+        summary(level, level, f'a line at {level}')

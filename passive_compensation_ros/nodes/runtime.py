@@ -101,7 +101,14 @@ class LogSummary:
             return
         self._next[kind], self._count[kind] = now + self.period, 0
         more = f' ({count - 1} more like it in the last {self.period:g} s)' if count > 1 else ''
-        getattr(self.logger, level)(text + more)
+        # One call line per severity: rclpy keys its logger's state by the calling line and
+        # raises 'Logger severity cannot be changed between calls' if one line logs two levels.
+        if level == 'error':
+            self.logger.error(text + more)
+        elif level == 'warning':
+            self.logger.warning(text + more)
+        else:
+            self.logger.info(text + more)
 
 
 def short(text: str, limit: int = 500) -> str:

@@ -64,10 +64,8 @@ class Lockstep:
         sim = self.sim
         if self.waiting_since is None:
             sim.stats['foreign'] += 1
-            sim.get_logger().warning(
-                'lockstep: command without a pending state (more than one controller?); ignored',
-                throttle_duration_sec=1.0,
-            )
+            sim.log('warning', 'lockstep_foreign', 'lockstep: command without a pending state '
+                    '(more than one controller?); ignored')
             return
         if sim.channel.active:
             sim.channel.offer(sim.k, tau)
@@ -91,11 +89,9 @@ class Lockstep:
         sim = self.sim
         if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.timeout:
             sim.stats['timeouts'] += 1
-            sim.get_logger().warning(
-                f'lockstep: no command within {self.timeout:g} s at t = {sim.k * sim.dt:.3f} s; '
-                'stepping with zero torque',
-                throttle_duration_sec=2.0,
-            )
+            sim.log('warning', 'lockstep_timeout',
+                    f'lockstep: no command within {self.timeout:g} s at t = '
+                    f'{sim.k * sim.dt:.3f} s; stepping with zero torque')
             sim.step(np.zeros(sim.n))
 
 
@@ -126,6 +122,7 @@ class Realtime:
         self._thread = None
         self._stop = threading.Event()
         self.lateness = []  # per tick: how late the thread woke after its deadline [s]
+        self.latest_wake = (0.0, math.nan)  # (lateness [s], robot time [s]) of the latest wake-up
         self.overruns = 0  # ticks later than a whole period
         self.missed = 0  # periods stepped without a state published (during overruns)
 
@@ -197,6 +194,7 @@ class Realtime:
                 tick_late_ms_p50=float(np.median(late)),
                 tick_late_ms_p99=float(np.percentile(late, 99)),
                 tick_late_ms_max=float(late.max()),
+                tick_late_max_at_s=self.latest_wake[1],  # when: to find what stalled the loop
                 overruns=self.overruns,
                 missed_periods=self.missed,
             )
@@ -213,11 +211,11 @@ class Realtime:
             if age <= self.command_timeout:
                 return latest[0]
             sim.stats['timeouts'] += 1
-            sim.get_logger().warning(
-                f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
-                'applying zero torque',
-                throttle_duration_sec=2.0,
-            )
+            # sim.log, not rclpy's throttled logger: ~0.5 ms per call even when suppressed, on
+            # every tick of a timeout (inspect reads the caller's source), makes the ticks late
+            sim.log('warning', 'realtime_timeout',
+                    f'realtime: last command is {age:.3f} s old (> {self.command_timeout:g} s); '
+                    'applying zero torque')
         return np.zeros(sim.n)
 
     def _run(self) -> None:
@@ -236,7 +234,10 @@ class Realtime:
                 time.sleep(delay)
             now = time.monotonic()
             due = int((now - t0) / h)  # the periods that have ended by now (>= k)
-            self.lateness.append(now - (t0 + k * h))
+            late = now - (t0 + k * h)
+            self.lateness.append(late)
+            if late > self.latest_wake[0]:
+                self.latest_wake = (late, sim.k * h)  # the state this tick steps from
             self.latency.tick(now)
             if due > k:  # woke more than a period late: the robot moved on meanwhile, under the
                 self.overruns += 1  # command a drive held at each of those deadlines

@@ -15,6 +15,7 @@ Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -158,7 +159,7 @@ def section_9(a) -> None:
           'recorder and an energy subscriber beside them, two busy loops; thread_priority 50 '
           '(the default: SCHED_FIFO, memory locked) and 0 (normal scheduling)')
     print(f'   {"scenario":13s} {"prio":>4s} {"controller":11s} {"on time":>8s} {"timeouts":>8s} '
-          f'{"tick late ms p50/p99/max":>25s} {"answer ms p50/p99/max":>22s} '
+          f'{"tick late ms p50/p99/max":>25s} {"at s":>5s} {"answer ms p50/p99/max":>22s} '
           f'{"drift before / after":>20s}')
     for r in bench_deadline(a.realtime_seconds, repeat=a.repeat):
         if 'failed' in r:
@@ -169,7 +170,8 @@ def section_9(a) -> None:
         print(f'   {r["config"]:13s} {r["priority"]:4d} '
               f'{"energy mode" if r["correction"] else "plain hold":11s} '
               f'{100 * r["on_time_fraction"]:7.2f}% {r["timeouts"]:8d} '
-              f'{_ms(r, "tick_late_ms"):>25s} {_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
+              f'{_ms(r, "tick_late_ms"):>25s} {r.get("tick_late_max_at_s", math.nan):5.1f} '
+              f'{_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
 
 
 # ---------------------------------------------------------------------- 10. the callback
