@@ -36,6 +36,7 @@ n = rclpy.create_node('energy_monitor')
 count = [0]
 n.create_subscription(Float64MultiArray, 'passive_controller/energy',
                       lambda m: count.__setitem__(0, count[0] + 1), 10)
+open(sys.argv[1], 'w').close()  # up: the run may start
 try:
     rclpy.spin(n)
 except (KeyboardInterrupt, ExternalShutdownException):
@@ -83,8 +84,12 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                  for _ in range(load)]
         try:
+            observers, controller = others[1:], others[0]
             procs += [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
-                                       stderr=subprocess.DEVNULL) for c in others]
+                                       stderr=subprocess.DEVNULL) for c in observers]
+            _wait_for(bag, observers[1][-1], timeout=60.0)
+            procs.append(subprocess.Popen(controller, env=env, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
             sim = subprocess.run(sim_cmd, env=env, stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True, timeout=seconds + 90)
             for p in procs[:load]:
@@ -113,13 +118,30 @@ def _commands(cfg, rate, correction, priority, bag, report, seconds, push, energ
                 *_p('energy_correction.period', 1.0 / rate), *sched),
         _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
                 '-p', 'record_parameters_of:=[]', *_p('record_tf', False)),
-        [sys.executable, '-c', _MONITOR],
+        [sys.executable, '-c', _MONITOR, f'{report}.monitor_up'],
     ]
     sim = _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
                   *_p('duration', seconds), *_p('wait_for_subscribers', 2),
                   *_p('report_path', report), *sched,
                   *(['-p', f'disturbance.start:=[{seconds / 2}]'] if push else []))
     return others, sim
+
+
+def _wait_for(*paths, timeout: float) -> None:
+    """
+    Wait until the observers are up (their files exist), then a second for discovery to settle.
+
+    A DDS participant that joins while the loop runs stalls it: robot_sim's and the controller's
+    publish blocked together for ~333 ms each time a new rclpy process joined the domain beside
+    two busy loops (~100 ms when the newcomer ran at SCHED_FIFO 40; docs/realtime.md). The
+    recorder and the monitor start first so that the run measures the loop, not their start.
+    """
+    end = time.monotonic() + timeout
+    while not all(os.path.exists(p) for p in paths):
+        if time.monotonic() > end:
+            raise RuntimeError(f'the recorder or the energy monitor did not start: {paths}')
+        time.sleep(0.05)
+    time.sleep(1.0)
 
 
 def _stop(procs) -> None:
