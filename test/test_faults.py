@@ -37,7 +37,9 @@ def _controller_process():
     # UDP only: after a SIGKILL, Fast DDS's shared-memory transport may leave the dead process's
     # port so that a restarted subscriber matches but gets no data (eProsima/Fast-DDS#2811,
     # #5053; CI saw it twice: the restarted controller never received a state). docs/realtime.md
-    # says what a user does about it.
+    # says what a user does about it. A clean-clone run on 2026-12-22 saw it once more over UDP
+    # (the restarted controller answered nothing in 9 s; 3 of 3 alone and 3 full runs passed):
+    # Fast DDS 2.14's UDP after a kill -9 under load, eProsima/Fast-DDS#5469.
     return subprocess.Popen(
         script + ['--ros-args', '--params-file', FIG6],
         env=dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4'),
