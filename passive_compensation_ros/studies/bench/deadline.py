@@ -79,15 +79,16 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
         bag, report = os.path.join(tmp, 'run.mcap'), os.path.join(tmp, 'report.json')
-        others, sim_cmd = _commands(cfg, rate, correction, priority, bag, report, seconds,
-                                    bool(pulses), ENERGY_RATE.get(config, 0.0))
+        monitor_up = os.path.join(tmp, 'monitor_up')  # the energy monitor writes it once up
+        controller, observers, sim_cmd = _commands(
+            cfg, rate, correction, priority, bag, report, monitor_up, seconds, bool(pulses),
+            ENERGY_RATE.get(config, 0.0))
         procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                  for _ in range(load)]
         try:
-            observers, controller = others[1:], others[0]
             procs += [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
                                        stderr=subprocess.DEVNULL) for c in observers]
-            _wait_for(bag, observers[1][-1], timeout=60.0)
+            _wait_for(bag, monitor_up, timeout=60.0)
             procs.append(subprocess.Popen(controller, env=env, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL))
             sim = subprocess.run(sim_cmd, env=env, stdout=subprocess.DEVNULL,
@@ -109,22 +110,24 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     return out
 
 
-def _commands(cfg, rate, correction, priority, bag, report, seconds, push, energy_rate=0.0):
-    """Return the command lines of the controller, recorder and monitor, and robot_sim's."""
+def _commands(cfg, rate, correction, priority, bag, report, monitor_up, seconds, push,
+              energy_rate=0.0):
+    """Return the command lines of the controller, the observers (recorder, monitor), robot_sim."""
     sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
-    others = [
-        _script('passive_controller', '--params-file', cfg, *_p('energy_rate', energy_rate),
-                *_p('energy_correction.enabled', correction),
-                *_p('energy_correction.period', 1.0 / rate), *sched),
+    controller = _script('passive_controller', '--params-file', cfg,
+                         *_p('energy_rate', energy_rate),
+                         *_p('energy_correction.enabled', correction),
+                         *_p('energy_correction.period', 1.0 / rate), *sched)
+    observers = [
         _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
                 '-p', 'record_parameters_of:=[]', *_p('record_tf', False)),
-        [sys.executable, '-c', _MONITOR, f'{report}.monitor_up'],
+        [sys.executable, '-c', _MONITOR, monitor_up],
     ]
     sim = _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
                   *_p('duration', seconds), *_p('wait_for_subscribers', 2),
                   *_p('report_path', report), *sched,
                   *(['-p', f'disturbance.start:=[{seconds / 2}]'] if push else []))
-    return others, sim
+    return controller, observers, sim
 
 
 def _wait_for(*paths, timeout: float) -> None:
