@@ -106,18 +106,58 @@ def test_the_tf_template_is_the_dynamic_serializers_bytes(urdf):
     rng = np.random.default_rng(3)
     for stamp in (0, 1_234_567_891, 2**31 * 1_000_000_000 - 1):
         q = rng.uniform(-1.0, 1.0, frames.model.nq)
-        for pairs, at, fast in ((frames.moving, q, frames.moving_message(q, stamp)),
-                                (frames.fixed, pin.neutral(frames.model),
-                                 frames.static_message(stamp))):
+        for pairs, poses, fast in (
+            (frames.moving, frames.moving_poses(q), frames.moving_message(q, stamp)),
+            (frames.fixed, frames._poses(frames.fixed, pin.neutral(frames.model)),
+             frames.static_message(stamp)),
+        ):
             sec, nsec = divmod(stamp, 1_000_000_000)
             msg = {'transforms': [
                 {'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': p},
                  'child_frame_id': c,
                  'transform': {'translation': dict(zip('xyz', pose[:3])),
                                'rotation': dict(zip('xyzw', pose[3:]))}}
-                for ((p, c), _), pose in zip(pairs, frames._poses(pairs, at))]}
+                for ((p, c), _), pose in zip(pairs, poses)]}
             assert len(msg['transforms']) == len(pairs)
             assert fast == slow(msg)
+
+
+@pytest.mark.parametrize('urdf', ['two_link', PANDA])
+def test_the_closed_form_tf_is_pinocchios_forward_kinematics(urdf):
+    """
+    poses() (A X(theta) B per movable joint) = Pinocchio's frames, oMf[parent]^-1 oMf[child].
+
+    Revolute joints (both arms) and prismatic ones (the Panda's fingers, one of them about an
+    unaligned axis), across several turns. 1e-12: the same products in another order (~10 flops
+    each of size <= 1 m) differ by a few ulps. A quaternion's sign is Eigen's own (the same
+    branch of its algorithm) except where two diagonal terms of the rotation tie and rounding picks
+    the other branch: q and -q, one rotation (rare: counted).
+    """
+    text = RobotModel.two_link().urdf() if urdf == 'two_link' else open(resolve_urdf(urdf)).read()
+    frames = TfFrames(text)
+    assert frames.closed_form
+    rng, flipped = np.random.default_rng(5), 0
+    for _ in range(200):
+        q = rng.uniform(-7.0, 7.0, frames.model.nq)
+        got, want = np.array(frames.moving_poses(q)), np.array(frames._poses(frames.moving, q))
+        assert np.abs(got[:, :3] - want[:, :3]).max() < 1e-12
+        same = np.abs(got[:, 3:] - want[:, 3:]).max(axis=1)
+        other = np.abs(got[:, 3:] + want[:, 3:]).max(axis=1)
+        assert np.minimum(same, other).max() < 1e-12
+        flipped += int((other < same).sum())
+    assert flipped <= 0.01 * 200 * len(frames.moving)
+
+
+def test_a_joint_the_closed_form_does_not_know_takes_the_kinematics_pass():
+    """A continuous joint (Pinocchio: cos and sin in q, nq = 2) leaves /tf to Pinocchio's pass."""
+    text = RobotModel.two_link().urdf().replace('type="revolute"', 'type="continuous"', 1)
+    frames = TfFrames(text)
+    assert not frames.closed_form and frames.model.nq == 3
+    q = np.array([np.cos(0.4), np.sin(0.4), 0.7])
+    assert frames.moving_poses(q) == frames._poses(frames.moving, q)
+    x, y, _, qx, qy, qz, qw = frames.moving_poses(q)[0]
+    assert (x, y) == (0.0, 0.0) and qz == pytest.approx(np.sin(0.2)) and qw == pytest.approx(
+        np.cos(0.2))
 
 
 @pytest.mark.parametrize('velocity', [[0.3, -0.4, 1e300], []])

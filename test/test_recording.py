@@ -420,3 +420,32 @@ def test_a_write_error_names_the_file(fig6_recording, capsys):
         recover(str(fig6_recording[0]), '/dev/full')
     assert mcap_replay.recover_main([str(fig6_recording[0]), '/dev/full']) == 2
     assert 'cannot write /dev/full' in capsys.readouterr().err
+
+
+@pytest.mark.ros
+def test_a_state_that_does_not_decode_is_recorded_without_its_tf(tmp_path):
+    """
+    A joint_states message no decoder takes is kept as it came, with no /tf; the next has its own.
+
+    Before: /tf decoded each state with rclpy's deserialize_message, which raised in the
+    recorder's callback on such bytes.
+    """
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    path = tmp_path / 'bad.mcap'
+    with ros_context() as (ctx, ex, nodes):
+        rec = McapRecorder(context=ctx, parameter_overrides=[Parameter('path', value=str(path))])
+        nodes.append(rec)
+        desc = rec.bag.channel('/robot_description', 'std_msgs/msg/String')
+        js = rec.bag.channel('/joint_states', 'sensor_msgs/msg/JointState')
+        rec._on_description(desc, serialize_message(String(data=RobotModel.two_link().urdf())))
+        good = JointState(name=['joint1', 'joint2'], position=[0.1, 0.2], velocity=[0.0, 0.0])
+        for data in (b'\x00\x01\x00\x00\xff\xff\xff\x7f', b'\x00\x01', serialize_message(good)):
+            rec._on_joint_states(js, data)
+        rec.close()
+    counts = {}
+    with open(path, 'rb') as f:
+        for _, channel, _ in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts == {'/robot_description': 1, '/tf_static': 1, '/joint_states': 3, '/tf': 1}

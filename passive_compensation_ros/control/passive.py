@@ -120,12 +120,14 @@ class PassiveController:
         ww, w_norm, qw, alpha, a, b, off, limited, finite = out.tolist()
         if not finite:
             raise FloatingPointError(f'non-finite torque at q={q.tolist()}, qdot={qdot.tolist()}')
+        G = None
         if self.model.gravity_enabled:
-            tau += self.model.gravity_torque(q)
+            G = self.model.gravity_torque(q)
+            tau += G
         return ControlTerms(
             q=q, qdot=qdot, M=M, g_qdot=gq, qq=qq, w=w, gw=gw, ww=ww, w_norm=w_norm, qw=qw,
             tau=tau, tau_a=tau_a, dU=self._zero_dU if dU is None else dU, alpha=alpha,
-            switched_off=off != 0.0, limited=limited != 0.0, g_nww=g_nww, a=a, b=b,
+            switched_off=off != 0.0, limited=limited != 0.0, g_nww=g_nww, a=a, b=b, gravity=G,
         )
 
     def metric_terms(self, q, qdot) -> Metric:
@@ -210,10 +212,6 @@ class PassiveController:
     def acceleration(self, q, qdot, tau) -> np.ndarray:
         """Return qddot of the controller's model under tau (eq. 8)."""
         return self.model.forward_dynamics(q, qdot, tau)
-
-    def held_work(self, q, tau, h: float) -> float:
-        """Return 1/2 h^2 <tau, tau> in g^-1: the work of tau held for h beyond its start."""
-        return 0.5 * h * h * float(tau.dot(self.model.inverse_mass_times(q, tau)))
 
     def limit_hold(self, q) -> np.ndarray:
         """

@@ -48,6 +48,7 @@ class ControlTerms(Sample):
     g_nww: np.ndarray
     a: float
     b: float
+    gravity: np.ndarray | None = None  # G(q), the gravity compensation in tau (None: off)
 
     @property
     def tau_n(self) -> np.ndarray:

@@ -29,6 +29,7 @@ import yaml
 
 from .parameters import check_no_unknown_parameters, ConfigError, declare_from_schema, value
 from .runtime import run
+from .wire import bytes_decoder
 from ..model.resources import msg_share_directories
 from ..recording.mcap import BagWriter, Recording
 from ..recording.tf import TF_TYPE, TfFrames
@@ -107,6 +108,7 @@ class McapRecorder(Node):
         self.tf = None
         self._tf_channel = None
         self._tf_pending = []  # joint_states heard before robot_description (bounded)
+        self._decode_state = bytes_decoder(JointState, 'sensor_msgs/msg/JointState')
         self._discover()
         # Discovery runs on the steady clock: on sim time it would wait for the /clock it is to
         # find.
@@ -180,12 +182,13 @@ class McapRecorder(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
 
-    def _on_message(self, cid, data):
+    def _on_message(self, cid, data, now: int | None = None):
         # publish_time = log_time: the EventsExecutor does not pass the DDS source timestamp to
         # Python.
         if self.bag.closed or self.failed:
             return
-        now = self.get_clock().now().nanoseconds
+        if now is None:
+            now = self.get_clock().now().nanoseconds
         try:
             self.bag.write(cid, data, now, now)
         except OSError as exc:
@@ -213,8 +216,8 @@ class McapRecorder(Node):
             self._write_tf(raw, t)
 
     def _on_joint_states(self, cid, data):
-        self._on_message(cid, data)
         now = self.get_clock().now().nanoseconds
+        self._on_message(cid, data, now)
         if self._tf_channel is not None:
             self._write_tf(data, now)
         elif len(self._tf_pending) < TF_PENDING:
@@ -223,8 +226,11 @@ class McapRecorder(Node):
     def _write_tf(self, data, log_time: int):
         if self.bag.closed or self.failed:
             return
-        msg = deserialize_message(data, JointState)
-        q = self.tf.q_of(list(msg.name), list(msg.position))
+        try:
+            msg = self._decode_state(data)  # recording/cdr.py's: the fields from the bytes
+        except ValueError:  # recorded as it came (the controller says why it refuses it)
+            return
+        q = self.tf.q_of(msg.name, msg.position)
         if q is None:  # not this robot's state: recorded as it came, without /tf
             return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec

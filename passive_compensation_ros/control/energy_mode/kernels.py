@@ -1,7 +1,9 @@
 """
 The energy mode's per-sample arithmetic, compiled (numba): the interval, the prediction, lambda.
 
-The interval's check and work (account.py), the Taylor prediction and the correction (plan.py).
+The interval's check and work (account.py), the Taylor prediction, the steering bound and the
+correction (plan.py). The steering bound takes g^-1 from the Cholesky factor of the sample's g =
+M(q), which the metric has already: one ABA a sample fewer than a Pinocchio pass for each.
 
 plan.py and account.py hold the math and why; this module is the same equations as loops over
 floats, in the order the Python floats took them (``pmax``/``pmin`` are Python's max/min). In
@@ -63,12 +65,88 @@ def taylor(q, qdot, qddot, s, q_out, qdot_out):
 
 
 @njit(cache=True, error_model='numpy')
-def advance(q, qdot, qddot, h, dq0, q_out):
-    """Write dq0 = h qdot + 1/2 h^2 qddot (the interval's motion under tau) and q + dq0."""
+def cholesky(M, L):
+    """Write the lower Cholesky factor L of the symmetric positive definite M (M = L L')."""
+    n = M.shape[0]
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+
+
+@njit(cache=True, error_model='numpy')
+def solve(L, b, x):
+    """Write x = M^-1 b, L the Cholesky factor of M (forward, then back substitution)."""
+    n = b.size
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True, error_model='numpy')
+def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, q, qdot, a, tau, tau_a,
+          G, limits, L, V, tau_out, dq0, q_out):
+    """
+    Return the steering scale s (see Plan._limit_steering) and write the command tau_out.
+
+    Also the interval's motion under tau_out: dq0 = h qdot + 1/2 h^2 qddot(tau_out) and q_out =
+    q + dq0. ``a`` is qddot(tau) at (q, qdot) and qddot is affine in the torque, so qddot(tau_out)
+    = a + M^-1 (tau_out - tau), M^-1 by the Cholesky factor of M (no second ABA). G is the gravity
+    compensation in tau (empty: none); L (n x n) and V (3 x n) are scratch.
+    """
+    n = q.size
+    m, acc, d = V[0], V[1], V[2]
+    s = 1.0
+    for i in range(n):
+        tau_out[i] = tau[i]
+        acc[i] = a[i]
+    if on:
+        cholesky(M, L)
+        solve(L, tau_a, m)  # m = g^-1 tau_a
+        work = 0.5 * h * h * dot(tau_a, m)  # held for h: 1/2 h^2 <tau_a, tau_a>
+        if work > max_speed_change * kinetic:
+            s = math.sqrt(max_speed_change * kinetic / work)
+        if D > 0 and (D + 1) * work > steering_tolerance * kinetic:
+            s = pmin(s, math.sqrt(steering_tolerance * kinetic / ((D + 1) * work)))
+    if s != 1.0:
+        for i in range(n):
+            tau_out[i] = tau[i] - (1.0 - s) * tau_a[i]
+            acc[i] = a[i] - (1.0 - s) * m[i]
+        if limits.size:  # less tau_a may uncover more of -dU: limit again
+            r = 0.0
+            for i in range(n):
+                g_i = G[i] if G.size else 0.0
+                r_i = abs(tau_out[i] - g_i) / limits[i]
+                if r_i > r:
+                    r = r_i
+            if r > 1.0:
+                inv = 1.0 / r
+                for i in range(n):
+                    g_i = G[i] if G.size else 0.0
+                    x = g_i + (tau_out[i] - g_i) * inv
+                    d[i] = x - tau_out[i]
+                    tau_out[i] = x
+                solve(L, d, m)
+                for i in range(n):
+                    acc[i] += m[i]
     hh2 = 0.5 * h * h
-    for i in range(q.size):
-        dq0[i] = h * qdot[i] + hh2 * qddot[i]
+    for i in range(n):
+        dq0[i] = h * qdot[i] + hh2 * acc[i]
         q_out[i] = q[i] + dq0[i]
+    return s
 
 
 @njit(cache=True, error_model='numpy')
@@ -113,6 +191,10 @@ def warm_up() -> None:
     x, y = np.ones(2), np.empty(2)
     interval(x, x, x, x, 1e-3, 1e-3, x, y)
     taylor(x, x, x, 1e-3, y, np.empty(2))
-    advance(x, x, x, 1e-3, y, np.empty(2))
+    M, L, V = np.eye(2), np.empty((2, 2)), np.empty((3, 2))
+    for limits in (x, x[:0]):
+        for G in (x, x[:0]):
+            steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, x, x, x, x, x, G, limits, L, V, y,
+                  np.empty(2), np.empty(2))
     for limits in (x, x[:0]):
         correction(1e-3, 1.0, 0.1, 1.0, 1.0, x, x, x, x, 0.0, limits, y)

@@ -197,6 +197,10 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
 
     def _meant(self, ctrl, t, metric, h, D, tau):
         """Add the speed regulator's tau_s and the damping's tau_d: (tau, lambda_s, tau_d)."""
+        if (self.speed is None or not self.speed.on) and (self.damping is None
+                                                          or not self.damping.on):
+            self._last_speed = self._last_damping = None  # neither: the common case, at once
+            return tau, 0.0, None
         q, qdot, _, g_qdot, qq = metric
         lam_s, tau_s = self._regulate(ctrl, q, qdot, g_qdot, qq, h, D, tau)
         if tau_s is not None:

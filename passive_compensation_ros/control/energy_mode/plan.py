@@ -8,11 +8,15 @@ import numpy as np
 
 from . import kernels
 from ..damping import within_limits
-from ...floats import all_finite, over
+from ...floats import all_finite
+
+_NONE = np.empty(0)  # the kernels' "none" (no gravity compensation)
 
 
 class Plan:
     """The law and the correction lambda for the interval the command will be held over."""
+
+    _scratch = None  # kernels.steer's scratch: (L, V, tau, dq0, q1), made once per n
 
     def _regulate(self, ctrl, q, qdot, g_qdot, qq, h, D, tau):
         """Return (lambda_s, tau_s = lambda_s g qdot) of the speed regulator (0, None: none)."""
@@ -50,21 +54,20 @@ class Plan:
         if lead > 0.0:
             metric = ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead))
             phi = ctrl.storage(metric.q)
-        q_s, qdot_s, g_qdot, qq = metric.q, metric.qdot, metric.g_qdot, metric.qq
         # The predicted states come from checked ones: the law's own checks need not run again.
         if self.midpoint:
             law = ctrl.evaluate_at(ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead + 0.5 * h)))
         else:
             law = ctrl.evaluate_at(metric)
-        tau, steer = self._limit_steering(ctrl, q_s, law, h, D)
-        lam, clipped, tau = self._correction(ctrl, q_s, qdot_s, tau, phi, h, g_qdot, qq, K, D)
+        tau, steer, dq0, q1 = self._limit_steering(ctrl, metric, law, h, D)
+        lam, clipped, tau = self._correction(ctrl, tau, phi, h, metric, dq0, q1, K, D)
         if not (math.isfinite(lam) and all_finite(tau.tolist())):
             raise FloatingPointError(f'non-finite command {tau.tolist()} (lambda = {lam})')
         return law, tau, lam, clipped, steer
 
-    def _limit_steering(self, ctrl, q, terms, h, D):
+    def _limit_steering(self, ctrl, metric, terms, h, D):
         """
-        Bound the work of the held steering torque tau_a.
+        Bound the work of the held steering torque tau_a; return (tau, s, dq0, q1).
 
         Held for h, tau_a does the work W = 1/2 h^2 |tau_a|^2 (in g^-1) on top of its continuous
         zero, whichever way it steers. Scale tau_a as a whole vector (still power continuous) so
@@ -75,28 +78,26 @@ class Plan:
           e per sample so that sampling errors build up to ~ (D + 1) W, (D + 1) W stays within
           steering_tolerance U_k: the loop steers more gently where the steering is strong (a field
           turning fast, near |w| -> 0; a large misalignment) and not at all elsewhere.
+        Less tau_a may uncover more of -dU: tau - G is limited again. Also the interval's motion
+        under tau from the sample (q, qdot): dq0 = h qdot + 1/2 h^2 qddot(tau), q1 = q + dq0.
+        All of it is kernels.steer, from one ABA (qddot of the law's tau) and g's Cholesky factor.
         """
-        tau_a = terms.tau_a
-        if terms.switched_off or not ctrl.enabled:
-            return terms.tau, 1.0
-        work = ctrl.held_work(q, tau_a, h)
-        kinetic = 0.5 * terms.qq
-        s = 1.0
-        if work > self.max_speed_change * kinetic:
-            s = math.sqrt(self.max_speed_change * kinetic / work)
-        if D > 0 and (D + 1) * work > self.steering_tolerance * kinetic:
-            s = min(s, math.sqrt(self.steering_tolerance * kinetic / ((D + 1) * work)))
-        if s == 1.0:
-            return terms.tau, 1.0
-        tau = terms.tau - (1.0 - s) * tau_a
-        if ctrl.torque_limits is not None:  # less tau_a may uncover more of -dU: limit again
-            G = ctrl.gravity_torque(terms.q)  # the compensation in terms.tau
-            r = over((tau - G).tolist(), ctrl.torque_limits)
-            if r > 1.0:
-                tau = G + (tau - G) * (1.0 / r)
-        return tau, s
+        q, qdot, M = metric.q, metric.qdot, metric.M
+        n = q.size
+        if self._scratch is None or self._scratch[0].shape[0] != n:
+            self._scratch = (np.empty((n, n)), np.empty((3, n)), np.empty(n), np.empty(n),
+                             np.empty(n))
+        L, V, tau, dq0, q1 = self._scratch
+        on = not terms.switched_off and ctrl.enabled
+        G = _NONE if terms.gravity is None else terms.gravity
+        s = kernels.steer(
+            h, D, 0.5 * terms.qq, self.max_speed_change, self.steering_tolerance, on, M, q, qdot,
+            ctrl.acceleration(q, qdot, terms.tau), terms.tau, terms.tau_a, G,
+            ctrl.torque_limit_vector, L, V, tau, dq0, q1,
+        )
+        return tau, s, dq0, q1
 
-    def _correction(self, ctrl, q, qdot, tau, phi, h, g_qdot, qq, K, D):
+    def _correction(self, ctrl, tau, phi, h, metric, dq0, q1, K, D):
         """
         Solve for lambda of the correction tau' = tau + lambda g qdot.
 
@@ -112,13 +113,11 @@ class Plan:
         |tau_i + lambda (g qdot)_i| <= max(limit_i, |tau_i|), the correction never adds to an
         excess (kernels.correction).
         """
-        n = q.size
-        dq0, q1, out = np.empty(n), np.empty(n), np.empty(n)
-        kernels.advance(q, qdot, ctrl.acceleration(q, qdot, tau), h, dq0, q1)
+        out = np.empty(tau.size)
         dphi0 = ctrl.storage(q1) - phi if ctrl.has_storage else 0.0
         lam, clipped = kernels.correction(
-            h, self.max_speed_change / (h * (D + 1)), self.energy_error, K, qq, qdot, tau, g_qdot,
-            dq0, dphi0, ctrl.torque_limit_vector, out,
+            h, self.max_speed_change / (h * (D + 1)), self.energy_error, K, metric.qq,
+            metric.qdot, tau, metric.g_qdot, dq0, dphi0, ctrl.torque_limit_vector, out,
         )
         return lam, clipped, out
 

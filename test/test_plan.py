@@ -1,0 +1,99 @@
+"""
+The energy mode's plan (control/energy_mode/plan.py, kernels.steer): the steering bound.
+
+The mode's behaviour is test_sampled's; here the compiled step is checked against its definition
+with the model's own dynamics: the held work from g^-1 tau_a (ABA), the command's acceleration
+from a second ABA at the command (what kernels.steer replaces by g's Cholesky factor).
+"""
+
+import math
+
+import numpy as np
+from passive_compensation_ros import RobotModel
+from passive_compensation_ros.control.energy_mode import kernels
+import pytest
+
+
+def _by_definition(model, q, qdot, tau, tau_a, G, limits, h, D, kinetic, msc, tol):
+    """Plan._limit_steering as its docstring says it, each quantity from Pinocchio."""
+    work = 0.5 * h * h * float(tau_a @ model.inverse_mass_times(q, tau_a))
+    s = 1.0
+    if work > msc * kinetic:
+        s = math.sqrt(msc * kinetic / work)
+    if D > 0 and (D + 1) * work > tol * kinetic:
+        s = min(s, math.sqrt(tol * kinetic / ((D + 1) * work)))
+    if s == 1.0:  # the law's own torque (within its limits already)
+        return s, tau, h * qdot + 0.5 * h * h * model.forward_dynamics(q, qdot, tau)
+    out = tau - (1.0 - s) * tau_a
+    if limits.size and (r := np.max(np.abs(out - G) / limits)) > 1.0:
+        out = G + (out - G) / r
+    dq0 = h * qdot + 0.5 * h * h * model.forward_dynamics(q, qdot, out)
+    return s, out, dq0
+
+
+def _panda():
+    from passive_compensation_ros.model.resources import resolve_urdf
+
+    uri = 'package://example-robot-data/robots/panda_description/urdf/panda.urdf'
+    try:
+        path = resolve_urdf(uri)
+    except FileNotFoundError:
+        pytest.skip('example-robot-data is not installed (requirements.txt pins it)')
+    arm = RobotModel.from_urdf(path, locked_joints=['panda_finger_joint1', 'panda_finger_joint2'],
+                               locked_positions=[0.02, 0.02])
+    arm.set_gravity(True)
+    return arm
+
+
+@pytest.mark.parametrize('robot', ['two_link', 'panda'])
+def test_steer_is_the_held_work_bound_and_the_motion_under_the_command(robot, rng):
+    """
+    kernels.steer = the steering bound and dq0 = h qdot + 1/2 h^2 qddot(command), by definition.
+
+    Random states and torques; the steering strong enough that s < 1 in most cases, limits tight
+    enough that tau - G is rescaled in some, gravity on for the Panda (G in tau). The kernel's
+    qddot(command) = qddot(tau) + g^-1 (command - tau) is exact in exact arithmetic (eq. 8 is
+    affine in the torque): Cholesky against ABA differ by rounding, relative 1e-12 is ~1e4 ulps of
+    the terms (cond(M) of the Panda is ~1e3).
+    """
+    model = RobotModel.two_link() if robot == 'two_link' else _panda()
+    n, h = model.n, 1e-3
+    L, V, out, dq0, q1 = np.empty((n, n)), np.empty((3, n)), np.empty(n), np.empty(n), np.empty(n)
+    cases = {'scaled': 0, 'limited': 0}
+    for k in range(200):
+        q, qdot = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.0, 1.0, n)
+        G = model.gravity_torque(q) if model.gravity_enabled else np.empty(0)
+        tau_a = rng.normal(0.0, 10.0 ** rng.uniform(0, 3), n)
+        tau = tau_a + rng.normal(0.0, 5.0, n) + (G if G.size else 0.0)
+        limits = np.full(n, 20.0) if k % 2 else np.empty(0)
+        D, kinetic = int(rng.integers(0, 4)), float(rng.uniform(0.0, 2.0))
+        a = model.forward_dynamics(q, qdot, tau)
+        s = kernels.steer(h, D, kinetic, 0.05, 0.02, True, model.mass_matrix(q), q, qdot, a, tau,
+                          tau_a, G, limits, L, V, out, dq0, q1)
+        s_def, out_def, dq0_def = _by_definition(model, q, qdot, tau, tau_a,
+                                                 G if G.size else np.zeros(n), limits, h, D,
+                                                 kinetic, 0.05, 0.02)
+        assert s == pytest.approx(s_def, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(out, out_def, rtol=1e-12, atol=1e-12 * np.abs(tau).max())
+        np.testing.assert_allclose(dq0, dq0_def, rtol=1e-12, atol=1e-15)
+        np.testing.assert_array_equal(q1, q + dq0)
+        cases['scaled'] += s < 1.0
+        cases['limited'] += bool(limits.size and np.abs(out - (G if G.size else 0.0)).max()
+                                 >= 20.0 * (1 - 1e-12))
+    assert cases['scaled'] >= 50 and cases['limited'] >= 10, cases  # both branches were taken
+
+
+def test_steer_off_keeps_the_law_and_needs_no_factor():
+    """Switched off (|w| < w_min, or disabled): s = 1, the law's torque, its own acceleration."""
+    model = RobotModel.two_link()
+    q, qdot, tau = np.array([0.3, 1.1]), np.array([0.5, -0.2]), np.array([3.0, -1.0])
+    a = model.forward_dynamics(q, qdot, tau)
+    L = np.full((2, 2), np.nan)  # never read: no factor is made
+    out, dq0, q1 = np.empty(2), np.empty(2), np.empty(2)
+    s = kernels.steer(1e-3, 2, 0.0, 0.05, 0.02, False, model.mass_matrix(q), q, qdot, a, tau,
+                      tau * 100.0, np.empty(0), np.full(2, 1.0), L, np.empty((3, 2)), out, dq0,
+                      q1)
+    assert s == 1.0
+    np.testing.assert_array_equal(out, tau)
+    np.testing.assert_array_equal(dq0, 1e-3 * qdot + 0.5e-6 * a)
+    assert np.isnan(L).all()
