@@ -6,7 +6,9 @@ Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
      energy topic beside them, two busy loops on the 2 cores; with the nodes' default scheduling
      (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold.
      Printed: commands on time, timeouts, the sim's tick lateness and the answers' latency
-     (p50/p99/max), the kept-energy drift before / after the push.
+     (p50/p99/max), the kept-energy drift before / after the push. The recorder takes the states
+     and the energy messages; an energy-mode run that drifts more than KEEP_ABOVE leaves its
+     recording under runs/bench/ (the row says where), to be read with the mode's own account.
  10  the controller node's callback from the JointState's arrival to the command's publication
      (p50/p99, in lockstep, one process) for Fig. 6, the two-link circle and the Panda circle,
      with and without the energy mode and its topic, against the period.
@@ -60,6 +62,10 @@ def _p(name: str, v) -> list:
 ENERGY_RATE = {'panda_circle': 100.0}
 
 
+#: An energy-mode run of section 9 that drifts more than this (the target) keeps its recording.
+KEEP_ABOVE = 1e-4
+
+
 def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
                  seconds: float = 20.0, load: int = 2, domain_id: int = 170) -> dict:
     """
@@ -103,11 +109,24 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         with open(report) as f:
             out = json.load(f)
         t, Q, V, _, _ = runs.load(bag).joint_states()
-    model = build.model(sim_p)
-    drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V,
-                                            out.get('disturbance_work_j'))
-    out.update(drift, recorded=n)
+        model = build.model(sim_p)
+        drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V,
+                                                out.get('disturbance_work_j'))
+        out.update(drift, recorded=n)
+        if correction and max(v for k, v in drift.items() if k.startswith('deviation')) > \
+                KEEP_ABOVE:
+            out['kept'] = _keep(bag, f'deadline-{config}-prio{priority}')
     return out
+
+
+def _keep(bag: str, name: str) -> str:
+    """Copy a run's recording to runs/bench/<name>-<time>.mcap; return the path."""
+    import shutil
+
+    os.makedirs(os.path.join('runs', 'bench'), exist_ok=True)
+    path = os.path.join('runs', 'bench', f'{name}-{time.strftime("%Y%m%dT%H%M%S")}.mcap')
+    shutil.copyfile(bag, path)
+    return path
 
 
 def _commands(cfg, rate, correction, priority, bag, report, monitor_up, seconds, push,
@@ -119,7 +138,8 @@ def _commands(cfg, rate, correction, priority, bag, report, monitor_up, seconds,
                          *_p('energy_correction.enabled', correction),
                          *_p('energy_correction.period', 1.0 / rate), *sched)
     observers = [
-        _script('mcap_recorder', *_p('path', bag), '-p', 'topics:=[joint_states]',
+        _script('mcap_recorder', *_p('path', bag),
+                '-p', 'topics:=[joint_states,passive_controller/energy]',
                 '-p', 'record_parameters_of:=[]', *_p('record_tf', False)),
         [sys.executable, '-c', _MONITOR, monitor_up],
     ]
@@ -197,6 +217,9 @@ def section_9(a) -> None:
               f'{100 * r["on_time_fraction"]:7.2f}% {r["timeouts"]:8d} '
               f'{_ms(r, "tick_late_ms"):>25s} {r.get("tick_late_max_at_s", math.nan):5.1f} '
               f'{_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
+        if 'kept' in r:
+            print(f'   {"":13s} kept: {r["kept"]} (the states and the energy messages)',
+                  flush=True)
 
 
 # ---------------------------------------------------------------------- 10. the callback
