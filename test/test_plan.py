@@ -3,7 +3,8 @@ The energy mode's plan (control/energy_mode/plan.py, kernels.steer): the steerin
 
 The mode's behaviour is test_sampled's; here the compiled step is checked against its definition
 with the model's own dynamics: the held work from g^-1 tau_a (ABA), the command's acceleration
-from a second ABA at the command (what kernels.steer replaces by g's Cholesky factor).
+from an ABA at the command (kernels.steer has g's Cholesky factor and the acceleration under
+another torque instead).
 """
 
 import math
@@ -51,14 +52,15 @@ def test_steer_is_the_held_work_bound_and_the_motion_under_the_command(robot, rn
     kernels.steer = the steering bound and dq0 = h qdot + 1/2 h^2 qddot(command), by definition.
 
     Random states and torques; the steering strong enough that s < 1 in most cases, limits tight
-    enough that tau - G is rescaled in some, gravity on for the Panda (G in tau). The kernel's
-    qddot(command) = qddot(tau) + g^-1 (command - tau) is exact in exact arithmetic (eq. 8 is
-    affine in the torque): Cholesky against ABA differ by rounding, relative 1e-12 is ~1e4 ulps of
-    the terms (cond(M) of the Panda is ~1e3).
+    enough that tau - G is rescaled in some, gravity on for the Panda (G in tau). The kernel is
+    given qddot under another torque (the held one, as the plan gives it): qddot(command) =
+    qddot(held) + g^-1 (command - held) is exact in exact arithmetic (eq. 8 is affine in the
+    torque). Cholesky against ABA differ by rounding: relative 1e-12 is ~1e4 ulps of the terms
+    (cond(M) of the Panda is ~1e3).
     """
     model = RobotModel.two_link() if robot == 'two_link' else _panda()
     n, h = model.n, 1e-3
-    L, V, out, dq0, q1 = np.empty((n, n)), np.empty((3, n)), np.empty(n), np.empty(n), np.empty(n)
+    L, V, out, dq0, q1 = np.empty((n, n)), np.empty((2, n)), np.empty(n), np.empty(n), np.empty(n)
     cases = {'scaled': 0, 'limited': 0}
     for k in range(200):
         q, qdot = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.0, 1.0, n)
@@ -67,9 +69,10 @@ def test_steer_is_the_held_work_bound_and_the_motion_under_the_command(robot, rn
         tau = tau_a + rng.normal(0.0, 5.0, n) + (G if G.size else 0.0)
         limits = np.full(n, 20.0) if k % 2 else np.empty(0)
         D, kinetic = int(rng.integers(0, 4)), float(rng.uniform(0.0, 2.0))
-        a = model.forward_dynamics(q, qdot, tau)
-        s = kernels.steer(h, D, kinetic, 0.05, 0.02, True, model.mass_matrix(q), q, qdot, a, tau,
-                          tau_a, G, limits, L, V, out, dq0, q1)
+        held = rng.normal(0.0, 20.0, n)
+        a = model.forward_dynamics(q, qdot, held)
+        s = kernels.steer(h, D, kinetic, 0.05, 0.02, True, model.mass_matrix(q), q, qdot, a, held,
+                          tau, tau_a, G, limits, L, V, out, dq0, q1)
         s_def, out_def, dq0_def = _by_definition(model, q, qdot, tau, tau_a,
                                                  G if G.size else np.zeros(n), limits, h, D,
                                                  kinetic, 0.05, 0.02)
@@ -83,17 +86,20 @@ def test_steer_is_the_held_work_bound_and_the_motion_under_the_command(robot, rn
     assert cases['scaled'] >= 50 and cases['limited'] >= 10, cases  # both branches were taken
 
 
-def test_steer_off_keeps_the_law_and_needs_no_factor():
-    """Switched off (|w| < w_min, or disabled): s = 1, the law's torque, its own acceleration."""
+def test_steer_off_keeps_the_law():
+    """
+    Switched off (|w| < w_min, or disabled): s = 1 and the law's torque, however strong tau_a is.
+
+    Given qddot at the command itself, the motion is that acceleration's to rounding (the
+    correction g^-1 (tau - tau) is zero).
+    """
     model = RobotModel.two_link()
     q, qdot, tau = np.array([0.3, 1.1]), np.array([0.5, -0.2]), np.array([3.0, -1.0])
     a = model.forward_dynamics(q, qdot, tau)
-    L = np.full((2, 2), np.nan)  # never read: no factor is made
     out, dq0, q1 = np.empty(2), np.empty(2), np.empty(2)
     s = kernels.steer(1e-3, 2, 0.0, 0.05, 0.02, False, model.mass_matrix(q), q, qdot, a, tau,
-                      tau * 100.0, np.empty(0), np.full(2, 1.0), L, np.empty((3, 2)), out, dq0,
-                      q1)
+                      tau, tau * 100.0, np.empty(0), np.full(2, 1.0), np.empty((2, 2)),
+                      np.empty((2, 2)), out, dq0, q1)
     assert s == 1.0
     np.testing.assert_array_equal(out, tau)
     np.testing.assert_array_equal(dq0, 1e-3 * qdot + 0.5e-6 * a)
-    assert np.isnan(L).all()

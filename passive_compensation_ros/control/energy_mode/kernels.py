@@ -97,24 +97,24 @@ def solve(L, b, x):
 
 
 @njit(cache=True, error_model='numpy')
-def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, q, qdot, a, tau, tau_a,
-          G, limits, L, V, tau_out, dq0, q_out):
+def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, q, qdot, a, tau_ref, tau,
+          tau_a, G, limits, L, V, tau_out, dq0, q_out):
     """
     Return the steering scale s (see Plan._limit_steering) and write the command tau_out.
 
     Also the interval's motion under tau_out: dq0 = h qdot + 1/2 h^2 qddot(tau_out) and q_out =
-    q + dq0. ``a`` is qddot(tau) at (q, qdot) and qddot is affine in the torque, so qddot(tau_out)
-    = a + M^-1 (tau_out - tau), M^-1 by the Cholesky factor of M (no second ABA). G is the gravity
-    compensation in tau (empty: none); L (n x n) and V (3 x n) are scratch.
+    q + dq0. ``a`` is qddot(tau_ref) at (q, qdot), for any torque tau_ref: qddot is affine in the
+    torque, so qddot(tau_out) = a + M^-1 (tau_out - tau_ref), M^-1 by the Cholesky factor of M (no
+    ABA at the command). G is the gravity compensation in tau (empty: none); L (n x n) and V
+    (2 x n) are scratch.
     """
     n = q.size
-    m, acc, d = V[0], V[1], V[2]
+    m, d = V[0], V[1]
+    cholesky(M, L)
     s = 1.0
     for i in range(n):
         tau_out[i] = tau[i]
-        acc[i] = a[i]
     if on:
-        cholesky(M, L)
         solve(L, tau_a, m)  # m = g^-1 tau_a
         work = 0.5 * h * h * dot(tau_a, m)  # held for h: 1/2 h^2 <tau_a, tau_a>
         if work > max_speed_change * kinetic:
@@ -124,27 +124,21 @@ def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, q, qdot, a
     if s != 1.0:
         for i in range(n):
             tau_out[i] = tau[i] - (1.0 - s) * tau_a[i]
-            acc[i] = a[i] - (1.0 - s) * m[i]
         if limits.size:  # less tau_a may uncover more of -dU: limit again
             r = 0.0
             for i in range(n):
-                g_i = G[i] if G.size else 0.0
-                r_i = abs(tau_out[i] - g_i) / limits[i]
-                if r_i > r:
-                    r = r_i
+                r = pmax(r, abs(tau_out[i] - (G[i] if G.size else 0.0)) / limits[i])
             if r > 1.0:
                 inv = 1.0 / r
                 for i in range(n):
                     g_i = G[i] if G.size else 0.0
-                    x = g_i + (tau_out[i] - g_i) * inv
-                    d[i] = x - tau_out[i]
-                    tau_out[i] = x
-                solve(L, d, m)
-                for i in range(n):
-                    acc[i] += m[i]
+                    tau_out[i] = g_i + (tau_out[i] - g_i) * inv
+    for i in range(n):
+        d[i] = tau_out[i] - tau_ref[i]
+    solve(L, d, m)
     hh2 = 0.5 * h * h
     for i in range(n):
-        dq0[i] = h * qdot[i] + hh2 * acc[i]
+        dq0[i] = h * qdot[i] + hh2 * (a[i] + m[i])
         q_out[i] = q[i] + dq0[i]
     return s
 
@@ -191,10 +185,10 @@ def warm_up() -> None:
     x, y = np.ones(2), np.empty(2)
     interval(x, x, x, x, 1e-3, 1e-3, x, y)
     taylor(x, x, x, 1e-3, y, np.empty(2))
-    M, L, V = np.eye(2), np.empty((2, 2)), np.empty((3, 2))
+    M, L, V = np.eye(2), np.empty((2, 2)), np.empty((2, 2))
     for limits in (x, x[:0]):
         for G in (x, x[:0]):
-            steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, x, x, x, x, x, G, limits, L, V, y,
+            steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, x, x, x, x, x, x, G, limits, L, V, y,
                   np.empty(2), np.empty(2))
     for limits in (x, x[:0]):
         correction(1e-3, 1.0, 0.1, 1.0, 1.0, x, x, x, x, 0.0, limits, y)

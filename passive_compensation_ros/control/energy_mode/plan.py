@@ -59,13 +59,17 @@ class Plan:
             law = ctrl.evaluate_at(ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead + 0.5 * h)))
         else:
             law = ctrl.evaluate_at(metric)
-        tau, steer, dq0, q1 = self._limit_steering(ctrl, metric, law, h, D)
+        if need_qddot and lead == 0.0:  # qddot under held is at the sample, where the plan starts
+            accel = (qddot, held)
+        else:
+            accel = (ctrl.acceleration(metric.q, metric.qdot, law.tau), law.tau)
+        tau, steer, dq0, q1 = self._limit_steering(ctrl, metric, law, h, D, accel)
         lam, clipped, tau = self._correction(ctrl, tau, phi, h, metric, dq0, q1, K, D)
         if not (math.isfinite(lam) and all_finite(tau.tolist())):
             raise FloatingPointError(f'non-finite command {tau.tolist()} (lambda = {lam})')
         return law, tau, lam, clipped, steer
 
-    def _limit_steering(self, ctrl, metric, terms, h, D):
+    def _limit_steering(self, ctrl, metric, terms, h, D, accel):
         """
         Bound the work of the held steering torque tau_a; return (tau, s, dq0, q1).
 
@@ -80,20 +84,21 @@ class Plan:
           turning fast, near |w| -> 0; a large misalignment) and not at all elsewhere.
         Less tau_a may uncover more of -dU: tau - G is limited again. Also the interval's motion
         under tau from the sample (q, qdot): dq0 = h qdot + 1/2 h^2 qddot(tau), q1 = q + dq0.
-        All of it is kernels.steer, from one ABA (qddot of the law's tau) and g's Cholesky factor.
+        All of it is kernels.steer, from g's Cholesky factor and accel = (qddot(tau_ref), tau_ref)
+        at (q, qdot): the held torque's, which the prediction made already, or the law's own.
         """
         q, qdot, M = metric.q, metric.qdot, metric.M
         n = q.size
         if self._scratch is None or self._scratch[0].shape[0] != n:
-            self._scratch = (np.empty((n, n)), np.empty((3, n)), np.empty(n), np.empty(n),
+            self._scratch = (np.empty((n, n)), np.empty((2, n)), np.empty(n), np.empty(n),
                              np.empty(n))
         L, V, tau, dq0, q1 = self._scratch
         on = not terms.switched_off and ctrl.enabled
         G = _NONE if terms.gravity is None else terms.gravity
         s = kernels.steer(
             h, D, 0.5 * terms.qq, self.max_speed_change, self.steering_tolerance, on, M, q, qdot,
-            ctrl.acceleration(q, qdot, terms.tau), terms.tau, terms.tau_a, G,
-            ctrl.torque_limit_vector, L, V, tau, dq0, q1,
+            accel[0], accel[1], terms.tau, terms.tau_a, G, ctrl.torque_limit_vector, L, V, tau,
+            dq0, q1,
         )
         return tau, s, dq0, q1
 

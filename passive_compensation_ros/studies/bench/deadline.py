@@ -7,8 +7,9 @@ Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
      (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold.
      Printed: commands on time, timeouts, the sim's tick lateness and the answers' latency
      (p50/p99/max), the kept-energy drift before / after the push. The recorder takes the states
-     and the energy messages; an energy-mode run that drifts more than KEEP_ABOVE leaves its
-     recording under runs/bench/ (the row says where), to be read with the mode's own account.
+     and the energy messages. An energy-mode run that misses its mark leaves its recording under
+     runs/bench/ (the row says where), to be read with the mode's own account: one that drifts
+     more than the plain hold beside it, or more than KEEP_ABOVE at the default scheduling.
  10  the controller node's callback from the JointState's arrival to the command's publication
      (p50/p99, in lockstep, one process) for Fig. 6, the two-link circle and the Panda circle,
      with and without the energy mode and its topic, against the period.
@@ -19,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -62,17 +64,20 @@ def _p(name: str, v) -> list:
 ENERGY_RATE = {'panda_circle': 100.0}
 
 
-#: An energy-mode run of section 9 that drifts more than this (the target) keeps its recording.
-KEEP_ABOVE = 1e-4
+#: At the default scheduling, an energy-mode run that drifts more than this keeps its recording:
+#: the target for Fig. 6, and what the Panda's mode held in earlier rounds (~1e-3).
+KEEP_ABOVE = {'fig6_lines': 1e-4, 'panda_circle': 3e-3}
 
 
 def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
-                 seconds: float = 20.0, load: int = 2, domain_id: int = 170) -> dict:
+                 seconds: float = 20.0, load: int = 2, domain_id: int = 170,
+                 keep: str | None = None) -> dict:
     """
     One realtime run of ``config`` (a file in config/) across processes, measured from outside.
 
     The push (if the scenario has one) moves to half time. Returns robot_sim's report and the
-    kept-energy drift of the recorded states (common.kept_energy_deviation).
+    kept-energy drift of the recorded states (common.kept_energy_deviation). ``keep``: a path the
+    run's recording is copied to.
     """
     from ...params import build, scenario
     from ...recording import runs
@@ -113,19 +118,26 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V,
                                                 out.get('disturbance_work_j'))
         out.update(drift, recorded=n)
-        if correction and max(v for k, v in drift.items() if k.startswith('deviation')) > \
-                KEEP_ABOVE:
-            out['kept'] = _keep(bag, f'deadline-{config}-prio{priority}')
+        if keep:
+            shutil.copyfile(bag, keep)
     return out
 
 
-def _keep(bag: str, name: str) -> str:
-    """Copy a run's recording to runs/bench/<name>-<time>.mcap; return the path."""
-    import shutil
+def _drift(r: dict) -> float:
+    """Return a run's largest kept-energy drift (nan if it has none)."""
+    return max((v for k, v in r.items() if k.startswith('deviation')), default=math.nan)
 
+
+def _kept(mode: dict, plain: dict, copy: str) -> str | None:
+    """Move the energy mode's recording to runs/bench/ if it missed its mark; return where."""
+    worse = 'failed' not in plain and _drift(mode) > _drift(plain)
+    mark = KEEP_ABOVE.get(mode['config'], math.inf) if mode['priority'] > 0 else math.inf
+    if not (worse or _drift(mode) > mark):
+        return None
     os.makedirs(os.path.join('runs', 'bench'), exist_ok=True)
-    path = os.path.join('runs', 'bench', f'{name}-{time.strftime("%Y%m%dT%H%M%S")}.mcap')
-    shutil.copyfile(bag, path)
+    path = os.path.join('runs', 'bench', f'deadline-{mode["config"]}-prio{mode["priority"]}-'
+                        f'{time.strftime("%Y%m%dT%H%M%S")}.mcap')
+    shutil.move(copy, path)
     return path
 
 
@@ -185,13 +197,26 @@ def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle')
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 170)
     cases = [(c, p, m) for c in configs for p in priorities for _ in range(repeat)
              for m in (True, False)]
-    for i, (config, priority, correction) in enumerate(cases):
-        try:  # a domain of its own per run: nothing of one run can reach the next
-            r = deadline_run(config, correction=correction, priority=priority, seconds=seconds,
-                             domain_id=domain + i % 50)
-        except (RuntimeError, subprocess.TimeoutExpired) as exc:
-            r = {'failed': str(exc)[-300:]}
-        yield dict(r, config=config, priority=priority, correction=correction)
+    mode = None
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = os.path.join(tmp, 'mode.mcap')
+        for i, (config, priority, correction) in enumerate(cases):
+            try:  # a domain of its own per run: nothing of one run can reach the next
+                r = deadline_run(config, correction=correction, priority=priority,
+                                 seconds=seconds, domain_id=domain + i % 50,
+                                 keep=copy if correction else None)
+            except (RuntimeError, subprocess.TimeoutExpired) as exc:
+                r = {'failed': str(exc)[-300:]}
+            r = dict(r, config=config, priority=priority, correction=correction)
+            if correction:  # judged beside the plain hold that follows it
+                mode = r
+                continue
+            if 'failed' not in mode and os.path.exists(copy):
+                mode['kept'] = _kept(mode, r, copy)
+            if os.path.exists(copy):
+                os.remove(copy)  # not kept, or its run failed: never read beside the next one
+            yield mode
+            yield r
 
 
 def _ms(r: dict, key: str) -> str:
@@ -217,7 +242,7 @@ def section_9(a) -> None:
               f'{100 * r["on_time_fraction"]:7.2f}% {r["timeouts"]:8d} '
               f'{_ms(r, "tick_late_ms"):>25s} {r.get("tick_late_max_at_s", math.nan):5.1f} '
               f'{_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
-        if 'kept' in r:
+        if r.get('kept'):
             print(f'   {"":13s} kept: {r["kept"]} (the states and the energy messages)',
                   flush=True)
 
