@@ -103,9 +103,25 @@ def law(w, gw, g_nww, qdot, g_qdot, qq, dU, beta, w_min, enabled, limits, tau_a,
     out[OUT_FINITE] = math.isfinite(total) or np.all(np.isfinite(tau))
 
 
+@njit(cache=True, error_model='numpy')
+def metric(M, qdot, g_qdot):
+    """Fill M's lower triangle from its upper one (CRBA's), write g_qdot = M qdot; return qq."""
+    n = qdot.size
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += M[i, j] * qdot[j]
+        g_qdot[i] = s
+    return dot(qdot, g_qdot)  # <qdot, qdot>
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) the kernels of this module, outside any sample."""
     x = np.ones(2)
+    metric(np.eye(2), x, np.empty(2))
     law(x, x, x, x, x, 1.0, x, 1.0, 1e-6, True, x, np.empty(2), np.empty(2), np.empty(OUT_SIZE))
     law(x, x, x, x, x, 1.0, x[:0], 1.0, 1e-6, False, x[:0], np.empty(2), np.empty(2),
         np.empty(OUT_SIZE))

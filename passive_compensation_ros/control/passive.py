@@ -143,9 +143,9 @@ class PassiveController:
 
     def trusted_metric(self, q: np.ndarray, qdot: np.ndarray) -> Metric:
         """Return metric_terms() of float arrays of the right size, not checked (a prediction)."""
-        M = self.model.mass_matrix(q)
-        gq = M.dot(qdot)
-        return Metric(q, qdot, M, gq, dot(qdot.tolist(), gq.tolist()))
+        M, gq = self.model.mass_matrix_upper(q), np.empty(self.n)
+        qq = kernels.metric(M, qdot, gq)  # M symmetric, g qdot, <qdot, qdot>: one compiled call
+        return Metric(q, qdot, M, gq, qq)
 
     def sample(self, q, qdot, metric: Metric | None = None) -> Sample:
         """

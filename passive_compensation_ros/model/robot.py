@@ -276,6 +276,10 @@ class RobotModel:
         f[self._lower] = f[self._upper]
         return M
 
+    def mass_matrix_upper(self, q: np.ndarray) -> np.ndarray:
+        """M(q)'s upper triangle as Pinocchio's CRBA leaves it (the lower one is not M's)."""
+        return _owned(pin.crba(self._model0, self._data0, q))
+
     def inverse_mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Return g^-1 = M(q)^-1, symmetric (Pinocchio's ABA-based computeMinverse, no solve)."""
         Minv = _owned(pin.computeMinverse(self._model0, self._data0, q))
