@@ -154,7 +154,12 @@ def test_controller_killed_then_restarted(tmp_path):
     # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
     # commands.
     k_kill, restart = np.searchsorted(ks, k_kill), np.searchsorted(ks, int(t_restart * RATE))
-    assert active[1:k_kill].all(), np.flatnonzero(~active[1:k_kill]) + 1
+    # The loop starts once the controller is matched; on a busy machine its first answers may miss
+    # the first ticks (steps 1-3 under the whole suite beside two busy loops, 2026-12-22): from its
+    # first command on, and within 0.1 s of the start, every step has one.
+    first = int(np.argmax(active[1:])) + 1
+    assert ks[first] <= 0.1 * RATE, ks[first]
+    assert active[first:k_kill].all(), np.flatnonzero(~active[first:k_kill]) + first
     # After it the sim holds the last commands for at most command_timeout (0.05 s = 25 steps),
     # then zero torque until the new process answers (its discovery takes a second or more). On a
     # busy machine the sim can stall just after the kill: it then steps with zero torque first and

@@ -271,9 +271,8 @@ class RobotModel:
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """G = M(q), symmetric (Pinocchio's CRBA fills the upper triangle only)."""
-        M = _owned(pin.crba(self._model0, self._data0, q))
-        f = M.reshape(-1)
-        f[self._lower] = f[self._upper]
+        M = self.mass_matrix_upper(q)
+        M.reshape(-1)[self._lower] = M.reshape(-1)[self._upper]
         return M
 
     def mass_matrix_upper(self, q: np.ndarray) -> np.ndarray:
