@@ -431,9 +431,10 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
     assert report['overruns'] >= 30 and report['missed_periods'] >= 2 * 30, report
     assert report['tick_late_ms_max'] > 2.0
     # The latest wake-up follows a slow step (from k = 49 mod 50: robot time a multiple of 50 ms),
-    # unless the machine itself made a tick later than a slow step's 2.5 ms.
+    # or the machine delayed the catch-up after it a tick or two more (a clean-clone CI run:
+    # 3.17 ms at 51 ms), unless the machine itself made a tick later than a slow step's 2.5 ms.
     at = report['tick_late_max_at_s']
-    assert 0.0 < at <= 2.0 and (round(at * 1e3) % 50 == 0 or report['tick_late_ms_max'] > 3.4), at
+    assert 0.0 < at <= 2.0 and (round(at * 1e3) % 50 <= 2 or report['tick_late_ms_max'] > 3.4), at
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     stamps = stamps[int(np.argmax(stamps > 0)) - 1:]  # the handshake offers t = 0 until answered
