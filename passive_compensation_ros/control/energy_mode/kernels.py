@@ -2,8 +2,8 @@
 The energy mode's per-sample arithmetic, compiled (numba): the interval, the prediction, lambda.
 
 The interval's check and work (account.py), the Taylor prediction, the steering bound and the
-correction (plan.py). The steering bound takes g^-1 from the Cholesky factor of the sample's g =
-M(q), which the metric has already: one ABA a sample fewer than a Pinocchio pass for each.
+correction (plan.py). The steering bound and the correction's motion take g^-1 from the Cholesky
+factor of g = M(q), which the metric has already, instead of a Pinocchio ABA for each.
 
 plan.py and account.py hold the math and why; this module is the same equations as loops over
 floats, in the order the Python floats took them (``pmax``/``pmin`` are Python's max/min). In
