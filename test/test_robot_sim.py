@@ -65,11 +65,22 @@ def test_lockstep_is_the_offline_sampled_loop(correction, timing):
             + [Parameter('energy_correction.enabled', value=correction)],
         )
         col = Collector(ctx, {'joint_states': JointState})
+        decode, whole = ctl._decode_state, []  # the states decoded into a message object
+
+        def counted(data):
+            whole.append(data)
+            return decode(data)
+
+        counted.numbers = decode.numbers
+        ctl._decode_state = counted
         add(ex, nodes, sim, ctl, col)
         assert spin_until(ex, lambda: sim.finished.done(), 60)
         spin_until(ex, lambda: len(col.msgs['joint_states']) >= 1001, 5)
     states = col.msgs['joint_states']
     assert len(states) == 1001 and sim.stats['timeouts'] == 0
+    # The loop took the compiled path (reader.read_known on the bytes) for all but the first
+    # state of each layout: robot_sim's first state has no effort, the ones after it do.
+    assert 1 <= len(whole) <= 2, len(whole)
     arm = RobotModel.two_link()
     ctrl = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
     if correction:
@@ -393,12 +404,13 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
     """
     The realtime loop keeps absolute deadlines: a late tick costs no time.
 
-    Every 50th plant step is made 3.5 ms slow (a stall of the sim's own thread, at 1 kHz). The
-    ticks after it step the arm through the periods it missed with the held command and publish
-    the state reached: the run still takes its duration in wall time (within 25 %: thread start and
-    the last ticks; a loop that drifted would take ~2 ms more per stall, +14 % here, and one that
-    waited a period after each late tick +20 %), every period is stepped, the states that come
-    out are on the grid, and the report counts the overruns and the missed periods.
+    Every 50th plant step is made 3.5 ms slow (a stall of the sim's own thread, at 1 kHz), and the
+    one from 1.234 s 8 ms slow. The ticks after it step the arm through the periods it missed
+    with the held command and publish the state reached: the run still takes its duration in wall
+    time (within 25 %: thread start and the last ticks; a loop that drifted would take ~2 ms more
+    per stall, +14 % here, and one that waited a period after each late tick +20 %), every period
+    is stepped, the states that come out are on the grid, and the report counts the overruns and
+    the missed periods and says when the latest tick was.
     """
     import time
 
@@ -411,8 +423,8 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
         step = sim.robot.step
 
         def slow_every_50th(tau):
-            if sim.robot.k % 50 == 49:
-                end = time.perf_counter() + 3.5e-3
+            if sim.robot.k % 50 == 49 or sim.robot.k == 1234:
+                end = time.perf_counter() + (8e-3 if sim.robot.k == 1234 else 3.5e-3)
                 while time.perf_counter() < end:  # the thread itself is late
                     pass
             return step(tau)
@@ -430,11 +442,11 @@ def test_a_late_tick_steps_every_missed_period_and_never_drifts():
     assert 1.9 < elapsed < 2.5, elapsed
     assert report['overruns'] >= 30 and report['missed_periods'] >= 2 * 30, report
     assert report['tick_late_ms_max'] > 2.0
-    # The latest wake-up follows a slow step (from k = 49 mod 50: robot time a multiple of 50 ms),
-    # or the machine delayed the catch-up after it a tick or two more (a clean-clone CI run:
-    # 3.17 ms at 51 ms), unless the machine itself made a tick later than a slow step's 2.5 ms.
+    # The latest wake-up is the one after the 8 ms step (~7 ms late, at 1.235 s or a tick or two
+    # on where the machine delayed the catch-up), unless the machine itself stalled the thread
+    # longer. (The 3.5 ms steps alone left it to chance: the machine made a tick 3.2 ms late.)
     at = report['tick_late_max_at_s']
-    assert 0.0 < at <= 2.0 and (round(at * 1e3) % 50 <= 2 or report['tick_late_ms_max'] > 3.4), at
+    assert 1.234 < at <= 1.238 or report['tick_late_ms_max'] > 7.5, (at, report)
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in col.msgs['joint_states']])
     stamps = stamps[int(np.argmax(stamps > 0)) - 1:]  # the handshake offers t = 0 until answered

@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..fields.kernels import njit
 from ..floats import all_finite
 from ..model.robot import RobotModel
 
@@ -54,7 +55,9 @@ class JointStateReader:
         self.limit_tolerance = limit_tolerance
         self.need_velocity = need_velocity
         self._names, self._idx = None, None  # the last name list and its index array
-        self._bounds = None  # (limit_tolerance, widened lower limits, upper limits) as lists
+        self._fast_idx = None  # _idx as read_known takes it (no None)
+        self._bounds = None  # (limit_tolerance, widened lower, upper limits) as lists, as arrays
+        warm_up()
 
     def read(self, names, position, velocity, effort=()) -> JointReading | str:
         """Return the state in model order, or why it is refused (a sentence)."""
@@ -99,15 +102,39 @@ class JointStateReader:
             return JointReading(q, qdot, None, problem, outside)
         return JointReading(q, qdot, applied, None, outside)
 
-    def _inside(self, ql) -> bool:
-        """Tell whether q (a list) is within the joint limits widened by limit_tolerance."""
+    def read_known(self, names, position, velocity, effort) -> JointReading | None:
+        """
+        Return read()'s reading of a state with the last names read, in one compiled pass.
+
+        None where read() has something to say (a refusal, a joint beyond its limits, a bad
+        effort) or the names are not the last ones read: read() it then. A loop's states all take
+        this path (~2 us against ~5 for read() on two joints).
+        """
+        n = len(names)
+        if names != self._names or len(position) != n or len(velocity) != n:
+            return None
+        idx = self._fast_idx
+        _, _, _, lo, hi = self._limits()
+        m = idx.size
+        q, qdot = np.empty(m), np.empty(m)
+        applied = np.empty(m) if len(effort) == n else _NO_EFFORT
+        if _read(position, velocity, effort, idx, lo, hi, MAX_SPEED, q, qdot, applied) != 0:
+            return None
+        return JointReading(q, qdot, applied if applied.size else None)
+
+    def _limits(self):
+        """(tolerance, lower, upper as lists, the same as arrays) of the widened joint limits."""
         tol = self.limit_tolerance
         if self._bounds is None or self._bounds[0] != tol:  # lists: ~1 us for 7 joints, not 9
             m = self.model
             lo = (m.lower_limits - tol).tolist() if m.has_position_limits else [-math.inf] * m.n
             hi = (m.upper_limits + tol).tolist() if m.has_position_limits else [math.inf] * m.n
-            self._bounds = (tol, lo, hi)
-        _, lo, hi = self._bounds
+            self._bounds = (tol, lo, hi, np.array(lo), np.array(hi))
+        return self._bounds
+
+    def _inside(self, ql) -> bool:
+        """Tell whether q (a list) is within the joint limits widened by limit_tolerance."""
+        _, lo, hi, _, _ = self._limits()
         return all(a <= x <= b for x, a, b in zip(ql, lo, hi))
 
     def _indices(self, names):
@@ -124,7 +151,42 @@ class JointStateReader:
         if len(key) == len(idx) and np.all(idx == np.arange(len(idx))):
             idx = None  # the model's order: no reordering
         self._names, self._idx = key, idx
+        self._fast_idx = np.arange(len(key)) if idx is None else idx
         return idx
+
+
+_NO_EFFORT = np.empty(0)
+
+
+@njit(cache=True, error_model='numpy')
+def _read(position, velocity, effort, idx, lo, hi, max_speed, q, qdot, applied):
+    """
+    Fill q, qdot (and applied) in model order: read()'s path for a state it takes as it is.
+
+    Return 0, or 1 where read() would say something (not finite, too fast, beyond the limits,
+    a non-finite effort): the caller leaves the state to read().
+    """
+    for i in range(idx.size):
+        x, v = position[idx[i]], velocity[idx[i]]
+        if not (math.isfinite(x) and math.isfinite(v) and abs(v) <= max_speed
+                and lo[i] <= x <= hi[i]):
+            return 1
+        q[i], qdot[i] = x, v
+    for i in range(applied.size):
+        e = effort[idx[i]]
+        if not math.isfinite(e):
+            return 1
+        applied[i] = e
+    return 0
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) _read for the arrays it takes, outside any sample."""
+    x, out = np.zeros(2), np.empty(2)
+    idx = np.arange(2)
+    for arr in (x, np.frombuffer(bytes(20), np.float64, 2, 4)):  # arrays and CDR bytes' views
+        _read(arr, arr, arr, idx, x - 1.0, x + 1.0, MAX_SPEED, out, out, out)
+        _read(arr, arr, arr[:0], idx, x - 1.0, x + 1.0, MAX_SPEED, out, out, _NO_EFFORT)
 
 
 def _take(values, idx) -> np.ndarray:

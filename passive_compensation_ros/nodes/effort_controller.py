@@ -187,18 +187,29 @@ class EffortControllerNode(Node):
         return self.sampled.limit_hold(r.q)
 
     def _on_state_bytes(self, data: bytes):
-        """Decode a JointState from its CDR bytes and read it; bytes no decoder takes: refused."""
-        try:
+        """Read a JointState from its CDR bytes; bytes no decoder takes: refused."""
+        # A loop's states: laid out as the last one, read in one pass with no message object.
+        known = self._state_numbers(data)
+        if known is not None and (r := self.reader.read_known(*known[1:])) is not None:
+            return self._on_reading(known[0], r)
+        try:  # anything else: the message, and read() to say what is wrong with it
             msg = self._decode_state(data)
         except ValueError as exc:
             return self._refuse(str(exc))
         return self._on_state(msg)
 
+    def _state_numbers(self, data):
+        """(stamp [ns], names, position, velocity, effort) of a state laid out as the last."""
+        return self._decode_state.numbers(data)
+
     def _on_state(self, msg: JointState):
         r = self.reader.read(msg.name, msg.position, msg.velocity, msg.effort)
         if isinstance(r, str):
             return self._refuse(r)
-        stamp = stamp_to_ns(msg.header.stamp)
+        return self._on_reading(stamp_to_ns(msg.header.stamp), r)
+
+    def _on_reading(self, stamp: int, r):
+        """Check the stamp of a reading, command it, publish, then the rest after the command."""
         now = time.monotonic()
         why = self._stamp_problem(stamp, now)
         if why is not None:

@@ -86,4 +86,6 @@ def bytes_decoder(msg_type, type_name: str):
             raise ValueError(f'{type_name} could not be decoded ({type(exc).__name__}: {exc}; '
                              f'{len(data)} bytes)') from None
 
+    # A JointState's numbers where the layout is the last one's (cdr), else None: decode it.
+    decode.numbers = getattr(fast, 'numbers', lambda data: None)
     return decode

@@ -86,20 +86,33 @@ class _JointStates:
     def __init__(self):
         self._layout = None  # (length, [(start, end, bytes)], frame_id, names, [(count, offset)])
 
-    def __call__(self, data) -> SimpleNamespace:
+    def numbers(self, data):
+        """
+        Return (stamp [ns], names, position, velocity, effort) of a state laid out as the last.
+
+        None where the layout differs or no state was decoded yet (decode it whole). The names
+        are the last message's tuple, the arrays views of ``data``: a controller's path with no
+        message object at all.
+        """
         lay = self._layout
-        if lay is not None and len(data) == lay[0] and all(
-            data[a:b] == key for a, b, key in lay[1]
-        ):
+        if lay is None or len(data) != lay[0] or bytes(data[:2]) != _CDR_LE:
+            return None
+        for a, b, key in lay[1]:
+            if data[a:b] != key:
+                return None
+        sec, nanosec = _TIME.unpack_from(data, 4)
+        (n_p, o_p), (n_v, o_v), (n_e, o_e) = lay[4]
+        return (sec * 1_000_000_000 + nanosec, lay[3], np.frombuffer(data, _F8, n_p, o_p),
+                np.frombuffer(data, _F8, n_v, o_v), np.frombuffer(data, _F8, n_e, o_e))
+
+    def __call__(self, data) -> SimpleNamespace:
+        if (known := self.numbers(data)) is not None:
             sec, nanosec = _TIME.unpack_from(data, 4)
-            (n_p, o_p), (n_v, o_v), (n_e, o_e) = lay[4]
+            _, names, position, velocity, effort = known
             return SimpleNamespace(
                 header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec),
-                                       frame_id=lay[2]),
-                name=list(lay[3]), position=np.frombuffer(data, _F8, n_p, o_p),
-                velocity=np.frombuffer(data, _F8, n_v, o_v),
-                effort=np.frombuffer(data, _F8, n_e, o_e),
-            )
+                                       frame_id=self._layout[2]),
+                name=list(names), position=position, velocity=velocity, effort=effort)
         r = _Reader(memoryview(data))
         stamp = r.time()
         start = r.pos  # from here to the numbers: frame_id, names, the first array's length
@@ -171,6 +184,7 @@ def decoder(type_name: str):
                 raise ValueError('not little-endian CDR')
             return states(data)
 
+        decode_state.numbers = states.numbers  # the layout-cached numbers alone
         return decode_state
 
     def decode(data):
@@ -200,32 +214,15 @@ class TfEncoder:
     """
 
     def __init__(self, pairs):
-        out = bytearray(b'\x00\x01\x00\x00')
+        t = _Template()
+        t.u32(len(pairs))
         self._stamps, self._poses = [], []
-
-        def align(n):
-            out.extend(b'\x00' * (-(len(out) - 4) % n))
-
-        def u32(v):
-            align(4)
-            out.extend(_U32.pack(v))
-
-        def string(s):
-            b = s.encode() + b'\x00'
-            u32(len(b))
-            out.extend(b)
-
-        u32(len(pairs))
         for parent, child in pairs:
-            align(4)
-            self._stamps.append(len(out))
-            out.extend(b'\x00' * 8)
-            string(parent)
-            string(child)
-            align(8)
-            self._poses.append(len(out))
-            out.extend(b'\x00' * 56)
-        self._template = bytes(out)
+            self._stamps.append(t.hole(8, 4))  # header.stamp
+            t.string(parent)
+            t.string(child)
+            self._poses.append(t.hole(56, 8))  # translation, rotation
+        self._template = bytes(t.out)
 
     def encode(self, stamp_ns: int, poses) -> bytes:
         buf = bytearray(self._template)

@@ -52,9 +52,10 @@ def main(argv=None) -> int:
     )
     ap.add_argument('--repeat', type=int, default=1, help='section 9: runs of each case')
     ap.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
+    ap.add_argument('--echo-priority', type=int, default=0, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.echo:
-        echo_main()
+        echo_main(a.echo_priority)
         return 0
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     only = {int(x) for x in a.only.split(',')}

@@ -4,7 +4,8 @@ Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
   9  the deadline as a user runs it: robot_sim (realtime) and passive_controller each in its own
      process as their console scripts start them, a recorder and a Python subscriber on the
      energy topic beside them, two busy loops on the 2 cores; with the nodes' default scheduling
-     (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold.
+     (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold,
+     and on Fig. 6 the bare echo at the same priority (the messaging's floor in the same run).
      Printed: commands on time, timeouts, the sim's tick lateness and the answers' latency
      (p50/p99/max), the kept-energy drift before / after the push. The recorder takes the states
      and the energy messages. An energy-mode run that misses its mark leaves its recording under
@@ -71,13 +72,14 @@ KEEP_ABOVE = {'fig6_lines': 1e-4, 'panda_circle': 3e-3}
 
 def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
                  seconds: float = 20.0, load: int = 2, domain_id: int = 170,
-                 keep: str | None = None) -> dict:
+                 keep: str | None = None, echo: bool = False) -> dict:
     """
     One realtime run of ``config`` (a file in config/) across processes, measured from outside.
 
     The push (if the scenario has one) moves to half time. Returns robot_sim's report and the
     kept-energy drift of the recorded states (common.kept_energy_deviation). ``keep``: a path the
-    run's recording is copied to.
+    run's recording is copied to. ``echo``: the bare echo (a zero command at once, at the same
+    priority) answers instead of the controller: the floor of the messaging in the same set-up.
     """
     from ...params import build, scenario
     from ...recording import runs
@@ -94,6 +96,9 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         controller, observers, sim_cmd = _commands(
             cfg, rate, correction, priority, bag, report, monitor_up, seconds, bool(pulses),
             ENERGY_RATE.get(config, 0.0))
+        if echo:
+            controller = [sys.executable, '-m', 'passive_compensation_ros.studies.bench',
+                          '--echo', '--echo-priority', str(priority)]
         procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                  for _ in range(load)]
         try:
@@ -117,7 +122,7 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         model = build.model(sim_p)
         drift, n = common.kept_energy_deviation(params, model, pulses, rate, t, Q, V,
                                                 out.get('disturbance_work_j'))
-        out.update(drift, recorded=n)
+        out.update({} if echo else drift, recorded=n)  # the echo has no law to keep energy of
         if keep:
             shutil.copyfile(bag, keep)
     return out
@@ -191,31 +196,38 @@ def _stop(procs) -> None:
             p.kill()
 
 
+#: The kinds of controller in section 9: the energy mode, plain hold, and the bare echo (Fig. 6
+#: only: its zero command lets the Panda fall under gravity).
+KINDS = ('energy mode', 'plain hold', 'echo')
+
+
 def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle'),
                    priorities=(50, 0), repeat: int = 1):
-    """Yield one row per run: each scenario, priority and mode (energy mode, plain hold)."""
+    """Yield one row per run: each scenario, priority and kind (energy mode, plain hold, echo)."""
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 170)
-    cases = [(c, p, m) for c in configs for p in priorities for _ in range(repeat)
-             for m in (True, False)]
+    cases = [(c, p, k) for c in configs for p in priorities for _ in range(repeat)
+             for k in KINDS if k != 'echo' or c == 'fig6_lines']
     mode = None
     with tempfile.TemporaryDirectory() as tmp:
         copy = os.path.join(tmp, 'mode.mcap')
-        for i, (config, priority, correction) in enumerate(cases):
+        for i, (config, priority, kind) in enumerate(cases):
+            correction = kind == 'energy mode'
             try:  # a domain of its own per run: nothing of one run can reach the next
                 r = deadline_run(config, correction=correction, priority=priority,
                                  seconds=seconds, domain_id=domain + i % 50,
-                                 keep=copy if correction else None)
+                                 keep=copy if correction else None, echo=kind == 'echo')
             except (RuntimeError, subprocess.TimeoutExpired) as exc:
                 r = {'failed': str(exc)[-300:]}
-            r = dict(r, config=config, priority=priority, correction=correction)
+            r = dict(r, config=config, priority=priority, correction=correction, kind=kind)
             if correction:  # judged beside the plain hold that follows it
                 mode = r
                 continue
-            if 'failed' not in mode and os.path.exists(copy):
-                mode['kept'] = _kept(mode, r, copy)
-            if os.path.exists(copy):
-                os.remove(copy)  # not kept, or its run failed: never read beside the next one
-            yield mode
+            if kind == 'plain hold':
+                if 'failed' not in mode and os.path.exists(copy):
+                    mode['kept'] = _kept(mode, r, copy)
+                if os.path.exists(copy):
+                    os.remove(copy)  # not kept, or its run failed: never read beside the next
+                yield mode
             yield r
 
 
@@ -237,8 +249,9 @@ def section_9(a) -> None:
             continue
         dev = (f'{r["deviation_before_push"]:.1e} / {r["deviation_after_push"]:.1e}'
                if 'deviation_before_push' in r else f'{r.get("deviation", float("nan")):.1e}')
-        print(f'   {r["config"]:13s} {r["priority"]:4d} '
-              f'{"energy mode" if r["correction"] else "plain hold":11s} '
+        if r['kind'] == 'echo':
+            dev = '-'
+        print(f'   {r["config"]:13s} {r["priority"]:4d} {r["kind"]:11s} '
               f'{100 * r["on_time_fraction"]:7.2f}% {r["timeouts"]:8d} '
               f'{_ms(r, "tick_late_ms"):>25s} {r.get("tick_late_max_at_s", math.nan):5.1f} '
               f'{_ms(r, "latency_ms"):>22s} {dev:>20s}', flush=True)
@@ -288,8 +301,8 @@ def callback_times(config: str, extra: dict, listened: bool, steps: int = 3000,
     Time passive_controller's callback from the state's reading to the command's publication.
 
     Lockstep Fig.-6-style loop in one process (robot_sim and the controller on config); the clock
-    starts where the callback reads the JointState (JointStateReader.read) and stops when the
-    command publish returns.
+    starts where the callback takes the JointState's bytes (before they are decoded) and stops
+    when the command publish returns.
     """
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
@@ -315,7 +328,13 @@ def callback_times(config: str, extra: dict, listened: bool, steps: int = 3000,
             sink = ctl.create_subscription(Float64MultiArray, '~/energy', lambda m: None, 10)
             assert sink is not None
         enter, leave = [], []
-        ctl.reader = _Timed(ctl.reader, 'read', enter, at_return=False)
+        numbers = ctl._state_numbers  # the callback's first step, before the bytes are decoded
+
+        def entered(data):
+            enter.append(time.perf_counter_ns())
+            return numbers(data)
+
+        ctl._state_numbers = entered
         ctl.cmd_pub = _Timed(ctl.cmd_pub, 'publish', leave, at_return=True)
         for nd in nodes:
             ex.add_node(nd)
@@ -334,7 +353,7 @@ def callback_times(config: str, extra: dict, listened: bool, steps: int = 3000,
 
 
 def section_10(a) -> None:
-    print('\n10. passive_controller callback, JointState read -> command published, us (lockstep,'
+    print('\n10. passive_controller callback, JointState bytes -> command published, us (lockstep,'
           " one process; % of the period at the scenario's rate)")
     print(f'   {"scenario":16s} {"configuration":20s} {"p50":>7s} {"p99":>7s} {"p99/period":>10s}')
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 171)

@@ -20,8 +20,18 @@ from ...params import scenario
 from ...recording import runs
 
 
-def echo_main():
-    """Answer each joint_states with a zero command at once (bench section 3's baseline)."""
+def echo_main(priority: int = 0):
+    """
+    Answer each joint_states with a zero command at once (the baseline of sections 3 and 9).
+
+    ``priority`` > 0: SCHED_FIFO at that priority and memory locked first, as the nodes' defaults
+    ask (before rclpy starts DDS, so that its threads inherit it). The command has the state's
+    own joints, so it serves any arm.
+    """
+    from ... import realtime
+
+    if priority:
+        realtime.apply(priority, lock_memory=True)
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -35,13 +45,16 @@ def echo_main():
     rclpy.init()
     node = Node('passive_controller')
     pub = node.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
-    cmd = Float64MultiArray(data=[0.0, 0.0])
+    cmd = Float64MultiArray()
     cmd.layout.dim = [MultiArrayDimension(label='')]
-    label = command_label(['joint1', 'joint2'])
+    label = [None, '']  # (the joints answered, their label)
 
     def answer(m):  # labelled with the state it answers, as robot_sim requires by default
-        cmd.layout.dim[0].label = label + str(m.header.stamp.sec * 1_000_000_000
-                                              + m.header.stamp.nanosec)
+        if m.name != label[0]:
+            label[0], label[1] = list(m.name), command_label(m.name)
+            cmd.data = [0.0] * len(m.name)
+        cmd.layout.dim[0].label = label[1] + str(m.header.stamp.sec * 1_000_000_000
+                                                 + m.header.stamp.nanosec)
         pub.publish(cmd)
 
     node.create_subscription(JointState, 'joint_states', answer, STATE_QOS)
