@@ -70,9 +70,14 @@ def test_steer_is_the_held_work_bound_and_the_motion_under_the_command(robot, rn
         limits = np.full(n, 20.0) if k % 2 else np.empty(0)
         D, kinetic = int(rng.integers(0, 4)), float(rng.uniform(0.0, 2.0))
         held = rng.normal(0.0, 20.0, n)
-        a = model.forward_dynamics(q, qdot, held)
-        s = kernels.steer(h, D, kinetic, 0.05, 0.02, True, model.mass_matrix(q), q, qdot, a, held,
-                          tau, tau_a, G, limits, L, V, out, dq0, q1)
+        M, factored = model.mass_matrix(q), k % 4 >= 2
+        if factored:  # as the plan gives it: accelerate's qddot, and its factor of M in L
+            a = np.empty(n)
+            kernels.accelerate(M, model.bias_torque(q, qdot), held, L, a)
+        else:
+            a = model.forward_dynamics(q, qdot, held)
+        s = kernels.steer(h, D, kinetic, 0.05, 0.02, True, M, factored, q, qdot, a, held, tau,
+                          tau_a, G, limits, L, V, out, dq0, q1)
         s_def, out_def, dq0_def = _by_definition(model, q, qdot, tau, tau_a,
                                                  G if G.size else np.zeros(n), limits, h, D,
                                                  kinetic, 0.05, 0.02)
@@ -97,9 +102,30 @@ def test_steer_off_keeps_the_law():
     q, qdot, tau = np.array([0.3, 1.1]), np.array([0.5, -0.2]), np.array([3.0, -1.0])
     a = model.forward_dynamics(q, qdot, tau)
     out, dq0, q1 = np.empty(2), np.empty(2), np.empty(2)
-    s = kernels.steer(1e-3, 2, 0.0, 0.05, 0.02, False, model.mass_matrix(q), q, qdot, a, tau,
-                      tau, tau * 100.0, np.empty(0), np.full(2, 1.0), np.empty((2, 2)),
+    s = kernels.steer(1e-3, 2, 0.0, 0.05, 0.02, False, model.mass_matrix(q), False, q, qdot, a,
+                      tau, tau, tau * 100.0, np.empty(0), np.full(2, 1.0), np.empty((2, 2)),
                       np.empty((2, 2)), out, dq0, q1)
     assert s == 1.0
     np.testing.assert_array_equal(out, tau)
     np.testing.assert_array_equal(dq0, 1e-3 * qdot + 0.5e-6 * a)
+
+
+@pytest.mark.parametrize('robot', ['two_link', 'panda'])
+def test_accelerate_is_pinocchios_forward_dynamics(robot, rng):
+    """
+    kernels.accelerate: M^-1 (tau - C qdot - G) from RNEA and M's Cholesky factor = ABA (eq. 8).
+
+    Relative 1e-12, as above (two factorizations of one M, cond(M) ~1e3 on the Panda); L is M's
+    factor to rounding (L L' = M).
+    """
+    model = RobotModel.two_link() if robot == 'two_link' else _panda()
+    n = model.n
+    L, qddot = np.empty((n, n)), np.empty(n)
+    for _ in range(100):
+        q, qdot = rng.uniform(-1.5, 1.5, n), rng.uniform(-2.0, 2.0, n)
+        tau = rng.normal(0.0, 20.0, n)
+        M = model.mass_matrix(q)
+        kernels.accelerate(M, model.bias_torque(q, qdot), tau, L, qddot)
+        aba = model.forward_dynamics(q, qdot, tau)
+        np.testing.assert_allclose(qddot, aba, rtol=1e-12, atol=1e-12 * np.abs(aba).max())
+        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, M, rtol=1e-13, atol=1e-14)

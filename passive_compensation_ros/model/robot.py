@@ -80,10 +80,7 @@ class RobotModel:
         self._model0.gravity = pin.Motion.Zero()
         self._data0 = self._model0.createData()
         i, j = np.tril_indices(model.nv, -1)
-        self._lower, self._upper = (
-            i * model.nv + j,
-            j * model.nv + i,
-        )  # flat indices of M_ij and M_ji
+        self._lower, self._upper = i * model.nv + j, j * model.nv + i  # flat: M_ij and M_ji
         self.source = source
         self._urdf = None  # (URDF text, locked joints, their positions) where known
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
@@ -100,8 +97,7 @@ class RobotModel:
         self.set_gravity(gravity)
         self._zero = np.zeros(model.nv)
         lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
-        # Pinocchio fills "no limit" with +-max double; keep only real limits.
-        self.lower_limits = np.where(lo > -1e300, lo, -np.inf)
+        self.lower_limits = np.where(lo > -1e300, lo, -np.inf)  # Pinocchio's none: +-max double
         self.upper_limits = np.where(hi < 1e300, hi, np.inf)
         self.has_position_limits = bool(
             np.isfinite(self.lower_limits).any() or np.isfinite(self.upper_limits).any()
@@ -328,6 +324,10 @@ class RobotModel:
         if not self.gravity_enabled:
             return 0.0
         return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    def bias_torque(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Return C qdot + G at (q, qdot): M qddot = tau - bias (RNEA, Pinocchio's nle)."""
+        return _owned(pin.nonLinearEffects(self.model, self.data, q, qdot))
 
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Qddot from M qddot + C qdot + G = tau (ABA)."""

@@ -97,20 +97,35 @@ def solve(L, b, x):
 
 
 @njit(cache=True, error_model='numpy')
-def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, q, qdot, a, tau_ref, tau,
-          tau_a, G, limits, L, V, tau_out, dq0, q_out):
+def accelerate(M, bias, tau, L, qddot):
+    """
+    Write L, the Cholesky factor of M, and qddot = M^-1 (tau - bias): eq. (8) solved for qddot.
+
+    bias = C(q, qdot) qdot + G(q), Pinocchio's nonLinearEffects: one RNEA pass and this factor,
+    which the steering takes too, instead of an ABA.
+    """
+    cholesky(M, L)
+    for i in range(tau.size):
+        qddot[i] = tau[i] - bias[i]
+    solve(L, qddot, qddot)  # in place: each entry is read before it is written
+
+
+@njit(cache=True, error_model='numpy')
+def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, factored, q, qdot, a,
+          tau_ref, tau, tau_a, G, limits, L, V, tau_out, dq0, q_out):
     """
     Return the steering scale s (see Plan._limit_steering) and write the command tau_out.
 
     Also the interval's motion under tau_out: dq0 = h qdot + 1/2 h^2 qddot(tau_out) and q_out =
     q + dq0. ``a`` is qddot(tau_ref) at (q, qdot), for any torque tau_ref: qddot is affine in the
     torque, so qddot(tau_out) = a + M^-1 (tau_out - tau_ref), M^-1 by the Cholesky factor of M (no
-    ABA at the command). G is the gravity compensation in tau (empty: none); L (n x n) and V
-    (2 x n) are scratch.
+    ABA at the command). ``factored``: L is M's factor already (accelerate's). G is the gravity
+    compensation in tau (empty: none); L (n x n) and V (2 x n) are scratch.
     """
     n = q.size
     m, d = V[0], V[1]
-    cholesky(M, L)
+    if not factored:
+        cholesky(M, L)
     s = 1.0
     for i in range(n):
         tau_out[i] = tau[i]
@@ -186,9 +201,10 @@ def warm_up() -> None:
     interval(x, x, x, x, 1e-3, 1e-3, x, y)
     taylor(x, x, x, 1e-3, y, np.empty(2))
     M, L, V = np.eye(2), np.empty((2, 2)), np.empty((2, 2))
+    accelerate(M, x, x, L, y)
     for limits in (x, x[:0]):
         for G in (x, x[:0]):
-            steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, x, x, x, x, x, x, G, limits, L, V, y,
+            steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, False, x, x, x, x, x, x, G, limits, L, V, y,
                   np.empty(2), np.empty(2))
     for limits in (x, x[:0]):
         correction(1e-3, 1.0, 0.1, 1.0, 1.0, x, x, x, x, 0.0, limits, y)

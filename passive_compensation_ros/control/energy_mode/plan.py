@@ -46,14 +46,19 @@ class Plan:
         d = min(self._first_age_median, D)
         lead = d * h
         need_qddot = self.midpoint or lead > 0.0
+        factored = False  # whether the scratch L holds the factor of the steering's metric
         if need_qddot:
             # The torque held until this command applies: the last command if the last interval ran
             # normally, else the law's own torque at the sample.
             held = prev.tau if accounted else ctrl.evaluate_at(metric).tau
-            qddot = ctrl.acceleration(q, qdot, held)
+            qddot = np.empty(q.size)
+            kernels.accelerate(metric.M, ctrl.model.bias_torque(q, qdot), held,
+                               self._scratch_of(q.size)[0], qddot)
+            factored = True
         if lead > 0.0:
             metric = ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead))
             phi = ctrl.storage(metric.q)
+            factored = False
         # The predicted states come from checked ones: the law's own checks need not run again.
         if self.midpoint:
             law = ctrl.evaluate_at(ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead + 0.5 * h)))
@@ -63,13 +68,20 @@ class Plan:
             accel = (qddot, held)
         else:
             accel = (ctrl.acceleration(metric.q, metric.qdot, law.tau), law.tau)
-        tau, steer, dq0, q1 = self._limit_steering(ctrl, metric, law, h, D, accel)
+        tau, steer, dq0, q1 = self._limit_steering(ctrl, metric, law, h, D, accel, factored)
         lam, clipped, tau = self._correction(ctrl, tau, phi, h, metric, dq0, q1, K, D)
         if not (math.isfinite(lam) and all_finite(tau.tolist())):
             raise FloatingPointError(f'non-finite command {tau.tolist()} (lambda = {lam})')
         return law, tau, lam, clipped, steer
 
-    def _limit_steering(self, ctrl, metric, terms, h, D, accel):
+    def _scratch_of(self, n: int):
+        """Return kernels.steer's scratch (L, V, tau, dq0, q1) for n joints, made once per n."""
+        if self._scratch is None or self._scratch[0].shape[0] != n:
+            self._scratch = (np.empty((n, n)), np.empty((2, n)), np.empty(n), np.empty(n),
+                             np.empty(n))
+        return self._scratch
+
+    def _limit_steering(self, ctrl, metric, terms, h, D, accel, factored=False):
         """
         Bound the work of the held steering torque tau_a; return (tau, s, dq0, q1).
 
@@ -84,21 +96,18 @@ class Plan:
           turning fast, near |w| -> 0; a large misalignment) and not at all elsewhere.
         Less tau_a may uncover more of -dU: tau - G is limited again. Also the interval's motion
         under tau from the sample (q, qdot): dq0 = h qdot + 1/2 h^2 qddot(tau), q1 = q + dq0.
-        All of it is kernels.steer, from g's Cholesky factor and accel = (qddot(tau_ref), tau_ref)
-        at (q, qdot): the held torque's, which the prediction made already, or the law's own.
+        All of it is kernels.steer, from g's Cholesky factor (``factored``: the prediction made it
+        already) and accel = (qddot(tau_ref), tau_ref) at (q, qdot): the held torque's, which the
+        prediction made, or the law's own.
         """
         q, qdot, M = metric.q, metric.qdot, metric.M
-        n = q.size
-        if self._scratch is None or self._scratch[0].shape[0] != n:
-            self._scratch = (np.empty((n, n)), np.empty((2, n)), np.empty(n), np.empty(n),
-                             np.empty(n))
-        L, V, tau, dq0, q1 = self._scratch
+        L, V, tau, dq0, q1 = self._scratch_of(q.size)
         on = not terms.switched_off and ctrl.enabled
         G = _NONE if terms.gravity is None else terms.gravity
         s = kernels.steer(
-            h, D, 0.5 * terms.qq, self.max_speed_change, self.steering_tolerance, on, M, q, qdot,
-            accel[0], accel[1], terms.tau, terms.tau_a, G, ctrl.torque_limit_vector, L, V, tau,
-            dq0, q1,
+            h, D, 0.5 * terms.qq, self.max_speed_change, self.steering_tolerance, on, M, factored,
+            q, qdot, accel[0], accel[1], terms.tau, terms.tau_a, G, ctrl.torque_limit_vector, L,
+            V, tau, dq0, q1,
         )
         return tau, s, dq0, q1
 
