@@ -13,6 +13,7 @@ from passive_compensation_ros import (
 )
 from passive_compensation_ros.studies.reference import simulate_continuous
 import pytest
+import scipy.linalg
 
 
 def power_scale(ctrl, q, qdot):
@@ -162,6 +163,13 @@ def test_pencil_closed_form_matches_the_general_eigensolver(rng):
         S = S + S.T
         Linv = np.linalg.inv(np.linalg.cholesky(M))
         ref = np.max(np.abs(np.linalg.eigvalsh(Linv @ S @ Linv.T)))
+        assert _pencil_spectral_radius(S, M) == pytest.approx(ref, rel=1e-10)
+    for n in (3, 7):  # the compiled form: scipy's generalized eigh (another LAPACK path) judges
+        A = rng.normal(size=(n, n))
+        M = A @ A.T + 0.1 * np.eye(n)
+        S = rng.normal(size=(n, n))
+        S = S + S.T
+        ref = np.max(np.abs(scipy.linalg.eigh(S, M, eigvals_only=True)))
         assert _pencil_spectral_radius(S, M) == pytest.approx(ref, rel=1e-10)
     for ctrl in controllers().values():
         q, v = rng.uniform(-2, 2, ctrl.n), rng.uniform(-2, 2, ctrl.n)

@@ -101,6 +101,23 @@ def test_nabla_w_w_is_exact():
             assert np.abs(field.jacobian(model, q) - D).max() < 1e-8 * max(np.abs(D).max(), 1.0)
 
 
+def test_the_killing_form_is_g_times_the_jacobian():
+    """
+    TaskCurveField.killing_form keeps g D_(e_j) w as it is; CurveField's takes g (g^-1 of it).
+
+    The same S = sym(g dw/dq) + 1/2 D_w g (beta_0's, eq. 13) to rounding: g^-1 then g again
+    costs ~cond(g) ulps, ~1e3 on the Panda, so 1e-11 of S's largest entry.
+    """
+    from passive_compensation_ros.fields.base import CurveField
+
+    for name, model, field, qs in cases():
+        for q in qs[:20]:
+            S, ref = field.killing_form(model, q), CurveField.killing_form(field, model, q)
+            np.testing.assert_allclose(S, ref, rtol=0, atol=1e-11 * np.abs(ref).max(),
+                                       err_msg=name)
+            np.testing.assert_array_equal(S, S.T)
+
+
 def test_the_task_jacobian_is_the_derivative_of_the_task_direction(rng):
     """
     dv/dx, as the control path applies it to J delta, equals central differences of v.

@@ -118,9 +118,17 @@ def metric(M, qdot, g_qdot):
     return dot(qdot, g_qdot)  # <qdot, qdot>
 
 
+@njit(cache=True, error_model='numpy')
+def pencil_spectral_radius(S, M):
+    """Return max |lambda| with det(S - lambda M) = 0 (M = L L'): L^-1 S L^-T's eigenvalues."""
+    Li = np.linalg.inv(np.linalg.cholesky(M))
+    return np.max(np.abs(np.linalg.eigvalsh(Li @ S @ Li.T)))
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) the kernels of this module, outside any sample."""
     x = np.ones(2)
+    pencil_spectral_radius(np.eye(3), np.eye(3))
     metric(np.eye(2), x, np.empty(2))
     law(x, x, x, x, x, 1.0, x, 1.0, 1e-6, True, x, np.empty(2), np.empty(2), np.empty(OUT_SIZE))
     law(x, x, x, x, x, 1.0, x[:0], 1.0, 1e-6, False, x[:0], np.empty(2), np.empty(2),

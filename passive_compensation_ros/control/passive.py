@@ -334,8 +334,7 @@ def _pencil_spectral_radius(S: np.ndarray, M: np.ndarray) -> float:
         c = s00 * s11 - s01 * s01
         r = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
         return max(abs(b + r), abs(b - r)) / (2.0 * a)
-    Linv = np.linalg.inv(np.linalg.cholesky(M))
-    return float(np.max(np.abs(np.linalg.eigvalsh(Linv @ S @ Linv.T))))
+    return float(kernels.pencil_spectral_radius(S, M))  # Cholesky, then eigvalsh (LAPACK)
 
 
 def _nonnegative(name, value):

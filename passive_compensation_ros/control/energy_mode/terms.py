@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,6 +33,7 @@ class SampledTerms:
     speed_correction: float = 0.0  # lambda_s of the speed regulator [1/s]
     speed_tank: float = 0.0  # the energy the regulator's tank holds [J]
     damping_power: float = 0.0  # <tau_d | qdot> of the damping in the command [W] (<= 0)
+    _state: object = field(default=None, init=False, repr=False, compare=False)  # state's, once
 
     @property
     def tank(self) -> float:
@@ -49,8 +50,10 @@ class SampledTerms:
         """
         if self.evaluated is not None:
             return self.evaluated
-        ctrl, metric = self.at
-        return ctrl.sample(metric.q, metric.qdot, metric)
+        if self._state is None:
+            ctrl, metric = self.at
+            self._state = ctrl.sample(metric.q, metric.qdot, metric)
+        return self._state
 
     @property
     def terms(self) -> ControlTerms:
