@@ -35,6 +35,19 @@ def test_energy_mode_benchmark_times_both_configurations():
     assert all(cmd > 0 and bare > 0 for cmd, bare in rows.values())
 
 
+def test_energy_message_benchmark_times_each_part():
+    """
+    Section 13 times the record's parts after each command (figures not asserted).
+
+    The message is its parts, sample by sample, so its median is at least each part's (a median
+    is monotone); the medians of sums are not the sums of medians, so no more is asserted.
+    """
+    r = law.bench_energy_message('fig6_lines', seconds=0.05)
+    parts = ('energies', 'beta0', 'distance', 'record')
+    assert all(r[k] > 0 for k in ('command', *parts))
+    assert r['message'] >= max(r[k] for k in parts)
+
+
 def test_the_push_work_of_a_gappy_recording_comes_from_the_sim():
     """
     kept_energy_deviation after the push: the sim's exact push work, not the states' estimate.

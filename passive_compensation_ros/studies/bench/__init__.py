@@ -21,6 +21,7 @@ The baseline runs in the same process, so a figure means something on a noisy sh
  10  the controller callback from the JointState to the command, against the period
  11  studies: one offline run against the plant step; a 200-run study on 1 and 2 Dask workers
  12  the energy mode's command per sample against the bare law at the same states
+ 13  the energy message's parts (the state, beta_0, the distance, the record) beside the command
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import os
 from . import deadline
 from .common import machine
 from .energy import section_4, section_5
-from .law import section_1, section_12, section_7
+from .law import section_1, section_12, section_13, section_7
 from .loop import section_2
 from .plants import section_8
 from .realtime import echo_main, section_3, section_6
@@ -83,4 +84,5 @@ SECTIONS = {
     10: deadline.section_10,
     11: section_11,
     12: section_12,
+    13: section_13,
 }

@@ -208,3 +208,58 @@ def section_12(a) -> None:
     for config in ('fig6_lines', 'two_link_circle', 'panda_circle'):
         for name, (cmd, law) in bench_energy_mode(config).items():
             print(f'   {config:16s} {name:12s} {cmd:8.1f} {law:7.1f} {cmd / law:6.2f}', flush=True)
+
+
+def bench_energy_message(config: str, seconds: float = 0.5):
+    """
+    Return the energy message's parts per message [us, p50] beside the command they follow.
+
+    passive_controller's record after a command, on the scenario's own sampled run (offline, the
+    energy mode): the sample's state (out.state, made on first use when the law ran at the
+    midpoint) with the energies, beta_0 (eq. 13), the distance to the curve, and the record's
+    values (energy_record.PASSIVE), as the node builds them; without the publish.
+    """
+    import time
+
+    from .. import reference
+    from ...control import energy_record
+    from ...fields.geometry import DesiredDistance
+    from ...params import build
+
+    path = config if config.endswith('.yaml') else common_config(config)
+    _, (t, Q, V, _), _, _ = reference.scenario_sampled(path, duration=seconds)
+    _, ctl_p, _, ctrl, _, _, _, _ = reference._load_scenario(path, seconds)
+    mode = build.sampled(ctl_p, ctrl, speed_regulator=build.speed(ctl_p),
+                         period=float(t[1] - t[0]), correct=True)
+    distance, values = DesiredDistance(ctrl.field, ctrl.model), energy_record.values_function(
+        energy_record.PASSIVE)
+    clock = time.perf_counter_ns
+    names = ('command', 'energies', 'beta0', 'distance', 'record', 'message')
+    rows = {k: [] for k in names}
+    for k in range(len(t)):
+        t0 = clock()
+        out = mode.command(t[k], Q[k], V[k])
+        t1 = clock()
+        at = out.state
+        e = ctrl.energies(Q[k], V[k], at)
+        t2 = clock()
+        b0 = ctrl.beta0(Q[k], at)
+        t3 = clock()
+        d = distance(Q[k])
+        t4 = clock()
+        values(int(t[k] * 1e9), e, b0, ctrl, out, mode, Q[k], V[k], d, 0)
+        t5 = clock()
+        for name, a, b in zip(names, (t0, t1, t2, t3, t4, t1), (t1, t2, t3, t4, t5, t5)):
+            rows[name].append(b - a)
+    return {name: float(np.median(v)) / 1e3 for name, v in rows.items()}
+
+
+def section_13(a) -> None:
+    """Run and print section 13: the energy message's parts against the command."""
+    print('\n13. the energy message per message: its parts beside the command it follows, us p50 '
+          '(offline, 0.5 s at 1 kHz, the energy mode; without the publish)')
+    names = ('command', 'energies', 'beta0', 'distance', 'record', 'message')
+    print(f'   {"scenario":16s}' + ''.join(f'{n:>9s}' for n in names))
+    for config in ('fig6_lines', 'two_link_circle', 'panda_circle'):
+        r = bench_energy_message(config)
+        print(f'   {config:16s}' + ''.join(f'{r[n]:9.1f}' for n in names), flush=True)
