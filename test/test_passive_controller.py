@@ -562,13 +562,16 @@ def test_two_processes_over_dds():
                 5,
             )
         assert 'duration 2 s reached after 2000 steps (0 timeouts, 0 refused commands)' in out, out
-        # Discovery is per endpoint: the sim may see our reader before our reader has matched its
-        # writer, so the first few states can miss us (not the controller: 0 timeouts). From the
-        # first one we get, every state arrives, to the last, and each carries the controller's
-        # command.
+        # The controller got every state: 0 timeouts above. We are an observer: discovery is per
+        # endpoint, so the first few states can miss us, and robot_sim's writer keeps the last 10
+        # (wire.STATE_QOS: a slow listener never holds the loop back), so a test process the
+        # machine starves for more than 10 lockstep steps loses the oldest (a clean-clone CI run
+        # lost 3 at 0.14 s). What arrives is in order, to the last, nearly all of it (9 in 10), and
+        # each carries the controller's command.
         states = col.msgs['joint_states']
         k = [round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) * 1000) for m in states]
-        assert k[-1] == 2000 and k == list(range(k[0], 2001)) and len(k) > 1800, (k[0], len(k))
+        in_order = all(b > a for a, b in zip(k, k[1:]))
+        assert k[-1] == 2000 and in_order and len(k) > 1800, (k[0], len(k), in_order)
         assert all(
             any(e != 0.0 for e in m.effort)
             for m in states
