@@ -80,9 +80,13 @@ class CurveField:
         M = model.mass_matrix(q) if M is None else M
         S = 0.5 * model.mass_matrix_derivative(q, w)
         if not self.constant:
-            MJ = M @ self.jacobian(model, q)
+            MJ = self._g_jacobian(model, q, M)
             S += 0.5 * (MJ + MJ.T)
         return S
+
+    def _g_jacobian(self, model: RobotModel, q: np.ndarray, M: np.ndarray) -> np.ndarray:
+        """Return g dw/dq (M = g(q)); a field that has it without g^-1 overrides this."""
+        return M @ self.jacobian(model, q)
 
 
 def _positive(name, value):

@@ -321,29 +321,20 @@ class TaskCurveField(CurveField):
         # the Coriolis torque of v); J w = v exactly, so J delta is v.
         return w, gw, None, self._g_derivative(model, q, parts, w, w, gw, self._v, True)
 
-    def killing_form(self, model, q, M=None, w=None):
-        """
-        Return S = sym(g nabla w) (CurveField.killing_form) with g dw/dq from lift_rate directly.
-
-        Column j of g dw/dq is g D_(e_j) w, which jacobian() multiplies by g^-1: here it stays.
-        """
-        M = model.mass_matrix(q) if M is None else M
+    def _g_columns(self, model, q, M):
+        """Return the columns g D_(e_j) w of g dw/dq, from lift_rate directly (M = g(q))."""
         w, parts = self._parts(model, q)  # the lift's scratch at q, which lift_rate reads
-        gJ = np.column_stack([self._g_derivative(model, q, parts, w, e, M[j])
-                              for j, e in enumerate(np.eye(model.n))])
-        S = 0.5 * model.mass_matrix_derivative(q, w)
-        S += 0.5 * (gJ + gJ.T)
-        return S
+        return [self._g_derivative(model, q, parts, w, e, M[j])  # M symmetric: row j is g e_j
+                for j, e in enumerate(np.eye(model.n))]
+
+    def _g_jacobian(self, model, q, M):
+        """Return g dw/dq as it comes (CurveField.killing_form's), with no g^-1 and then g."""
+        return np.column_stack(self._g_columns(model, q, M))
 
     def jacobian(self, model, q):
         """Return dw/dq exactly, column j the derivative along e_j."""
-        M = model.mass_matrix(q)  # symmetric: row j is g e_j
-        w, parts = self._parts(model, q)
-        Minv = model.inverse_mass_matrix(q)
-        return np.column_stack(
-            [Minv.dot(self._g_derivative(model, q, parts, w, e, M[j]))
-             for j, e in enumerate(np.eye(model.n))]
-        )
+        M, Minv = model.mass_matrix(q), model.inverse_mass_matrix(q)
+        return np.column_stack([Minv.dot(c) for c in self._g_columns(model, q, M)])
 
     def __repr__(self):
         what = (f'radius={self.radius}' if self.shape == 'circle'
