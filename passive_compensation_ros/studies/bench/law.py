@@ -166,6 +166,27 @@ def section_7(a) -> None:
         )
 
 
+def _sampled_run(config: str, seconds: float):
+    """
+    Return the scenario's own sampled run (offline, the energy mode) and a maker of new modes.
+
+    (t, Q, V, the law, new_mode(correct)): new_mode makes a SampledPassiveController on the law
+    as the scenario configures it, at the run's period (correct=False: plain hold).
+    """
+    from .. import reference
+    from ...params import build
+
+    path = config if config.endswith('.yaml') else common_config(config)
+    _, (t, Q, V, _), _, _ = reference.scenario_sampled(path, duration=seconds)
+    _, ctl_p, _, ctrl, _, _, _, _ = reference._load_scenario(path, seconds)
+
+    def new_mode(correct: bool):
+        return build.sampled(ctl_p, ctrl, speed_regulator=build.speed(ctl_p),
+                             period=float(t[1] - t[0]), correct=correct)
+
+    return t, Q, V, ctrl, new_mode
+
+
 def bench_energy_mode(config: str, seconds: float = 1.0, repeat: int = 3):
     """
     Return the energy mode's command per sample beside the bare law at the same states.
@@ -176,19 +197,13 @@ def bench_energy_mode(config: str, seconds: float = 1.0, repeat: int = 3):
     """
     import time
 
-    from .. import reference
-    from ...params import build
-
-    path = config if config.endswith('.yaml') else common_config(config)
-    _, (t, Q, V, _), _, _ = reference.scenario_sampled(path, duration=seconds)
-    _, ctl_p, _, ctrl, _, _, _, _ = reference._load_scenario(path, seconds)
+    t, Q, V, ctrl, new_mode = _sampled_run(config, seconds)
     clock = time.perf_counter_ns
     rows = {}
     for name, correct in (('energy mode', True), ('plain hold', False)):
         tm, tl = np.full(len(t), np.inf), np.full(len(t), np.inf)
         for _ in range(repeat):
-            mode = build.sampled(ctl_p, ctrl, speed_regulator=build.speed(ctl_p),
-                                 period=float(t[1] - t[0]), correct=correct)
+            mode = new_mode(correct)
             for k in range(len(t)):
                 t0 = clock()
                 mode.command(t[k], Q[k], V[k])
@@ -210,6 +225,10 @@ def section_12(a) -> None:
             print(f'   {config:16s} {name:12s} {cmd:8.1f} {law:7.1f} {cmd / law:6.2f}', flush=True)
 
 
+#: The energy message's parts section 13 times; 'message' is all of it after the command.
+MESSAGE_PARTS = ('command', 'energies', 'beta0', 'distance', 'record', 'message')
+
+
 def bench_energy_message(config: str, seconds: float = 0.5):
     """
     Return the energy message's parts per message [us, p50] beside the command they follow.
@@ -221,21 +240,15 @@ def bench_energy_message(config: str, seconds: float = 0.5):
     """
     import time
 
-    from .. import reference
     from ...control import energy_record
     from ...fields.geometry import DesiredDistance
-    from ...params import build
 
-    path = config if config.endswith('.yaml') else common_config(config)
-    _, (t, Q, V, _), _, _ = reference.scenario_sampled(path, duration=seconds)
-    _, ctl_p, _, ctrl, _, _, _, _ = reference._load_scenario(path, seconds)
-    mode = build.sampled(ctl_p, ctrl, speed_regulator=build.speed(ctl_p),
-                         period=float(t[1] - t[0]), correct=True)
+    t, Q, V, ctrl, new_mode = _sampled_run(config, seconds)
+    mode = new_mode(True)
     distance, values = DesiredDistance(ctrl.field, ctrl.model), energy_record.values_function(
         energy_record.PASSIVE)
     clock = time.perf_counter_ns
-    names = ('command', 'energies', 'beta0', 'distance', 'record', 'message')
-    rows = {k: [] for k in names}
+    rows = {k: [] for k in MESSAGE_PARTS}
     for k in range(len(t)):
         t0 = clock()
         out = mode.command(t[k], Q[k], V[k])
@@ -249,7 +262,7 @@ def bench_energy_message(config: str, seconds: float = 0.5):
         t4 = clock()
         values(int(t[k] * 1e9), e, b0, ctrl, out, mode, Q[k], V[k], d, 0)
         t5 = clock()
-        for name, a, b in zip(names, (t0, t1, t2, t3, t4, t1), (t1, t2, t3, t4, t5, t5)):
+        for name, a, b in zip(MESSAGE_PARTS, (t0, t1, t2, t3, t4, t1), (t1, t2, t3, t4, t5, t5)):
             rows[name].append(b - a)
     return {name: float(np.median(v)) / 1e3 for name, v in rows.items()}
 
@@ -258,8 +271,7 @@ def section_13(a) -> None:
     """Run and print section 13: the energy message's parts against the command."""
     print('\n13. the energy message per message: its parts beside the command it follows, us p50 '
           '(offline, 0.5 s at 1 kHz, the energy mode; without the publish)')
-    names = ('command', 'energies', 'beta0', 'distance', 'record', 'message')
-    print(f'   {"scenario":16s}' + ''.join(f'{n:>9s}' for n in names))
+    print(f'   {"scenario":16s}' + ''.join(f'{n:>9s}' for n in MESSAGE_PARTS))
     for config in ('fig6_lines', 'two_link_circle', 'panda_circle'):
         r = bench_energy_message(config)
-        print(f'   {config:16s}' + ''.join(f'{r[n]:9.1f}' for n in names), flush=True)
+        print(f'   {config:16s}' + ''.join(f'{r[n]:9.1f}' for n in MESSAGE_PARTS), flush=True)
