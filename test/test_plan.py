@@ -16,7 +16,7 @@ import pytest
 
 
 def _by_definition(model, q, qdot, tau, tau_a, G, limits, h, D, kinetic, msc, tol):
-    """Plan._limit_steering as its docstring says it, each quantity from Pinocchio."""
+    """Plan._command's steering bound as its docstring says it, each quantity from Pinocchio."""
     work = 0.5 * h * h * float(tau_a @ model.inverse_mass_times(q, tau_a))
     s = 1.0
     if work > msc * kinetic:
@@ -129,3 +129,53 @@ def test_accelerate_is_pinocchios_forward_dynamics(robot, rng):
         aba = model.forward_dynamics(q, qdot, tau)
         np.testing.assert_allclose(qddot, aba, rtol=1e-12, atol=1e-12 * np.abs(aba).max())
         np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, M, rtol=1e-13, atol=1e-14)
+
+
+def test_fused_kernels_are_their_parts_to_the_bit(rng):
+    """
+    kernels.predict = accelerate then taylor; kernels.command = steer then correction (dPhi = 0).
+
+    The fused calls only save crossings into compiled code (what a sample costs in Python); the
+    arithmetic is the parts', in their order, so the numbers are equal, not close.
+    Half the states have torque limits, a quarter are switched off, the rest steered hard enough
+    to scale tau_a: every branch of both runs. finite says whether the command is.
+    """
+    model = RobotModel.two_link()
+    n, h = model.n, 1e-3
+
+    def buffers():  # V, the steered command, dq0, q1 (L is accelerate's factor)
+        return np.empty((2, n)), np.empty(n), np.empty(n), np.empty(n)
+
+    for k in range(100):
+        q, qdot = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.0, 1.0, n)
+        M, bias, held = model.mass_matrix(q), model.bias_torque(q, qdot), rng.normal(0, 20, n)
+        a1, a2, qs1, qs2 = np.empty(n), np.empty(n), np.empty((2, n)), np.empty((2, n))
+        L1, L2 = np.empty((n, n)), np.empty((n, n))
+        kernels.accelerate(M, bias, held, L1, a1)
+        kernels.taylor(q, qdot, a1, 0.5 * h, qs1[0], qs1[1])
+        kernels.predict(M, bias, held, L2, a2, q, qdot, 0.5 * h, qs2[0], qs2[1])
+        for x, y in ((a1, a2), (qs1, qs2), (np.tril(L1), np.tril(L2))):
+            np.testing.assert_array_equal(x, y)
+        tau_a = rng.normal(0.0, 10.0 ** rng.uniform(0, 3), n)
+        tau = tau_a + rng.normal(0.0, 5.0, n)
+        limits = np.full(n, 20.0) if k % 2 else np.empty(0)
+        gq, qq = M @ qdot, float(qdot @ M @ qdot)
+        D, e = int(rng.integers(0, 4)), float(rng.normal(0.0, 1e-3))
+        common = (h, D, 0.5 * qq, 0.05, 0.02, k % 4 != 1, M, True, q, qdot, a1, held, tau, tau_a,
+                  np.empty(0), limits)
+        (V, t1, d1, q1), out1 = buffers(), np.empty(n)
+        s1 = kernels.steer(*common, L1.copy(), V, t1, d1, q1)
+        lam_max = 0.05 / (h * (D + 1))
+        lam1, c1 = kernels.correction(h, lam_max, e, 1.0 / (D + 1), qq, qdot, t1, gq, d1, 0.0,
+                                      limits, out1)
+        (V, t2, d2, q2), out2 = buffers(), np.empty(n)
+        s2, lam2, c2, finite = kernels.command(*common, L1.copy(), V, t2, d2, q2, lam_max, e,
+                                               1.0 / (D + 1), qq, gq, out2)
+        assert (s1, lam1, c1) == (s2, lam2, c2) and finite
+        for x, y in ((t1, t2), (d1, d2), (q1, q2), (out1, out2)):
+            np.testing.assert_array_equal(x, y)
+    bad = np.array([np.nan, 1.0])
+    args = (h, 0, 0.5, 0.05, 0.02, True, np.eye(2), False, bad, bad, bad, bad, bad, bad,
+            np.empty(0), np.empty(0), np.empty((2, 2)), *buffers(), 1.0, 0.0, 1.0, 1.0, bad,
+            np.empty(2))
+    assert kernels.command(*args)[3] is False  # a NaN state gives a command that says so

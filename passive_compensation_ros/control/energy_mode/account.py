@@ -53,21 +53,28 @@ class Account:
             return False, None
         if found != ledger.ACCOUNTED_OK:
             return False, self._leave_out(found, t, dt, dq, qdot, prev, tau, events)
-        N, F = led.N, led.F
-        j = float(F[ledger.J]) if N[ledger.HAS_J] else None
+        F = led.F
         dE = float(F[ledger.ENERGY])
-        if self.speed is not None or self.damping is not None:
-            dE -= self._meant_work(j, dq)
+        if self._speed_sent or self._last_speed is not None or self._damping_sent or (
+            self._last_damping is not None
+        ):  # a speed regulator's or damping's torque may be in the command applied
+            dE -= self._meant_work(self._applied_stamp(), dq)
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
-        h = F[ledger.H_BEFORE]
-        if applied is not None and N[ledger.HAD_BEFORE] and h > 0.0 and dt > 1.5 * h:
-            j_before = float(F[ledger.J_BEFORE])
-            if j != j_before:
-                self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot.tolist(),
-                                                          qdot.tolist(), j_before, j)
+        if applied is not None:
+            N, h = led.N, F[ledger.H_BEFORE]
+            if N[ledger.HAD_BEFORE] and h > 0.0 and dt > 1.5 * h:
+                j, j_before = self._applied_stamp(), float(F[ledger.J_BEFORE])
+                if j != j_before:
+                    self.uncertainty += self._gap_uncertainty(dt, tau, prev.qdot.tolist(),
+                                                              qdot.tolist(), j_before, j)
         return True, None
+
+    def _applied_stamp(self):
+        """Return the stamp of the command the ledger identified as applied (None: none)."""
+        led = self._ledger
+        return float(led.F[ledger.J]) if led.N[ledger.HAS_J] else None
 
     def _meant_work(self, j, dq) -> float:
         """

@@ -55,5 +55,5 @@ class DelayIdentification:
         intervals' efforts matched a command, both are at least assumed_delay.
         """
         led = self._ledger
-        return ledger.hold(led.N, led.ident, led.wk, led.wv, float(t), float(self.hold_memory),
-                           int(self.assumed_delay))
+        return ledger.hold(led.N, led.ident, led.wk, led.wv, float(t), self.hold_memory,
+                           self.assumed_delay)  # configure() gives them the kernel's types

@@ -114,7 +114,7 @@ def accelerate(M, bias, tau, L, qddot):
 def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, factored, q, qdot, a,
           tau_ref, tau, tau_a, G, limits, L, V, tau_out, dq0, q_out):
     """
-    Return the steering scale s (see Plan._limit_steering) and write the command tau_out.
+    Return the steering scale s (see Plan._command) and write the command tau_out.
 
     Also the interval's motion under tau_out: dq0 = h qdot + 1/2 h^2 qddot(tau_out) and q_out =
     q + dq0. ``a`` is qddot(tau_ref) at (q, qdot), for any torque tau_ref: qddot is affine in the
@@ -195,6 +195,33 @@ def correction(h, lam_max, e, K, qq, qdot, tau, g_qdot, dq0, dphi0, limits, tau_
     return lam, clipped
 
 
+@njit(cache=True, error_model='numpy')
+def predict(M, bias, held, L, qddot, q, qdot, s, q_s, qdot_s):
+    """Write accelerate(M, bias, held, L, qddot), then taylor(q, qdot, qddot, s, q_s, qdot_s)."""
+    accelerate(M, bias, held, L, qddot)
+    taylor(q, qdot, qddot, s, q_s, qdot_s)
+
+
+@njit(cache=True, error_model='numpy')
+def command(h, D, kinetic, max_speed_change, steering_tolerance, on, M, factored, q, qdot, a,
+            tau_ref, tau, tau_a, G, limits, L, V, tau_s, dq0, q1, lam_max, e, K, qq, g_qdot,
+            tau_out):
+    """
+    Return (s, lambda, clipped, finite): steer(), then correction() with dphi0 = 0, in one call.
+
+    For a law that stores no energy (Phi = 0: Plan._correction's dPhi is zero); tau_s is the
+    steered command, tau_out the corrected one; finite: lambda and every tau_out_i are.
+    """
+    s = steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, factored, q, qdot, a,
+              tau_ref, tau, tau_a, G, limits, L, V, tau_s, dq0, q1)
+    lam, clipped = correction(h, lam_max, e, K, qq, qdot, tau_s, g_qdot, dq0, 0.0, limits,
+                              tau_out)
+    finite = math.isfinite(lam)
+    for i in range(tau_out.size):
+        finite = finite and math.isfinite(tau_out[i])
+    return s, lam, clipped, finite
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) the kernels of this module, outside any sample."""
     x, y = np.ones(2), np.empty(2)
@@ -202,9 +229,13 @@ def warm_up() -> None:
     taylor(x, x, x, 1e-3, y, np.empty(2))
     M, L, V = np.eye(2), np.empty((2, 2)), np.empty((2, 2))
     accelerate(M, x, x, L, y)
+    predict(M, x, x, L, y, x, x, 1e-3, np.empty(2), np.empty(2))
     for limits in (x, x[:0]):
         for G in (x, x[:0]):
             steer(1e-3, 1, 1.0, 0.05, 0.05, True, M, False, x, x, x, x, x, x, G, limits, L, V, y,
                   np.empty(2), np.empty(2))
     for limits in (x, x[:0]):
         correction(1e-3, 1.0, 0.1, 1.0, 1.0, x, x, x, x, 0.0, limits, y)
+        for G in (x, x[:0]):
+            command(1e-3, 1, 1.0, 0.05, 0.05, True, M, False, x, x, x, x, x, x, G, limits, L, V,
+                    y, np.empty(2), np.empty(2), 1.0, 0.1, 1.0, 1.0, x, np.empty(2))

@@ -142,6 +142,7 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
                 f'got {d!r}'
             )
         new['correct'], new['midpoint'] = bool(new['correct']), bool(new['midpoint'])
+        new['hold_memory'] = float(new['hold_memory'])  # as the ledger's kernels take it
         for k, v in new.items():
             setattr(self, k, v)
 
@@ -153,7 +154,8 @@ class SampledPassiveController(Account, DelayIdentification, Supervisor, Plan):
         ``applied``: the actuator torque the robot applied over the interval that ends at t (a
         JointState's effort); None = the command returned at the previous sample.
         """
-        self.after_command()  # the last sample's beta_0, if nobody took it after its command
+        if self._beta_pending is not None:
+            self.after_command()  # the last sample's beta_0, if nobody took it after its command
         ctrl = self.controller
         t = float(t)
         metric = ctrl.metric_terms(q, qdot)  # validates q, qdot
