@@ -16,7 +16,7 @@ import pytest
 
 
 def _by_definition(model, q, qdot, tau, tau_a, G, limits, h, D, kinetic, msc, tol):
-    """Plan._command's steering bound as its docstring says it, each quantity from Pinocchio."""
+    """Plan._steer_and_correct's steering bound as its docstring says it, from Pinocchio."""
     work = 0.5 * h * h * float(tau_a @ model.inverse_mass_times(q, tau_a))
     s = 1.0
     if work > msc * kinetic:

@@ -54,11 +54,7 @@ class Account:
         if found != ledger.ACCOUNTED_OK:
             return False, self._leave_out(found, t, dt, dq, qdot, prev, tau, events)
         F = led.F
-        dE = float(F[ledger.ENERGY])
-        if self._speed_sent or self._last_speed is not None or self._damping_sent or (
-            self._last_damping is not None
-        ):  # a speed regulator's or damping's torque may be in the command applied
-            dE -= self._meant_work(self._applied_stamp(), dq)
+        dE = float(F[ledger.ENERGY]) - self._meant_work(dq)
         # E_k - D_k, with D_k from the controller that made the command (parameters may change).
         self.energy_error += dE
         self.max_energy_error = max(self.max_energy_error, self.energy_error)
@@ -76,14 +72,18 @@ class Account:
         led = self._ledger
         return float(led.F[ledger.J]) if led.N[ledger.HAS_J] else None
 
-    def _meant_work(self, j, dq) -> float:
+    def _meant_work(self, dq) -> float:
         """
-        Return the work of the interval that is meant, not an error (command j applied).
+        Return the work of the interval that is meant, not an error (the command applied's).
 
         The speed regulator's (charged to its tank) and the damping's where it took energy out
-        (a positive damping work stays in e, to be taken out again).
+        (a positive damping work stays in e, to be taken out again). None of it where neither was
+        in a command sent.
         """
-        meant = 0.0
+        if not (self._speed_sent or self._damping_sent or self._last_speed is not None
+                or self._last_damping is not None):
+            return 0.0
+        j, meant = self._applied_stamp(), 0.0
         tau_s = self._speed_torque(j) if self.speed is not None else None
         if tau_s is not None:
             work = float(tau_s.dot(dq))

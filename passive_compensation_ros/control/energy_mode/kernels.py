@@ -114,7 +114,7 @@ def accelerate(M, bias, tau, L, qddot):
 def steer(h, D, kinetic, max_speed_change, steering_tolerance, on, M, factored, q, qdot, a,
           tau_ref, tau, tau_a, G, limits, L, V, tau_out, dq0, q_out):
     """
-    Return the steering scale s (see Plan._command) and write the command tau_out.
+    Return the steering scale s (see Plan._steer_and_correct) and write the command tau_out.
 
     Also the interval's motion under tau_out: dq0 = h qdot + 1/2 h^2 qddot(tau_out) and q_out =
     q + dq0. ``a`` is qddot(tau_ref) at (q, qdot), for any torque tau_ref: qddot is affine in the

@@ -7,7 +7,6 @@ import math
 import numpy as np
 
 from . import kernels
-from .ledger import AGE_MEDIAN
 from ..damping import within_limits
 from ...floats import all_finite
 
@@ -43,7 +42,7 @@ class Plan:
 
         It starts d h after the sample (d the median first-application age, at most D).
         """
-        d = min(int(self._ledger.N[AGE_MEDIAN]), D)
+        d = min(self._first_age_median, D)
         scratch = self._scratch_of(q.size)
         L, qddot = scratch[0], scratch[5]
         if self.midpoint or d > 0:
@@ -56,23 +55,26 @@ class Plan:
                 kernels.predict(metric.M, bias, held, L, qddot, q, qdot, 0.5 * h, q_m, qdot_m)
                 # The predicted states come from checked ones: the law's checks need not run again.
                 law = ctrl.evaluate_at(ctrl.trusted_metric(q_m, qdot_m))
-                return self._command(ctrl, metric, law, phi, h, D, K, qddot, held, True, scratch)
+                return self._steer_and_correct(ctrl, metric, law, phi, h, D, K, qddot, held, True,
+                                               scratch)
             kernels.accelerate(metric.M, bias, held, L, qddot)
         if d == 0:  # not midpoint: the law at the sample
             law = ctrl.evaluate_at(metric)
-            return self._command(ctrl, metric, law, phi, h, D, K,
-                                 ctrl.acceleration(q, qdot, law.tau), law.tau, False, scratch)
+            return self._steer_and_correct(ctrl, metric, law, phi, h, D, K,
+                                           ctrl.acceleration(q, qdot, law.tau), law.tau, False,
+                                           scratch)
         lead = d * h
         metric = ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead))
         if self.midpoint:
             law = ctrl.evaluate_at(ctrl.trusted_metric(*_taylor(q, qdot, qddot, lead + 0.5 * h)))
         else:
             law = ctrl.evaluate_at(metric)
-        return self._command(ctrl, metric, law, ctrl.storage(metric.q), h, D, K,
-                             ctrl.acceleration(metric.q, metric.qdot, law.tau), law.tau, False,
-                             scratch)
+        return self._steer_and_correct(ctrl, metric, law, ctrl.storage(metric.q), h, D, K,
+                                       ctrl.acceleration(metric.q, metric.qdot, law.tau), law.tau,
+                                       False, scratch)
 
-    def _command(self, ctrl, metric, law, phi, h, D, K, qddot, tau_ref, factored, scratch):
+    def _steer_and_correct(self, ctrl, metric, law, phi, h, D, K, qddot, tau_ref, factored,
+                           scratch):
         """
         Bound the work of the held steering torque tau_a, then correct; (law, tau, lambda, ..., s).
 
