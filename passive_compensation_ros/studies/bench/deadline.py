@@ -5,7 +5,9 @@ Benchmarks of the deadline and of one sample's cost (bench sections 9 and 10).
      process as their console scripts start them, a recorder and a Python subscriber on the
      energy topic beside them, two busy loops on the 2 cores; with the nodes' default scheduling
      (thread_priority 50, memory locked) and with thread_priority 0; energy mode and plain hold,
-     and on Fig. 6 the bare echo at the same priority (the messaging's floor in the same run).
+     and on Fig. 6 the bare echo at the same priority (the messaging's floor in the same run);
+     at priority 50 the energy mode once more with robot_sim and the controller each on a core of
+     its own (cpu_affinity, as docs/realtime.md advises: 'own cores').
      Printed: commands on time, timeouts, the sim's tick lateness and the answers' latency
      (p50/p99/max), the kept-energy drift before / after the push. The recorder takes the states
      and the energy messages. An energy-mode run that misses its mark leaves its recording under
@@ -70,9 +72,15 @@ ENERGY_RATE = {'panda_circle': 100.0}
 KEEP_ABOVE = {'fig6_lines': 1e-4, 'panda_circle': 3e-3}
 
 
+def own_cores() -> tuple | None:
+    """Return (robot_sim's, the controller's) cpu_affinity: the machine's last two cores."""
+    n = os.cpu_count() or 1
+    return ([n - 2], [n - 1]) if n >= 2 else None
+
+
 def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
                  seconds: float = 20.0, load: int = 2, domain_id: int = 170,
-                 keep: str | None = None, echo: bool = False) -> dict:
+                 keep: str | None = None, echo: bool = False, cpus: tuple | None = None) -> dict:
     """
     One realtime run of ``config`` (a file in config/) across processes, measured from outside.
 
@@ -80,6 +88,7 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
     kept-energy drift of the recorded states (common.kept_energy_deviation). ``keep``: a path the
     run's recording is copied to. ``echo``: the bare echo (a zero command at once, at the same
     priority) answers instead of the controller: the floor of the messaging in the same set-up.
+    ``cpus``: (robot_sim's, the controller's) cpu_affinity, e.g. own_cores(); None: any core.
     """
     from ...params import build, scenario
     from ...recording import runs
@@ -96,6 +105,9 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         controller, observers, sim_cmd = _commands(
             cfg, rate, correction, priority, bag, report, monitor_up, seconds, bool(pulses),
             ENERGY_RATE.get(config, 0.0))
+        if cpus is not None:
+            sim_cmd += _p('cpu_affinity', list(cpus[0]))
+            controller += _p('cpu_affinity', list(cpus[1]))
         if echo:
             controller = [sys.executable, '-m', 'passive_compensation_ros.studies.bench',
                           '--echo', '--echo-priority', str(priority)]
@@ -133,9 +145,9 @@ def _drift(r: dict) -> float:
     return max((v for k, v in r.items() if k.startswith('deviation')), default=math.nan)
 
 
-def _kept(mode: dict, plain: dict, copy: str) -> str | None:
+def _kept(mode: dict, plain: dict | None, copy: str) -> str | None:
     """Move the energy mode's recording to runs/bench/ if it missed its mark; return where."""
-    worse = 'failed' not in plain and _drift(mode) > _drift(plain)
+    worse = plain is not None and 'failed' not in plain and _drift(mode) > _drift(plain)
     mark = KEEP_ABOVE.get(mode['config'], math.inf) if mode['priority'] > 0 else math.inf
     if not (worse or _drift(mode) > mark):
         return None
@@ -196,32 +208,46 @@ def _stop(procs) -> None:
             p.kill()
 
 
-#: The kinds of controller in section 9: the energy mode, plain hold, and the bare echo (Fig. 6
-#: only: its zero command lets the Panda fall under gravity).
-KINDS = ('energy mode', 'plain hold', 'echo')
+#: The kinds of controller in section 9: the energy mode, plain hold, the bare echo (Fig. 6
+#: only: its zero command lets the Panda fall under gravity), and the energy mode with robot_sim
+#: and the controller each on a core of its own (own_cores(); with real-time priority only: a
+#: process pinned at normal priority cannot move away from the load).
+KINDS = ('energy mode', 'plain hold', 'echo', 'own cores')
+
+
+def _cases(configs, priorities, repeat: int) -> list:
+    """Return section 9's runs in order: (config, priority, kind)."""
+    pinned = own_cores() is not None
+    return [(c, p, k) for c in configs for p in priorities for _ in range(repeat) for k in KINDS
+            if (k != 'echo' or c == 'fig6_lines') and (k != 'own cores' or (p > 0 and pinned))]
 
 
 def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle'),
                    priorities=(50, 0), repeat: int = 1):
-    """Yield one row per run: each scenario, priority and kind (energy mode, plain hold, echo)."""
+    """Yield one row per run: each scenario, priority and kind (KINDS)."""
     domain = int(os.environ.get('ROS_DOMAIN_ID') or 170)
-    cases = [(c, p, k) for c in configs for p in priorities for _ in range(repeat)
-             for k in KINDS if k != 'echo' or c == 'fig6_lines']
+    cases = _cases(configs, priorities, repeat)
     mode = None
     with tempfile.TemporaryDirectory() as tmp:
         copy = os.path.join(tmp, 'mode.mcap')
         for i, (config, priority, kind) in enumerate(cases):
-            correction = kind == 'energy mode'
+            correction = kind in ('energy mode', 'own cores')
             try:  # a domain of its own per run: nothing of one run can reach the next
                 r = deadline_run(config, correction=correction, priority=priority,
                                  seconds=seconds, domain_id=domain + i % 50,
-                                 keep=copy if correction else None, echo=kind == 'echo')
+                                 keep=copy if correction else None, echo=kind == 'echo',
+                                 cpus=own_cores() if kind == 'own cores' else None)
             except (RuntimeError, subprocess.TimeoutExpired) as exc:
                 r = {'failed': str(exc)[-300:]}
             r = dict(r, config=config, priority=priority, correction=correction, kind=kind)
-            if correction:  # judged beside the plain hold that follows it
+            if kind == 'energy mode':  # judged beside the plain hold that follows it
                 mode = r
                 continue
+            if kind == 'own cores' and os.path.exists(copy):  # judged by its mark alone
+                if 'failed' not in r:
+                    r['kept'] = _kept(r, None, copy)
+                if os.path.exists(copy):
+                    os.remove(copy)
             if kind == 'plain hold':
                 if 'failed' not in mode and os.path.exists(copy):
                     mode['kept'] = _kept(mode, r, copy)
@@ -239,7 +265,9 @@ def section_9(a) -> None:
     print(f"\n9. the deadline: {a.realtime_seconds:g} s realtime at the scenario's rate, "
           'robot_sim and passive_controller each its own process (their console scripts), a '
           'recorder and an energy subscriber beside them, two busy loops; thread_priority 50 '
-          '(the default: SCHED_FIFO, memory locked) and 0 (normal scheduling)')
+          '(the default: SCHED_FIFO, memory locked) and 0 (normal scheduling); own cores: the '
+          'energy mode with robot_sim and the controller each pinned to a core (cpu_affinity '
+          f'{own_cores()})')
     print(f'   {"scenario":13s} {"prio":>4s} {"controller":11s} {"on time":>8s} {"timeouts":>8s} '
           f'{"tick late ms p50/p99/max":>25s} {"at s":>5s} {"answer ms p50/p99/max":>22s} '
           f'{"drift before / after":>20s}')
