@@ -77,3 +77,29 @@ def test_the_push_work_of_a_gappy_recording_comes_from_the_sim():
     # the estimate's error is the lost steps' tau_e . dq: orders above the mode's drift (~1e-9)
     assert estimated['deviation_after_push'] > 1e3 * full['deviation_after_push']
     assert exact['deviation_before_push'] == full['deviation_before_push']
+
+
+def test_the_deadline_pins_the_sim_and_the_controller_apart_only_at_real_time_priority(
+        monkeypatch):
+    """
+    Section 9's 'own cores' rows: robot_sim and the controller on the last two cores, apart.
+
+    A core each (the same core for both serializes their threads), and only where the nodes get
+    SCHED_FIFO: pinned at normal priority, a process cannot move away from the busy loops.
+    """
+    from passive_compensation_ros.studies.bench import deadline
+
+    monkeypatch.setattr(deadline.os, 'cpu_count', lambda: 4)
+    assert deadline.own_cores() == ([2], [3])
+    cases = deadline._cases(('fig6_lines', 'panda_circle'), (50, 0), 2)
+    assert [(c, p) for c, p, k in cases if k == 'own cores'] == [('fig6_lines', 50)] * 2 + [
+        ('panda_circle', 50)] * 2
+    assert {c for c, _, k in cases if k == 'echo'} == {'fig6_lines'}
+    args = ('fig6_lines.yaml', 1000.0, True, 50, 'run.mcap', 'report.json', 'up', 20.0, False)
+    ctl, _, sim = deadline._commands(*args, 0.0, deadline.own_cores())
+    assert ctl[-2:] == ['-p', 'cpu_affinity:=[3]'] and sim[-2:] == ['-p', 'cpu_affinity:=[2]']
+    ctl, observers, sim = deadline._commands(*args)
+    assert not any('cpu_affinity' in a for a in ctl + sim + observers[0])  # the default: any
+    monkeypatch.setattr(deadline.os, 'cpu_count', lambda: 1)
+    assert deadline.own_cores() is None
+    assert all(k != 'own cores' for *_, k in deadline._cases(('fig6_lines',), (50,), 1))

@@ -104,10 +104,7 @@ def deadline_run(config: str, *, correction: bool = True, priority: int = 50,
         monitor_up = os.path.join(tmp, 'monitor_up')  # the energy monitor writes it once up
         controller, observers, sim_cmd = _commands(
             cfg, rate, correction, priority, bag, report, monitor_up, seconds, bool(pulses),
-            ENERGY_RATE.get(config, 0.0))
-        if cpus is not None:
-            sim_cmd += _p('cpu_affinity', list(cpus[0]))
-            controller += _p('cpu_affinity', list(cpus[1]))
+            ENERGY_RATE.get(config, 0.0), cpus)
         if echo:
             controller = [sys.executable, '-m', 'passive_compensation_ros.studies.bench',
                           '--echo', '--echo-priority', str(priority)]
@@ -159,13 +156,18 @@ def _kept(mode: dict, plain: dict | None, copy: str) -> str | None:
 
 
 def _commands(cfg, rate, correction, priority, bag, report, monitor_up, seconds, push,
-              energy_rate=0.0):
-    """Return the command lines of the controller, the observers (recorder, monitor), robot_sim."""
+              energy_rate=0.0, cpus=None):
+    """
+    Return the command lines of the controller, the observers (recorder, monitor), robot_sim.
+
+    ``cpus``: (robot_sim's, the controller's) cpu_affinity, or None (any core).
+    """
     sched = [*_p('thread_priority', priority), *_p('lock_memory', priority > 0)]
+    pin = ([], []) if cpus is None else [_p('cpu_affinity', list(c)) for c in cpus]
     controller = _script('passive_controller', '--params-file', cfg,
                          *_p('energy_rate', energy_rate),
                          *_p('energy_correction.enabled', correction),
-                         *_p('energy_correction.period', 1.0 / rate), *sched)
+                         *_p('energy_correction.period', 1.0 / rate), *sched, *pin[1])
     observers = [
         _script('mcap_recorder', *_p('path', bag),
                 '-p', 'topics:=[joint_states,passive_controller/energy]',
@@ -174,7 +176,7 @@ def _commands(cfg, rate, correction, priority, bag, report, monitor_up, seconds,
     ]
     sim = _script('robot_sim', '--params-file', cfg, *_p('mode', 'realtime'),
                   *_p('duration', seconds), *_p('wait_for_subscribers', 2),
-                  *_p('report_path', report), *sched,
+                  *_p('report_path', report), *sched, *pin[0],
                   *(['-p', f'disturbance.start:=[{seconds / 2}]'] if push else []))
     return controller, observers, sim
 
