@@ -12,6 +12,7 @@ its own ``_command`` and ``_publish_energy``.
 from __future__ import annotations
 
 from array import array
+import math
 import time
 
 import numpy as np
@@ -47,6 +48,10 @@ from ..recording import cdr
 #: A state stamped more than this ahead of the last one, while the states keep coming, is not the
 #: next state [ns]: no loop's time moves a minute between two of its states.
 FUTURE_JUMP_NS = 60_000_000_000
+#: While nobody listens to the energy topic, its subscribers are counted at a sample at most this
+#: often [s] (~2 us a count): one that matches misses at most a millisecond's messages (a fast
+#: lockstep's few; at 1 kHz in real time, none).
+LISTENERS_EVERY = 1e-3
 
 
 class EffortControllerNode(Node):
@@ -124,7 +129,8 @@ class EffortControllerNode(Node):
         rate = value(self, 'energy_rate')
         self.energy_period_ns = int(1e9 / rate) if rate > 0 else 0
         self._energy_next_ns = None
-        self._energy_listeners = 0  # counted at every sample while 0, by the watch timer after
+        self._energy_listeners = 0  # counted while 0 (LISTENERS_EVERY), by the watch timer after
+        self._listeners_asked = -math.inf  # when [monotonic s] they were last counted at a sample
         self._messages()
         self._decode_state = bytes_decoder(JointState, 'sensor_msgs/msg/JointState')
         self.create_subscription(JointState, 'joint_states', self._on_state_bytes, STATE_QOS,
@@ -239,15 +245,18 @@ class EffortControllerNode(Node):
         # Everything else after the command is out: it never delays one. (The energy message
         # last: a recording whose energy is complete has everything else too.)
         self._after_command(stamp, r)
-        if self._energy_due(stamp):
+        if self._energy_due(stamp, now):
             self._publish_energy(stamp, r)
         return None
 
-    def _energy_due(self, stamp_ns: int) -> bool:
+    def _energy_due(self, stamp_ns: int, now: float) -> bool:
         """Tell whether an energy message is due: someone listens, and energy_rate allows it."""
         if not self.publish_energy:
             return False
         if not self._energy_listeners:
+            if now - self._listeners_asked < LISTENERS_EVERY:
+                return False
+            self._listeners_asked = now
             self._energy_listeners = self.energy_pub.get_subscription_count()  # ~2 us
             if not self._energy_listeners:
                 return False
