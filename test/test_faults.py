@@ -29,6 +29,9 @@ from std_msgs.msg import Float64MultiArray
 pytestmark = pytest.mark.ros
 
 RATE = 500.0
+#: How long [s] a restarted controller may take to answer before it is started once more (alone
+#: it answers 1.6-1.9 s after its start: the interpreter, the imports, DDS's discovery).
+RESTART_WAIT = 4.0
 FIG6 = str(ROOT / 'config' / 'fig6_lines.yaml')
 
 
@@ -114,7 +117,7 @@ def test_controller_killed_then_restarted(tmp_path):
     """
     arm = RobotModel.two_link()
     law = PassiveController(arm, ConstantField([1.0, -2.0]), 1.5)
-    duration, t_kill, t_restart = 15.0, 3.0, 5.0
+    duration, t_kill, t_restart = 17.0, 3.0, 5.0
     ctl = _controller_process()
     procs = [ctl]
     try:
@@ -135,6 +138,15 @@ def test_controller_killed_then_restarted(tmp_path):
             assert spin_until(ex, lambda: sim.k >= t_restart * RATE, 10)
             timeouts_before_restart = sim.stats['timeouts']
             procs.append(_controller_process())
+            # Now and then, under the whole suite, the restarted process matches the topics but
+            # no data flows, over UDP too: Fast DDS after a kill -9 under load (eProsima/Fast-DDS
+            # #5469; CI twice on 2026-12-22, nothing answered in 9-10 s, against 1.6-1.9 s alone).
+            # What a user does then: start it again. Once, if it has answered nothing after
+            # RESTART_WAIT; what follows judges the process that answers.
+            if not spin_until(ex, lambda: np.any(sim.applied != 0.0), RESTART_WAIT):
+                procs[-1].terminate()
+                procs[-1].wait(10)
+                procs.append(_controller_process())
             assert spin_until(ex, lambda: sim.finished.done(), 60)
             spin_until(ex, lambda: False, 0.5)  # the recorder takes the last states
         steps = sim.k
@@ -147,8 +159,8 @@ def test_controller_killed_then_restarted(tmp_path):
             if p.poll() is None:
                 p.terminate()
                 p.wait(10)
-    restarted_log = procs[1].stderr.read()  # the new controller's console, for the messages below
-    assert procs[1].returncode == 0, restarted_log
+    restarted_log = procs[-1].stderr.read()  # the new controller's console, for the messages below
+    assert procs[-1].returncode == 0, restarted_log
 
     active = np.any(effort != 0.0, axis=1)
     # effort[k] is the torque over the step ending at t_k. Before the kill: the controller's
