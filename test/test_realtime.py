@@ -121,11 +121,14 @@ def test_without_the_right_one_warning_names_the_fix_and_the_node_runs_on():
     """As a user with RLIMIT_RTPRIO 0, the default request fails: one warning, then it runs."""
     home = tempfile.mkdtemp(prefix='pcr-nobody-')  # a folder nobody may write to
     os.chmod(home, 0o777)
-    env = dict(os.environ, HOME=home, ROS_LOG_DIR=home)
+    # nobody cannot write the package's numba cache, so it would compile every kernel anew before
+    # its first line (17 s here, 29 s beside two busy loops, more under the whole suite: the 30 s
+    # wait ran out once). Uncompiled, the kernels are the same Python (test/uncompiled.py).
+    env = dict(os.environ, HOME=home, ROS_LOG_DIR=home, NUMBA_DISABLE_JIT='1')
     proc = _start(['setpriv', '--reuid=65534', '--regid=65534', '--clear-groups', sys.executable,
                    '-m', 'passive_compensation_ros.nodes.passive_controller'], env=env)
     try:
-        log = _wait_for_line(proc, 'scheduling', 30)
+        log = _wait_for_line(proc, 'scheduling', 60)
     finally:
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(20)
