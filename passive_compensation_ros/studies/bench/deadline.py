@@ -245,18 +245,20 @@ def bench_deadline(seconds: float = 20.0, configs=('fig6_lines', 'panda_circle')
             if kind == 'energy mode':  # judged beside the plain hold that follows it
                 mode = r
                 continue
-            if kind == 'own cores' and os.path.exists(copy):  # judged by its mark alone
-                if 'failed' not in r:
-                    r['kept'] = _kept(r, None, copy)
-                if os.path.exists(copy):
-                    os.remove(copy)
+            if kind == 'own cores':  # judged by its mark alone
+                _judge(r, None, copy)
             if kind == 'plain hold':
-                if 'failed' not in mode and os.path.exists(copy):
-                    mode['kept'] = _kept(mode, r, copy)
-                if os.path.exists(copy):
-                    os.remove(copy)  # not kept, or its run failed: never read beside the next
+                _judge(mode, r, copy)
                 yield mode
             yield r
+
+
+def _judge(mode: dict, plain: dict | None, copy: str) -> None:
+    """Keep the energy mode's recording if it missed its mark (_kept); then drop the copy."""
+    if 'failed' not in mode and os.path.exists(copy):
+        mode['kept'] = _kept(mode, plain, copy)
+    if os.path.exists(copy):
+        os.remove(copy)  # not kept, or its run failed: never read beside the next
 
 
 def _ms(r: dict, key: str) -> str:
