@@ -39,6 +39,7 @@ class Scheduling:
     locked: bool = False  # mlockall(MCL_CURRENT | MCL_FUTURE) succeeded
     cpus: tuple = ()  # the affinity set (empty: left as it was)
     problems: tuple = ()  # what was asked for and not obtained, with why
+    risks: tuple = ()  # what a SCHED_FIFO process should know of the kernel (kernel_risks)
 
     def describe(self) -> str:
         got = f'SCHED_FIFO {self.priority}' if self.priority else 'normal scheduling'
@@ -73,7 +74,49 @@ def apply(priority: int = 0, lock_memory: bool = False, cpu_affinity=()) -> Sche
             locked = True
         except OSError as exc:
             problems.append(f'lock_memory: {_why(exc)}')
-    return Scheduling(got_priority, locked, cpus, tuple(problems))
+    return Scheduling(got_priority, locked, cpus, tuple(problems),
+                      kernel_risks() if got_priority else ())
+
+
+def kernel_risks(root: str = '/') -> tuple:
+    """
+    Say what of the kernel's set-up a process at SCHED_FIFO should know; () if nothing.
+
+    - RT throttling off (``kernel.sched_rt_runtime_us`` -1, or the whole of its period): a thread
+      that spun at SCHED_FIFO would keep its core from everything else for good;
+    - no preemption inside the kernel (``preempt=none`` on a PREEMPT_DYNAMIC kernel's command
+      line): a thread woken while kernel code runs on its core waits until that code yields.
+    ``root``: where /proc is (a test's own tree).
+    """
+    out = []
+    runtime = _read_int(os.path.join(root, 'proc/sys/kernel/sched_rt_runtime_us'))
+    period = _read_int(os.path.join(root, 'proc/sys/kernel/sched_rt_period_us'))
+    if runtime is not None and (runtime < 0 or (period is not None and runtime >= period)):
+        out.append(
+            f"the kernel's RT throttling is off (kernel.sched_rt_runtime_us = {runtime}): a "
+            'thread that spun at SCHED_FIFO would keep its core for good; '
+            "'sysctl kernel.sched_rt_runtime_us=950000' leaves the rest of the machine 5 % of it"
+        )
+    try:
+        with open(os.path.join(root, 'proc/cmdline')) as f:
+            words = f.read().split()
+    except OSError:
+        words = []
+    if 'preempt=none' in words:
+        out.append(
+            'the kernel runs with preempt=none: a thread woken while kernel code runs on its core '
+            'waits until that code returns or yields (boot with preempt=full, or use a PREEMPT_RT '
+            'kernel)'
+        )
+    return tuple(out)
+
+
+def _read_int(path: str):
+    try:
+        with open(path) as f:
+            return int(f.read().strip())
+    except (OSError, ValueError):
+        return None
 
 
 def _threads() -> list:

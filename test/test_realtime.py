@@ -54,6 +54,29 @@ def test_what_cannot_be_had_is_reported_not_raised():
     assert realtime.Scheduling().describe() == 'normal scheduling'
 
 
+def _kernel(tmp_path, runtime: str, period: str = '1000000', cmdline: str = 'quiet') -> str:
+    """Write a /proc tree with the RT throttling and the command line given; return its root."""
+    sysk = tmp_path / 'proc' / 'sys' / 'kernel'
+    sysk.mkdir(parents=True, exist_ok=True)
+    (sysk / 'sched_rt_runtime_us').write_text(runtime + '\n')
+    (sysk / 'sched_rt_period_us').write_text(period + '\n')
+    (tmp_path / 'proc' / 'cmdline').write_text(cmdline + '\n')
+    return str(tmp_path)
+
+
+def test_a_kernel_that_would_let_a_spinning_fifo_thread_keep_its_core_is_named(tmp_path):
+    """RT throttling off (-1, or the whole period) and preempt=none: one line each; else none."""
+    assert realtime.kernel_risks(_kernel(tmp_path, '950000')) == ()  # the kernel's default
+    off = realtime.kernel_risks(_kernel(tmp_path, '-1'))
+    assert len(off) == 1 and 'sched_rt_runtime_us = -1' in off[0] and '950000' in off[0]
+    whole = realtime.kernel_risks(_kernel(tmp_path, '1000000', cmdline='ro preempt=none quiet'))
+    assert len(whole) == 2 and 'throttling is off' in whole[0] and 'preempt=none' in whole[1]
+    # unreadable or absent files: nothing is claimed
+    assert realtime.kernel_risks(str(tmp_path / 'nowhere')) == ()
+    # only a process that got SCHED_FIFO is told (at normal priority throttling is no matter)
+    assert realtime.apply(0, False, []).risks == ()
+
+
 def _node_threads(pid: int) -> dict:
     """Return {thread id: (policy, priority)} of every thread of a process (Linux)."""
     out = {}

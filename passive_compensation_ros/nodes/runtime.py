@@ -240,7 +240,11 @@ def scheduling_from_command_line(schema: str | None, argv) -> realtime.Schedulin
 
 
 def report_scheduling(node, sched: realtime.Scheduling) -> None:
-    """Log what scheduling the node got: one info line, or one warning that names the fix."""
+    """
+    Log what scheduling the node got: one info line, or one warning that names the fix.
+
+    At SCHED_FIFO, a warning for each kernel setting that works against it (kernel_risks).
+    """
     if sched.problems:
         node.get_logger().warning(
             f'real-time scheduling not obtained ({"; ".join(sched.problems)}): running with '
@@ -249,6 +253,8 @@ def report_scheduling(node, sched: realtime.Scheduling) -> None:
         )
     else:
         node.get_logger().info(f'scheduling: {sched.describe()}')
+    for risk in sched.risks:
+        node.get_logger().warning(risk)
 
 
 def thread_priority() -> int:
