@@ -127,12 +127,16 @@ def fig6_recording(tmp_path_factory):
     from passive_compensation_ros.studies import run_scenario
 
     out = tmp_path_factory.mktemp('fig6')
+    # The loop must be the offline one (test_recording): a first answer slower than the default
+    # lockstep_timeout (1 s) would step t_0 with zero torque instead. It came once under the whole
+    # suite beside two busy loops, this fixture being its first run (everything cold).
     metrics = run_scenario.run(
         str(ROOT / 'config' / 'fig6_lines.yaml'),
         str(out),
         duration=0.5,
         domain_id=int(os.environ['ROS_DOMAIN_ID']),
         quiet=True,
+        overrides={'robot_sim': {'lockstep_timeout': 30.0}},
     )
     return out / 'run.mcap', metrics
 

@@ -103,3 +103,19 @@ def test_the_deadline_pins_the_sim_and_the_controller_apart_only_at_real_time_pr
     monkeypatch.setattr(deadline.os, 'cpu_count', lambda: 1)
     assert deadline.own_cores() is None
     assert all(k != 'own cores' for *_, k in deadline._cases(('fig6_lines',), (50,), 1))
+
+
+def test_a_failed_deadline_run_says_why_from_the_start_of_the_sims_error():
+    """The row of a run robot_sim ended gives its error line's start, not a cut through numbers."""
+    from passive_compensation_ros.studies.bench import deadline
+
+    err = ('[INFO] [1.0] [robot_sim]: starting realtime\n'
+           '[ERROR] [2.5] [robot_sim]: the plant diverged at t = 3.2 s: qdot = ['
+           + ', '.join(['4.2e+33'] * 80) + ']; nothing more is published\n'
+           'Traceback-free exit\n')
+    why = deadline._reason(err)
+    assert why.startswith('the plant diverged at t = 3.2 s') and why.endswith(' ...')
+    assert len(why) == 240 + len(' ...')
+    assert deadline._reason('[ERROR] [1] [robot_sim]: short\n') == 'short'
+    assert deadline._reason('') == '(nothing on stderr)'
+    assert deadline._reason('last words\n\n') == 'last words'  # no error line: the last one

@@ -138,6 +138,7 @@ def test_recording_reads_back_with_mcap_ros2_and_rosbags(fig6_recording):
         )
     np.testing.assert_array_equal(q, q2)
     # --- what was published: the lockstep run is the offline zero-order-hold loop (test_robot_sim)
+    assert metrics['lockstep_timeouts'] == 0, metrics  # none stepped with zero torque instead
     arm = RobotModel.two_link()
     # run_scenario: energy correction on, the controller told the period.
     ctrl = SampledPassiveController(

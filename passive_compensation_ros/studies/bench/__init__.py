@@ -29,7 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from . import deadline
+from . import callback, deadline
 from .common import machine
 from .energy import section_4, section_5
 from .law import section_1, section_12, section_13, section_7
@@ -81,7 +81,7 @@ SECTIONS = {
     7: section_7,
     8: section_8,
     9: deadline.section_9,
-    10: deadline.section_10,
+    10: callback.section_10,
     11: section_11,
     12: section_12,
     13: section_13,
